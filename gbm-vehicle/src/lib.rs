@@ -1,0 +1,1 @@
+//! The grey-box vehicle experiment.

@@ -1,0 +1,112 @@
+//! The contract between generated models and the runtime.
+//!
+//! Every type produced by `model!` implements [`Model`]. The solvers, the
+//! result type and the sensitivities only ever talk to a model through this
+//! trait, so a hand-written model (for a benchmark or a test) works the same.
+
+use crate::Scalar;
+use crate::slots::Slots;
+use crate::structure::Structure;
+use std::fmt;
+
+/// An error raised while evaluating a model's equations at one point.
+///
+/// The solver adds the time at which it happened; see [`crate::SimError`].
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelError {
+    /// An algebraic loop could not be solved.
+    LoopNotConverged {
+        /// Which block (its index in [`Structure::blocks`]).
+        block: usize,
+        /// The iteration variables of the block.
+        tearing_variables: Vec<&'static str>,
+        /// Norm of the residuals when the iteration stopped.
+        residual_norm: f64,
+    },
+    /// A user's function or a slot refused its arguments.
+    Evaluation {
+        /// What failed, for the modeler.
+        message: String,
+    },
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ModelError::LoopNotConverged { block, tearing_variables, residual_norm } => write!(
+                f,
+                "the algebraic loop of block {block} (tearing variables {}) did not converge: residual norm {residual_norm:e}",
+                tearing_variables.join(", ")
+            ),
+            ModelError::Evaluation { message } => f.write_str(message),
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+/// A compiled acausal model: sizes, names and the generated equations.
+///
+/// The flat parameter vector `p` holds the physical parameters in the order of
+/// [`Model::PARAMETERS`] (slot weights follow them once a model has slots).
+/// The state vector `x` is ordered as [`Model::STATES`]. Every method is
+/// generic over the [`Scalar`], so the same code yields values (`f64`) and
+/// derivatives (dual numbers).
+pub trait Model {
+    /// Name of the model as written in `model!`.
+    const NAME: &'static str;
+    /// Names of the states, in the order of the state vector.
+    const STATES: &'static [&'static str];
+    /// Names of the entries of the flat parameter vector.
+    const PARAMETERS: &'static [&'static str];
+    /// Names of every signal that [`Model::observe`] writes, in its order:
+    /// the states, then the algebraic variables, then the state derivatives
+    /// as `der(x)`.
+    const VARIABLES: &'static [&'static str];
+    /// The generated Rust source of this model, pretty-printed.
+    const SOURCE: &'static str;
+
+    /// Computes the flat parameter vector from the values a user set.
+    ///
+    /// `given[i]` overrides parameter `i`; a parameter left at `None` takes its
+    /// default expression, evaluated after the parameters it depends on, so a
+    /// default such as `b = 2 * a` follows a changed `a`.
+    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]);
+
+    /// Writes the initial state (the `init` values, which may depend on the
+    /// parameters) into `x0`.
+    fn initial_state<T: Scalar>(&self, p: &[T], x0: &mut [T]);
+
+    /// Computes the state derivatives `dx` at time `t`.
+    ///
+    /// Straight-line generated code without heap allocation. `slots` supplies
+    /// the neural networks of `#[replace_with_ann]` equations; `&()` runs
+    /// every slot with its original physics.
+    fn derivatives<T: Scalar, S: Slots>(
+        &self,
+        t: T,
+        x: &[T],
+        p: &[T],
+        slots: &S,
+        dx: &mut [T],
+    ) -> Result<(), ModelError>;
+
+    /// Computes every signal of [`Model::VARIABLES`] at time `t` into `out`.
+    fn observe<T: Scalar, S: Slots>(
+        &self,
+        t: T,
+        x: &[T],
+        p: &[T],
+        slots: &S,
+        out: &mut [T],
+    ) -> Result<(), ModelError>;
+
+    /// Times at which the equations have a kink or a jump that the solver
+    /// must step onto exactly (from `if` conditions on `time`).
+    fn time_events(&self, _p: &[f64]) -> Vec<f64> {
+        Vec::new()
+    }
+
+    /// The result of causalization: matching, sorted blocks, states.
+    fn structure(&self) -> &'static Structure;
+}
