@@ -1,6 +1,11 @@
 //! Runtime of modia-rs: what `model!`-generated code implements and calls,
 //! and what users simulate models with.
 
+// Lets generated code refer to `::modia_runtime` inside this crate too
+// (the component library is written in the modeling language).
+extern crate self as modia_runtime;
+
+pub mod math;
 pub mod model;
 pub mod scalar;
 pub mod slots;

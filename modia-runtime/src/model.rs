@@ -23,6 +23,15 @@ pub enum ModelError {
         /// Norm of the residuals when the iteration stopped.
         residual_norm: f64,
     },
+    /// A state, parameter or output slice of the wrong length was passed.
+    Dimension {
+        /// Which argument (`"states"`, `"parameters"`, ...).
+        argument: &'static str,
+        /// The length the model needs.
+        expected: usize,
+        /// The length given.
+        given: usize,
+    },
     /// A user's function or a slot refused its arguments.
     Evaluation {
         /// What failed, for the modeler.
@@ -33,11 +42,25 @@ pub enum ModelError {
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ModelError::LoopNotConverged { block, tearing_variables, residual_norm } => write!(
+            ModelError::LoopNotConverged {
+                block,
+                tearing_variables,
+                residual_norm,
+            } => write!(
                 f,
                 "the algebraic loop of block {block} (tearing variables {}) did not converge: residual norm {residual_norm:e}",
                 tearing_variables.join(", ")
             ),
+            ModelError::Dimension {
+                argument,
+                expected,
+                given,
+            } => {
+                write!(
+                    f,
+                    "the model needs {expected} {argument}, but {given} were given"
+                )
+            }
             ModelError::Evaluation { message } => f.write_str(message),
         }
     }
@@ -109,4 +132,34 @@ pub trait Model {
 
     /// The result of causalization: matching, sorted blocks, states.
     fn structure(&self) -> &'static Structure;
+}
+
+/// `slice` as an array of the length a model needs, or the error that names
+/// the argument. Generated code converts its arguments with this once, so
+/// the equations below index without bounds checks.
+#[inline(always)]
+pub fn fixed<'a, T, const N: usize>(
+    slice: &'a [T],
+    argument: &'static str,
+) -> Result<&'a [T; N], ModelError> {
+    let given = slice.len();
+    slice.try_into().map_err(|_| ModelError::Dimension {
+        argument,
+        expected: N,
+        given,
+    })
+}
+
+/// The mutable counterpart of [`fixed`].
+#[inline(always)]
+pub fn fixed_mut<'a, T, const N: usize>(
+    slice: &'a mut [T],
+    argument: &'static str,
+) -> Result<&'a mut [T; N], ModelError> {
+    let given = slice.len();
+    slice.try_into().map_err(|_| ModelError::Dimension {
+        argument,
+        expected: N,
+        given,
+    })
 }

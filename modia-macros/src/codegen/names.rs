@@ -1,0 +1,74 @@
+//! Rust identifiers for the locals of generated code.
+
+use crate::flatten::FlatModel;
+use proc_macro2::{Ident, Span};
+use std::collections::HashSet;
+
+/// Names of the arguments of generated functions; model names that clash
+/// with them get a trailing underscore.
+const RESERVED: [&str; 10] = [
+    "time", "states", "params", "slots", "ders", "out", "given", "x0", "self", "Ok",
+];
+
+/// The local identifier of every variable, parameter and state derivative.
+pub struct Locals {
+    /// Local of variable `v`'s value.
+    pub vars: Vec<Ident>,
+    /// Local of variable `v`'s derivative (meaningful for states).
+    pub ders: Vec<Ident>,
+    /// Local of parameter `i`.
+    pub params: Vec<Ident>,
+}
+
+impl Locals {
+    /// Readable, unique locals: `C.v` becomes `C_v`, `der(x)` becomes `der_x`.
+    pub fn new(model: &FlatModel) -> Locals {
+        let mut taken: HashSet<String> = RESERVED.iter().map(|s| s.to_string()).collect();
+        let mut fresh = |base: String| {
+            let mut name = base.clone();
+            while !taken.insert(name.clone()) {
+                name.push('_');
+            }
+            Ident::new(&name, Span::call_site())
+        };
+        let params = model
+            .params
+            .iter()
+            .map(|p| fresh(sanitize(&p.name)))
+            .collect();
+        let vars = model
+            .vars
+            .iter()
+            .map(|v| fresh(sanitize(&v.name)))
+            .collect();
+        let ders = model
+            .vars
+            .iter()
+            .map(|v| fresh(format!("der_{}", sanitize(&v.name))))
+            .collect();
+        Locals { vars, ders, params }
+    }
+}
+
+/// A hierarchical name as a Rust identifier.
+fn sanitize(name: &str) -> String {
+    name.replace('.', "_")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::syntax::ModelBlock;
+
+    #[test]
+    fn locals_are_unique_and_avoid_argument_names() {
+        let block: ModelBlock =
+            syn::parse_str("model M { param states = 1; var x, der_x, time_; equations { der(x) = 1; der_x = 2; time_ = 3; } }").unwrap();
+        let flat = crate::flatten::flatten(&block.models[0]).unwrap();
+        let l = Locals::new(&flat);
+        assert_eq!(l.params[0], "states_");
+        assert_eq!(l.vars[0], "x");
+        assert_eq!(l.vars[1], "der_x");
+        assert_eq!(l.ders[0], "der_x_");
+    }
+}

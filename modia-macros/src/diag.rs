@@ -1,0 +1,42 @@
+//! Collecting every error of a model, so the user sees all of them in one
+//! compile (as `serde_derive`'s `Ctxt` does).
+
+use proc_macro2::Span;
+use std::fmt::Display;
+
+/// A list of compile errors, each at its span.
+#[derive(Default)]
+pub struct Errors {
+    list: Vec<syn::Error>,
+}
+
+impl Errors {
+    /// Records an error at `span`.
+    pub fn at(&mut self, span: Span, message: impl Display) {
+        self.list.push(syn::Error::new(span, message));
+    }
+
+    /// Records an already built error.
+    pub fn push(&mut self, error: syn::Error) {
+        self.list.push(error);
+    }
+
+    /// Returns the errors recorded so far as one error, leaving the list
+    /// empty; `Ok(())` if there are none. For passes that cannot go on
+    /// after an error.
+    pub fn take(&mut self) -> syn::Result<()> {
+        std::mem::take(self).finish(())
+    }
+
+    /// All errors combined into one, or `Ok(value)` if there are none.
+    pub fn finish<T>(self, value: T) -> syn::Result<T> {
+        let mut iter = self.list.into_iter();
+        match iter.next() {
+            None => Ok(value),
+            Some(mut first) => {
+                first.extend(iter);
+                Err(first)
+            }
+        }
+    }
+}

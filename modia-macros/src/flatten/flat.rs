@@ -1,0 +1,76 @@
+//! The flat model: parameters, variables and equations, all by index.
+
+use crate::symbolic::Expr;
+use proc_macro2::Span;
+use syn::{Attribute, Ident, Visibility};
+
+/// A model reduced to scalar variables, parameters and equations.
+#[derive(Debug)]
+pub struct FlatModel {
+    /// The model's name, which becomes the generated type's name.
+    pub name: Ident,
+    /// Visibility of the generated type.
+    pub vis: Visibility,
+    /// Doc comments, passed on to the generated type.
+    pub docs: Vec<Attribute>,
+    /// Parameters in declaration order; `p[i]` in generated code.
+    pub params: Vec<FlatParam>,
+    /// Variables in declaration order.
+    pub vars: Vec<FlatVar>,
+    /// Equations in source order.
+    pub equations: Vec<FlatEquation>,
+}
+
+/// A parameter with its default expression (over other parameters).
+#[derive(Debug)]
+pub struct FlatParam {
+    /// Hierarchical name, e.g. `T` or `R.R`.
+    pub name: String,
+    /// Where it was declared.
+    pub span: Span,
+    /// The default value.
+    pub default: Expr,
+}
+
+/// An unknown of the model.
+#[derive(Debug)]
+pub struct FlatVar {
+    /// Hierarchical name.
+    pub name: String,
+    /// Where it was declared.
+    pub span: Span,
+    /// `init`: the initial value if the variable becomes a state.
+    pub init: Option<Expr>,
+    /// `start`: a guess for iterations.
+    pub start: Option<Expr>,
+}
+
+/// One scalar equation `lhs = rhs`.
+#[derive(Debug)]
+pub struct FlatEquation {
+    /// Left-hand side.
+    pub lhs: Expr,
+    /// Right-hand side.
+    pub rhs: Expr,
+    /// The equation as readable text, for reports and comments.
+    pub text: String,
+    /// Where it was written.
+    pub span: Span,
+}
+
+impl FlatModel {
+    /// Whether variable `v` appears differentiated anywhere, i.e. is a state.
+    pub fn state_flags(&self) -> Vec<bool> {
+        let mut flags = vec![false; self.vars.len()];
+        for eq in &self.equations {
+            for side in [&eq.lhs, &eq.rhs] {
+                side.visit(&mut |e| {
+                    if let Expr::Der(v) = e {
+                        flags[*v] = true;
+                    }
+                });
+            }
+        }
+        flags
+    }
+}

@@ -1,0 +1,525 @@
+//! Name resolution and checking of expressions: `syn::Expr` → [`Expr`].
+
+use super::flat::{FlatEquation, FlatModel, FlatParam, FlatVar};
+use super::print::print_expr;
+use crate::diag::Errors;
+use crate::symbolic::{BinOp, CmpOp, Cond, Expr, Func};
+use crate::syntax::{ModelDef, VarDecl};
+use quote::ToTokens;
+use std::collections::HashMap;
+use syn::spanned::Spanned;
+
+/// Flattens one model definition, reporting every error it finds.
+pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
+    let mut errors = Errors::default();
+    let names = declare(def, &mut errors);
+    let scope = |kind| Scope {
+        names: &names,
+        kind,
+        model: def.name.to_string(),
+    };
+
+    let params = def
+        .params
+        .iter()
+        .map(|p| FlatParam {
+            name: p.name.to_string(),
+            span: p.name.span(),
+            default: scope(Context::Parameter).expr(&p.default, &mut errors),
+        })
+        .collect();
+    let vars = def
+        .vars
+        .iter()
+        .map(|v| flat_var(v, &scope(Context::Attribute), &mut errors))
+        .collect();
+    for eq in &def.equations {
+        check_attributes(&eq.attrs, &mut errors);
+    }
+    let equation_scope = scope(Context::Equation);
+    let mut equations: Vec<FlatEquation> = def
+        .equations
+        .iter()
+        .map(|eq| FlatEquation {
+            lhs: equation_scope.expr(&eq.lhs, &mut errors),
+            rhs: equation_scope.expr(&eq.rhs, &mut errors),
+            text: String::new(),
+            span: eq.span,
+        })
+        .collect();
+
+    let model = FlatModel {
+        name: def.name.clone(),
+        vis: def.vis.clone(),
+        docs: docs(def),
+        params,
+        vars,
+        equations: Vec::new(),
+    };
+    let var_names: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
+    let param_names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
+    for eq in &mut equations {
+        eq.text = format!(
+            "{} = {}",
+            print_expr(&eq.lhs, &var_names, &param_names),
+            print_expr(&eq.rhs, &var_names, &param_names)
+        );
+    }
+    errors.finish(FlatModel { equations, ..model })
+}
+
+/// Attributes an equation may carry; later passes interpret them.
+const EQUATION_ATTRIBUTES: [&str; 3] = ["name", "replaces", "replace_with_ann"];
+
+fn check_attributes(attrs: &[syn::Attribute], errors: &mut Errors) {
+    for attr in attrs {
+        let path = attr.path();
+        if !EQUATION_ATTRIBUTES.iter().any(|a| path.is_ident(a)) {
+            let shown = path.to_token_stream().to_string().replace(' ', "");
+            errors.at(
+                path.span(),
+                format!("unknown equation attribute `{shown}`; equations take `#[name(..)]`, `#[replaces(..)]` and `#[replace_with_ann(..)]`"),
+            );
+        }
+    }
+}
+
+fn docs(def: &ModelDef) -> Vec<syn::Attribute> {
+    def.attrs
+        .iter()
+        .filter(|a| a.path().is_ident("doc"))
+        .cloned()
+        .collect()
+}
+
+/// What a name in a model refers to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Name {
+    Param(usize),
+    Var(usize),
+}
+
+/// Builds the name table, reporting duplicates and reserved names.
+fn declare(def: &ModelDef, errors: &mut Errors) -> HashMap<String, Name> {
+    let mut names = HashMap::new();
+    let declared = def
+        .params
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (&p.name, Name::Param(i)))
+        .chain(
+            def.vars
+                .iter()
+                .enumerate()
+                .map(|(i, v)| (&v.name, Name::Var(i))),
+        );
+    for (ident, name) in declared {
+        let text = ident.to_string();
+        if text == "time" || text == "der" {
+            errors.at(
+                ident.span(),
+                format!("`{text}` is reserved in models and cannot be declared"),
+            );
+        } else if names.insert(text.clone(), name).is_some() {
+            errors.at(
+                ident.span(),
+                format!("`{text}` is declared twice in model `{}`", def.name),
+            );
+        }
+    }
+    names
+}
+
+fn flat_var(v: &VarDecl, scope: &Scope, errors: &mut Errors) -> FlatVar {
+    let mut var = FlatVar {
+        name: v.name.to_string(),
+        span: v.name.span(),
+        init: None,
+        start: None,
+    };
+    for attr in &v.attrs {
+        let value = scope.expr(&attr.value, errors);
+        let slot = if attr.key == "init" {
+            &mut var.init
+        } else {
+            &mut var.start
+        };
+        if slot.replace(value).is_some() {
+            errors.at(
+                attr.key.span(),
+                format!("`{}` is given twice for `{}`", attr.key, v.name),
+            );
+        }
+    }
+    var
+}
+
+/// Where an expression stands, which decides what it may refer to.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Context {
+    /// A parameter default: parameters and constants only.
+    Parameter,
+    /// An `init`/`start` value: parameters and constants only.
+    Attribute,
+    /// An equation: everything.
+    Equation,
+}
+
+struct Scope<'a> {
+    names: &'a HashMap<String, Name>,
+    kind: Context,
+    model: String,
+}
+
+impl Scope<'_> {
+    /// Lowers `e`; on error records it and returns a placeholder constant so
+    /// that the rest of the model is still checked.
+    fn expr(&self, e: &syn::Expr, errors: &mut Errors) -> Expr {
+        self.lower(e).unwrap_or_else(|err| {
+            errors.push(err);
+            Expr::Const(0.0)
+        })
+    }
+
+    fn lower(&self, e: &syn::Expr) -> syn::Result<Expr> {
+        match e {
+            syn::Expr::Lit(lit) => number(&lit.lit),
+            syn::Expr::Paren(p) => self.lower(&p.expr),
+            syn::Expr::Group(g) => self.lower(&g.expr),
+            syn::Expr::Path(_) | syn::Expr::Field(_) => self.name(e),
+            syn::Expr::Unary(u) => match u.op {
+                syn::UnOp::Neg(_) => Ok(self.lower(&u.expr)?.neg()),
+                _ => Err(syn::Error::new(
+                    u.span(),
+                    "only unary minus is allowed in an arithmetic expression",
+                )),
+            },
+            syn::Expr::Binary(b) => {
+                let op = match b.op {
+                    syn::BinOp::Add(_) => BinOp::Add,
+                    syn::BinOp::Sub(_) => BinOp::Sub,
+                    syn::BinOp::Mul(_) => BinOp::Mul,
+                    syn::BinOp::Div(_) => BinOp::Div,
+                    _ => {
+                        return Err(syn::Error::new(
+                            b.op.span(),
+                            "expected one of `+ - * /` here; comparisons and `&& ||` belong in an `if` condition",
+                        ));
+                    }
+                };
+                Ok(Expr::Bin(
+                    op,
+                    Box::new(self.lower(&b.left)?),
+                    Box::new(self.lower(&b.right)?),
+                ))
+            }
+            syn::Expr::Call(call) => self.call(call),
+            syn::Expr::If(i) => self.if_expr(i),
+            syn::Expr::Block(b) if b.block.stmts.len() == 1 => self.lower(single_expr(&b.block)?),
+            other => Err(syn::Error::new(
+                other.span(),
+                "unsupported expression: models use numbers, names, `+ - * /`, function calls, `der(x)` and `if c { a } else { b }`",
+            )),
+        }
+    }
+
+    /// A (possibly dotted) name: `time`, a parameter or a variable.
+    fn name(&self, e: &syn::Expr) -> syn::Result<Expr> {
+        let text = dotted_name(e).ok_or_else(|| syn::Error::new(e.span(), "expected a name"))?;
+        if text == "time" {
+            return match self.kind {
+                Context::Equation => Ok(Expr::Time),
+                _ => Err(syn::Error::new(
+                    e.span(),
+                    "`time` cannot be used in a parameter default or an initial value",
+                )),
+            };
+        }
+        match self.names.get(&text) {
+            Some(Name::Param(i)) => Ok(Expr::Param(*i)),
+            Some(Name::Var(i)) if self.kind == Context::Equation => Ok(Expr::Var(*i)),
+            Some(Name::Var(_)) => Err(syn::Error::new(
+                e.span(),
+                format!(
+                    "`{text}` is a variable; parameter defaults and `init`/`start` values may only use parameters"
+                ),
+            )),
+            None => Err(syn::Error::new(
+                e.span(),
+                format!(
+                    "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
+                    self.model
+                ),
+            )),
+        }
+    }
+
+    fn call(&self, call: &syn::ExprCall) -> syn::Result<Expr> {
+        let syn::Expr::Path(func) = &*call.func else {
+            return Err(syn::Error::new(
+                call.func.span(),
+                "expected a function name",
+            ));
+        };
+        let path = &func.path;
+        let args: Vec<&syn::Expr> = call.args.iter().collect();
+        if let Some(ident) = path.get_ident() {
+            let name = ident.to_string();
+            let arity = |n: usize| -> syn::Result<()> {
+                if args.len() == n {
+                    Ok(())
+                } else {
+                    let plural = if n == 1 { "argument" } else { "arguments" };
+                    let given = match args.len() {
+                        1 => "1 was given".to_owned(),
+                        k => format!("{k} were given"),
+                    };
+                    Err(syn::Error::new(
+                        call.span(),
+                        format!("`{name}` takes {n} {plural}, but {given}"),
+                    ))
+                }
+            };
+            if name == "der" {
+                arity(1)?;
+                return self.der(args[0]);
+            }
+            if name == "powi" {
+                arity(2)?;
+                let n = integer(args[1])?;
+                return Ok(Expr::Powi(Box::new(self.lower(args[0])?), n));
+            }
+            if let Some((f, n)) = Func::by_name(&name) {
+                arity(n)?;
+                return Ok(Expr::Call(
+                    f,
+                    args.iter()
+                        .map(|a| self.lower(a))
+                        .collect::<syn::Result<_>>()?,
+                ));
+            }
+        }
+        Ok(Expr::User(
+            path.clone(),
+            args.iter()
+                .map(|a| self.lower(a))
+                .collect::<syn::Result<_>>()?,
+        ))
+    }
+
+    fn der(&self, arg: &syn::Expr) -> syn::Result<Expr> {
+        if self.kind != Context::Equation {
+            return Err(syn::Error::new(
+                arg.span(),
+                "`der()` can only be used in equations",
+            ));
+        }
+        let shown = arg.to_token_stream().to_string();
+        match dotted_name(arg).and_then(|n| self.names.get(&n).copied()) {
+            Some(Name::Var(i)) => Ok(Expr::Der(i)),
+            Some(Name::Param(_)) => Err(syn::Error::new(
+                arg.span(),
+                format!(
+                    "`der({shown})`: `{shown}` is a parameter, which is constant in time; only variables can be differentiated"
+                ),
+            )),
+            None if dotted_name(arg).is_some() => self.name(arg),
+            None => Err(syn::Error::new(
+                arg.span(),
+                format!(
+                    "`der()` takes a variable, but `{shown}` is not a variable; introduce one (`var v;` with `v = {shown};`) and differentiate it"
+                ),
+            )),
+        }
+    }
+
+    fn if_expr(&self, i: &syn::ExprIf) -> syn::Result<Expr> {
+        let cond = self.cond(&i.cond)?;
+        let then = self.lower(single_expr(&i.then_branch)?)?;
+        let Some((_, otherwise)) = &i.else_branch else {
+            return Err(syn::Error::new(
+                i.span(),
+                "an `if` expression in a model needs an `else` branch",
+            ));
+        };
+        Ok(Expr::If(
+            Box::new(cond),
+            Box::new(then),
+            Box::new(self.lower(otherwise)?),
+        ))
+    }
+
+    fn cond(&self, e: &syn::Expr) -> syn::Result<Cond> {
+        match e {
+            syn::Expr::Paren(p) => self.cond(&p.expr),
+            syn::Expr::Group(g) => self.cond(&g.expr),
+            syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => {
+                Ok(Cond::Not(Box::new(self.cond(&u.expr)?)))
+            }
+            syn::Expr::Binary(b) => {
+                let both = |f: fn(Box<Cond>, Box<Cond>) -> Cond| -> syn::Result<Cond> {
+                    Ok(f(
+                        Box::new(self.cond(&b.left)?),
+                        Box::new(self.cond(&b.right)?),
+                    ))
+                };
+                let cmp = |op| -> syn::Result<Cond> {
+                    Ok(Cond::Cmp(op, self.lower(&b.left)?, self.lower(&b.right)?))
+                };
+                match b.op {
+                    syn::BinOp::And(_) => both(Cond::And),
+                    syn::BinOp::Or(_) => both(Cond::Or),
+                    syn::BinOp::Lt(_) => cmp(CmpOp::Lt),
+                    syn::BinOp::Le(_) => cmp(CmpOp::Le),
+                    syn::BinOp::Gt(_) => cmp(CmpOp::Gt),
+                    syn::BinOp::Ge(_) => cmp(CmpOp::Ge),
+                    syn::BinOp::Eq(_) => cmp(CmpOp::Eq),
+                    syn::BinOp::Ne(_) => cmp(CmpOp::Ne),
+                    _ => Err(condition_error(e)),
+                }
+            }
+            _ => Err(condition_error(e)),
+        }
+    }
+}
+
+fn condition_error(e: &syn::Expr) -> syn::Error {
+    syn::Error::new(
+        e.span(),
+        "expected a condition: a comparison (`< <= > >= == !=`), combined with `&&`, `||` or `!`",
+    )
+}
+
+/// `a`, `a.b.c` as one dotted string.
+fn dotted_name(e: &syn::Expr) -> Option<String> {
+    match e {
+        syn::Expr::Path(p) if p.qself.is_none() => p.path.get_ident().map(|i| i.to_string()),
+        syn::Expr::Field(f) => match &f.member {
+            syn::Member::Named(m) => Some(format!("{}.{m}", dotted_name(&f.base)?)),
+            syn::Member::Unnamed(_) => None,
+        },
+        _ => None,
+    }
+}
+
+fn single_expr(block: &syn::Block) -> syn::Result<&syn::Expr> {
+    match block.stmts.as_slice() {
+        [syn::Stmt::Expr(e, None)] => Ok(e),
+        _ => Err(syn::Error::new(
+            block.brace_token.span.join(),
+            "expected a single expression in braces",
+        )),
+    }
+}
+
+fn number(lit: &syn::Lit) -> syn::Result<Expr> {
+    match lit {
+        syn::Lit::Float(f) => Ok(Expr::Const(f.base10_parse()?)),
+        syn::Lit::Int(i) => Ok(Expr::Const(i.base10_parse::<f64>()?)),
+        other => Err(syn::Error::new(other.span(), "expected a number")),
+    }
+}
+
+/// The integer literal (possibly negated) of `powi`'s exponent.
+fn integer(e: &syn::Expr) -> syn::Result<i32> {
+    match e {
+        syn::Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Int(i),
+            ..
+        }) => i.base10_parse(),
+        syn::Expr::Unary(syn::ExprUnary {
+            op: syn::UnOp::Neg(_),
+            expr,
+            ..
+        }) => Ok(-integer(expr)?),
+        other => Err(syn::Error::new(
+            other.span(),
+            "the exponent of `powi` must be an integer literal; use `pow` for other exponents",
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::syntax::ModelBlock;
+
+    fn flat(src: &str) -> syn::Result<FlatModel> {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        flatten(&block.models[0])
+    }
+
+    fn messages(src: &str) -> Vec<String> {
+        flat(src)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect()
+    }
+
+    #[test]
+    fn resolves_names_to_indices() {
+        let m = flat("model M { param T = 0.2, k = 2 * T; var x(init = k), y; equations { T*der(x) + x = sin(time); y = powi(x, 2); } }").unwrap();
+        assert_eq!(
+            m.params[1].default,
+            Expr::Bin(
+                BinOp::Mul,
+                Box::new(Expr::Const(2.0)),
+                Box::new(Expr::Param(0))
+            )
+        );
+        assert_eq!(m.vars[0].init, Some(Expr::Param(1)));
+        assert_eq!(m.equations[0].text, "T * der(x) + x = sin(time)");
+        assert_eq!(m.equations[1].rhs, Expr::Powi(Box::new(Expr::Var(0)), 2));
+        assert_eq!(m.state_flags(), vec![true, false]);
+    }
+
+    #[test]
+    fn reports_every_error_of_a_model_at_once() {
+        let msgs = messages(
+            "model M { param T = 1; var x, x; equations { der(x) = foo + 1; y = atan2(x); der(T) = 1; der(x + 1) = 0; } }",
+        );
+        assert_eq!(msgs.len(), 6, "{msgs:?}");
+        assert!(msgs[0].contains("`x` is declared twice"));
+        assert!(msgs[1].contains("unknown identifier `foo`"));
+        assert!(msgs[2].contains("unknown identifier `y`"));
+        assert!(msgs[3].contains("`atan2` takes 2 arguments, but 1 was given"));
+        assert!(msgs[4].contains("`T` is a parameter"));
+        assert!(msgs[5].contains("`der()` takes a variable, but `x + 1` is not a variable"));
+    }
+
+    #[test]
+    fn unknown_equation_attributes_are_rejected() {
+        let msgs =
+            messages("model M { var x; equations { #[nmae(a)] der(x) = 1; #[name(b)] x = 1; } }");
+        assert_eq!(msgs.len(), 1, "{msgs:?}");
+        assert!(
+            msgs[0].contains("unknown equation attribute `nmae`"),
+            "{msgs:?}"
+        );
+    }
+
+    #[test]
+    fn der_of_an_expression_is_explained() {
+        let msgs = messages("model M { var x; equations { der(x + 1) = 0; } }");
+        assert!(msgs[0].contains("`der()` takes a variable"), "{msgs:?}");
+    }
+
+    #[test]
+    fn parameters_may_not_use_variables_or_time() {
+        let msgs =
+            messages("model M { param a = x; var x(init = time); equations { der(x) = a; } }");
+        assert!(msgs[0].contains("`x` is a variable"), "{msgs:?}");
+        assert!(msgs[1].contains("`time` cannot be used"), "{msgs:?}");
+    }
+
+    #[test]
+    fn user_functions_keep_their_path() {
+        let m = flat("model M { var x; equations { der(x) = my::f(x, 2); } }").unwrap();
+        let Expr::User(path, args) = &m.equations[0].rhs else {
+            panic!()
+        };
+        assert_eq!(path.to_token_stream().to_string(), "my :: f");
+        assert_eq!(args.len(), 2);
+    }
+}

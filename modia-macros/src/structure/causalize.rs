@@ -1,0 +1,332 @@
+//! Causalization of a flat model: states, matching, BLT order, and the
+//! explicit solution of every scalar block.
+
+use super::blt::strongly_connected_components;
+use super::matching::maximum_matching;
+use crate::diag::Errors;
+use crate::flatten::FlatModel;
+use crate::symbolic::{Expr, SolveError, solve_for};
+use std::collections::VecDeque;
+
+/// A flat model in evaluation order.
+#[derive(Debug)]
+pub struct Causal {
+    /// `is_state[v]`: variable `v` appears differentiated.
+    pub is_state: Vec<bool>,
+    /// State variables in state-vector order (declaration order).
+    pub states: Vec<usize>,
+    /// `matched[e]`: the variable whose unknown (its value, or its
+    /// derivative for a state) equation `e` computes.
+    pub matched: Vec<usize>,
+    /// Blocks in evaluation order.
+    pub blocks: Vec<Block>,
+}
+
+/// One step of the evaluation order.
+#[derive(Debug)]
+pub enum Block {
+    /// Equation `equation` solved explicitly for the unknown of `var`.
+    Explicit {
+        /// The equation's index in the flat model.
+        equation: usize,
+        /// The variable whose unknown it computes.
+        var: usize,
+        /// The expression that computes it from earlier results.
+        solution: Expr,
+    },
+}
+
+impl Causal {
+    /// The expression of variable `v`'s unknown: `der(v)` for a state, `v` otherwise.
+    pub fn unknown(&self, v: usize) -> Expr {
+        if self.is_state[v] {
+            Expr::Der(v)
+        } else {
+            Expr::Var(v)
+        }
+    }
+}
+
+/// Causalizes `model`, reporting structural errors in the modeler's terms.
+pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
+    let is_state = model.state_flags();
+    let states: Vec<usize> = (0..model.vars.len()).filter(|&v| is_state[v]).collect();
+    let incidence = incidence(model, &is_state);
+    let matching = maximum_matching(&incidence, model.vars.len());
+
+    let mut errors = Errors::default();
+    let unmatched_eqs: Vec<usize> = (0..incidence.len())
+        .filter(|&e| matching.equation_to_unknown[e].is_none())
+        .collect();
+    let unmatched_vars: Vec<usize> = (0..model.vars.len())
+        .filter(|&v| matching.unknown_to_equation[v].is_none())
+        .collect();
+    let unknown_name = |v: usize| {
+        if is_state[v] {
+            format!("der({})", model.vars[v].name)
+        } else {
+            model.vars[v].name.clone()
+        }
+    };
+    let counts = format!(
+        "{} equations for {} unknowns",
+        model.equations.len(),
+        model.vars.len()
+    );
+    match (unmatched_eqs.is_empty(), unmatched_vars.is_empty()) {
+        (true, true) => {}
+        (true, false) => {
+            for &v in &unmatched_vars {
+                errors.at(
+                    model.vars[v].span,
+                    format!(
+                        "no equation determines `{}`: model `{}` is underdetermined ({counts}); add an equation for it",
+                        unknown_name(v),
+                        model.name
+                    ),
+                );
+            }
+        }
+        (false, true) => {
+            for &e in &unmatched_eqs {
+                errors.at(
+                    model.equations[e].span,
+                    format!(
+                        "equation `{}` is surplus: model `{}` is overdetermined ({counts}); the other equations already determine every unknown",
+                        model.equations[e].text, model.name
+                    ),
+                );
+            }
+        }
+        (false, false) => {
+            let (eqs, vars) =
+                overconstrained(&incidence, &matching.unknown_to_equation, &unmatched_eqs);
+            let eq_list = eqs
+                .iter()
+                .map(|&e| format!("`{}`", model.equations[e].text))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let var_list = vars
+                .iter()
+                .map(|&v| format!("`{}`", unknown_name(v)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let free = unmatched_vars
+                .iter()
+                .map(|&v| format!("`{}`", unknown_name(v)))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let message = format!(
+                "model `{}` is structurally singular: the {} equations {eq_list} involve only the {} unknowns [{var_list}], while no equation is left to determine {free}",
+                model.name,
+                eqs.len(),
+                vars.len()
+            );
+            errors.at(model.equations[unmatched_eqs[0]].span, message);
+        }
+    }
+    errors.take()?;
+    let matched: Vec<usize> = matching
+        .equation_to_unknown
+        .iter()
+        .map(|u| u.expect("perfect matching"))
+        .collect();
+
+    // Equation e depends on the equations that compute its other unknowns.
+    let successors: Vec<Vec<usize>> = incidence
+        .iter()
+        .enumerate()
+        .map(|(e, us)| {
+            us.iter()
+                .filter(|&&u| u != matched[e])
+                .map(|&u| matching.unknown_to_equation[u].expect("perfect"))
+                .collect()
+        })
+        .collect();
+    let causal = Causal {
+        is_state: is_state.clone(),
+        states,
+        matched,
+        blocks: Vec::new(),
+    };
+    let mut blocks = Vec::new();
+    for component in strongly_connected_components(&successors) {
+        if let [e] = component[..] {
+            let var = causal.matched[e];
+            let eq = &model.equations[e];
+            match solve_for(&eq.lhs, &eq.rhs, &causal.unknown(var)) {
+                Ok(solution) => blocks.push(Block::Explicit { equation: e, var, solution }),
+                Err(SolveError::Nonlinear | SolveError::Absent) => errors.at(
+                    eq.span,
+                    format!(
+                        "equation `{}` is nonlinear in `{}`, the unknown it must determine; nonlinear equations are not solved yet (rewrite it so that `{}` appears linearly)",
+                        eq.text,
+                        unknown_name(var),
+                        unknown_name(var)
+                    ),
+                ),
+            }
+        } else {
+            let texts = component
+                .iter()
+                .map(|&e| format!("`{}`", model.equations[e].text))
+                .collect::<Vec<_>>()
+                .join(", ");
+            let unknowns = component
+                .iter()
+                .map(|&e| format!("`{}`", unknown_name(causal.matched[e])))
+                .collect::<Vec<_>>()
+                .join(", ");
+            errors.at(
+                model.equations[component[0]].span,
+                format!(
+                    "algebraic loop: the equations {texts} must be solved together for {unknowns}; algebraic loops are not solved yet"
+                ),
+            );
+        }
+    }
+    errors.finish(Causal { blocks, ..causal })
+}
+
+/// For each equation, the variables whose unknowns it contains, in order of
+/// first occurrence.
+pub fn incidence(model: &FlatModel, is_state: &[bool]) -> Vec<Vec<usize>> {
+    model
+        .equations
+        .iter()
+        .map(|eq| {
+            let mut vars = Vec::new();
+            for side in [&eq.lhs, &eq.rhs] {
+                side.visit(&mut |e| {
+                    let v = match e {
+                        Expr::Var(v) if !is_state[*v] => *v,
+                        Expr::Der(v) => *v,
+                        _ => return,
+                    };
+                    if !vars.contains(&v) {
+                        vars.push(v);
+                    }
+                });
+            }
+            vars
+        })
+        .collect()
+}
+
+/// The over-constrained part of a structurally singular system: the
+/// equations reachable from the unmatched ones by alternating paths, and the
+/// unknowns they involve (the Dulmage–Mendelsohn over-determined block).
+fn overconstrained(
+    incidence: &[Vec<usize>],
+    unknown_to_equation: &[Option<usize>],
+    unmatched_eqs: &[usize],
+) -> (Vec<usize>, Vec<usize>) {
+    let mut seen_eq = vec![false; incidence.len()];
+    let mut seen_var = vec![false; unknown_to_equation.len()];
+    let mut queue: VecDeque<usize> = unmatched_eqs.iter().copied().collect();
+    for &e in unmatched_eqs {
+        seen_eq[e] = true;
+    }
+    while let Some(e) = queue.pop_front() {
+        for &u in &incidence[e] {
+            if !seen_var[u] {
+                seen_var[u] = true;
+                if let Some(e2) = unknown_to_equation[u] {
+                    if !seen_eq[e2] {
+                        seen_eq[e2] = true;
+                        queue.push_back(e2);
+                    }
+                }
+            }
+        }
+    }
+    let pick = |flags: Vec<bool>| {
+        flags
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| **f)
+            .map(|(i, _)| i)
+            .collect()
+    };
+    (pick(seen_eq), pick(seen_var))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::flatten::flatten;
+    use crate::syntax::ModelBlock;
+
+    fn causal(src: &str) -> syn::Result<(FlatModel, Causal)> {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let flat = flatten(&block.models[0]).unwrap();
+        causalize(&flat).map(|c| (flat, c))
+    }
+
+    fn error(src: &str) -> String {
+        causal(src)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+
+    #[test]
+    fn sorts_equations_written_in_any_order() {
+        let (flat, c) = causal("model M { param T = 0.2; var y, u, x; equations { y = 2*x; T*der(x) + x = u; u = sin(time); } }").unwrap();
+        assert_eq!(c.states, vec![2]);
+        assert_eq!(c.matched, vec![0, 2, 1]);
+        let order: Vec<usize> = c
+            .blocks
+            .iter()
+            .map(|Block::Explicit { equation, .. }| *equation)
+            .collect();
+        // u before der(x); y only needs the state, so it may come first.
+        let pos = |e| order.iter().position(|&x| x == e).unwrap();
+        assert!(pos(2) < pos(1));
+        assert_eq!(order.len(), 3);
+        let Block::Explicit { solution, .. } = &c.blocks[pos(1)];
+        let text = crate::flatten::print_for_tests(&flat, solution);
+        assert_eq!(text, "(u - x) / T");
+    }
+
+    #[test]
+    fn names_the_unknowns_of_an_underdetermined_model() {
+        let msg = error("model M { var x, y, z; equations { der(x) = y; } }");
+        assert!(msg.contains("no equation determines `y`"), "{msg}");
+        assert!(msg.contains("no equation determines `z`"), "{msg}");
+        assert!(msg.contains("1 equations for 3 unknowns"), "{msg}");
+    }
+
+    #[test]
+    fn names_the_surplus_equation_of_an_overdetermined_model() {
+        let msg = error("model M { var x, y; equations { der(x) = -x; y = x; y = 2*x; } }");
+        assert!(msg.contains("equation `y = 2 * x` is surplus"), "{msg}");
+        assert!(
+            msg.contains("overdetermined (3 equations for 2 unknowns)"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn explains_a_structurally_singular_subsystem() {
+        // Two equations fix a, while b is free.
+        let msg = error("model M { var a, b, x; equations { der(x) = b; a = 1; 2*a = x; } }");
+        assert!(msg.contains("structurally singular"), "{msg}");
+        assert!(
+            msg.contains("the 2 equations `a = 1`, `2 * a = x` involve only the 1 unknowns [`a`]"),
+            "{msg}"
+        );
+        assert!(msg.contains("determine `b`"), "{msg}");
+    }
+
+    #[test]
+    fn refuses_loops_and_nonlinear_blocks_for_now() {
+        let msg = error("model M { var a, b, x; equations { der(x) = a; a = b + x; b = 2*a; } }");
+        assert!(msg.contains("algebraic loop"), "{msg}");
+        assert!(msg.contains("`a = b + x`, `b = 2 * a`"), "{msg}");
+        let msg = error("model M { var a, x; equations { der(x) = a; sin(a) = x; } }");
+        assert!(msg.contains("nonlinear in `a`"), "{msg}");
+    }
+}

@@ -1,0 +1,258 @@
+//! The expression tree that every compiler pass works on.
+
+/// An arithmetic expression of the flat model.
+///
+/// Variables and parameters are referred to by their index in the flat
+/// model, so passes need no name lookups.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Expr {
+    /// A numeric constant.
+    Const(f64),
+    /// The independent variable `time`.
+    Time,
+    /// Parameter number `i`.
+    Param(usize),
+    /// The value of variable number `i`.
+    Var(usize),
+    /// The time derivative of variable number `i`.
+    Der(usize),
+    /// `-e`.
+    Neg(Box<Expr>),
+    /// `a op b`.
+    Bin(BinOp, Box<Expr>, Box<Expr>),
+    /// A built-in function.
+    Call(Func, Vec<Expr>),
+    /// `powi(e, n)`: an integer power.
+    Powi(Box<Expr>, i32),
+    /// A user's Rust function, generic over the scalar; evaluated, never
+    /// solved through.
+    User(syn::Path, Vec<Expr>),
+    /// `if cond { a } else { b }`.
+    If(Box<Cond>, Box<Expr>, Box<Expr>),
+}
+
+/// The four arithmetic operators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BinOp {
+    /// `+`
+    Add,
+    /// `-`
+    Sub,
+    /// `*`
+    Mul,
+    /// `/`
+    Div,
+}
+
+/// A condition of an `if` expression.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cond {
+    /// A comparison of two expressions (on their real parts).
+    Cmp(CmpOp, Expr, Expr),
+    /// `a && b`.
+    And(Box<Cond>, Box<Cond>),
+    /// `a || b`.
+    Or(Box<Cond>, Box<Cond>),
+    /// `!a`.
+    Not(Box<Cond>),
+}
+
+/// Comparison operators.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CmpOp {
+    /// `<`
+    Lt,
+    /// `<=`
+    Le,
+    /// `>`
+    Gt,
+    /// `>=`
+    Ge,
+    /// `==`
+    Eq,
+    /// `!=`
+    Ne,
+}
+
+/// The built-in functions of the language (except `powi`, which takes an
+/// integer literal and is [`Expr::Powi`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Func {
+    Sin,
+    Cos,
+    Tan,
+    Asin,
+    Acos,
+    Atan,
+    Atan2,
+    Sinh,
+    Cosh,
+    Tanh,
+    Exp,
+    Ln,
+    Sqrt,
+    Abs,
+    Sign,
+    Min,
+    Max,
+    Pow,
+}
+
+impl Func {
+    /// Every built-in function with its name and number of arguments.
+    pub const ALL: [(Func, &'static str, usize); 18] = [
+        (Func::Sin, "sin", 1),
+        (Func::Cos, "cos", 1),
+        (Func::Tan, "tan", 1),
+        (Func::Asin, "asin", 1),
+        (Func::Acos, "acos", 1),
+        (Func::Atan, "atan", 1),
+        (Func::Atan2, "atan2", 2),
+        (Func::Sinh, "sinh", 1),
+        (Func::Cosh, "cosh", 1),
+        (Func::Tanh, "tanh", 1),
+        (Func::Exp, "exp", 1),
+        (Func::Ln, "ln", 1),
+        (Func::Sqrt, "sqrt", 1),
+        (Func::Abs, "abs", 1),
+        (Func::Sign, "sign", 1),
+        (Func::Min, "min", 2),
+        (Func::Max, "max", 2),
+        (Func::Pow, "pow", 2),
+    ];
+
+    /// The built-in function called `name`, with its arity.
+    pub fn by_name(name: &str) -> Option<(Func, usize)> {
+        Func::ALL
+            .iter()
+            .find(|(_, n, _)| *n == name)
+            .map(|&(f, _, a)| (f, a))
+    }
+
+    /// The function's name in the language (and in `modia_runtime::math`).
+    pub fn name(self) -> &'static str {
+        Func::ALL
+            .iter()
+            .find(|(f, _, _)| *f == self)
+            .map(|&(_, n, _)| n)
+            .expect("every Func is listed")
+    }
+}
+
+impl Expr {
+    /// `a op b`, folding constants.
+    pub fn bin(op: BinOp, a: Expr, b: Expr) -> Expr {
+        match (op, &a, &b) {
+            (_, Expr::Const(x), Expr::Const(y)) => Expr::Const(match op {
+                BinOp::Add => x + y,
+                BinOp::Sub => x - y,
+                BinOp::Mul => x * y,
+                BinOp::Div => x / y,
+            }),
+            (BinOp::Add, Expr::Const(z), _) if *z == 0.0 => b,
+            (BinOp::Add | BinOp::Sub, _, Expr::Const(z)) if *z == 0.0 => a,
+            (BinOp::Sub, Expr::Const(z), _) if *z == 0.0 => b.neg(),
+            (BinOp::Mul, Expr::Const(o), _) if *o == 1.0 => b,
+            (BinOp::Mul | BinOp::Div, _, Expr::Const(o)) if *o == 1.0 => a,
+            (BinOp::Mul, Expr::Const(m), _) if *m == -1.0 => b.neg(),
+            (BinOp::Mul | BinOp::Div, _, Expr::Const(m)) if *m == -1.0 => a.neg(),
+            _ => Expr::Bin(op, Box::new(a), Box::new(b)),
+        }
+    }
+
+    /// `-self`, folding constants and double negation.
+    #[allow(clippy::should_implement_trait)]
+    pub fn neg(self) -> Expr {
+        match self {
+            Expr::Const(c) => Expr::Const(-c),
+            Expr::Neg(e) => *e,
+            e => Expr::Neg(Box::new(e)),
+        }
+    }
+
+    /// Calls `f` on this expression and every sub-expression, conditions included.
+    pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
+        f(self);
+        match self {
+            Expr::Const(_) | Expr::Time | Expr::Param(_) | Expr::Var(_) | Expr::Der(_) => {}
+            Expr::Neg(e) | Expr::Powi(e, _) => e.visit(f),
+            Expr::Bin(_, a, b) => {
+                a.visit(f);
+                b.visit(f);
+            }
+            Expr::Call(_, args) | Expr::User(_, args) => args.iter().for_each(|a| a.visit(f)),
+            Expr::If(c, a, b) => {
+                c.visit(f);
+                a.visit(f);
+                b.visit(f);
+            }
+        }
+    }
+
+    /// Whether `pred` holds for this expression or any sub-expression.
+    pub fn any(&self, pred: &impl Fn(&Expr) -> bool) -> bool {
+        let mut found = false;
+        self.visit(&mut |e| found |= pred(e));
+        found
+    }
+}
+
+impl Cond {
+    /// Calls `f` on every expression in the condition.
+    pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
+        match self {
+            Cond::Cmp(_, a, b) => {
+                a.visit(f);
+                b.visit(f);
+            }
+            Cond::And(a, b) | Cond::Or(a, b) => {
+                a.visit(f);
+                b.visit(f);
+            }
+            Cond::Not(a) => a.visit(f),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn folds_constants_and_neutral_elements() {
+        let x = Expr::Var(0);
+        assert_eq!(
+            Expr::bin(BinOp::Mul, Expr::Const(2.0), Expr::Const(3.0)),
+            Expr::Const(6.0)
+        );
+        assert_eq!(Expr::bin(BinOp::Add, Expr::Const(0.0), x.clone()), x);
+        assert_eq!(
+            Expr::bin(BinOp::Sub, Expr::Const(0.0), x.clone()),
+            Expr::Neg(Box::new(x.clone()))
+        );
+        assert_eq!(Expr::bin(BinOp::Div, x.clone(), Expr::Const(1.0)), x);
+        assert_eq!(x.clone().neg().neg(), x);
+    }
+
+    #[test]
+    fn finds_sub_expressions_inside_conditions() {
+        let e = Expr::If(
+            Box::new(Cond::Cmp(CmpOp::Lt, Expr::Time, Expr::Param(1))),
+            Box::new(Expr::Const(1.0)),
+            Box::new(Expr::Var(2)),
+        );
+        assert!(e.any(&|e| *e == Expr::Param(1)));
+        assert!(e.any(&|e| *e == Expr::Var(2)));
+        assert!(!e.any(&|e| matches!(e, Expr::Der(_))));
+    }
+
+    #[test]
+    fn knows_every_builtin_with_its_arity() {
+        assert_eq!(Func::by_name("atan2"), Some((Func::Atan2, 2)));
+        assert_eq!(Func::by_name("ln"), Some((Func::Ln, 1)));
+        assert_eq!(Func::by_name("log"), None);
+        for (f, name, _) in Func::ALL {
+            assert_eq!(f.name(), name);
+        }
+    }
+}

@@ -1,0 +1,154 @@
+//! The built-in functions of the modeling language, generic over [`Scalar`].
+//!
+//! Generated code calls these by path (`::modia_runtime::math::sin(x)`), so it
+//! needs no trait imports in the user's scope. Branching functions (`abs`,
+//! `sign`, `min`, `max`) decide on real parts and pass derivative parts
+//! through the chosen branch.
+
+use crate::Scalar;
+
+macro_rules! unary {
+    ($($(#[$doc:meta])* $name:ident => $method:ident;)*) => {$(
+        $(#[$doc])*
+        #[inline(always)]
+        pub fn $name<T: Scalar>(x: T) -> T {
+            x.$method()
+        }
+    )*};
+}
+
+unary! {
+    /// Sine.
+    sin => sin;
+    /// Cosine.
+    cos => cos;
+    /// Tangent.
+    tan => tan;
+    /// Arcsine.
+    asin => asin;
+    /// Arccosine.
+    acos => acos;
+    /// Arctangent.
+    atan => atan;
+    /// Hyperbolic sine.
+    sinh => sinh;
+    /// Hyperbolic cosine.
+    cosh => cosh;
+    /// Hyperbolic tangent.
+    tanh => tanh;
+    /// Exponential.
+    exp => exp;
+    /// Natural logarithm.
+    ln => ln;
+    /// Square root.
+    sqrt => sqrt;
+}
+
+/// Four-quadrant arctangent of `y / x`.
+#[inline(always)]
+pub fn atan2<T: Scalar>(y: T, x: T) -> T {
+    y.atan2(x)
+}
+
+/// Absolute value; at zero the derivative parts pass unchanged.
+#[inline(always)]
+pub fn abs<T: Scalar>(x: T) -> T {
+    if x.value() < 0.0 { -x } else { x }
+}
+
+/// Sign: −1, 0 or 1 (with zero derivative).
+#[inline(always)]
+pub fn sign<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    T::from(if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    })
+}
+
+/// The smaller of two numbers by real part (the first on a tie).
+#[inline(always)]
+pub fn min<T: Scalar>(a: T, b: T) -> T {
+    if b.value() < a.value() { b } else { a }
+}
+
+/// The larger of two numbers by real part (the first on a tie).
+#[inline(always)]
+pub fn max<T: Scalar>(a: T, b: T) -> T {
+    if b.value() > a.value() { b } else { a }
+}
+
+/// `x` to a constant real power.
+#[inline(always)]
+pub fn powf<T: Scalar>(x: T, n: f64) -> T {
+    x.powf(n)
+}
+
+/// `x` to a power that is itself an expression of the model.
+#[inline(always)]
+pub fn pow<T: Scalar>(x: T, n: T) -> T {
+    // A constant exponent avoids `ln(x)`, so negative bases with integral
+    // exponents stay finite.
+    let constant = (0..T::PARTIALS).all(|i| n.partial(i) == 0.0);
+    if constant {
+        x.powf(n.value())
+    } else {
+        x.powd(n)
+    }
+}
+
+/// `x` to an integer power.
+#[inline(always)]
+pub fn powi<T: Scalar>(x: T, n: i32) -> T {
+    x.powi(n)
+}
+
+/// The real part, used for conditions of `if` expressions.
+#[inline(always)]
+pub fn value<T: Scalar>(x: T) -> f64 {
+    x.value()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::Dual64;
+
+    fn d(x: f64) -> Dual64 {
+        Dual64::new(x, 1.0)
+    }
+
+    #[test]
+    fn branching_functions_follow_the_real_part() {
+        assert_eq!(abs(d(-2.0)), Dual64::new(2.0, -1.0));
+        assert_eq!(abs(d(3.0)), Dual64::new(3.0, 1.0));
+        assert_eq!(sign(d(-0.1)), Dual64::new(-1.0, 0.0));
+        assert_eq!(sign(0.0), 0.0);
+        assert_eq!(min(d(1.0), Dual64::new(0.5, 7.0)), Dual64::new(0.5, 7.0));
+        assert_eq!(max(d(1.0), Dual64::new(0.5, 7.0)), d(1.0));
+    }
+
+    #[test]
+    fn powers_have_the_right_derivatives() {
+        // d/dx x^2.5 = 2.5 x^1.5; d/dn 2^n = ln 2 · 2^n.
+        let x = powf(d(4.0), 2.5);
+        assert!((x.re - 32.0).abs() < 1e-12 && (x.eps - 2.5 * 8.0).abs() < 1e-12);
+        let y = pow(Dual64::new(2.0, 0.0), d(3.0));
+        assert!((y.re - 8.0).abs() < 1e-12 && (y.eps - 8.0 * 2f64.ln()).abs() < 1e-12);
+        assert_eq!(pow(3.0, 2.0), 9.0);
+        assert_eq!(powi(d(3.0), 2), Dual64::new(9.0, 6.0));
+    }
+
+    #[test]
+    fn elementary_functions_match_f64() {
+        for x in [0.1, 0.7, 1.3] {
+            assert_eq!(sin(x), x.sin());
+            assert_eq!(ln(x), x.ln());
+            assert_eq!(atan2(x, 0.5), x.atan2(0.5));
+            assert!((tanh(d(x)).eps - (1.0 - x.tanh().powi(2))).abs() < 1e-14);
+        }
+    }
+}
