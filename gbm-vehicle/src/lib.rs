@@ -1,1 +1,22 @@
-//! The grey-box vehicle experiment.
+//! The grey-box vehicle experiment of the paper (spec `vehicle-model.md`).
+//!
+//! * [`functions`]: the elementary functions of the model (smooth pole, magic
+//!   formula, zero-slip-safe friction and magnitude, normal loads), generic
+//!   over the scalar so `model!` code can call them.
+//! * [`maneuver`]: the maneuvers p1..p4 and the double-lane-change steering.
+//! * [`reference`](mod@reference): the hand-written `f64` right-hand side, the speed baseline.
+//! * [`model`](mod@model): the reference model in the modeling language ([`VehicleReference`]).
+//! * [`hand_written`]: the same equations as a generic [`modia_runtime::Model`].
+
+#![warn(missing_docs)]
+
+pub mod functions;
+pub mod hand_written;
+pub mod maneuver;
+pub mod model;
+pub mod reference;
+
+pub use hand_written::HandWrittenVehicle;
+pub use maneuver::{Maneuver, steering};
+pub use model::VehicleReference;
+pub use reference::{RhsDetail, VehicleParams, reference_rhs, reference_rhs_detail};

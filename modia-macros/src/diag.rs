@@ -16,6 +16,11 @@ impl Errors {
         self.list.push(syn::Error::new(span, message));
     }
 
+    /// Records an error that underlines all of `tokens`.
+    pub fn spanned(&mut self, tokens: &impl quote::ToTokens, message: impl Display) {
+        self.list.push(syn::Error::new_spanned(tokens, message));
+    }
+
     /// Records an already built error.
     pub fn push(&mut self, error: syn::Error) {
         self.list.push(error);

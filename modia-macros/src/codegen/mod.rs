@@ -7,6 +7,7 @@ mod report;
 
 use crate::flatten::FlatModel;
 use crate::structure::{Block, Causal};
+use crate::symbolic::Expr;
 use expr::Emitter;
 use names::Locals;
 use proc_macro2::TokenStream;
@@ -159,7 +160,7 @@ impl<'a> Generator<'a> {
                 }
             })
             .collect();
-        let used: Vec<&crate::symbolic::Expr> = self
+        let used: Vec<&Expr> = self
             .causal
             .states
             .iter()
@@ -254,7 +255,7 @@ impl<'a> Generator<'a> {
     /// Loads of the states and of the parameters that `exprs` use, then one
     /// assignment per block.
     fn evaluate(&self, blocks: &[&Block]) -> TokenStream {
-        let solutions: Vec<&crate::symbolic::Expr> = blocks
+        let solutions: Vec<&Expr> = blocks
             .iter()
             .map(|Block::Explicit { solution, .. }| solution)
             .collect();
@@ -287,11 +288,11 @@ impl<'a> Generator<'a> {
         quote!(#(#states)* #(#loads)* #(#assignments)*)
     }
 
-    fn load_params(&self, exprs: &[&crate::symbolic::Expr]) -> Vec<TokenStream> {
+    fn load_params(&self, exprs: &[&Expr]) -> Vec<TokenStream> {
         let mut used = vec![false; self.model.params.len()];
         for e in exprs {
             e.visit(&mut |s| {
-                if let crate::symbolic::Expr::Param(i) = s {
+                if let Expr::Param(i) = s {
                     used[*i] = true;
                 }
             });
@@ -321,14 +322,15 @@ impl<'a> Generator<'a> {
             }
             let Block::Explicit { solution, .. } = &blocks[k];
             solution.visit(&mut |e| {
-                if let crate::symbolic::Expr::Var(v) | crate::symbolic::Expr::Der(v) = e {
-                    if let Some(&j) = position.get(v) {
-                        // A state's value is an input, not a block result.
-                        if !(self.causal.is_state[*v] && matches!(e, crate::symbolic::Expr::Var(_)))
-                        {
-                            work.push(j);
-                        }
-                    }
+                // A state's value is an input; its derivative and algebraic
+                // variables are results of other blocks.
+                let computed = match e {
+                    Expr::Der(v) => Some(v),
+                    Expr::Var(v) if !self.causal.is_state[*v] => Some(v),
+                    _ => None,
+                };
+                if let Some(&j) = computed.and_then(|v| position.get(v)) {
+                    work.push(j);
                 }
             });
         }

@@ -1,7 +1,7 @@
 //! The flat model: parameters, variables and equations, all by index.
 
 use crate::symbolic::Expr;
-use proc_macro2::Span;
+use proc_macro2::{Span, TokenStream};
 use syn::{Attribute, Ident, Visibility};
 
 /// A model reduced to scalar variables, parameters and equations.
@@ -54,8 +54,8 @@ pub struct FlatEquation {
     pub rhs: Expr,
     /// The equation as readable text, for reports and comments.
     pub text: String,
-    /// Where it was written.
-    pub span: Span,
+    /// Its tokens as written, for diagnostics that underline the whole equation.
+    pub tokens: TokenStream,
 }
 
 impl FlatModel {

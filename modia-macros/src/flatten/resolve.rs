@@ -44,7 +44,7 @@ pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
             lhs: equation_scope.expr(&eq.lhs, &mut errors),
             rhs: equation_scope.expr(&eq.rhs, &mut errors),
             text: String::new(),
-            span: eq.span,
+            tokens: eq.tokens.clone(),
         })
         .collect();
 
@@ -189,8 +189,8 @@ impl Scope<'_> {
             syn::Expr::Path(_) | syn::Expr::Field(_) => self.name(e),
             syn::Expr::Unary(u) => match u.op {
                 syn::UnOp::Neg(_) => Ok(self.lower(&u.expr)?.neg()),
-                _ => Err(syn::Error::new(
-                    u.span(),
+                _ => Err(syn::Error::new_spanned(
+                    u,
                     "only unary minus is allowed in an arithmetic expression",
                 )),
             },
@@ -201,8 +201,8 @@ impl Scope<'_> {
                     syn::BinOp::Mul(_) => BinOp::Mul,
                     syn::BinOp::Div(_) => BinOp::Div,
                     _ => {
-                        return Err(syn::Error::new(
-                            b.op.span(),
+                        return Err(syn::Error::new_spanned(
+                            b.op,
                             "expected one of `+ - * /` here; comparisons and `&& ||` belong in an `if` condition",
                         ));
                     }
@@ -216,8 +216,8 @@ impl Scope<'_> {
             syn::Expr::Call(call) => self.call(call),
             syn::Expr::If(i) => self.if_expr(i),
             syn::Expr::Block(b) if b.block.stmts.len() == 1 => self.lower(single_expr(&b.block)?),
-            other => Err(syn::Error::new(
-                other.span(),
+            other => Err(syn::Error::new_spanned(
+                other,
                 "unsupported expression: models use numbers, names, `+ - * /`, function calls, `der(x)` and `if c { a } else { b }`",
             )),
         }
@@ -225,12 +225,12 @@ impl Scope<'_> {
 
     /// A (possibly dotted) name: `time`, a parameter or a variable.
     fn name(&self, e: &syn::Expr) -> syn::Result<Expr> {
-        let text = dotted_name(e).ok_or_else(|| syn::Error::new(e.span(), "expected a name"))?;
+        let text = dotted_name(e).ok_or_else(|| syn::Error::new_spanned(e, "expected a name"))?;
         if text == "time" {
             return match self.kind {
                 Context::Equation => Ok(Expr::Time),
-                _ => Err(syn::Error::new(
-                    e.span(),
+                _ => Err(syn::Error::new_spanned(
+                    e,
                     "`time` cannot be used in a parameter default or an initial value",
                 )),
             };
@@ -238,14 +238,14 @@ impl Scope<'_> {
         match self.names.get(&text) {
             Some(Name::Param(i)) => Ok(Expr::Param(*i)),
             Some(Name::Var(i)) if self.kind == Context::Equation => Ok(Expr::Var(*i)),
-            Some(Name::Var(_)) => Err(syn::Error::new(
-                e.span(),
+            Some(Name::Var(_)) => Err(syn::Error::new_spanned(
+                e,
                 format!(
                     "`{text}` is a variable; parameter defaults and `init`/`start` values may only use parameters"
                 ),
             )),
-            None => Err(syn::Error::new(
-                e.span(),
+            None => Err(syn::Error::new_spanned(
+                e,
                 format!(
                     "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
                     self.model
@@ -256,8 +256,8 @@ impl Scope<'_> {
 
     fn call(&self, call: &syn::ExprCall) -> syn::Result<Expr> {
         let syn::Expr::Path(func) = &*call.func else {
-            return Err(syn::Error::new(
-                call.func.span(),
+            return Err(syn::Error::new_spanned(
+                &call.func,
                 "expected a function name",
             ));
         };
@@ -274,8 +274,8 @@ impl Scope<'_> {
                         1 => "1 was given".to_owned(),
                         k => format!("{k} were given"),
                     };
-                    Err(syn::Error::new(
-                        call.span(),
+                    Err(syn::Error::new_spanned(
+                        call,
                         format!("`{name}` takes {n} {plural}, but {given}"),
                     ))
                 }
@@ -309,23 +309,23 @@ impl Scope<'_> {
 
     fn der(&self, arg: &syn::Expr) -> syn::Result<Expr> {
         if self.kind != Context::Equation {
-            return Err(syn::Error::new(
-                arg.span(),
+            return Err(syn::Error::new_spanned(
+                arg,
                 "`der()` can only be used in equations",
             ));
         }
         let shown = arg.to_token_stream().to_string();
         match dotted_name(arg).and_then(|n| self.names.get(&n).copied()) {
             Some(Name::Var(i)) => Ok(Expr::Der(i)),
-            Some(Name::Param(_)) => Err(syn::Error::new(
-                arg.span(),
+            Some(Name::Param(_)) => Err(syn::Error::new_spanned(
+                arg,
                 format!(
                     "`der({shown})`: `{shown}` is a parameter, which is constant in time; only variables can be differentiated"
                 ),
             )),
             None if dotted_name(arg).is_some() => self.name(arg),
-            None => Err(syn::Error::new(
-                arg.span(),
+            None => Err(syn::Error::new_spanned(
+                arg,
                 format!(
                     "`der()` takes a variable, but `{shown}` is not a variable; introduce one (`var v;` with `v = {shown};`) and differentiate it"
                 ),
@@ -337,8 +337,8 @@ impl Scope<'_> {
         let cond = self.cond(&i.cond)?;
         let then = self.lower(single_expr(&i.then_branch)?)?;
         let Some((_, otherwise)) = &i.else_branch else {
-            return Err(syn::Error::new(
-                i.span(),
+            return Err(syn::Error::new_spanned(
+                i,
                 "an `if` expression in a model needs an `else` branch",
             ));
         };
@@ -384,8 +384,8 @@ impl Scope<'_> {
 }
 
 fn condition_error(e: &syn::Expr) -> syn::Error {
-    syn::Error::new(
-        e.span(),
+    syn::Error::new_spanned(
+        e,
         "expected a condition: a comparison (`< <= > >= == !=`), combined with `&&`, `||` or `!`",
     )
 }
@@ -416,7 +416,7 @@ fn number(lit: &syn::Lit) -> syn::Result<Expr> {
     match lit {
         syn::Lit::Float(f) => Ok(Expr::Const(f.base10_parse()?)),
         syn::Lit::Int(i) => Ok(Expr::Const(i.base10_parse::<f64>()?)),
-        other => Err(syn::Error::new(other.span(), "expected a number")),
+        other => Err(syn::Error::new_spanned(other, "expected a number")),
     }
 }
 
@@ -432,8 +432,8 @@ fn integer(e: &syn::Expr) -> syn::Result<i32> {
             expr,
             ..
         }) => Ok(-integer(expr)?),
-        other => Err(syn::Error::new(
-            other.span(),
+        other => Err(syn::Error::new_spanned(
+            other,
             "the exponent of `powi` must be an integer literal; use `pow` for other exponents",
         )),
     }

@@ -69,9 +69,9 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
         }
     };
     let counts = format!(
-        "{} equations for {} unknowns",
-        model.equations.len(),
-        model.vars.len()
+        "{} for {}",
+        count(model.equations.len(), "equation"),
+        count(model.vars.len(), "unknown")
     );
     match (unmatched_eqs.is_empty(), unmatched_vars.is_empty()) {
         (true, true) => {}
@@ -89,8 +89,8 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
         }
         (false, true) => {
             for &e in &unmatched_eqs {
-                errors.at(
-                    model.equations[e].span,
+                errors.spanned(
+                    &model.equations[e].tokens,
                     format!(
                         "equation `{}` is surplus: model `{}` is overdetermined ({counts}); the other equations already determine every unknown",
                         model.equations[e].text, model.name
@@ -117,12 +117,12 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
                 .collect::<Vec<_>>()
                 .join(", ");
             let message = format!(
-                "model `{}` is structurally singular: the {} equations {eq_list} involve only the {} unknowns [{var_list}], while no equation is left to determine {free}",
+                "model `{}` is structurally singular: the {} equations {eq_list} involve only {} [{var_list}], while no equation is left to determine {free}",
                 model.name,
                 eqs.len(),
-                vars.len()
+                count(vars.len(), "unknown")
             );
-            errors.at(model.equations[unmatched_eqs[0]].span, message);
+            errors.spanned(&model.equations[unmatched_eqs[0]].tokens, message);
         }
     }
     errors.take()?;
@@ -156,8 +156,8 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
             let eq = &model.equations[e];
             match solve_for(&eq.lhs, &eq.rhs, &causal.unknown(var)) {
                 Ok(solution) => blocks.push(Block::Explicit { equation: e, var, solution }),
-                Err(SolveError::Nonlinear | SolveError::Absent) => errors.at(
-                    eq.span,
+                Err(SolveError::Nonlinear | SolveError::Absent) => errors.spanned(
+                    &eq.tokens,
                     format!(
                         "equation `{}` is nonlinear in `{}`, the unknown it must determine; nonlinear equations are not solved yet (rewrite it so that `{}` appears linearly)",
                         eq.text,
@@ -177,8 +177,8 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
                 .map(|&e| format!("`{}`", unknown_name(causal.matched[e])))
                 .collect::<Vec<_>>()
                 .join(", ");
-            errors.at(
-                model.equations[component[0]].span,
+            errors.spanned(
+                &model.equations[component[0]].tokens,
                 format!(
                     "algebraic loop: the equations {texts} must be solved together for {unknowns}; algebraic loops are not solved yet"
                 ),
@@ -186,6 +186,15 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
         }
     }
     errors.finish(Causal { blocks, ..causal })
+}
+
+/// `n thing` or `n things`.
+fn count(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
 }
 
 /// For each equation, the variables whose unknowns it contains, in order of
@@ -231,11 +240,11 @@ fn overconstrained(
         for &u in &incidence[e] {
             if !seen_var[u] {
                 seen_var[u] = true;
-                if let Some(e2) = unknown_to_equation[u] {
-                    if !seen_eq[e2] {
-                        seen_eq[e2] = true;
-                        queue.push_back(e2);
-                    }
+                if let Some(e2) = unknown_to_equation[u]
+                    && !seen_eq[e2]
+                {
+                    seen_eq[e2] = true;
+                    queue.push_back(e2);
                 }
             }
         }
@@ -296,7 +305,7 @@ mod tests {
         let msg = error("model M { var x, y, z; equations { der(x) = y; } }");
         assert!(msg.contains("no equation determines `y`"), "{msg}");
         assert!(msg.contains("no equation determines `z`"), "{msg}");
-        assert!(msg.contains("1 equations for 3 unknowns"), "{msg}");
+        assert!(msg.contains("1 equation for 3 unknowns"), "{msg}");
     }
 
     #[test]
@@ -315,7 +324,7 @@ mod tests {
         let msg = error("model M { var a, b, x; equations { der(x) = b; a = 1; 2*a = x; } }");
         assert!(msg.contains("structurally singular"), "{msg}");
         assert!(
-            msg.contains("the 2 equations `a = 1`, `2 * a = x` involve only the 1 unknowns [`a`]"),
+            msg.contains("the 2 equations `a = 1`, `2 * a = x` involve only 1 unknown [`a`]"),
             "{msg}"
         );
         assert!(msg.contains("determine `b`"), "{msg}");

@@ -145,21 +145,21 @@ mod tests {
             check_valid(&inc, &m);
             assert_eq!(
                 size(&m),
-                brute_force(&inc, n, 0, &mut vec![false; n]),
+                brute_force(&inc, 0, &mut vec![false; n]),
                 "{inc:?}"
             );
         }
     }
 
-    fn brute_force(inc: &[Vec<usize>], n: usize, e: usize, used: &mut Vec<bool>) -> usize {
+    fn brute_force(inc: &[Vec<usize>], e: usize, used: &mut Vec<bool>) -> usize {
         if e == inc.len() {
             return 0;
         }
-        let mut best = brute_force(inc, n, e + 1, used);
+        let mut best = brute_force(inc, e + 1, used);
         for &u in &inc[e] {
             if !used[u] {
                 used[u] = true;
-                best = best.max(1 + brute_force(inc, n, e + 1, used));
+                best = best.max(1 + brute_force(inc, e + 1, used));
                 used[u] = false;
             }
         }

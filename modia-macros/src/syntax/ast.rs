@@ -1,6 +1,6 @@
 //! The model AST: what the user wrote, with spans, before name resolution.
 
-use proc_macro2::Span;
+use proc_macro2::TokenStream;
 use syn::{Attribute, Expr, Ident, Visibility};
 
 /// The contents of one `model! { ... }` invocation.
@@ -63,6 +63,6 @@ pub struct Equation {
     pub lhs: Expr,
     /// Right-hand side.
     pub rhs: Expr,
-    /// Where the equation starts, for diagnostics.
-    pub span: Span,
+    /// The equation's tokens, so diagnostics can underline all of it.
+    pub tokens: TokenStream,
 }

@@ -1,8 +1,8 @@
 //! `syn::Parse` implementations of the surface language.
 
 use super::ast::{Equation, ModelBlock, ModelDef, ParamDecl, VarAttr, VarDecl};
+use quote::ToTokens;
 use syn::parse::{Parse, ParseStream};
-use syn::spanned::Spanned;
 use syn::{Attribute, Expr, Ident, Token, Visibility, braced, parenthesized};
 
 mod kw {
@@ -122,18 +122,18 @@ impl Parse for Equation {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         // Attributes belong to the equation, not to its left-hand side.
         let attrs = input.call(Attribute::parse_outer)?;
-        let span = input.span();
         let expr: Expr = input.parse()?;
         input.parse::<Token![;]>()?;
+        let tokens = expr.to_token_stream();
         match expr {
             Expr::Assign(assign) => Ok(Equation {
                 attrs,
                 lhs: *assign.left,
                 rhs: *assign.right,
-                span,
+                tokens,
             }),
-            other => Err(syn::Error::new(
-                other.span(),
+            other => Err(syn::Error::new_spanned(
+                other,
                 "expected an equation `left = right;`",
             )),
         }

@@ -1,0 +1,10 @@
+use modia_runtime::model;
+
+model! {
+    model DerExpr {
+        var x, y;
+        equations { der(x + y) = 1; y = x; }
+    }
+}
+
+fn main() {}

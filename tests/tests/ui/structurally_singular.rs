@@ -1,0 +1,14 @@
+use modia_runtime::model;
+
+model! {
+    model Singular {
+        var a, b, x(init = 0.0);
+        equations {
+            der(x) = b;
+            a = 1;
+            2 * a = x;
+        }
+    }
+}
+
+fn main() {}
