@@ -1,55 +1,43 @@
-//! Cost of one right-hand side of the vehicle: the hand-written `f64`
-//! reference (the baseline for generated code), and the generic hand-written
-//! model in `f64` and in dual numbers, at the `generic_1` state of the spec's
-//! test vectors.
+//! Cost of one right-hand side of the vehicle at the `generic_1` state of the
+//! spec's test vectors: the generated `VehicleReference::derivatives` in
+//! `f64` against the hand-written `f64` reference (both evaluate the same
+//! steering function of time), and the generated code in 8-wide duals.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gbm_vehicle::hand_written::vehicle_signals;
-use gbm_vehicle::{HandWrittenVehicle, VehicleParams, reference_rhs};
+use gbm_vehicle::{Maneuver, VehicleParams, VehicleReference, reference_rhs, steering};
 use modia_runtime::num_dual::DualSVec64;
 use modia_runtime::{Model, Scalar};
 use std::hint::black_box;
 
-/// The `generic_1` entry of `data/vehicle-rhs-vectors.json`.
+/// The `generic_1` state of `data/vehicle-rhs-vectors.json`.
 const U: [f64; 8] = [28.0, 3.0, 0.2, 0.3, 50.0, 2.0, 95.0, 92.0];
-const DELTA: f64 = 0.1;
-const T_F: f64 = 1000.0;
-const T_R: f64 = 0.0;
+/// A time inside the first steering pulse of p1.
+const T: f64 = 1.3;
 
 fn bench_rhs(c: &mut Criterion) {
     let params = VehicleParams::default();
-    c.bench_function("reference_rhs f64 (generic_1)", |b| {
+    let m = Maneuver::P1;
+    c.bench_function("vehicle rhs: hand-written f64", |b| {
         b.iter(|| {
+            let t = black_box(T);
+            let delta = steering(t, m.delta_max, m.turn_time, m.switch_time, m.oncoming_time);
             reference_rhs(
                 black_box(&params),
                 black_box(&U),
-                black_box(DELTA),
-                black_box(T_F),
-                black_box(T_R),
+                delta,
+                m.torque_front,
+                0.0,
             )
         })
     });
 
-    let vehicle = HandWrittenVehicle::default();
-    let p = vehicle.parameter_vector();
-    c.bench_function("hand-written model signals f64 (generic_1)", |b| {
-        b.iter(|| {
-            vehicle_signals(
-                black_box(&p),
-                black_box(&U),
-                black_box(DELTA),
-                T_F,
-                T_R,
-                &(),
-            )
-            .du
-        })
-    });
-    c.bench_function("hand-written Model::derivatives f64 (t = 1.3)", |b| {
+    let mut p = vec![0.0; VehicleReference::PARAMETERS.len()];
+    VehicleReference.resolve_parameters(&vec![None; p.len()], &mut p);
+    c.bench_function("vehicle rhs: generated f64", |b| {
         let mut dx = [0.0; 8];
         b.iter(|| {
-            vehicle
-                .derivatives(black_box(1.3), black_box(&U), black_box(&p), &(), &mut dx)
+            VehicleReference
+                .derivatives(black_box(T), black_box(&U), black_box(&p), &(), &mut dx)
                 .unwrap();
             dx
         })
@@ -61,15 +49,15 @@ fn bench_rhs(c: &mut Criterion) {
         seed[j] = 1.0;
         D8::with_partials(U[j], &seed)
     });
-    let pd = p.map(D8::constant);
+    let pd: Vec<D8> = p.iter().map(|&v| D8::constant(v)).collect();
     c.bench_function(
-        "hand-written Model::derivatives DualSVec64<8> on states (t = 1.3)",
+        "vehicle rhs: generated DualSVec64<8> seeded on states",
         |b| {
             let mut dx = [D8::constant(0.0); 8];
             b.iter(|| {
-                vehicle
+                VehicleReference
                     .derivatives(
-                        black_box(D8::constant(1.3)),
+                        black_box(D8::constant(T)),
                         black_box(&xd),
                         black_box(&pd),
                         &(),

@@ -1,5 +1,6 @@
 //! The grey-box vehicle experiment of the paper (spec `vehicle-model.md`).
 //!
+//! * [`experiment`]: simulating the maneuvers and the spec's reference figures.
 //! * [`functions`]: the elementary functions of the model (smooth pole, magic
 //!   formula, zero-slip-safe friction and magnitude, normal loads), generic
 //!   over the scalar so `model!` code can call them.
@@ -10,6 +11,7 @@
 
 #![warn(missing_docs)]
 
+pub mod experiment;
 pub mod functions;
 pub mod hand_written;
 pub mod maneuver;
