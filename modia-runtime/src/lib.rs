@@ -5,17 +5,32 @@
 // (the component library is written in the modeling language).
 extern crate self as modia_runtime;
 
+pub mod error;
 pub mod math;
 pub mod model;
+pub mod options;
 pub mod scalar;
+pub mod simulation;
 pub mod slots;
+pub mod solution;
+pub mod solvers;
 pub mod structure;
+pub mod trajectory;
 
+#[cfg(test)]
+mod test_models;
+
+pub use error::SimError;
 pub use model::{Model, ModelError};
 pub use modia_macros::model;
+pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
 pub use scalar::Scalar;
+pub use simulation::Simulation;
 pub use slots::Slots;
+pub use solution::Solution;
+pub use solvers::solve;
 pub use structure::{BlockInfo, EquationInfo, Structure};
+pub use trajectory::{Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.
 pub use num_dual;

@@ -76,7 +76,11 @@ impl<const N: usize> Scalar for DualSVec64<N> {
 
     #[inline]
     fn with_partials(value: f64, partials: &[f64]) -> Self {
-        assert!(partials.len() <= N, "{} partials for a {N}-wide dual", partials.len());
+        assert!(
+            partials.len() <= N,
+            "{} partials for a {N}-wide dual",
+            partials.len()
+        );
         if partials.iter().all(|&d| d == 0.0) {
             return Self::from(value);
         }
@@ -96,7 +100,10 @@ mod tests {
         assert_eq!((d.value(), d.partial(0)), (2.0, 3.0));
         let v = DualSVec64::<4>::with_partials(1.5, &[1.0, 0.0, -2.0]);
         assert_eq!(v.value(), 1.5);
-        assert_eq!([v.partial(0), v.partial(1), v.partial(2), v.partial(3)], [1.0, 0.0, -2.0, 0.0]);
+        assert_eq!(
+            [v.partial(0), v.partial(1), v.partial(2), v.partial(3)],
+            [1.0, 0.0, -2.0, 0.0]
+        );
         let z = DualSVec64::<4>::constant(7.0);
         assert_eq!((z.value(), z.partial(3)), (7.0, 0.0));
         assert_eq!(<f64 as Scalar>::with_partials(4.0, &[]), 4.0);

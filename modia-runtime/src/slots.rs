@@ -17,7 +17,13 @@ pub trait Slots {
 /// Every slot is computed by the original physics.
 impl Slots for () {
     #[inline]
-    fn eval<T: Scalar>(&self, _slot: usize, _inputs: &[T], _weights: &[T], _outputs: &mut [T]) -> bool {
+    fn eval<T: Scalar>(
+        &self,
+        _slot: usize,
+        _inputs: &[T],
+        _weights: &[T],
+        _outputs: &mut [T],
+    ) -> bool {
         false
     }
 }

@@ -1,0 +1,493 @@
+//! Solver options: a builder with documented defaults, validated up front.
+//!
+//! ```
+//! use modia_runtime::{ErrorNorm, Options, Solver};
+//! let opts = Options::default()
+//!     .rtol(1e-8)
+//!     .atol(1e-10)
+//!     .saveat_every(0.1)
+//!     .tstops(vec![2.5])
+//!     .solver(Solver::Tsit5)
+//!     .error_norm(ErrorNorm::WithPartials);
+//! # let _ = opts;
+//! ```
+//!
+//! Every option is checked against the span and the model when a solve
+//! starts ([`Options::plan`]); a bad value is an [`SimError::InvalidOptions`]
+//! naming it, never a panic halfway through a run.
+
+use crate::SimError;
+
+/// Default relative tolerance.
+///
+/// `1e-6` keeps the values of typical engineering models to about six
+/// significant digits at a modest cost with Tsit5; loosen it (the grey-box
+/// training runs of the paper use `1e-3`) for speed.
+pub const DEFAULT_RTOL: f64 = 1e-6;
+
+/// Default absolute tolerance, for every state.
+///
+/// `1e-8`: well below `DEFAULT_RTOL` times a state of order one, so that
+/// states passing through zero do not force tiny steps while small states
+/// keep some accuracy. Set it per state ([`Options::atol_per_state`]) when
+/// the states have very different scales. With [`ErrorNorm::WithPartials`]
+/// the same absolute tolerance is applied to the state's derivative parts.
+pub const DEFAULT_ATOL: f64 = 1e-8;
+
+/// Default step budget ([`Options::max_steps`]).
+pub const DEFAULT_MAX_STEPS: usize = 100_000;
+
+/// Which integration method to use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Solver {
+    /// Tsitouras' 5(4) pair: adaptive, FSAL, with its own free 4th-order
+    /// dense output. The default.
+    Tsit5,
+    /// The classical 4th-order Runge–Kutta method with a fixed step `dt`
+    /// (cubic Hermite dense output). Useful as a reference and for
+    /// benchmarks; no error control.
+    Rk4 {
+        /// The step size (the last step before a tstop or the end is shorter).
+        dt: f64,
+    },
+}
+
+/// What the step-size controller measures.
+///
+/// Why the default includes the derivative parts: a step that is accurate
+/// for the values can be badly wrong for their sensitivities. On the
+/// grey-box vehicle, with a norm over real parts only, Tsit5 ran at the edge
+/// of its stability region for a stiff mode; the values stayed fine but the
+/// forward-mode gradient was off by a factor of ~240 (DESIGN.md, step-size
+/// section). One RMS norm over values and partials together is not enough
+/// either: partials that are all zero (dead ReLU units) dilute it by about
+/// √(1+N). So each is measured on its own and the largest one counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ErrorNorm {
+    /// `max(value norm, max_j norm of derivative direction j)`, each an RMS
+    /// over the states, each scaled by its own `atol + rtol·max(|y|, |ŷ|)`.
+    /// For `f64` (no partials) it is the value norm.
+    #[default]
+    WithPartials,
+    /// The RMS over the states of the real parts only (what most solvers do).
+    ValuesOnly,
+}
+
+/// Absolute tolerance: one for all states, or one per state.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Tolerance {
+    /// The same absolute tolerance for every state.
+    Scalar(f64),
+    /// One absolute tolerance per state, in the order of [`crate::Model::STATES`].
+    PerState(Vec<f64>),
+}
+
+/// Where the result is saved.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SaveAt {
+    /// At the start and after every accepted step (the default).
+    Steps,
+    /// At these times (sorted on use; duplicates dropped), from the dense
+    /// output of the step that contains each, so saving does not change the
+    /// steps taken.
+    Times(Vec<f64>),
+    /// At `t0, t0 + dt, t0 + 2·dt, …` up to `t1` (a last point within
+    /// `1e-9·dt` of `t1` is put on `t1`); `t1` itself only if it is on that grid.
+    Every(f64),
+}
+
+/// Options of a solve; build with [`Options::default`] and the setters.
+///
+/// The fields are public so that later stages (sensitivities, training) can
+/// read what was asked; they are validated only when a solve starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Relative tolerance (default [`DEFAULT_RTOL`]).
+    pub rtol: f64,
+    /// Absolute tolerance (default [`DEFAULT_ATOL`] for every state).
+    pub atol: Tolerance,
+    /// Save points (default: every accepted step).
+    pub saveat: SaveAt,
+    /// Times the solver must step onto exactly, in addition to the model's
+    /// [`crate::Model::time_events`].
+    pub tstops: Vec<f64>,
+    /// Budget of attempted steps, accepted and rejected (default [`DEFAULT_MAX_STEPS`]).
+    pub max_steps: usize,
+    /// First step size; `None` guesses one (Hairer's algorithm).
+    pub initial_step: Option<f64>,
+    /// Largest step size; `None` for no limit but the span.
+    pub max_step: Option<f64>,
+    /// Integration method (default [`Solver::Tsit5`]).
+    pub solver: Solver,
+    /// What the step-size controller measures (default [`ErrorNorm::WithPartials`]).
+    pub error_norm: ErrorNorm,
+    /// Step-size control on (default). With `false`, Tsit5 takes constant
+    /// steps of [`Options::initial_step`] (which must then be given), landing
+    /// on tstops like RK4 does; meant for convergence studies.
+    pub adaptive: bool,
+    /// Keep the dense output of every step (default `true`), so a result can
+    /// be evaluated at any time. Costs 8 state vectors per Tsit5 step; turn it
+    /// off for long dual-number runs that only need the save points.
+    pub dense: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            rtol: DEFAULT_RTOL,
+            atol: Tolerance::Scalar(DEFAULT_ATOL),
+            saveat: SaveAt::Steps,
+            tstops: Vec::new(),
+            max_steps: DEFAULT_MAX_STEPS,
+            initial_step: None,
+            max_step: None,
+            solver: Solver::Tsit5,
+            error_norm: ErrorNorm::WithPartials,
+            adaptive: true,
+            dense: true,
+        }
+    }
+}
+
+impl Options {
+    /// Sets the relative tolerance (positive and finite).
+    pub fn rtol(mut self, rtol: f64) -> Self {
+        self.rtol = rtol;
+        self
+    }
+
+    /// Sets one absolute tolerance for every state (positive and finite).
+    pub fn atol(mut self, atol: f64) -> Self {
+        self.atol = Tolerance::Scalar(atol);
+        self
+    }
+
+    /// Sets one absolute tolerance per state, in the order of the states.
+    pub fn atol_per_state(mut self, atol: Vec<f64>) -> Self {
+        self.atol = Tolerance::PerState(atol);
+        self
+    }
+
+    /// Saves at the given times (within the span), served from dense output.
+    pub fn saveat(mut self, times: Vec<f64>) -> Self {
+        self.saveat = SaveAt::Times(times);
+        self
+    }
+
+    /// Saves on the grid `t0 + k·dt` within the span.
+    pub fn saveat_every(mut self, dt: f64) -> Self {
+        self.saveat = SaveAt::Every(dt);
+        self
+    }
+
+    /// Saves at the start and after every accepted step (the default).
+    pub fn save_steps(mut self) -> Self {
+        self.saveat = SaveAt::Steps;
+        self
+    }
+
+    /// Times (within the span) the solver must land on exactly, e.g. kinks
+    /// of an input signal. It never steps across one.
+    pub fn tstops(mut self, times: Vec<f64>) -> Self {
+        self.tstops = times;
+        self
+    }
+
+    /// Sets the budget of attempted steps.
+    pub fn max_steps(mut self, n: usize) -> Self {
+        self.max_steps = n;
+        self
+    }
+
+    /// Sets the first step size (positive and finite).
+    pub fn initial_step(mut self, h: f64) -> Self {
+        self.initial_step = Some(h);
+        self
+    }
+
+    /// Sets the largest step size (positive and finite).
+    pub fn max_step(mut self, h: f64) -> Self {
+        self.max_step = Some(h);
+        self
+    }
+
+    /// Chooses the integration method.
+    pub fn solver(mut self, solver: Solver) -> Self {
+        self.solver = solver;
+        self
+    }
+
+    /// Chooses what the step-size controller measures.
+    pub fn error_norm(mut self, norm: ErrorNorm) -> Self {
+        self.error_norm = norm;
+        self
+    }
+
+    /// Switches step-size control on or off (see [`Options::adaptive`](field@Options::adaptive)).
+    pub fn adaptive(mut self, adaptive: bool) -> Self {
+        self.adaptive = adaptive;
+        self
+    }
+
+    /// Keeps (or drops) the dense output of every step.
+    pub fn dense(mut self, dense: bool) -> Self {
+        self.dense = dense;
+        self
+    }
+
+    /// Checks the options against a span and a number of states and resolves
+    /// them into what the integrator loop needs.
+    ///
+    /// `events` are the model's time events (added to the tstops; those
+    /// outside `(t0, t1)` are ignored, unlike user tstops, which must be
+    /// within the span).
+    pub fn plan(
+        &self,
+        t0: f64,
+        t1: f64,
+        n_states: usize,
+        events: &[f64],
+    ) -> Result<Plan, SimError> {
+        let bad = |m: String| Err(SimError::InvalidOptions(m));
+        if !t0.is_finite() || !t1.is_finite() {
+            return bad(format!("the span [{t0}, {t1}] must be finite"));
+        }
+        if t1 <= t0 {
+            return bad(format!(
+                "the span must have t1 > t0, got t0 = {t0}, t1 = {t1}"
+            ));
+        }
+        if !(self.rtol.is_finite() && self.rtol > 0.0) {
+            return bad(format!(
+                "rtol must be positive and finite, got {}",
+                self.rtol
+            ));
+        }
+        let atol = match &self.atol {
+            Tolerance::Scalar(a) => vec![*a; n_states],
+            Tolerance::PerState(v) => {
+                if v.len() != n_states {
+                    return bad(format!(
+                        "atol_per_state has {} entries for {n_states} states",
+                        v.len()
+                    ));
+                }
+                v.clone()
+            }
+        };
+        if let Some((i, a)) = atol
+            .iter()
+            .enumerate()
+            .find(|(_, a)| !(a.is_finite() && **a > 0.0))
+        {
+            return bad(format!(
+                "atol must be positive and finite, got {a} (state {i})"
+            ));
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps must be at least 1".into());
+        }
+        let positive = |name: &str, h: Option<f64>| match h {
+            Some(h) if !(h.is_finite() && h > 0.0) => Err(SimError::InvalidOptions(format!(
+                "{name} must be positive and finite, got {h}"
+            ))),
+            _ => Ok(()),
+        };
+        positive("initial_step", self.initial_step)?;
+        positive("max_step", self.max_step)?;
+        let fixed_dt = match self.solver {
+            Solver::Rk4 { dt } => {
+                positive("the RK4 step dt", Some(dt))?;
+                Some(dt)
+            }
+            Solver::Tsit5 if !self.adaptive => match self.initial_step {
+                Some(h) => Some(h),
+                None => {
+                    return bad(
+                        "adaptive(false) needs initial_step(h), the constant step size".into(),
+                    );
+                }
+            },
+            Solver::Tsit5 => None,
+        };
+        let in_span = |name: &str, t: f64| {
+            if !t.is_finite() {
+                Err(SimError::InvalidOptions(format!(
+                    "{name} time {t} is not finite"
+                )))
+            } else if t < t0 || t > t1 {
+                Err(SimError::InvalidOptions(format!(
+                    "{name} time {t} is outside the span [{t0}, {t1}]"
+                )))
+            } else {
+                Ok(())
+            }
+        };
+        let save = match &self.saveat {
+            SaveAt::Steps => None,
+            SaveAt::Times(ts) => {
+                for &t in ts {
+                    in_span("saveat", t)?;
+                }
+                let mut ts = ts.clone();
+                ts.sort_by(f64::total_cmp);
+                ts.dedup();
+                Some(ts)
+            }
+            SaveAt::Every(dt) => {
+                positive("saveat_every", Some(*dt))?;
+                let n = ((t1 - t0) / dt * (1.0 + 1e-12)).floor();
+                if n > 1e8 {
+                    return bad(format!("saveat_every({dt}) asks for {n} save points"));
+                }
+                let mut ts: Vec<f64> = (0..=n as usize).map(|k| t0 + k as f64 * dt).collect();
+                if let Some(last) = ts.last_mut().filter(|l| **l > t1 || t1 - **l <= 1e-9 * dt) {
+                    *last = t1;
+                }
+                Some(ts)
+            }
+        };
+        for &t in &self.tstops {
+            in_span("tstops", t)?;
+        }
+        let mut stops: Vec<f64> = self
+            .tstops
+            .iter()
+            .chain(events.iter().filter(|t| t.is_finite()))
+            .copied()
+            .filter(|&t| t > t0 && t < t1)
+            .collect();
+        stops.push(t1);
+        stops.sort_by(f64::total_cmp);
+        stops.dedup();
+        Ok(Plan {
+            t0,
+            t1,
+            rtol: self.rtol,
+            atol,
+            save,
+            stops,
+            max_steps: self.max_steps,
+            initial_step: self.initial_step,
+            max_step: self.max_step.unwrap_or(f64::INFINITY).min(t1 - t0),
+            fixed_dt,
+            error_norm: self.error_norm,
+            dense: self.dense,
+        })
+    }
+}
+
+/// Options resolved against one span and one model: what the integrator
+/// loop reads. Built by [`Options::plan`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Start of the span.
+    pub t0: f64,
+    /// End of the span.
+    pub t1: f64,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance of each state.
+    pub atol: Vec<f64>,
+    /// Sorted save times, or `None` to save after every step.
+    pub save: Option<Vec<f64>>,
+    /// Sorted, distinct stop times in `(t0, t1]`; the last is `t1`.
+    pub stops: Vec<f64>,
+    /// Budget of attempted steps.
+    pub max_steps: usize,
+    /// Given first step, if any.
+    pub initial_step: Option<f64>,
+    /// Largest step (at most the span).
+    pub max_step: f64,
+    /// `Some(dt)` for a fixed-step run (RK4, or Tsit5 with `adaptive(false)`).
+    pub fixed_dt: Option<f64>,
+    /// What the controller measures.
+    pub error_norm: ErrorNorm,
+    /// Whether to keep the dense output.
+    pub dense: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rejects(opts: Options, t0: f64, t1: f64, needle: &str) {
+        match opts.plan(t0, t1, 2, &[]) {
+            Err(SimError::InvalidOptions(m)) => {
+                assert!(m.contains(needle), "message `{m}` lacks `{needle}`")
+            }
+            other => panic!("expected InvalidOptions containing `{needle}`, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn every_invalid_option_is_rejected_with_its_name() {
+        let o = Options::default;
+        rejects(o().rtol(0.0), 0.0, 1.0, "rtol");
+        rejects(o().rtol(-1e-6), 0.0, 1.0, "rtol");
+        rejects(o().rtol(f64::NAN), 0.0, 1.0, "rtol");
+        rejects(o().atol(0.0), 0.0, 1.0, "atol");
+        rejects(o().atol(f64::INFINITY), 0.0, 1.0, "atol");
+        rejects(
+            o().atol_per_state(vec![1e-8]),
+            0.0,
+            1.0,
+            "1 entries for 2 states",
+        );
+        rejects(o().atol_per_state(vec![1e-8, -1.0]), 0.0, 1.0, "state 1");
+        rejects(o(), 1.0, 1.0, "t1 > t0");
+        rejects(o(), 1.0, 0.0, "t1 > t0");
+        rejects(o(), 0.0, f64::INFINITY, "finite");
+        rejects(
+            o().saveat(vec![0.5, 1.5]),
+            0.0,
+            1.0,
+            "saveat time 1.5 is outside",
+        );
+        rejects(o().saveat(vec![f64::NAN]), 0.0, 1.0, "saveat time NaN");
+        rejects(o().saveat_every(0.0), 0.0, 1.0, "saveat_every");
+        rejects(
+            o().tstops(vec![-0.1]),
+            0.0,
+            1.0,
+            "tstops time -0.1 is outside",
+        );
+        rejects(o().max_steps(0), 0.0, 1.0, "max_steps");
+        rejects(o().initial_step(-1.0), 0.0, 1.0, "initial_step");
+        rejects(o().max_step(f64::NAN), 0.0, 1.0, "max_step");
+        rejects(o().solver(Solver::Rk4 { dt: 0.0 }), 0.0, 1.0, "RK4 step dt");
+        rejects(o().adaptive(false), 0.0, 1.0, "initial_step");
+    }
+
+    #[test]
+    fn plan_merges_stops_and_builds_save_grids() {
+        let p = Options::default()
+            .tstops(vec![0.7, 0.2, 1.0])
+            .plan(0.0, 1.0, 1, &[0.2, 0.5, 3.0, -1.0])
+            .unwrap();
+        assert_eq!(p.stops, vec![0.2, 0.5, 0.7, 1.0]);
+        assert_eq!(p.save, None);
+        assert_eq!(p.atol, vec![DEFAULT_ATOL]);
+        let p = Options::default()
+            .saveat_every(0.1)
+            .plan(0.0, 1.0, 1, &[])
+            .unwrap();
+        let ts = p.save.unwrap();
+        assert_eq!(ts.len(), 11);
+        assert_eq!((ts[0], ts[3], ts[10]), (0.0, 0.30000000000000004, 1.0));
+        let p = Options::default()
+            .saveat_every(0.3)
+            .plan(0.0, 1.0, 1, &[])
+            .unwrap();
+        assert_eq!(
+            p.save.unwrap().len(),
+            4,
+            "0, 0.3, 0.6, 0.9: t1 is off the grid"
+        );
+        let p = Options::default()
+            .saveat(vec![0.5, 0.0, 0.5])
+            .plan(0.0, 1.0, 1, &[])
+            .unwrap();
+        assert_eq!(p.save.unwrap(), vec![0.0, 0.5]);
+    }
+}

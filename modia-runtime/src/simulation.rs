@@ -1,0 +1,270 @@
+//! The user's entry point in `f64`: set parameters and initial values by
+//! name, simulate, read the result by name.
+//!
+//! ```
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     model Drag {
+//!         param mass = 1.0, c = 0.5;
+//!         var v(init = 10.0);
+//!         equations { mass * der(v) = -c * v; }
+//!     }
+//! }
+//!
+//! let mut sim = Simulation::new(Drag);
+//! sim.set("mass", 2.0)?.set_init("v", 1.5)?;
+//! let sol = sim.simulate(0.0, 10.0, &Options::default().saveat_every(0.1))?;
+//! assert!((sol["v"].last().unwrap() - 1.5 * (-2.5f64).exp()).abs() < 1e-6);
+//! # Ok::<(), modia_runtime::SimError>(())
+//! ```
+
+use crate::{Model, Options, SimError, Slots, Solution, solve};
+
+/// A model with its slots and the values a user set by name.
+///
+/// Parameter overrides are kept as `Option`s and resolved through
+/// [`Model::resolve_parameters`], so a parameter whose default depends on
+/// another (`b = 2 * a`) follows a changed `a` unless it was set itself.
+#[derive(Debug, Clone)]
+pub struct Simulation<M, S = ()> {
+    model: M,
+    slots: S,
+    given: Vec<Option<f64>>,
+    init: Vec<Option<f64>>,
+}
+
+impl<M: Model> Simulation<M, ()> {
+    /// A simulation of `model` with every slot evaluated by its physics.
+    pub fn new(model: M) -> Self {
+        Simulation::with_slots(model, ())
+    }
+}
+
+impl<M: Model, S: Slots> Simulation<M, S> {
+    /// A simulation of `model` with the given slot implementations.
+    pub fn with_slots(model: M, slots: S) -> Self {
+        Simulation {
+            model,
+            slots,
+            given: vec![None; M::PARAMETERS.len()],
+            init: vec![None; M::STATES.len()],
+        }
+    }
+
+    /// Sets parameter `name` (an entry of [`Model::PARAMETERS`]).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<&mut Self, SimError> {
+        let i = lookup("parameter", M::PARAMETERS, name)?;
+        finite("parameter", name, value)?;
+        self.given[i] = Some(value);
+        Ok(self)
+    }
+
+    /// Sets the initial value of state `name`, overriding the model's `init`.
+    pub fn set_init(&mut self, name: &str, value: f64) -> Result<&mut Self, SimError> {
+        let i = lookup("state", M::STATES, name)?;
+        finite("initial value of state", name, value)?;
+        self.init[i] = Some(value);
+        Ok(self)
+    }
+
+    /// Forgets every value set by name.
+    pub fn reset(&mut self) -> &mut Self {
+        self.given.iter_mut().for_each(|g| *g = None);
+        self.init.iter_mut().for_each(|g| *g = None);
+        self
+    }
+
+    /// The flat parameter vector with defaults resolved.
+    pub fn parameters(&self) -> Vec<f64> {
+        let mut p = vec![0.0; M::PARAMETERS.len()];
+        self.model.resolve_parameters(&self.given, &mut p);
+        p
+    }
+
+    /// The initial state: the model's `init` values at the resolved
+    /// parameters, with the values set by [`Simulation::set_init`].
+    pub fn initial_state(&self) -> Vec<f64> {
+        self.initial_state_at(&self.parameters())
+    }
+
+    fn initial_state_at(&self, p: &[f64]) -> Vec<f64> {
+        let mut x0 = vec![0.0; M::STATES.len()];
+        self.model.initial_state(p, &mut x0);
+        for (x, given) in x0.iter_mut().zip(&self.init) {
+            if let Some(v) = given {
+                *x = *v;
+            }
+        }
+        x0
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The slot implementations.
+    pub fn slots(&self) -> &S {
+        &self.slots
+    }
+
+    /// Simulates from `t0` to `t1` and observes every variable at the save points.
+    ///
+    /// The solution keeps clones of the model and slots (hence the bounds)
+    /// to observe algebraic variables at any time ([`Solution::at`]).
+    pub fn simulate(&self, t0: f64, t1: f64, opts: &Options) -> Result<Solution, SimError>
+    where
+        M: Clone + Send + Sync + 'static,
+        S: Clone + Send + Sync + 'static,
+    {
+        let p = self.parameters();
+        let x0 = self.initial_state_at(&p);
+        let trajectory = solve(&self.model, &self.slots, &p, &x0, t0, t1, opts)?;
+        Solution::new(self.model.clone(), self.slots.clone(), p, trajectory)
+    }
+}
+
+fn lookup(
+    kind: &'static str,
+    names: &'static [&'static str],
+    name: &str,
+) -> Result<usize, SimError> {
+    names
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| SimError::UnknownName {
+            kind,
+            name: name.to_string(),
+            valid: names.to_vec(),
+        })
+}
+
+fn finite(what: &str, name: &str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::InvalidOptions(format!(
+            "{what} `{name}` set to {value}; it must be finite"
+        )))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_models::Oscillator;
+
+    #[test]
+    fn parameters_by_name_with_dependent_defaults() {
+        let mut sim = Simulation::new(Oscillator);
+        assert_eq!(sim.parameters(), vec![1.0, 1.0]);
+        sim.set("w", 3.0).unwrap();
+        assert_eq!(sim.parameters(), vec![3.0, 9.0], "w2 = w² follows w");
+        sim.set("w2", 4.0).unwrap();
+        assert_eq!(sim.parameters(), vec![3.0, 4.0]);
+        sim.set_init("v", 0.5).unwrap();
+        assert_eq!(sim.initial_state(), vec![1.0, 0.5]);
+        sim.reset();
+        assert_eq!(
+            (sim.parameters(), sim.initial_state()),
+            (vec![1.0, 1.0], vec![1.0, 0.0])
+        );
+    }
+
+    #[test]
+    fn unknown_names_list_the_valid_ones() {
+        let mut sim = Simulation::new(Oscillator);
+        let e = sim.set("omega", 1.0).unwrap_err();
+        assert_eq!(
+            e,
+            SimError::UnknownName {
+                kind: "parameter",
+                name: "omega".into(),
+                valid: vec!["w", "w2"]
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "unknown parameter `omega`; valid parameter names: w, w2"
+        );
+        let e = sim.set_init("E", 1.0).unwrap_err();
+        assert_eq!(
+            e,
+            SimError::UnknownName {
+                kind: "state",
+                name: "E".into(),
+                valid: vec!["x", "v"]
+            }
+        );
+        assert!(
+            matches!(sim.set("w", f64::NAN), Err(SimError::InvalidOptions(m)) if m.contains("`w`"))
+        );
+    }
+
+    #[test]
+    fn solution_by_name_with_observed_variables() {
+        let mut sim = Simulation::new(Oscillator);
+        sim.set("w", 2.0).unwrap().set_init("x", 0.5).unwrap();
+        let opts = Options::default().rtol(1e-9).atol(1e-10).saveat_every(0.25);
+        let sol = sim.simulate(0.0, 3.0, &opts).unwrap();
+        assert_eq!(sol.names(), &["x", "v", "E", "der(x)", "der(v)"]);
+        assert_eq!(sol.t().len(), 13);
+        let energy = 0.5 * 4.0 * 0.25; // w2·x0² / 2
+        for (k, &t) in sol.t().iter().enumerate() {
+            let x = 0.5 * (2.0 * t).cos();
+            assert!((sol["x"][k] - x).abs() < 1e-8, "x at {t}");
+            assert!((sol["E"][k] - energy).abs() < 1e-8, "E at {t}");
+            assert_eq!(sol["der(x)"][k], sol["v"][k]);
+        }
+        // Between save points: states from dense output, algebraic variables observed.
+        for &t in &[0.1, 1.337, 2.9] {
+            assert!((sol.at("x", t).unwrap() - 0.5 * (2.0 * t).cos()).abs() < 1e-8);
+            assert!((sol.at("v", t).unwrap() + (2.0 * t).sin()).abs() < 1e-8);
+            assert!((sol.at("E", t).unwrap() - energy).abs() < 1e-8);
+            assert!((sol.at("der(v)", t).unwrap() + 4.0 * sol.at("x", t).unwrap()).abs() < 1e-12);
+        }
+        assert_eq!(sol.at("x", 3.0).unwrap(), sol.final_state()[0]);
+        assert!(matches!(
+            sol.at("x", 3.5),
+            Err(SimError::OutOfSpan {
+                t0: 0.0,
+                t1: 3.0,
+                ..
+            })
+        ));
+        assert!(matches!(
+            sol.at("y", 1.0),
+            Err(SimError::UnknownName {
+                kind: "variable",
+                ..
+            })
+        ));
+        assert!(sol.get("y").is_none());
+        assert_eq!(sol.parameters(), &[2.0, 4.0]);
+        assert!(sol.stats().accepted_steps > 10);
+        assert!(format!("{sol:?}").contains("Oscillator"));
+    }
+
+    #[test]
+    #[should_panic(
+        expected = "unknown variable `q`; valid variable names: x, v, E, der(x), der(v)"
+    )]
+    fn indexing_an_unknown_name_panics_with_the_valid_names() {
+        let sol = Simulation::new(Oscillator)
+            .simulate(0.0, 1.0, &Options::default())
+            .unwrap();
+        let _ = &sol["q"];
+    }
+
+    #[test]
+    fn without_dense_output_at_says_so() {
+        let sol = Simulation::new(Oscillator)
+            .simulate(0.0, 1.0, &Options::default().dense(false))
+            .unwrap();
+        assert!(
+            matches!(sol.at("x", 0.5), Err(SimError::InvalidOptions(m)) if m.contains("dense"))
+        );
+        assert_eq!(sol.len(), sol.stats().accepted_steps + 1);
+    }
+}

@@ -1,0 +1,248 @@
+//! The result of a simulation, by name: every state and every observed
+//! variable of the model at the save points, and any of them at any time of
+//! the span from the dense output.
+//!
+//! ```
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     model Drag {
+//!         param m = 2.0, c = 0.5;
+//!         var v(init = 10.0), force;
+//!         equations { force = -c * v; m * der(v) = force; }
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(Drag).simulate(0.0, 10.0, &Options::default())?;
+//! let v: &[f64] = &sol["v"]; // at sol.t()
+//! let f = sol.at("force", 2.5)?; // an algebraic variable between steps
+//! assert!((f + 0.5 * 10.0 * (-0.25f64 * 2.5).exp()).abs() < 1e-6);
+//! assert_eq!(v.len(), sol.t().len());
+//! # Ok::<(), modia_runtime::SimError>(())
+//! ```
+
+use crate::trajectory::{Stats, Trajectory};
+use crate::{Model, ModelError, SimError, Slots};
+use std::collections::HashMap;
+use std::fmt;
+use std::ops::Index;
+use std::sync::Arc;
+
+/// Evaluates a model's observed variables at a state (the model, slots and
+/// parameters of the run, bound together and type-erased).
+trait Observer: Send + Sync {
+    fn observe(&self, t: f64, x: &[f64], out: &mut [f64]) -> Result<(), ModelError>;
+}
+
+struct Bound<M, S> {
+    model: M,
+    slots: S,
+    p: Vec<f64>,
+}
+
+impl<M: Model + Send + Sync, S: Slots + Send + Sync> Observer for Bound<M, S> {
+    fn observe(&self, t: f64, x: &[f64], out: &mut [f64]) -> Result<(), ModelError> {
+        self.model.observe(t, x, &self.p, &self.slots, out)
+    }
+}
+
+/// Where a named signal comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Source {
+    /// Index in [`Model::VARIABLES`] (what `observe` writes), if there.
+    variable: Option<usize>,
+    /// Index in [`Model::STATES`], if the signal is a state.
+    state: Option<usize>,
+}
+
+/// Every variable of a simulated model at the save points, by name.
+///
+/// Keeps the model, slots and parameters of the run so that
+/// [`Solution::at`] can observe algebraic variables between save points.
+#[derive(Clone)]
+pub struct Solution {
+    model_name: &'static str,
+    names: Vec<&'static str>,
+    sources: Vec<Source>,
+    index: HashMap<&'static str, usize>,
+    /// Variable-major: variable `v` at `columns[v·len..(v+1)·len]`.
+    columns: Vec<f64>,
+    n_variables: usize,
+    parameters: Vec<f64>,
+    trajectory: Trajectory<f64>,
+    observer: Arc<dyn Observer>,
+}
+
+impl Solution {
+    /// Observes every variable of `M` at the save points of `trajectory`.
+    pub(crate) fn new<M: Model + Send + Sync + 'static, S: Slots + Send + Sync + 'static>(
+        model: M,
+        slots: S,
+        parameters: Vec<f64>,
+        trajectory: Trajectory<f64>,
+    ) -> Result<Solution, SimError> {
+        let mut names: Vec<&'static str> = M::VARIABLES.to_vec();
+        let mut sources: Vec<Source> = M::VARIABLES
+            .iter()
+            .enumerate()
+            .map(|(v, name)| Source {
+                variable: Some(v),
+                state: M::STATES.iter().position(|s| s == name),
+            })
+            .collect();
+        // A state missing from VARIABLES is still a result.
+        for (i, s) in M::STATES.iter().enumerate() {
+            if !names.contains(s) {
+                names.push(s);
+                sources.push(Source {
+                    variable: None,
+                    state: Some(i),
+                });
+            }
+        }
+        let index = names
+            .iter()
+            .enumerate()
+            .map(|(k, &name)| (name, k))
+            .collect();
+        let observer: Arc<dyn Observer> = Arc::new(Bound {
+            model,
+            slots,
+            p: parameters.clone(),
+        });
+        let len = trajectory.len();
+        let mut columns = vec![0.0; names.len() * len];
+        let mut out = vec![0.0; M::VARIABLES.len()];
+        for (k, &t) in trajectory.times().iter().enumerate() {
+            let x = trajectory.saved(k);
+            observer
+                .observe(t, x, &mut out)
+                .map_err(|source| SimError::Model { t, source })?;
+            for (v, src) in sources.iter().enumerate() {
+                columns[v * len + k] = match (src.state, src.variable) {
+                    (Some(i), _) => x[i],
+                    (None, Some(j)) => out[j],
+                    (None, None) => unreachable!("every name has a source"),
+                };
+            }
+        }
+        Ok(Solution {
+            model_name: M::NAME,
+            names,
+            sources,
+            index,
+            columns,
+            n_variables: M::VARIABLES.len(),
+            parameters,
+            trajectory,
+            observer,
+        })
+    }
+
+    /// The save times.
+    pub fn t(&self) -> &[f64] {
+        self.trajectory.times()
+    }
+
+    /// Number of save points.
+    pub fn len(&self) -> usize {
+        self.trajectory.len()
+    }
+
+    /// Whether there are no save points.
+    pub fn is_empty(&self) -> bool {
+        self.trajectory.is_empty()
+    }
+
+    /// Every name that [`Solution::get`] and [`Solution::at`] accept: the
+    /// model's variables (states first, then algebraic variables, then `der(x)`).
+    pub fn names(&self) -> &[&'static str] {
+        &self.names
+    }
+
+    /// A variable at the save points, or `None` for an unknown name.
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        let len = self.len();
+        self.index
+            .get(name)
+            .map(|&v| &self.columns[v * len..(v + 1) * len])
+    }
+
+    /// A variable at any time `t` of the span: states from the dense output,
+    /// other variables observed at the interpolated state.
+    pub fn at(&self, name: &str, t: f64) -> Result<f64, SimError> {
+        let &v = self.index.get(name).ok_or_else(|| self.unknown(name))?;
+        let mut x = vec![0.0; self.trajectory.n_states()];
+        self.trajectory.interpolate(t, &mut x)?;
+        let src = self.sources[v];
+        if let Some(i) = src.state {
+            return Ok(x[i]);
+        }
+        let mut out = vec![0.0; self.n_variables];
+        self.observer
+            .observe(t, &x, &mut out)
+            .map_err(|source| SimError::Model { t, source })?;
+        Ok(out[src.variable.unwrap_or(0)])
+    }
+
+    /// The state at the end of the span, ordered as the model's states.
+    pub fn final_state(&self) -> &[f64] {
+        self.trajectory.final_state()
+    }
+
+    /// The time reached (the end of the span).
+    pub fn final_time(&self) -> f64 {
+        self.trajectory.final_time()
+    }
+
+    /// Steps and evaluations spent.
+    pub fn stats(&self) -> Stats {
+        self.trajectory.stats()
+    }
+
+    /// The parameter vector the run used (defaults resolved).
+    pub fn parameters(&self) -> &[f64] {
+        &self.parameters
+    }
+
+    /// The underlying states-only trajectory.
+    pub fn trajectory(&self) -> &Trajectory<f64> {
+        &self.trajectory
+    }
+
+    fn unknown(&self, name: &str) -> SimError {
+        SimError::UnknownName {
+            kind: "variable",
+            name: name.to_string(),
+            valid: self.names.clone(),
+        }
+    }
+}
+
+impl Index<&str> for Solution {
+    type Output = [f64];
+
+    /// The variable `name` at the save points.
+    ///
+    /// # Panics
+    /// If `name` is not a variable of the model (use [`Solution::get`] to
+    /// test); the message lists the valid names.
+    fn index(&self, name: &str) -> &[f64] {
+        match self.get(name) {
+            Some(v) => v,
+            None => panic!("{}", self.unknown(name)),
+        }
+    }
+}
+
+impl fmt::Debug for Solution {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Solution")
+            .field("model", &self.model_name)
+            .field("names", &self.names)
+            .field("save_points", &self.len())
+            .field("final_time", &self.final_time())
+            .field("stats", &self.stats())
+            .finish_non_exhaustive()
+    }
+}

@@ -1,0 +1,52 @@
+//! What an explicit one-step method provides to the integrator loop.
+//!
+//! The loop ([`super::solve`]) owns time, step sizes, stops and saving; a
+//! method owns its stage buffers (allocated once per solve), takes one step
+//! and interpolates inside it. Tsit5 and RK4 implement it.
+
+use super::dense::DenseKind;
+use super::rhs::{Failure, Rhs};
+use crate::{Model, Scalar, Slots};
+
+/// One explicit Runge–Kutta method with dense output.
+pub trait Method<T: Scalar> {
+    /// How [`Method::push_segment`] lays out a step, for the stored dense output.
+    const DENSE: DenseKind;
+
+    /// A method with its buffers for `n` states.
+    fn with_states(n: usize) -> Self;
+
+    /// The buffer for `f(t, y)` at the start of the next step; the loop fills
+    /// it at the start and after every stop, [`Method::reuse_last`] otherwise.
+    fn first_derivative_mut(&mut self) -> &mut [T];
+
+    /// Takes one step of size `h` from `(t, y)` into `y_new`, given
+    /// [`Method::first_derivative_mut`] holds `f(t, y)`.
+    ///
+    /// Stages at the end of the step (`c = 1`) are evaluated at time `t_end`:
+    /// `t + h`, or just below it when the step lands on a stop, so that a
+    /// right-hand side that jumps there is seen from the left. With `err`,
+    /// writes the local error estimate `y_new − ŷ` of the embedded pair.
+    #[allow(clippy::too_many_arguments)]
+    fn step<M: Model, S: Slots>(
+        &mut self,
+        rhs: &mut Rhs<'_, M, S, T>,
+        t: f64,
+        h: f64,
+        t_end: f64,
+        y: &[T],
+        y_new: &mut [T],
+        err: Option<&mut [T]>,
+    ) -> Result<(), Failure>;
+
+    /// After an accepted step that did not end on a stop: the derivative at
+    /// the end of the step becomes the first one of the next (FSAL).
+    fn reuse_last(&mut self);
+
+    /// The solution at `t + θ·h` inside the last step (from `y0` to `y1`).
+    fn interpolate(&self, theta: f64, h: f64, y0: &[T], y1: &[T], out: &mut [T]);
+
+    /// Appends what the dense output needs of the last step to `data`
+    /// (layout given by [`Method::DENSE`]).
+    fn push_segment(&self, y0: &[T], y1: &[T], data: &mut Vec<T>);
+}

@@ -1,0 +1,127 @@
+//! The result of a generic solve: states at the save points, the final
+//! state, the dense output and the solver statistics, in any [`Scalar`].
+//!
+//! This is what sensitivities and losses work on (run in dual numbers, the
+//! saved states carry the derivatives of the trajectory). The by-name view
+//! for users is [`crate::Solution`].
+
+use crate::solvers::dense::DenseOutput;
+use crate::{Scalar, SimError};
+
+/// Work done by a solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Stats {
+    /// Steps kept.
+    pub accepted_steps: usize,
+    /// Steps tried and thrown away (error too large, or a non-finite stage).
+    pub rejected_steps: usize,
+    /// Calls of the model's `derivatives` (stages, the initial-step guess,
+    /// and one re-evaluation after each stop).
+    pub derivative_evaluations: usize,
+}
+
+/// States of a solve at its save points, in the scalar type of the solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory<T> {
+    n: usize,
+    t: Vec<f64>,
+    x: Vec<T>,
+    t_final: f64,
+    x_final: Vec<T>,
+    stats: Stats,
+    dense: Option<DenseOutput<T>>,
+}
+
+impl<T: Scalar> Trajectory<T> {
+    /// Assembles a trajectory (used by the solvers).
+    pub(crate) fn new(
+        n: usize,
+        t: Vec<f64>,
+        x: Vec<T>,
+        t_final: f64,
+        x_final: Vec<T>,
+        stats: Stats,
+        dense: Option<DenseOutput<T>>,
+    ) -> Self {
+        debug_assert_eq!(x.len(), t.len() * n);
+        Trajectory {
+            n,
+            t,
+            x,
+            t_final,
+            x_final,
+            stats,
+            dense,
+        }
+    }
+
+    /// Number of states.
+    pub fn n_states(&self) -> usize {
+        self.n
+    }
+
+    /// The save times, increasing.
+    pub fn times(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// Number of save points.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no save points (an empty `saveat` list: only the
+    /// final state is kept).
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// The state at save point `k` (`k < len()`), ordered as the model's states.
+    pub fn saved(&self, k: usize) -> &[T] {
+        &self.x[k * self.n..(k + 1) * self.n]
+    }
+
+    /// All saved states, save point after save point (`len()·n_states()` entries).
+    pub fn states(&self) -> &[T] {
+        &self.x
+    }
+
+    /// State `i` at every save point.
+    pub fn component(&self, i: usize) -> impl ExactSizeIterator<Item = T> + '_ {
+        self.x.chunks_exact(self.n.max(1)).map(move |row| row[i])
+    }
+
+    /// The time the solve reached (the end of the span).
+    pub fn final_time(&self) -> f64 {
+        self.t_final
+    }
+
+    /// The state at [`Trajectory::final_time`].
+    pub fn final_state(&self) -> &[T] {
+        &self.x_final
+    }
+
+    /// Steps and evaluations spent.
+    pub fn stats(&self) -> Stats {
+        self.stats
+    }
+
+    /// The stored dense output, if the solve kept it ([`crate::Options::dense`]).
+    pub fn dense(&self) -> Option<&DenseOutput<T>> {
+        self.dense.as_ref()
+    }
+
+    /// The state at any time `t` of the span, from the dense output.
+    ///
+    /// Fails with [`SimError::OutOfSpan`] outside the span and with
+    /// [`SimError::InvalidOptions`] if the solve was run with `dense(false)`.
+    pub fn interpolate(&self, t: f64, out: &mut [T]) -> Result<(), SimError> {
+        match &self.dense {
+            Some(d) => d.eval(t, out),
+            None => Err(SimError::InvalidOptions(
+                "this solution has no dense output (it was solved with Options::dense(false))"
+                    .into(),
+            )),
+        }
+    }
+}
