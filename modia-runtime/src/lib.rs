@@ -10,6 +10,7 @@ pub mod math;
 pub mod model;
 pub mod options;
 pub mod scalar;
+pub mod sensitivity;
 pub mod simulation;
 pub mod slots;
 pub mod solution;
@@ -25,6 +26,10 @@ pub use model::{Model, ModelError};
 pub use modia_macros::model;
 pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
 pub use scalar::Scalar;
+pub use sensitivity::gradient::{
+    CheckpointMse, Direction, Gradient, GradientError, Loss, TrajectorySensitivities, Wrt,
+    gradient, gradient_chunked, trajectory_sensitivities,
+};
 pub use simulation::Simulation;
 pub use slots::Slots;
 pub use solution::Solution;

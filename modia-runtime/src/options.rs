@@ -43,6 +43,30 @@ pub enum Solver {
     /// Tsitouras' 5(4) pair: adaptive, FSAL, with its own free 4th-order
     /// dense output. The default.
     Tsit5,
+    /// Rodas4 (Hairer & Wanner): a 6-stage, L-stable, stiffly accurate
+    /// Rosenbrock method of order 4 with an embedded order-3 error
+    /// estimate and a 3rd-order dense output. Each step evaluates the
+    /// Jacobian `∂f/∂x` (and `∂f/∂t`) by dual numbers and LU-factorises a
+    /// dense `n×n` matrix, so a step costs far more than a Tsit5 step for
+    /// large `n`; but its step size is limited by accuracy only, never by
+    /// stability.
+    ///
+    /// Which to use: **Tsit5** for non-stiff problems (the step is limited by
+    /// accuracy; a Tsit5 step is cheap). **Rodas4** for stiff ones, where
+    /// fast, strongly damped modes (chemical kinetics, stiff springs and
+    /// dampers, small time constants, relaxation oscillations) force Tsit5
+    /// to steps far below what the accuracy needs: a run of Tsit5 that takes
+    /// many more steps than the solution's features suggest, or that hits
+    /// `max_steps`, is the symptom. Robertson's kinetics to `t = 40` at the
+    /// default tolerances take Rodas4 86 steps and Tsit5 32 645.
+    ///
+    /// With dual numbers, the Jacobian is taken and factorised on the real
+    /// parts only; the second-derivative terms that the derivative parts
+    /// need are added by differences of dual evaluations, so the
+    /// sensitivities are (up to those differences) Rodas4 applied to the
+    /// sensitivity system; see [`crate::solvers::rosenbrock`].
+    /// `adaptive(false)` with `initial_step(h)` gives constant steps, as for Tsit5.
+    Rodas4,
     /// The classical 4th-order Runge–Kutta method with a fixed step `dt`
     /// (cubic Hermite dense output). Useful as a reference and for
     /// benchmarks; no error control.
@@ -121,7 +145,7 @@ pub struct Options {
     pub solver: Solver,
     /// What the step-size controller measures (default [`ErrorNorm::WithPartials`]).
     pub error_norm: ErrorNorm,
-    /// Step-size control on (default). With `false`, Tsit5 takes constant
+    /// Step-size control on (default). With `false`, Tsit5 and Rodas4 take constant
     /// steps of [`Options::initial_step`] (which must then be given), landing
     /// on tstops like RK4 does; meant for convergence studies.
     pub adaptive: bool,
@@ -300,7 +324,7 @@ impl Options {
                 positive("the RK4 step dt", Some(dt))?;
                 Some(dt)
             }
-            Solver::Tsit5 if !self.adaptive => match self.initial_step {
+            Solver::Tsit5 | Solver::Rodas4 if !self.adaptive => match self.initial_step {
                 Some(h) => Some(h),
                 None => {
                     return bad(
@@ -308,7 +332,7 @@ impl Options {
                     );
                 }
             },
-            Solver::Tsit5 => None,
+            Solver::Tsit5 | Solver::Rodas4 => None,
         };
         let in_span = |name: &str, t: f64| {
             if !t.is_finite() {
@@ -457,6 +481,26 @@ mod tests {
         rejects(o().max_step(f64::NAN), 0.0, 1.0, "max_step");
         rejects(o().solver(Solver::Rk4 { dt: 0.0 }), 0.0, 1.0, "RK4 step dt");
         rejects(o().adaptive(false), 0.0, 1.0, "initial_step");
+        rejects(
+            o().solver(Solver::Rodas4).adaptive(false),
+            0.0,
+            1.0,
+            "initial_step",
+        );
+        let p = o()
+            .solver(Solver::Rodas4)
+            .adaptive(false)
+            .initial_step(0.1)
+            .plan(0.0, 1.0, 2, &[])
+            .unwrap();
+        assert_eq!(p.fixed_dt, Some(0.1));
+        assert_eq!(
+            o().solver(Solver::Rodas4)
+                .plan(0.0, 1.0, 2, &[])
+                .unwrap()
+                .fixed_dt,
+            None
+        );
     }
 
     #[test]

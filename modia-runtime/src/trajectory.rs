@@ -16,8 +16,30 @@ pub struct Stats {
     /// Steps tried and thrown away (error too large, or a non-finite stage).
     pub rejected_steps: usize,
     /// Calls of the model's `derivatives` (stages, the initial-step guess,
-    /// and one re-evaluation after each stop).
+    /// and one re-evaluation after each stop). Rosenbrock methods also
+    /// evaluate `f` at the start of every step; the dual-number evaluations
+    /// of their Jacobians are not counted here.
     pub derivative_evaluations: usize,
+    /// Jacobians `∂f/∂x` (with `∂f/∂t`) evaluated: one per step start of a
+    /// Rosenbrock method (reused when a step is retried), 0 for explicit methods.
+    pub jacobian_evaluations: usize,
+    /// LU factorisations of the iteration matrix `I/(hγ) − J`: one per
+    /// attempted step of a Rosenbrock method, 0 for explicit methods.
+    pub lu_factorizations: usize,
+}
+
+/// Field-wise sum (the work of several solves, e.g. chunked gradient passes).
+impl std::ops::Add for Stats {
+    type Output = Stats;
+    fn add(self, o: Stats) -> Stats {
+        Stats {
+            accepted_steps: self.accepted_steps + o.accepted_steps,
+            rejected_steps: self.rejected_steps + o.rejected_steps,
+            derivative_evaluations: self.derivative_evaluations + o.derivative_evaluations,
+            jacobian_evaluations: self.jacobian_evaluations + o.jacobian_evaluations,
+            lu_factorizations: self.lu_factorizations + o.lu_factorizations,
+        }
+    }
 }
 
 /// States of a solve at its save points, in the scalar type of the solve.

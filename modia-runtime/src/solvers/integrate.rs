@@ -16,6 +16,7 @@ use super::norm::error_norm;
 use super::record::Recorder;
 use super::rhs::{Failure, Rhs};
 use super::rk4::Rk4;
+use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
 use crate::options::Plan;
 use crate::trajectory::{Stats, Trajectory};
@@ -63,9 +64,17 @@ pub fn solve<M: Model, S: Slots, T: Scalar>(
     let plan = opts.plan(t0, t1, n, &model.time_events(&p_values))?;
     let mut rhs = Rhs::new(model, slots, p);
     match (opts.solver, plan.fixed_dt) {
-        (Solver::Tsit5, None) => adaptive::<Tsit5<T>, M, S, T>(&mut rhs, x0, &plan),
-        (Solver::Tsit5, Some(dt)) => fixed::<Tsit5<T>, M, S, T>(&mut rhs, x0, &plan, dt),
-        (Solver::Rk4 { .. }, Some(dt)) => fixed::<Rk4<T>, M, S, T>(&mut rhs, x0, &plan, dt),
+        (Solver::Tsit5, None) => adaptive::<Tsit5<T>, M, S, T>(model, slots, &mut rhs, x0, &plan),
+        (Solver::Tsit5, Some(dt)) => {
+            fixed::<Tsit5<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
+        }
+        (Solver::Rodas4, None) => adaptive::<Rodas4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan),
+        (Solver::Rodas4, Some(dt)) => {
+            fixed::<Rodas4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
+        }
+        (Solver::Rk4 { .. }, Some(dt)) => {
+            fixed::<Rk4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
+        }
         (Solver::Rk4 { .. }, None) => unreachable!("a plan for RK4 always has its dt"),
     }
 }
@@ -91,9 +100,11 @@ fn min_step(t: f64, span: f64) -> f64 {
     16.0 * f64::EPSILON * t.abs().max(span)
 }
 
-/// Adaptive loop (Tsit5): PI control, FSAL, stops, rejection of
+/// Adaptive loop (Tsit5, Rodas4): PI control, FSAL, stops, rejection of
 /// non-finite stages by step reduction.
 fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
+    model: &M,
+    slots: &S,
     rhs: &mut Rhs<'_, M, S, T>,
     x0: &[T],
     plan: &Plan,
@@ -118,21 +129,28 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
                 &y,
                 &f0,
                 plan,
-                4,
+                Me::EMBEDDED_ORDER,
                 plan.max_step.min(plan.stops[0] - t0),
             )
         }
     };
-    let mut ctrl = PiController::new(5);
+    let mut ctrl = PiController::new(Me::EMBEDDED_ORDER + 1);
     let mut stats = Stats::default();
     let mut stop = 0;
     let mut t = t0;
     // Why the last attempt failed, if a stage could not be evaluated.
     let mut failure: Option<Failure> = None;
+    // The time of the first derivative at a new step start, until prepared.
+    let mut fresh = Some(t0);
     while t < t1 {
         let steps = stats.accepted_steps + stats.rejected_steps;
         if steps >= plan.max_steps {
             return Err(SimError::MaxSteps { t, steps });
+        }
+        if let Some(tf) = fresh.take() {
+            method
+                .prepare(model, slots, rhs, tf, &y)
+                .map_err(Failure::into_error::<M>)?;
         }
         h = h.min(plan.max_step);
         if h.is_nan() || h < min_step(t, span) {
@@ -169,10 +187,12 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
                     rhs.eval(above(t), &y, method.first_derivative_mut())
                         .map_err(Failure::into_error::<M>)?;
                 }
+                fresh = Some(above(t));
                 // A step shortened to land keeps the size proposed before.
                 h = if h_step < h { h_next.max(h) } else { h_next };
             } else {
                 method.reuse_last();
+                fresh = Some(t);
                 h = h_next;
             }
         } else {
@@ -181,6 +201,7 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
         }
     }
     stats.derivative_evaluations = rhs.evaluations;
+    (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
     Ok(rec.finish(t, &y, stats))
 }
 
@@ -188,6 +209,8 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
 /// grid restarted at each stop, the last step before a stop shortened to
 /// land on it.
 fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
+    model: &M,
+    slots: &S,
     rhs: &mut Rhs<'_, M, S, T>,
     x0: &[T],
     plan: &Plan,
@@ -205,6 +228,8 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     let mut stop = 0;
     let (mut base, mut k) = (t0, 0usize);
     let mut t = t0;
+    // The time of the first derivative of the step from `t`.
+    let mut t_first = t0;
     while t < t1 {
         if stats.accepted_steps >= plan.max_steps {
             return Err(SimError::MaxSteps {
@@ -225,6 +250,9 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
             return Err(SimError::StepSizeUnderflow { t, h: dt });
         }
         method
+            .prepare(model, slots, rhs, t_first, &y)
+            .map_err(Failure::into_error::<M>)?;
+        method
             .step(rhs, t, h, t_end, &y, &mut y_new, None)
             .map_err(Failure::into_error::<M>)?;
         stats.accepted_steps += 1;
@@ -234,16 +262,19 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
         if lands {
             stop += 1;
             (base, k) = (t, 0);
+            t_first = above(t);
             if t < t1 {
-                rhs.eval(above(t), &y, method.first_derivative_mut())
+                rhs.eval(t_first, &y, method.first_derivative_mut())
                     .map_err(Failure::into_error::<M>)?;
             }
         } else {
             k += 1;
+            t_first = t;
             method.reuse_last();
         }
     }
     stats.derivative_evaluations = rhs.evaluations;
+    (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
     Ok(rec.finish(t, &y, stats))
 }
 

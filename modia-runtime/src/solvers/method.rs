@@ -2,16 +2,23 @@
 //!
 //! The loop ([`super::solve`]) owns time, step sizes, stops and saving; a
 //! method owns its stage buffers (allocated once per solve), takes one step
-//! and interpolates inside it. Tsit5 and RK4 implement it.
+//! and interpolates inside it. Tsit5, RK4 and the linearly implicit Rodas4
+//! implement it; the last one uses the hooks with defaults below
+//! ([`Method::prepare`], [`Method::EMBEDDED_ORDER`], [`Method::linear_algebra_stats`]).
 
 use super::dense::DenseKind;
 use super::rhs::{Failure, Rhs};
 use crate::{Model, Scalar, Slots};
 
-/// One explicit Runge–Kutta method with dense output.
+/// One one-step method (explicit Runge–Kutta or Rosenbrock) with dense output.
 pub trait Method<T: Scalar> {
     /// How [`Method::push_segment`] lays out a step, for the stored dense output.
     const DENSE: DenseKind;
+
+    /// Order of the embedded solution of the error estimate (its local
+    /// error is `O(h^(EMBEDDED_ORDER + 1))`): sets the exponents of the PI
+    /// controller and of the first-step guess. 4 for Tsit5.
+    const EMBEDDED_ORDER: u32 = 4;
 
     /// A method with its buffers for `n` states.
     fn with_states(n: usize) -> Self;
@@ -38,6 +45,30 @@ pub trait Method<T: Scalar> {
         y_new: &mut [T],
         err: Option<&mut [T]>,
     ) -> Result<(), Failure>;
+
+    /// Called once for every new step start `(t, y)` (at `t0`, after every
+    /// accepted step; not again when a step is retried after a rejection),
+    /// after the loop has filled [`Method::first_derivative_mut`] or called
+    /// [`Method::reuse_last`]. `t` is the time the loop uses for the first
+    /// derivative (just above a stop after landing on one).
+    ///
+    /// An implicit method evaluates its Jacobian here. Nothing by default.
+    fn prepare<M: Model, S: Slots>(
+        &mut self,
+        _model: &M,
+        _slots: &S,
+        _rhs: &mut Rhs<'_, M, S, T>,
+        _t: f64,
+        _y: &[T],
+    ) -> Result<(), Failure> {
+        Ok(())
+    }
+
+    /// Jacobian evaluations and LU factorisations so far (none for an
+    /// explicit method).
+    fn linear_algebra_stats(&self) -> (usize, usize) {
+        (0, 0)
+    }
 
     /// After an accepted step that did not end on a stop: the derivative at
     /// the end of the step becomes the first one of the next (FSAL).

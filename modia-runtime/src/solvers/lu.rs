@@ -1,0 +1,247 @@
+//! A small dense LU factorisation with partial pivoting, generic over the
+//! [`Scalar`], for the linear systems of the Rosenbrock methods.
+//!
+//! `P·A = L·U` is computed in place once ([`Lu::factor`]); every solve
+//! ([`Lu::solve`]) then reuses it without allocating. Pivots are chosen on
+//! the real parts, so a factorisation in dual numbers takes the same pivots
+//! as the one of its values, and its derivative parts are those of `A⁻¹b`.
+//! The right-hand side of a solve may be of a different scalar type than the
+//! matrix: a factorisation in `f64` solves for dual-number right-hand sides
+//! (exact for their values and linear in their derivative parts).
+
+use crate::Scalar;
+use std::fmt;
+use std::ops::{Div, Mul};
+
+/// The matrix has a zero (or non-finite) pivot: it is singular to working precision.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Singular {
+    /// The elimination step (column) at which no usable pivot was found.
+    pub column: usize,
+}
+
+impl fmt::Display for Singular {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "the matrix is singular (no non-zero finite pivot in column {})",
+            self.column
+        )
+    }
+}
+
+impl std::error::Error for Singular {}
+
+/// An LU factorisation of an `n×n` matrix with its row permutation.
+#[derive(Debug, Clone)]
+pub struct Lu<T> {
+    n: usize,
+    /// `L` (unit lower triangle, below the diagonal) and `U`, row-major.
+    lu: Vec<T>,
+    /// `perm[k]`: the row swapped with row `k` at elimination step `k`.
+    perm: Vec<usize>,
+    /// Whether [`Lu::factor`] succeeded last.
+    ok: bool,
+}
+
+impl<T: Scalar> Lu<T> {
+    /// Storage for `n×n` factorisations (the only allocation).
+    pub fn new(n: usize) -> Self {
+        Lu {
+            n,
+            lu: vec![T::zero(); n * n],
+            perm: vec![0; n],
+            ok: false,
+        }
+    }
+
+    /// The dimension.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Factorises the row-major `n×n` matrix `a` (copied; `a` is untouched).
+    pub fn factor(&mut self, a: &[T]) -> Result<(), Singular> {
+        assert_eq!(a.len(), self.n * self.n, "matrix of the wrong size");
+        self.lu.copy_from_slice(a);
+        self.factor_in_place()
+    }
+
+    /// The internal matrix, to be filled before [`Lu::factor_in_place`]
+    /// (saves the copy of [`Lu::factor`]).
+    pub fn matrix_mut(&mut self) -> &mut [T] {
+        self.ok = false;
+        &mut self.lu
+    }
+
+    /// Factorises the matrix written through [`Lu::matrix_mut`].
+    pub fn factor_in_place(&mut self) -> Result<(), Singular> {
+        let n = self.n;
+        self.ok = false;
+        let a = &mut self.lu;
+        for k in 0..n {
+            let mut p = k;
+            let mut best = a[k * n + k].value().abs();
+            for i in k + 1..n {
+                let v = a[i * n + k].value().abs();
+                // `!(best >= v)` also moves away from a NaN pivot.
+                if v > best || (best.is_nan() && v.is_finite()) {
+                    best = v;
+                    p = i;
+                }
+            }
+            if !(best.is_finite() && best > 0.0) {
+                return Err(Singular { column: k });
+            }
+            self.perm[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(k * n + j, p * n + j);
+                }
+            }
+            let pivot = a[k * n + k];
+            for i in k + 1..n {
+                let l = a[i * n + k] / pivot;
+                a[i * n + k] = l;
+                if l.value() != 0.0 || T::PARTIALS > 0 {
+                    for j in k + 1..n {
+                        let u = a[k * n + j];
+                        a[i * n + j] -= l * u;
+                    }
+                }
+            }
+        }
+        self.ok = true;
+        Ok(())
+    }
+
+    /// Solves `A·x = b` in place (`b` becomes `x`) with the last successful
+    /// factorisation. Does not allocate.
+    ///
+    /// # Panics
+    /// If there is no successful factorisation, or `b` has the wrong length.
+    pub fn solve<U>(&self, b: &mut [U])
+    where
+        U: Scalar + Mul<T, Output = U> + Div<T, Output = U>,
+    {
+        assert!(self.ok, "Lu::solve without a successful factorisation");
+        let n = self.n;
+        assert_eq!(b.len(), n, "right-hand side of the wrong size");
+        let a = &self.lu;
+        for k in 0..n {
+            b.swap(k, self.perm[k]);
+        }
+        // Forward substitution with the unit lower triangle.
+        for i in 1..n {
+            let mut s = b[i];
+            for j in 0..i {
+                s -= b[j] * a[i * n + j];
+            }
+            b[i] = s;
+        }
+        // Back substitution with U.
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for j in i + 1..n {
+                s -= b[j] * a[i * n + j];
+            }
+            b[i] = s / a[i * n + i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::Dual64;
+
+    fn matvec(a: &[f64], x: &[f64]) -> Vec<f64> {
+        let n = x.len();
+        (0..n)
+            .map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum())
+            .collect()
+    }
+
+    #[test]
+    fn solves_known_systems_with_pivoting() {
+        // A zero in the top-left corner needs a row swap.
+        let a = [0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 4.0, -1.0, 3.0];
+        let x = [1.0, -2.0, 0.5];
+        let mut b = matvec(&a, &x);
+        let mut lu = Lu::new(3);
+        lu.factor(&a).unwrap();
+        lu.solve(&mut b);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14, "{b:?}");
+        }
+        // A random, diagonally weak 7×7 system.
+        let mut rng = crate::test_models::Lcg(3);
+        let n = 7;
+        let a: Vec<f64> = (0..n * n).map(|_| rng.next_f64() - 0.5).collect();
+        let x: Vec<f64> = (0..n).map(|i| i as f64 - 3.0).collect();
+        let mut b = matvec(&a, &x);
+        let mut lu = Lu::new(n);
+        lu.factor(&a).unwrap();
+        lu.solve(&mut b);
+        for i in 0..n {
+            assert!((b[i] - x[i]).abs() < 1e-12, "{b:?}");
+        }
+        // 1×1 and the empty system.
+        let mut lu = Lu::new(1);
+        lu.factor(&[4.0]).unwrap();
+        let mut b = [2.0];
+        lu.solve(&mut b);
+        assert_eq!(b, [0.5]);
+        let mut lu = Lu::<f64>::new(0);
+        lu.factor(&[]).unwrap();
+        lu.solve::<f64>(&mut []);
+    }
+
+    #[test]
+    fn a_singular_matrix_is_an_error() {
+        let mut lu = Lu::new(3);
+        let a = [1.0, 2.0, 3.0, 2.0, 4.0, 6.0, 0.0, 1.0, 1.0];
+        assert_eq!(lu.factor(&a), Err(Singular { column: 2 }));
+        assert_eq!(lu.factor(&[0.0; 9]), Err(Singular { column: 0 }));
+        let nan = [f64::NAN, 0.0, 0.0, 1.0];
+        let mut lu2 = Lu::new(2);
+        assert!(lu2.factor(&nan).is_err());
+        assert!(Singular { column: 2 }.to_string().contains("column 2"));
+    }
+
+    #[test]
+    fn dual_solutions_carry_the_derivative_of_the_inverse() {
+        // d(A⁻¹b)/dε for A(ε) = A + ε·E₀₁: −A⁻¹ E₀₁ A⁻¹ b.
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, -1.0, 0.5, 2.0, 5.0];
+        let b = [1.0, 2.0, 3.0];
+        let mut lu = Lu::new(3);
+        lu.factor(&a).unwrap();
+        let mut x = b;
+        lu.solve(&mut x);
+        // E₀₁ x has x[1] in row 0.
+        let mut dx = [-x[1], 0.0, 0.0];
+        lu.solve(&mut dx);
+        let mut ad: Vec<Dual64> = a.iter().map(|&v| Dual64::from(v)).collect();
+        ad[1] = Dual64::new(a[1], 1.0);
+        let mut lud = Lu::new(3);
+        lud.factor(&ad).unwrap();
+        let mut xd: Vec<Dual64> = b.iter().map(|&v| Dual64::from(v)).collect();
+        lud.solve(&mut xd);
+        for i in 0..3 {
+            assert!((xd[i].re - x[i]).abs() < 1e-14);
+            assert!(
+                (xd[i].eps - dx[i]).abs() < 1e-14,
+                "{} vs {}",
+                xd[i].eps,
+                dx[i]
+            );
+        }
+        // An f64 factorisation solving a dual right-hand side: linear in the partials.
+        let mut rhs: Vec<Dual64> = b.iter().map(|&v| Dual64::new(v, 2.0 * v)).collect();
+        lu.solve(&mut rhs);
+        for i in 0..3 {
+            assert!((rhs[i].re - x[i]).abs() < 1e-14);
+            assert!((rhs[i].eps - 2.0 * x[i]).abs() < 1e-14);
+        }
+    }
+}
