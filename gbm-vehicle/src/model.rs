@@ -5,7 +5,7 @@
 //! time and the maneuver parameters, so the maneuver is changed at run time
 //! by setting `delta_max`, `T_turn`, `S_switch`, `O_oncoming` and `T_F`.
 
-use crate::functions::{friction_coefficient, hypot, smooth_pole};
+use crate::functions::{friction_gain, hypot, smooth_pole};
 use crate::maneuver::steering;
 
 modia_runtime::model! {
@@ -26,7 +26,7 @@ modia_runtime::model! {
         var x(init = 0.0), y(init = 0.0), omega_F(init = v0 / r_F), omega_R(init = v0 / r_R);
         var delta, v_x, v_y, V_Fx, V_Fy, V_Rx, V_Ry;
         var s_Fx, s_Fy, s_Rx, s_Ry, s_F, s_R, mu_Fx, mu_Fy, mu_Rx, mu_Ry;
-        var A, f_Rz, f_Fz, f_Fx, f_Fy, f_Rx, f_Ry, F_X, F_Y;
+        var A, f_Rz, f_Fz, f_Fx, f_Fy, f_Rx, f_Ry, F_x, F_y, F_X, F_Y;
 
         equations {
             // §7: steering input.
@@ -39,17 +39,17 @@ modia_runtime::model! {
             V_Rx = v_x;
             V_Ry = v_y - psidot * l_R;
             // §4.3: practical slips.
-            s_Fx = (V_Fx - omega_F * r_F) * smooth_pole(omega_F) / r_F;
-            s_Fy = V_Fy * smooth_pole(omega_F) / r_F;
-            s_Rx = (V_Rx - omega_R * r_R) * smooth_pole(omega_R) / r_R;
-            s_Ry = V_Ry * smooth_pole(omega_R) / r_R;
+            s_Fx = (V_Fx - omega_F * r_F) * (smooth_pole(omega_F) / r_F);
+            s_Fy = V_Fy * (smooth_pole(omega_F) / r_F);
+            s_Rx = (V_Rx - omega_R * r_R) * (smooth_pole(omega_R) / r_R);
+            s_Ry = V_Ry * (smooth_pole(omega_R) / r_R);
             s_F = hypot(s_Fx, s_Fy);
             s_R = hypot(s_Rx, s_Ry);
-            // §4.4: friction coefficients.
-            mu_Fx = friction_coefficient(s_Fx, s_F, B, C, D);
-            mu_Fy = friction_coefficient(s_Fy, s_F, B, C, D);
-            mu_Rx = friction_coefficient(s_Rx, s_R, B, C, D);
-            mu_Ry = friction_coefficient(s_Ry, s_R, B, C, D);
+            // §4.4: friction coefficients, mu_ij = -s_ij * G(s_i).
+            mu_Fx = -s_Fx * friction_gain(s_F, B, C, D);
+            mu_Fy = -s_Fy * friction_gain(s_F, B, C, D);
+            mu_Rx = -s_Rx * friction_gain(s_R, B, C, D);
+            mu_Ry = -s_Ry * friction_gain(s_R, B, C, D);
             // §4.5: normal loads (the equations the grey-box model replaces).
             A = h * (mu_Fx * cos(delta) - mu_Fy * sin(delta)) + l_F;
             f_Rz = m * g * A / (A - h * mu_Rx + l_R);
@@ -59,8 +59,12 @@ modia_runtime::model! {
             f_Fy = mu_Fy * f_Fz;
             f_Rx = mu_Rx * f_Rz;
             f_Ry = mu_Ry * f_Rz;
-            F_X = f_Fx * cos(psi + delta) - f_Fy * sin(psi + delta) + f_Rx * cos(psi) - f_Ry * sin(psi);
-            F_Y = f_Fx * sin(psi + delta) + f_Fy * cos(psi + delta) + f_Rx * sin(psi) + f_Ry * cos(psi);
+            // The tyre forces in the body frame (F_x as in §4.6), then rotated
+            // by psi into the world frame: the same F_X, F_Y as §4.7.
+            F_x = f_Fx * cos(delta) - f_Fy * sin(delta) + f_Rx;
+            F_y = f_Fx * sin(delta) + f_Fy * cos(delta) + f_Ry;
+            F_X = cos(psi) * F_x - sin(psi) * F_y;
+            F_Y = sin(psi) * F_x + cos(psi) * F_y;
             // §4.8-4.10: dynamics.
             m * der(xdot) = F_X - w * xdot;
             m * der(ydot) = F_Y - w * ydot;

@@ -44,6 +44,17 @@ unary! {
     sqrt => sqrt;
 }
 
+/// Sine and cosine of the same argument, `(sin(x), cos(x))`, computed
+/// together.
+///
+/// Generated code calls this where a model needs both; the results are
+/// exactly those of [`sin`] and [`cos`], for dual numbers with the sine and
+/// cosine of the real part evaluated once.
+#[inline(always)]
+pub fn sin_cos<T: Scalar>(x: T) -> (T, T) {
+    x.sin_cos()
+}
+
 /// Four-quadrant arctangent of `y / x`.
 #[inline(always)]
 pub fn atan2<T: Scalar>(y: T, x: T) -> T {
@@ -140,6 +151,19 @@ mod tests {
         assert!((y.re - 8.0).abs() < 1e-12 && (y.eps - 8.0 * 2f64.ln()).abs() < 1e-12);
         assert_eq!(pow(3.0, 2.0), 9.0);
         assert_eq!(powi(d(3.0), 2), Dual64::new(9.0, 6.0));
+    }
+
+    #[test]
+    fn sin_cos_is_exactly_sin_and_cos() {
+        use num_dual::DualSVec64;
+        for x in [-2.5, 0.0, 0.3, 1.7, 100.0] {
+            assert_eq!(sin_cos(x), (sin(x), cos(x)));
+            assert_eq!(sin_cos(d(x)), (sin(d(x)), cos(d(x))));
+            let v = DualSVec64::<3>::with_partials(x, &[1.0, -0.5, 2.0]);
+            assert_eq!(sin_cos(v), (sin(v), cos(v)));
+        }
+        let (s, c) = sin_cos(d(0.4));
+        assert_eq!((s.eps, c.eps), (0.4f64.cos(), -0.4f64.sin()));
     }
 
     #[test]

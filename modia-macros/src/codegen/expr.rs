@@ -11,6 +11,8 @@ use quote::quote;
 pub struct Emitter<'a> {
     /// Locals of the model's names.
     pub locals: &'a Locals,
+    /// Locals of [`Expr::Shared`] sub-expressions, by number.
+    pub shared: &'a [Ident],
     /// The scalar type's tokens.
     pub ty: TokenStream,
 }
@@ -54,6 +56,7 @@ impl Emitter<'_> {
             Expr::Param(i) => scalar(ident(&self.locals.params[*i])),
             Expr::Var(i) => scalar(ident(&self.locals.vars[*i])),
             Expr::Der(i) => scalar(ident(&self.locals.ders[*i])),
+            Expr::Shared(k) => scalar(ident(&self.shared[*k])),
             Expr::Neg(a) => {
                 let a = self.emit(a);
                 let t = wrap(&a.tokens);
@@ -217,6 +220,7 @@ mod tests {
         let locals = Locals::new(&flat);
         Emitter {
             locals: &locals,
+            shared: &[],
             ty,
         }
         .scalar(&flat.equations[0].rhs)

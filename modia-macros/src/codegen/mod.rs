@@ -8,9 +8,10 @@ mod report;
 use crate::flatten::FlatModel;
 use crate::structure::{Block, Causal};
 use crate::symbolic::Expr;
+use crate::symbolic::cse::{self, Def};
 use expr::Emitter;
 use names::Locals;
-use proc_macro2::TokenStream;
+use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
 /// The generated type and its `Model` implementation.
@@ -39,6 +40,12 @@ pub fn generate(model: &FlatModel, causal: &Causal) -> syn::Result<TokenStream> 
 /// An index or length as an unsuffixed literal (`3`, not `3usize`).
 fn index(k: usize) -> proc_macro2::Literal {
     proc_macro2::Literal::usize_unsuffixed(k)
+}
+
+/// An identifier's text without a raw prefix, to build other names from.
+fn bare(i: &Ident) -> String {
+    let s = i.to_string();
+    s.strip_prefix("r#").map_or(s.clone(), str::to_owned)
 }
 
 /// The generated code as formatted Rust source.
@@ -71,6 +78,7 @@ impl<'a> Generator<'a> {
     fn emitter(&self, ty: TokenStream) -> Emitter<'_> {
         Emitter {
             locals: &self.locals,
+            shared: &[],
             ty,
         }
     }
@@ -252,8 +260,9 @@ impl<'a> Generator<'a> {
         }
     }
 
-    /// Loads of the states and of the parameters that `exprs` use, then one
-    /// assignment per block.
+    /// Loads of the states and of the parameters that the blocks use, then
+    /// one assignment per block, each preceded by the shared sub-expressions
+    /// that it is the first to need.
     fn evaluate(&self, blocks: &[&Block]) -> TokenStream {
         let solutions: Vec<&Expr> = blocks
             .iter()
@@ -264,28 +273,114 @@ impl<'a> Generator<'a> {
             let (local, k) = (&self.locals.vars[v], index(k));
             quote!(let #local = states[#k];)
         });
-        let emitter = self.emitter(quote!(T));
-        let assignments = blocks.iter().map(
-            |Block::Explicit {
-                 equation,
-                 var,
-                 solution,
-             }| {
-                let target = if self.causal.is_state[*var] {
-                    &self.locals.ders[*var]
-                } else {
-                    &self.locals.vars[*var]
-                };
-                let value = emitter.scalar(solution);
-                let comment = format!(" {}", self.model.equations[*equation].text);
-                let doc = format_ident!("doc");
-                quote! {
-                    #[#doc = #comment]
-                    let #target = #value;
-                }
-            },
-        );
+        let steps = cse::eliminate(&solutions);
+        let shared = self.shared_names(&solutions, &steps);
+        let emitter = Emitter {
+            locals: &self.locals,
+            shared: &shared,
+            ty: quote!(T),
+        };
+        let assignments =
+            blocks
+                .iter()
+                .zip(&steps)
+                .map(|(Block::Explicit { equation, var, .. }, step)| {
+                    let target = if self.causal.is_state[*var] {
+                        &self.locals.ders[*var]
+                    } else {
+                        &self.locals.vars[*var]
+                    };
+                    let defs = step.defs.iter().map(|def| match def {
+                        Def::Value { local, value } => {
+                            let (name, value) = (&shared[*local], emitter.scalar(value));
+                            quote!(let #name = #value;)
+                        }
+                        Def::SinCos { sin, cos, arg } => {
+                            let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
+                            quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
+                        }
+                    });
+                    let value = emitter.scalar(&step.expr);
+                    let comment = format!(" {}", self.model.equations[*equation].text);
+                    let doc = format_ident!("doc");
+                    // The equation's text heads the code that evaluates it.
+                    let statements: Vec<TokenStream> =
+                        defs.chain([quote!(let #target = #value;)]).collect();
+                    let (first, rest) = (&statements[0], &statements[1..]);
+                    quote! {
+                        #[#doc = #comment]
+                        #first
+                        #(#rest)*
+                    }
+                });
         quote!(#(#states)* #(#loads)* #(#assignments)*)
+    }
+
+    /// Readable locals for the shared sub-expressions of `steps`: `sin_psi`
+    /// for a built-in or user function of one variable, `sin_shared_1` and
+    /// `cos_shared_1` for a pair on another argument, else `shared_1`, ...
+    fn shared_names(&self, solutions: &[&Expr], steps: &[cse::Step]) -> Vec<Ident> {
+        let mut fresh = self.locals.fresh();
+        // A local would shadow a function called by a one-segment path.
+        for e in solutions {
+            e.visit(&mut |e| {
+                if let Expr::User(path, _) = e
+                    && let Some(f) = path.get_ident()
+                {
+                    fresh.reserve(&f.to_string());
+                }
+            });
+        }
+        let mut names: Vec<Ident> = Vec::new();
+        let mut unnamed = 0;
+        let mut anonymous = || {
+            unnamed += 1;
+            format!("shared_{unnamed}")
+        };
+        for def in steps.iter().flat_map(|s| &s.defs) {
+            match def {
+                Def::Value { local, value } => {
+                    debug_assert_eq!(*local, names.len());
+                    let base = self.call_name(value).unwrap_or_else(&mut anonymous);
+                    names.push(fresh.name(&base));
+                }
+                Def::SinCos { sin, arg, .. } => {
+                    debug_assert_eq!(*sin, names.len());
+                    let arg = match arg {
+                        Expr::Shared(k) => Some(bare(&names[*k])),
+                        e => self.leaf_name(e),
+                    }
+                    .unwrap_or_else(&mut anonymous);
+                    let sin = fresh.name(&format!("sin_{arg}"));
+                    let cos = fresh.name(&format!("cos_{arg}"));
+                    names.extend([sin, cos]);
+                }
+            }
+        }
+        names
+    }
+
+    /// `f_x` for a call `f(x)` on a variable, parameter, derivative or time.
+    fn call_name(&self, e: &Expr) -> Option<String> {
+        let (f, arg) = match e {
+            Expr::Call(f, args) if args.len() == 1 => (f.name().to_owned(), &args[0]),
+            Expr::User(path, args) if args.len() == 1 => {
+                (bare(&path.segments.last()?.ident), &args[0])
+            }
+            _ => return None,
+        };
+        Some(format!("{f}_{}", self.leaf_name(arg)?))
+    }
+
+    /// The local of a variable, parameter or derivative, or `time`.
+    fn leaf_name(&self, e: &Expr) -> Option<String> {
+        match e {
+            Expr::Var(v) => Some(bare(&self.locals.vars[*v])),
+            Expr::Der(v) => Some(bare(&self.locals.ders[*v])),
+            Expr::Param(i) => Some(bare(&self.locals.params[*i])),
+            Expr::Time => Some("time".to_owned()),
+            _ => None,
+        }
     }
 
     fn load_params(&self, exprs: &[&Expr]) -> Vec<TokenStream> {
@@ -335,5 +430,76 @@ impl<'a> Generator<'a> {
             });
         }
         needed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::syntax::ModelBlock;
+
+    /// The formatted `derivatives` of the first model in `src`.
+    fn derivatives_source(src: &str) -> String {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let flat = crate::flatten::flatten(&block.models[0]).unwrap();
+        let causal = crate::structure::causalize(&flat).unwrap();
+        let item = Generator::new(&flat, &causal).derivatives();
+        pretty(&quote!(impl M for N { #item })).unwrap()
+    }
+
+    #[test]
+    fn shared_sub_expressions_are_computed_once_under_readable_names() {
+        let src = derivatives_source(
+            "model M {
+                param l = 2;
+                var x(init = 0), y(init = 1), sin_x, z;
+                equations {
+                    sin_x = sin(x) * g(y) + exp(x * l);
+                    z = cos(x) / g(y) - exp(x * l) + sin_x;
+                    der(x) = z;
+                    der(y) = -g(y) * if time < 1 { exp(x * l) } else { 0 };
+                }
+            }",
+        );
+        let lines: Vec<&str> = src.lines().map(str::trim).collect();
+        let find = |line: &str| {
+            lines
+                .iter()
+                .position(|l| *l == line)
+                .unwrap_or_else(|| panic!("no `{line}` in\n{src}"))
+        };
+        // The model's own `sin_x` keeps its name; the shared sine gets another.
+        let pair = find("let (sin_x_, cos_x) = ::modia_runtime::math::sin_cos(x);");
+        let g = find("let g_y = g(y);");
+        let e = find("let shared_1 = ::modia_runtime::math::exp(x * l);");
+        let first = find("let sin_x = (sin_x_ * g_y) + shared_1;");
+        assert!(pair < first && g < first && e < first, "{src}");
+        find("let z = ((cos_x / g_y) - shared_1) + sin_x;");
+        // Nothing is hoisted out of a branch.
+        let branch = find("::modia_runtime::math::exp(x * l)");
+        assert!(lines[branch - 1].starts_with("* (if"), "{src}");
+        find("let der_y = (-g_y)");
+        assert_eq!(src.matches("math::sin_cos").count(), 1, "{src}");
+        // The equation's text heads the code that evaluates it.
+        let doc = find("/// sin_x = sin(x) * g(y) + exp(x * l)");
+        assert!(doc < pair, "{src}");
+    }
+
+    #[test]
+    fn shared_locals_do_not_shadow_functions_the_code_calls() {
+        let src = derivatives_source(
+            "model M {
+                var x(init = 0), y;
+                equations {
+                    y = sin_x(sin(x)) + sin(x);
+                    der(x) = y * sin(x);
+                }
+            }",
+        );
+        assert!(
+            src.contains("let sin_x_ = ::modia_runtime::math::sin(x);"),
+            "{src}"
+        );
+        assert!(src.contains("sin_x(sin_x_)"), "{src}");
     }
 }

@@ -18,35 +18,66 @@ pub struct Locals {
     pub ders: Vec<Ident>,
     /// Local of parameter `i`.
     pub params: Vec<Ident>,
+    /// The names above and the reserved ones.
+    taken: Fresh,
 }
 
 impl Locals {
     /// Readable, unique locals: `C.v` becomes `C_v`, `der(x)` becomes `der_x`.
     pub fn new(model: &FlatModel) -> Locals {
-        let mut taken: HashSet<String> = RESERVED.iter().map(|s| s.to_string()).collect();
-        let mut fresh = |base: String| {
-            let mut name = base.clone();
-            while !taken.insert(name.clone()) {
-                name.push('_');
-            }
-            Ident::new(&name, Span::call_site())
+        let mut taken = Fresh {
+            taken: RESERVED.iter().map(|s| s.to_string()).collect(),
         };
         let params = model
             .params
             .iter()
-            .map(|p| fresh(sanitize(&p.name)))
+            .map(|p| taken.name(&sanitize(&p.name)))
             .collect();
         let vars = model
             .vars
             .iter()
-            .map(|v| fresh(sanitize(&v.name)))
+            .map(|v| taken.name(&sanitize(&v.name)))
             .collect();
         let ders = model
             .vars
             .iter()
-            .map(|v| fresh(format!("der_{}", sanitize(&v.name))))
+            .map(|v| taken.name(&format!("der_{}", sanitize(&v.name))))
             .collect();
-        Locals { vars, ders, params }
+        Locals {
+            vars,
+            ders,
+            params,
+            taken,
+        }
+    }
+
+    /// A source of further locals (for one generated function) that clash
+    /// with none of these.
+    pub fn fresh(&self) -> Fresh {
+        self.taken.clone()
+    }
+}
+
+/// Hands out identifiers that differ from every one handed out before.
+#[derive(Clone)]
+pub struct Fresh {
+    taken: HashSet<String>,
+}
+
+impl Fresh {
+    /// `base`, or `base` with trailing underscores if that is taken.
+    pub fn name(&mut self, base: &str) -> Ident {
+        let mut name = base.to_owned();
+        while !self.taken.insert(name.clone()) {
+            name.push('_');
+        }
+        Ident::new(&name, Span::call_site())
+    }
+
+    /// Keeps `name` from being handed out (e.g. a function that a local
+    /// would shadow).
+    pub fn reserve(&mut self, name: &str) {
+        self.taken.insert(name.to_owned());
     }
 }
 
@@ -70,5 +101,11 @@ mod tests {
         assert_eq!(l.vars[0], "x");
         assert_eq!(l.vars[1], "der_x");
         assert_eq!(l.ders[0], "der_x_");
+        let mut fresh = l.fresh();
+        fresh.reserve("sin_x");
+        assert_eq!(fresh.name("der_x"), "der_x__");
+        assert_eq!(fresh.name("sin_x"), "sin_x_");
+        assert_eq!(fresh.name("sin_x"), "sin_x__");
+        assert_eq!(l.fresh().name("cos_x"), "cos_x");
     }
 }

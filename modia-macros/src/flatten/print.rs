@@ -38,6 +38,7 @@ impl Printer<'_> {
             Expr::Param(i) => self.param_names[*i].clone(),
             Expr::Var(i) => self.var_names[*i].clone(),
             Expr::Der(i) => format!("der({})", self.var_names[*i]),
+            Expr::Shared(k) => format!("shared_{k}"),
             Expr::Neg(a) => format!("-{}", self.expr(a, 4)),
             Expr::Bin(op, a, b) => {
                 let (p, sym) = match op {

@@ -29,10 +29,13 @@ pub enum Expr {
     User(syn::Path, Vec<Expr>),
     /// `if cond { a } else { b }`.
     If(Box<Cond>, Box<Expr>, Box<Expr>),
+    /// Shared local number `k` of generated code, introduced by
+    /// common-subexpression elimination ([`super::cse`]).
+    Shared(usize),
 }
 
 /// The four arithmetic operators.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum BinOp {
     /// `+`
     Add,
@@ -76,7 +79,7 @@ pub enum CmpOp {
 
 /// The built-in functions of the language (except `powi`, which takes an
 /// integer literal and is [`Expr::Powi`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Func {
     Sin,
     Cos,
@@ -174,7 +177,12 @@ impl Expr {
     pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
         f(self);
         match self {
-            Expr::Const(_) | Expr::Time | Expr::Param(_) | Expr::Var(_) | Expr::Der(_) => {}
+            Expr::Const(_)
+            | Expr::Time
+            | Expr::Param(_)
+            | Expr::Var(_)
+            | Expr::Der(_)
+            | Expr::Shared(_) => {}
             Expr::Neg(e) | Expr::Powi(e, _) => e.visit(f),
             Expr::Bin(_, a, b) => {
                 a.visit(f);
