@@ -159,3 +159,44 @@ fn vehicle_passes_of_different_widths_agree_to_the_tolerance() {
         assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
     }
 }
+
+/// At the paper's tolerances (rtol 1e-3, atol 1e-6) the forward-mode
+/// gradient stays within 1e-2 of the tight-tolerance gradient, with Tsit5
+/// and with Rodas4, because the error norm controls the partials too.
+#[test]
+fn paper_tolerance_gradients_agree_with_tight_ones() {
+    use modia_runtime::Solver;
+    let (p, tight, loss) = setup();
+    let wrt = Wrt::params(&["m", "I_z", "B", "C", "D", "v0"]);
+    let n = VehicleReference::STATES.len();
+    let grad = |opts: &Options| {
+        gradient(
+            &VehicleReference,
+            &(),
+            &p,
+            &vec![None; n],
+            SPAN.0,
+            SPAN.1,
+            opts,
+            &wrt,
+            &loss,
+        )
+        .unwrap()
+    };
+    let reference = grad(&tight);
+    let scale = reference
+        .gradient
+        .iter()
+        .fold(0.0f64, |m, g| m.max(g.abs()));
+    for solver in [Solver::Tsit5, Solver::Rodas4] {
+        let loose = grad(&tight.clone().rtol(1e-3).atol(1e-6).solver(solver));
+        for (k, (a, b)) in loose.gradient.iter().zip(&reference.gradient).enumerate() {
+            let err = (a - b).abs() / b.abs();
+            assert!(
+                err < 1e-2,
+                "{solver:?}: d/d{:?} = {a}, tight {b} (rel {err:e})",
+                loose.directions[k]
+            );
+        }
+    }
+}
