@@ -184,10 +184,6 @@ fn paper_tolerance_gradients_agree_with_tight_ones() {
         .unwrap()
     };
     let reference = grad(&tight);
-    let scale = reference
-        .gradient
-        .iter()
-        .fold(0.0f64, |m, g| m.max(g.abs()));
     for solver in [Solver::Tsit5, Solver::Rodas4] {
         let loose = grad(&tight.clone().rtol(1e-3).atol(1e-6).solver(solver));
         for (k, (a, b)) in loose.gradient.iter().zip(&reference.gradient).enumerate() {
