@@ -74,11 +74,7 @@ const STATES: &[&str] = &[
     "xdot", "ydot", "psi", "psidot", "x", "y", "omega_F", "omega_R",
 ];
 
-static STRUCTURE: Structure = Structure {
-    equations: &[],
-    blocks: &[],
-    states: STATES,
-};
+static STRUCTURE: Structure = Structure::states_only(STATES);
 
 /// The vehicle of spec §4 with the DLC inputs of spec §7, written by hand.
 ///
@@ -220,9 +216,10 @@ pub fn vehicle_signals<T: Scalar, S: Slots>(
     let v = [h, mu_fx, delta, mu_fy, l_f, m, g, mu_rx, l_r];
     let weights = p.get(N_PARAMETERS..).unwrap_or(&[]);
     let mut f_xz = [T::constant(0.0); 2];
-    if !slots.eval(0, &v, weights, &mut f_xz) {
+    if slots.needs_physics(0) {
         f_xz = normal_loads(&v);
     }
+    slots.eval(0, &v, weights, &mut f_xz);
     let [f_rz, f_fz] = f_xz;
     // §4.7
     let f_fx = mu_fx * f_fz;

@@ -162,21 +162,23 @@ fn model_metadata_is_consistent() {
 /// A slot set that answers slot 0 with fixed loads, as an ANN would.
 struct FixedLoads([f64; 2]);
 
-impl modia_runtime::Slots for FixedLoads {
-    fn eval<T: modia_runtime::Scalar>(
-        &self,
-        slot: usize,
-        inputs: &[T],
-        weights: &[T],
-        outputs: &mut [T],
-    ) -> bool {
-        assert_eq!(
-            (slot, inputs.len(), weights.len(), outputs.len()),
-            (0, 9, 1, 2)
-        );
+impl modia_runtime::Slot for FixedLoads {
+    fn n_inputs(&self) -> usize {
+        9
+    }
+    fn n_outputs(&self) -> usize {
+        2
+    }
+    fn n_weights(&self) -> usize {
+        1
+    }
+    fn needs_physics(&self) -> bool {
+        false
+    }
+    fn eval<T: modia_runtime::Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+        assert_eq!((inputs.len(), weights.len(), outputs.len()), (9, 1, 2));
         outputs[0] = T::constant(self.0[0]) * weights[0];
         outputs[1] = T::constant(self.0[1]) * weights[0];
-        true
     }
 }
 
@@ -197,7 +199,7 @@ fn slot_zero_replaces_the_normal_loads() {
         case.delta,
         case.t_f,
         case.t_r,
-        &FixedLoads(case.f_xz),
+        &(FixedLoads(case.f_xz),),
     );
     assert_close("du", "slot with physical loads", &sig.du, &case.du);
     // ... other loads change the forces.
@@ -207,7 +209,7 @@ fn slot_zero_replaces_the_normal_loads() {
         case.delta,
         case.t_f,
         case.t_r,
-        &FixedLoads([7000.0, 7000.0]),
+        &(FixedLoads([7000.0, 7000.0]),),
     );
     assert_eq!(sig.f_xz, [7000.0, 7000.0]);
     assert!((sig.du[6] - case.du[6]).abs() > 1.0);

@@ -17,6 +17,7 @@ use proc_macro::TokenStream;
 mod codegen;
 mod diag;
 mod flatten;
+mod slots;
 mod structure;
 mod symbolic;
 mod syntax;
@@ -32,14 +33,21 @@ pub fn model(input: TokenStream) -> TokenStream {
     }
 }
 
+/// Causalizes a flat model, places its slots and generates its code.
+fn compile_flat(flat: &flatten::FlatModel) -> syn::Result<proc_macro2::TokenStream> {
+    let tags = slots::collect_tags(flat)?;
+    let causal = structure::causalize(flat)?;
+    let slots = slots::analyze(flat, &causal, &tags)?;
+    let steps = slots::schedule(flat, &causal, &slots)?;
+    codegen::generate(flat, &causal, &slots, &steps)
+}
+
 /// Compiles every model of a block; the errors of all models are reported together.
 fn compile(block: &syntax::ModelBlock) -> syn::Result<proc_macro2::TokenStream> {
     let mut errors = diag::Errors::default();
     let mut out = proc_macro2::TokenStream::new();
     for def in &block.models {
-        let result = flatten::flatten(def).and_then(|flat| {
-            structure::causalize(&flat).and_then(|causal| codegen::generate(&flat, &causal))
-        });
+        let result = flatten::flatten(def).and_then(|flat| compile_flat(&flat));
         match result {
             Ok(tokens) => out.extend(tokens),
             Err(err) => errors.push(err),

@@ -5,6 +5,7 @@
 // (the component library is written in the modeling language).
 extern crate self as modia_runtime;
 
+pub mod ann;
 pub mod error;
 pub mod math;
 pub mod model;
@@ -31,10 +32,10 @@ pub use sensitivity::gradient::{
     gradient, gradient_chunked, trajectory_sensitivities,
 };
 pub use simulation::Simulation;
-pub use slots::Slots;
+pub use slots::{Slot, SlotShape, Slots};
 pub use solution::Solution;
 pub use solvers::solve;
-pub use structure::{BlockInfo, EquationInfo, Structure};
+pub use structure::{BlockInfo, EquationInfo, SlotInfo, Structure};
 pub use trajectory::{Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.

@@ -163,3 +163,22 @@ pub fn fixed_mut<'a, T, const N: usize>(
         given,
     })
 }
+
+/// The physical parameters as an array of the length a model needs, and the
+/// slot weights after them, whose length must be what `slots` expects.
+#[inline(always)]
+pub fn split_parameters<'a, T, S: crate::Slots, const N: usize>(
+    params: &'a [T],
+    slots: &S,
+) -> Result<(&'a [T; N], &'a [T]), ModelError> {
+    let expected = N + slots.weight_count();
+    if params.len() != expected {
+        return Err(ModelError::Dimension {
+            argument: "parameters (physical and slot weights)",
+            expected,
+            given: params.len(),
+        });
+    }
+    let (physical, weights) = params.split_at(N);
+    Ok((physical.try_into().expect("length checked"), weights))
+}

@@ -12,6 +12,35 @@ pub struct Structure {
     pub blocks: &'static [BlockInfo],
     /// The states, in the order of the state vector.
     pub states: &'static [&'static str],
+    /// The ANN slots (`#[replace_with_ann]`), in order of their first equation.
+    pub slots: &'static [SlotInfo],
+}
+
+/// Where the equations of one `#[replace_with_ann(slot)]` tag ended up after
+/// causalization: what a network in their place must take and produce.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SlotInfo {
+    /// The slot's name.
+    pub name: &'static str,
+    /// Its equations (indices into [`Structure::equations`]).
+    pub equations: &'static [usize],
+    /// What it computes for the rest of the model, in equation order
+    /// (`der(x)` where a tagged equation determines a state derivative).
+    pub outputs: &'static [&'static str],
+    /// What it reads: the given `inputs = [..]`, or else every parameter,
+    /// variable and `time` its equations read from outside the slot, in
+    /// order of first appearance (equations in source order, left to right).
+    pub inputs: &'static [&'static str],
+    /// Whether `inputs` was given in the tag.
+    pub inputs_given: bool,
+    /// Variables computed by the slot's equations that only the slot reads;
+    /// they are NaN in results when a network replaces the physics.
+    pub internals: &'static [&'static str],
+    /// The states whose derivatives depend on the slot's outputs.
+    pub influences: &'static [&'static str],
+    /// The block of [`Structure::blocks`] that holds the slot if it lies in
+    /// an algebraic loop.
+    pub algebraic_loop: Option<usize>,
 }
 
 /// One flat equation and the unknown it was matched to.
@@ -39,6 +68,66 @@ impl Structure {
     }
 }
 
+impl Structure {
+    /// The structure of a hand-written model: its states, nothing else.
+    pub const fn states_only(states: &'static [&'static str]) -> Structure {
+        Structure {
+            equations: &[],
+            blocks: &[],
+            states,
+            slots: &[],
+        }
+    }
+
+    /// The slot called `name`.
+    pub fn slot(&self, name: &str) -> Option<&'static SlotInfo> {
+        self.slots.iter().find(|s| s.name == name)
+    }
+}
+
+impl fmt::Display for SlotInfo {
+    /// A readable table: the slot's outputs, inputs, internals, loop
+    /// membership and influenced state derivatives.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let given = if self.inputs_given {
+            "given"
+        } else {
+            "derived"
+        };
+        writeln!(
+            f,
+            "slot `{}` ({} equations)",
+            self.name,
+            self.equations.len()
+        )?;
+        writeln!(
+            f,
+            "  outputs ({}): {}",
+            self.outputs.len(),
+            self.outputs.join(", ")
+        )?;
+        writeln!(
+            f,
+            "  inputs  ({}, {given}): {}",
+            self.inputs.len(),
+            self.inputs.join(", ")
+        )?;
+        if !self.internals.is_empty() {
+            writeln!(f, "  internal: {}", self.internals.join(", "))?;
+        }
+        match self.algebraic_loop {
+            Some(b) => writeln!(f, "  in the algebraic loop of block {b}")?,
+            None => writeln!(f, "  not in an algebraic loop")?,
+        }
+        let ders: Vec<String> = self
+            .influences
+            .iter()
+            .map(|s| format!("der({s})"))
+            .collect();
+        writeln!(f, "  influences: {}", ders.join(", "))
+    }
+}
+
 impl fmt::Display for Structure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "states: {}", self.states.join(", "))?;
@@ -48,6 +137,9 @@ impl fmt::Display for Structure {
             for &e in block.equations {
                 writeln!(f, "    [{e}] {}", self.equations[e].text)?;
             }
+        }
+        for slot in self.slots {
+            write!(f, "{slot}")?;
         }
         Ok(())
     }

@@ -5,7 +5,7 @@ use crate::{Model, ModelError, Scalar, Slots, Structure};
 
 macro_rules! structure {
     ($name:ident, $($state:literal),*) => {
-        static $name: Structure = Structure { equations: &[], blocks: &[], states: &[$($state),*] };
+        static $name: Structure = Structure::states_only(&[$($state),*]);
     };
 }
 

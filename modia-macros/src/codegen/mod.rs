@@ -4,8 +4,10 @@
 mod expr;
 mod names;
 mod report;
+mod slot;
 
 use crate::flatten::FlatModel;
+use crate::slots::{Slot, Step};
 use crate::structure::{Block, Causal};
 use crate::symbolic::Expr;
 use crate::symbolic::cse::{self, Def};
@@ -15,8 +17,13 @@ use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
 /// The generated type and its `Model` implementation.
-pub fn generate(model: &FlatModel, causal: &Causal) -> syn::Result<TokenStream> {
-    let generator = Generator::new(model, causal);
+pub fn generate(
+    model: &FlatModel,
+    causal: &Causal,
+    slots: &[Slot],
+    steps: &[Step],
+) -> syn::Result<TokenStream> {
+    let generator = Generator::new(model, causal, slots, steps);
     let name = &model.name;
     let vis = &model.vis;
     let docs = &model.docs;
@@ -57,6 +64,8 @@ fn pretty(tokens: &TokenStream) -> syn::Result<String> {
 struct Generator<'a> {
     model: &'a FlatModel,
     causal: &'a Causal,
+    slots: &'a [Slot],
+    steps: &'a [Step],
     locals: Locals,
 }
 
@@ -67,10 +76,12 @@ enum Signal {
 }
 
 impl<'a> Generator<'a> {
-    fn new(model: &'a FlatModel, causal: &'a Causal) -> Self {
+    fn new(model: &'a FlatModel, causal: &'a Causal, slots: &'a [Slot], steps: &'a [Step]) -> Self {
         Generator {
             model,
             causal,
+            slots,
+            steps,
             locals: Locals::new(model),
         }
     }
@@ -109,7 +120,7 @@ impl<'a> Generator<'a> {
             .collect();
         let params: Vec<&str> = self.model.params.iter().map(|p| p.name.as_str()).collect();
         let variables: Vec<String> = self.signals().iter().map(|s| self.signal_name(s)).collect();
-        let structure = report::structure(self.model, self.causal);
+        let structure = report::structure(self.model, self.causal, self.slots);
         let resolve = self.resolve_parameters()?;
         let initial = self.initial_state();
         let derivatives = self.derivatives();
@@ -193,16 +204,15 @@ impl<'a> Generator<'a> {
     }
 
     fn derivatives(&self) -> TokenStream {
-        let needed = self.needed_blocks();
-        let blocks: Vec<&Block> = self
-            .causal
-            .blocks
+        let needed = self.needed_steps();
+        let steps: Vec<Step> = self
+            .steps
             .iter()
             .zip(&needed)
             .filter(|(_, n)| **n)
-            .map(|(b, _)| b)
+            .map(|(s, _)| *s)
             .collect();
-        let body = self.evaluate(&blocks);
+        let body = self.evaluate(&steps);
         let checks = self.dimension_checks(quote!(ders), "derivatives", self.causal.states.len());
         let stores = self.causal.states.iter().enumerate().map(|(k, &v)| {
             let (local, k) = (&self.locals.ders[v], index(k));
@@ -221,8 +231,7 @@ impl<'a> Generator<'a> {
     }
 
     fn observe(&self) -> TokenStream {
-        let blocks: Vec<&Block> = self.causal.blocks.iter().collect();
-        let body = self.evaluate(&blocks);
+        let body = self.evaluate(self.steps);
         let signals = self.signals();
         let checks = self.dimension_checks(quote!(out), "outputs", signals.len());
         let stores = signals.iter().enumerate().map(|(k, s)| {
@@ -255,24 +264,55 @@ impl<'a> Generator<'a> {
         );
         quote! {
             let states: &[T; #n_x] = ::modia_runtime::model::fixed(states, "states")?;
-            let params: &[T; #n_p] = ::modia_runtime::model::fixed(params, "parameters")?;
+            let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::model::split_parameters(params, slots)?;
             let #output: &mut [T; #n_out] = ::modia_runtime::model::fixed_mut(#output, #what)?;
         }
     }
 
-    /// Loads of the states and of the parameters that the blocks use, then
-    /// one assignment per block, each preceded by the shared sub-expressions
-    /// that it is the first to need.
-    fn evaluate(&self, blocks: &[&Block]) -> TokenStream {
-        let solutions: Vec<&Expr> = blocks
+    /// Loads of the states and of the parameters that the steps use, then
+    /// the steps in order: one assignment per block, each slot as a unit.
+    fn evaluate(&self, steps: &[Step]) -> TokenStream {
+        let blocks: Vec<&Block> = steps
             .iter()
-            .map(|Block::Explicit { solution, .. }| solution)
+            .filter_map(|s| match s {
+                Step::Block(b) => Some(&self.causal.blocks[*b]),
+                Step::Slot(_) => None,
+            })
             .collect();
-        let loads = self.load_params(&solutions);
+        let mut used: Vec<&Expr> = blocks.iter().map(|b| block_solution(b)).collect();
+        let slot_steps: Vec<usize> = steps
+            .iter()
+            .filter_map(|s| {
+                if let Step::Slot(k) = s {
+                    Some(*k)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        let slot_params: Vec<Expr> = slot_steps
+            .iter()
+            .flat_map(|&k| self.slot_parameter_reads(k))
+            .collect();
+        used.extend(&slot_params);
+        let loads = self.load_params(&used);
         let states = self.causal.states.iter().enumerate().map(|(k, &v)| {
             let (local, k) = (&self.locals.vars[v], index(k));
             quote!(let #local = states[#k];)
         });
+        let mut assignments = self.assignments(&blocks).into_iter();
+        let code = steps.iter().map(|s| match s {
+            Step::Block(_) => assignments.next().expect("one assignment per block"),
+            Step::Slot(k) => self.slot_code(*k),
+        });
+        let code: Vec<TokenStream> = code.collect();
+        quote!(#(#states)* #(#loads)* #(#code)*)
+    }
+
+    /// One assignment per block, each preceded by the shared
+    /// sub-expressions that it is the first to need (shared within `blocks`).
+    fn assignments(&self, blocks: &[&Block]) -> Vec<TokenStream> {
+        let solutions: Vec<&Expr> = blocks.iter().map(|b| block_solution(b)).collect();
         let steps = cse::eliminate(&solutions);
         let shared = self.shared_names(&solutions, &steps);
         let emitter = Emitter {
@@ -280,40 +320,39 @@ impl<'a> Generator<'a> {
             shared: &shared,
             ty: quote!(T),
         };
-        let assignments =
-            blocks
-                .iter()
-                .zip(&steps)
-                .map(|(Block::Explicit { equation, var, .. }, step)| {
-                    let target = if self.causal.is_state[*var] {
-                        &self.locals.ders[*var]
-                    } else {
-                        &self.locals.vars[*var]
-                    };
-                    let defs = step.defs.iter().map(|def| match def {
-                        Def::Value { local, value } => {
-                            let (name, value) = (&shared[*local], emitter.scalar(value));
-                            quote!(let #name = #value;)
-                        }
-                        Def::SinCos { sin, cos, arg } => {
-                            let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
-                            quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
-                        }
-                    });
-                    let value = emitter.scalar(&step.expr);
-                    let comment = format!(" {}", self.model.equations[*equation].text);
-                    let doc = format_ident!("doc");
-                    // The equation's text heads the code that evaluates it.
-                    let statements: Vec<TokenStream> =
-                        defs.chain([quote!(let #target = #value;)]).collect();
-                    let (first, rest) = (&statements[0], &statements[1..]);
-                    quote! {
-                        #[#doc = #comment]
-                        #first
-                        #(#rest)*
+        blocks
+            .iter()
+            .zip(&steps)
+            .map(|(Block::Explicit { equation, var, .. }, step)| {
+                let target = if self.causal.is_state[*var] {
+                    &self.locals.ders[*var]
+                } else {
+                    &self.locals.vars[*var]
+                };
+                let defs = step.defs.iter().map(|def| match def {
+                    Def::Value { local, value } => {
+                        let (name, value) = (&shared[*local], emitter.scalar(value));
+                        quote!(let #name = #value;)
+                    }
+                    Def::SinCos { sin, cos, arg } => {
+                        let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
+                        quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
                     }
                 });
-        quote!(#(#states)* #(#loads)* #(#assignments)*)
+                let value = emitter.scalar(&step.expr);
+                let comment = format!(" {}", self.model.equations[*equation].text);
+                let doc = format_ident!("doc");
+                // The equation's text heads the code that evaluates it.
+                let statements: Vec<TokenStream> =
+                    defs.chain([quote!(let #target = #value;)]).collect();
+                let (first, rest) = (&statements[0], &statements[1..]);
+                quote! {
+                    #[#doc = #comment]
+                    #first
+                    #(#rest)*
+                }
+            })
+            .collect()
     }
 
     /// Readable locals for the shared sub-expressions of `steps`: `sin_psi`
@@ -401,35 +440,63 @@ impl<'a> Generator<'a> {
             .collect()
     }
 
-    /// Which blocks the state derivatives depend on.
-    fn needed_blocks(&self) -> Vec<bool> {
-        let blocks = &self.causal.blocks;
-        let position: std::collections::HashMap<usize, usize> = blocks
+    /// Which steps the state derivatives depend on.
+    fn needed_steps(&self) -> Vec<bool> {
+        let reads = crate::slots::equation_reads(self.model, self.causal);
+        let mut producer = vec![None; self.model.vars.len()];
+        let mut step_reads: Vec<Vec<crate::slots::Input>> = Vec::new();
+        for (n, step) in self.steps.iter().enumerate() {
+            let (equations, extra) = match step {
+                Step::Block(b) => (
+                    crate::slots::block_equations(&self.causal.blocks[*b]),
+                    Vec::new(),
+                ),
+                Step::Slot(k) => (
+                    self.slots[*k].equations.clone(),
+                    self.slots[*k].inputs.clone(),
+                ),
+            };
+            for &e in &equations {
+                producer[self.causal.matched[e]] = Some(n);
+            }
+            step_reads.push(
+                equations
+                    .iter()
+                    .flat_map(|&e| reads[e].iter().copied())
+                    .chain(extra)
+                    .collect(),
+            );
+        }
+        let mut needed = vec![false; self.steps.len()];
+        let mut work: Vec<usize> = self
+            .causal
+            .states
             .iter()
-            .enumerate()
-            .map(|(k, Block::Explicit { var, .. })| (*var, k))
+            .filter_map(|&v| producer[v])
             .collect();
-        let mut needed = vec![false; blocks.len()];
-        let mut work: Vec<usize> = self.causal.states.iter().map(|v| position[v]).collect();
-        while let Some(k) = work.pop() {
-            if std::mem::replace(&mut needed[k], true) {
+        while let Some(n) = work.pop() {
+            if std::mem::replace(&mut needed[n], true) {
                 continue;
             }
-            let Block::Explicit { solution, .. } = &blocks[k];
-            solution.visit(&mut |e| {
-                // A state's value is an input; its derivative and algebraic
-                // variables are results of other blocks.
-                let computed = match e {
-                    Expr::Der(v) => Some(v),
-                    Expr::Var(v) if !self.causal.is_state[*v] => Some(v),
-                    _ => None,
+            for input in &step_reads[n] {
+                // A state's value is an input; derivatives and algebraic
+                // variables are results of other steps.
+                let v = match *input {
+                    crate::slots::Input::Der(v) => v,
+                    crate::slots::Input::Var(v) if !self.causal.is_state[v] => v,
+                    _ => continue,
                 };
-                if let Some(&j) = computed.and_then(|v| position.get(v)) {
-                    work.push(j);
-                }
-            });
+                work.extend(producer[v]);
+            }
         }
         needed
+    }
+}
+
+/// The expression a block assigns.
+fn block_solution(block: &Block) -> &Expr {
+    match block {
+        Block::Explicit { solution, .. } => solution,
     }
 }
 
@@ -443,7 +510,8 @@ mod tests {
         let block: ModelBlock = syn::parse_str(src).unwrap();
         let flat = crate::flatten::flatten(&block.models[0]).unwrap();
         let causal = crate::structure::causalize(&flat).unwrap();
-        let item = Generator::new(&flat, &causal).derivatives();
+        let steps: Vec<Step> = (0..causal.blocks.len()).map(Step::Block).collect();
+        let item = Generator::new(&flat, &causal, &[], &steps).derivatives();
         pretty(&quote!(impl M for N { #item })).unwrap()
     }
 

@@ -56,6 +56,9 @@ pub struct FlatEquation {
     pub text: String,
     /// Its tokens as written, for diagnostics that underline the whole equation.
     pub tokens: TokenStream,
+    /// Its attributes (`#[name(..)]`, `#[replace_with_ann(..)]`), checked
+    /// for known names; later passes interpret them.
+    pub attrs: Vec<Attribute>,
 }
 
 impl FlatModel {

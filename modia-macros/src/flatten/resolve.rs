@@ -45,6 +45,7 @@ pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
             rhs: equation_scope.expr(&eq.rhs, &mut errors),
             text: String::new(),
             tokens: eq.tokens.clone(),
+            attrs: eq.attrs.clone(),
         })
         .collect();
 

@@ -1001,11 +1001,7 @@ mod tests {
     /// `x' = a·x`, `x(0) = b·a`: the init depends on a parameter.
     #[derive(Debug, Clone)]
     struct Scaled;
-    static SCALED: Structure = Structure {
-        equations: &[],
-        blocks: &[],
-        states: &["x"],
-    };
+    static SCALED: Structure = Structure::states_only(&["x"]);
     impl Model for Scaled {
         const NAME: &'static str = "Scaled";
         const STATES: &'static [&'static str] = &["x"];

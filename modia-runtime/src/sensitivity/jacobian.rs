@@ -264,11 +264,7 @@ mod tests {
     /// A nonlinear, non-autonomous model with 11 states (two chunks) and
     /// three parameters: `x_i' = a·sin(x_{i+1})·x_i − b·x_{i−1}² + c·cos(t·x_i)`.
     struct Chain;
-    static CHAIN: Structure = Structure {
-        equations: &[],
-        blocks: &[],
-        states: &[],
-    };
+    static CHAIN: Structure = Structure::states_only(&[]);
     const NS: usize = 11;
     impl Model for Chain {
         const NAME: &'static str = "Chain";

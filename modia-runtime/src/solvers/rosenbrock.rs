@@ -459,7 +459,7 @@ mod tests {
 
     macro_rules! structure {
         ($name:ident, $($state:literal),*) => {
-            static $name: Structure = Structure { equations: &[], blocks: &[], states: &[$($state),*] };
+            static $name: Structure = Structure::states_only(&[$($state),*]);
         };
     }
 

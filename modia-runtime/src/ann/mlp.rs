@@ -1,0 +1,331 @@
+//! Dense feed-forward networks (multi-layer perceptrons) with Flux
+//! conventions: layer `l` maps `x` to `σ(W x + b)` with `W` of shape out×in.
+
+use super::Activation;
+use crate::Scalar;
+use crate::slots::Slot;
+use arrayvec::ArrayVec;
+use rand::{RngExt, SeedableRng};
+
+/// The widest layer an [`Mlp`] supports; layers live on the stack.
+pub const MAX_WIDTH: usize = 64;
+
+/// A fixed affine map `y = (x − offset) · scale` applied to inputs (or, as
+/// `y = x / scale + offset`, to outputs), so that raw physical quantities
+/// reach the network at a sensible size. Not trained.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Scaling {
+    /// Subtracted from each input (added to each output).
+    pub offset: Vec<f64>,
+    /// Multiplies each input (divides each output).
+    pub scale: Vec<f64>,
+}
+
+/// A dense network: layer sizes, activations, optional scalings, and the
+/// seed of its Glorot-uniform initial weights.
+///
+/// The weights are not stored here: they are a slice of the model's flat
+/// parameter vector, laid out layer by layer as `W` (row-major, `W[out][in]`)
+/// then `b`, so they can be differentiated like any parameter.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Mlp {
+    sizes: Vec<usize>,
+    activations: Vec<Activation>,
+    input_scaling: Option<Scaling>,
+    output_scaling: Option<Scaling>,
+    seed: u64,
+}
+
+/// Why a network specification was refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MlpError(pub String);
+
+impl std::fmt::Display for MlpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for MlpError {}
+
+impl Mlp {
+    /// A network with layer sizes `sizes` (inputs first, outputs last) and
+    /// one activation per layer, e.g. `[9, 10, 10, 2]` with
+    /// `[Relu, Relu, Identity]` (the paper's network, 232 weights).
+    pub fn new(sizes: &[usize], activations: &[Activation]) -> Result<Mlp, MlpError> {
+        if sizes.len() < 2 {
+            return Err(MlpError(format!(
+                "a network needs at least an input and an output size, got {sizes:?}"
+            )));
+        }
+        if activations.len() != sizes.len() - 1 {
+            return Err(MlpError(format!(
+                "{} layers need {} activations, got {}",
+                sizes.len() - 1,
+                sizes.len() - 1,
+                activations.len()
+            )));
+        }
+        if let Some(&w) = sizes.iter().find(|&&w| w == 0 || w > MAX_WIDTH) {
+            return Err(MlpError(format!(
+                "layer width {w} is outside 1..={MAX_WIDTH}"
+            )));
+        }
+        Ok(Mlp {
+            sizes: sizes.to_vec(),
+            activations: activations.to_vec(),
+            input_scaling: None,
+            output_scaling: None,
+            seed: 0,
+        })
+    }
+
+    /// The seed of the initial weights.
+    pub fn with_seed(mut self, seed: u64) -> Mlp {
+        self.seed = seed;
+        self
+    }
+
+    /// Scales the inputs by `(x − offset) · scale` before the first layer.
+    pub fn with_input_scaling(mut self, scaling: Scaling) -> Result<Mlp, MlpError> {
+        check_scaling(&scaling, self.sizes[0], "input")?;
+        self.input_scaling = Some(scaling);
+        Ok(self)
+    }
+
+    /// Maps the last layer's values `y` to `y / scale + offset`.
+    pub fn with_output_scaling(mut self, scaling: Scaling) -> Result<Mlp, MlpError> {
+        check_scaling(
+            &scaling,
+            *self.sizes.last().expect("two sizes or more"),
+            "output",
+        )?;
+        self.output_scaling = Some(scaling);
+        Ok(self)
+    }
+
+    /// Layer sizes, inputs first.
+    pub fn sizes(&self) -> &[usize] {
+        &self.sizes
+    }
+
+    /// `(inputs, outputs)` of each layer.
+    fn layers(&self) -> impl Iterator<Item = (usize, usize, Activation)> + '_ {
+        self.sizes
+            .windows(2)
+            .zip(&self.activations)
+            .map(|(w, &a)| (w[0], w[1], a))
+    }
+}
+
+fn check_scaling(s: &Scaling, n: usize, what: &str) -> Result<(), MlpError> {
+    if s.offset.len() != n || s.scale.len() != n {
+        return Err(MlpError(format!(
+            "the {what} scaling has {} offsets and {} scales for {n} {what}s",
+            s.offset.len(),
+            s.scale.len()
+        )));
+    }
+    if s.scale.iter().any(|&c| c == 0.0 || !c.is_finite()) {
+        return Err(MlpError(format!(
+            "the {what} scales must be finite and non-zero"
+        )));
+    }
+    Ok(())
+}
+
+impl Slot for Mlp {
+    fn n_inputs(&self) -> usize {
+        self.sizes[0]
+    }
+
+    fn n_outputs(&self) -> usize {
+        *self.sizes.last().expect("two sizes or more")
+    }
+
+    fn n_weights(&self) -> usize {
+        self.layers().map(|(i, o, _)| o * i + o).sum()
+    }
+
+    fn needs_physics(&self) -> bool {
+        false
+    }
+
+    #[inline]
+    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+        let mut a: ArrayVec<T, MAX_WIDTH> = match &self.input_scaling {
+            Some(s) => inputs
+                .iter()
+                .zip(s.offset.iter().zip(&s.scale))
+                .map(|(&x, (&o, &c))| (x - o) * c)
+                .collect(),
+            None => inputs.iter().copied().collect(),
+        };
+        let mut start = 0;
+        for (n_in, n_out, act) in self.layers() {
+            let (w, b) = weights[start..start + n_out * n_in + n_out].split_at(n_out * n_in);
+            let next: ArrayVec<T, MAX_WIDTH> = w
+                .chunks_exact(n_in)
+                .zip(b)
+                .map(|(row, &bias)| {
+                    act.apply(row.iter().zip(&a).fold(bias, |z, (&wi, &xi)| z + wi * xi))
+                })
+                .collect();
+            start += n_out * n_in + n_out;
+            a = next;
+        }
+        match &self.output_scaling {
+            Some(s) => {
+                for ((y, &x), (&o, &c)) in outputs
+                    .iter_mut()
+                    .zip(&a)
+                    .zip(s.offset.iter().zip(&s.scale))
+                {
+                    *y = x / c + o;
+                }
+            }
+            None => outputs.copy_from_slice(&a),
+        }
+    }
+
+    fn weight_names(&self, slot: &str) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.n_weights());
+        for (l, (n_in, n_out, _)) in self.layers().enumerate() {
+            for o in 1..=n_out {
+                for i in 1..=n_in {
+                    names.push(format!("{slot}.layer{}.weight[{o},{i}]", l + 1));
+                }
+            }
+            for o in 1..=n_out {
+                names.push(format!("{slot}.layer{}.bias[{o}]", l + 1));
+            }
+        }
+        names
+    }
+
+    /// Glorot-uniform weights `U(−a, a)`, `a = √(6/(fan_in + fan_out))`, and
+    /// zero biases (Flux's defaults), from the network's seed.
+    fn initial_weights(&self) -> Vec<f64> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(self.seed);
+        let mut w = Vec::with_capacity(self.n_weights());
+        for (n_in, n_out, _) in self.layers() {
+            let a = (6.0 / (n_in + n_out) as f64).sqrt();
+            w.extend((0..n_in * n_out).map(|_| rng.random_range(-a..a)));
+            w.extend(std::iter::repeat_n(0.0, n_out));
+        }
+        w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Activation::{Identity, Relu, Tanh};
+    use num_dual::DualSVec64;
+
+    fn paper_net() -> Mlp {
+        Mlp::new(&[9, 10, 10, 2], &[Relu, Relu, Identity]).unwrap()
+    }
+
+    #[test]
+    fn the_papers_network_has_232_weights_with_flux_names() {
+        let net = paper_net();
+        assert_eq!(net.n_weights(), 232);
+        let names = net.weight_names("fxz");
+        assert_eq!(names.len(), 232);
+        assert_eq!(names[0], "fxz.layer1.weight[1,1]");
+        assert_eq!(names[9 + 1], "fxz.layer1.weight[2,2]");
+        assert_eq!(names[90], "fxz.layer1.bias[1]");
+        assert_eq!(names[231], "fxz.layer3.bias[2]");
+    }
+
+    #[test]
+    fn evaluates_w_x_plus_b_layer_by_layer() {
+        // 2 → 2 (tanh) → 1 (identity), by hand.
+        let net = Mlp::new(&[2, 2, 1], &[Tanh, Identity]).unwrap();
+        let w = [0.5, -1.0, 2.0, 0.25, 0.1, -0.2, 3.0, -4.0, 0.7];
+        let x = [0.3, -0.6];
+        let h = [
+            (0.5 * 0.3 - 1.0 * -0.6 + 0.1f64).tanh(),
+            (2.0 * 0.3 + 0.25 * -0.6 - 0.2f64).tanh(),
+        ];
+        let mut y = [0.0];
+        net.eval(&x, &w, &mut y);
+        assert!((y[0] - (3.0 * h[0] - 4.0 * h[1] + 0.7)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn glorot_weights_are_seeded_bounded_and_biases_zero() {
+        let net = paper_net().with_seed(7);
+        let w = net.initial_weights();
+        assert_eq!(w, paper_net().with_seed(7).initial_weights());
+        assert_ne!(w, paper_net().with_seed(8).initial_weights());
+        let a1 = (6.0f64 / 19.0).sqrt();
+        assert!(w[..90].iter().all(|x| x.abs() < a1) && w[..90].iter().any(|x| x.abs() > 0.5 * a1));
+        assert!(w[90..100].iter().all(|&b| b == 0.0));
+    }
+
+    #[test]
+    fn weight_gradients_match_central_differences() {
+        let net = Mlp::new(&[3, 4, 2], &[Tanh, Identity])
+            .unwrap()
+            .with_seed(3);
+        let w = net.initial_weights();
+        let x = [0.2, -0.5, 1.1];
+        let n = w.len();
+        assert_eq!(n, 3 * 4 + 4 + 4 * 2 + 2);
+        for j in 0..n {
+            let wd: Vec<DualSVec64<1>> = w
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| Scalar::with_partials(v, &[if k == j { 1.0 } else { 0.0 }]))
+                .collect();
+            let xd = x.map(DualSVec64::<1>::constant);
+            let mut y = [DualSVec64::<1>::constant(0.0); 2];
+            net.eval(&xd, &wd, &mut y);
+            let f = |d: f64| {
+                let mut wp = w.clone();
+                wp[j] += d;
+                let mut y = [0.0; 2];
+                net.eval(&x, &wp, &mut y);
+                y
+            };
+            let (p, m) = (f(1e-6), f(-1e-6));
+            for o in 0..2 {
+                let fd = (p[o] - m[o]) / 2e-6;
+                assert!((y[o].partial(0) - fd).abs() < 1e-8, "w{j} out{o}");
+            }
+        }
+    }
+
+    #[test]
+    fn scalings_are_applied_and_checked() {
+        let net = Mlp::new(&[1, 1], &[Identity]).unwrap();
+        let scaled = net
+            .clone()
+            .with_input_scaling(Scaling {
+                offset: vec![10.0],
+                scale: vec![0.5],
+            })
+            .unwrap()
+            .with_output_scaling(Scaling {
+                offset: vec![100.0],
+                scale: vec![0.01],
+            })
+            .unwrap();
+        let mut y = [0.0];
+        scaled.eval(&[14.0], &[3.0, 1.0], &mut y);
+        // ((14 − 10)·0.5·3 + 1) / 0.01 + 100
+        assert!((y[0] - 800.0).abs() < 1e-9);
+        assert!(
+            net.clone()
+                .with_input_scaling(Scaling {
+                    offset: vec![0.0; 2],
+                    scale: vec![1.0; 2]
+                })
+                .is_err()
+        );
+        assert!(Mlp::new(&[9, 100, 2], &[Relu, Identity]).is_err());
+        assert!(Mlp::new(&[9, 10, 2], &[Relu]).is_err());
+    }
+}

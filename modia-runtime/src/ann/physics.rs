@@ -1,0 +1,72 @@
+//! Slot implementations that keep the model's own equations.
+
+use crate::Scalar;
+use crate::slots::Slot;
+
+/// The original equations of the slot: the reference model.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Physics {
+    /// Inputs of the slot (from its report).
+    pub inputs: usize,
+    /// Outputs of the slot.
+    pub outputs: usize,
+}
+
+impl Physics {
+    /// The physics of a slot with these input and output counts.
+    pub fn new(inputs: usize, outputs: usize) -> Physics {
+        Physics { inputs, outputs }
+    }
+}
+
+impl Slot for Physics {
+    fn n_inputs(&self) -> usize {
+        self.inputs
+    }
+    fn n_outputs(&self) -> usize {
+        self.outputs
+    }
+    fn n_weights(&self) -> usize {
+        0
+    }
+    fn needs_physics(&self) -> bool {
+        true
+    }
+    #[inline]
+    fn eval<T: Scalar>(&self, _inputs: &[T], _weights: &[T], _outputs: &mut [T]) {}
+}
+
+/// The physics plus a learned correction: `outputs = physics + net(inputs)`,
+/// so the network only has to learn the difference.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Residual<N>(pub N);
+
+impl<N: Slot> Slot for Residual<N> {
+    fn n_inputs(&self) -> usize {
+        self.0.n_inputs()
+    }
+    fn n_outputs(&self) -> usize {
+        self.0.n_outputs()
+    }
+    fn n_weights(&self) -> usize {
+        self.0.n_weights()
+    }
+    fn needs_physics(&self) -> bool {
+        true
+    }
+    #[inline]
+    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+        let mut correction = arrayvec::ArrayVec::<T, { crate::ann::mlp::MAX_WIDTH }>::new();
+        correction.extend(std::iter::repeat_n(T::from(0.0), outputs.len()));
+        self.0.eval(inputs, weights, &mut correction);
+        for (o, c) in outputs.iter_mut().zip(&correction) {
+            *o += *c;
+        }
+    }
+    fn weight_names(&self, slot: &str) -> Vec<String> {
+        self.0.weight_names(slot)
+    }
+    fn initial_weights(&self) -> Vec<f64> {
+        self.0.initial_weights()
+    }
+}
