@@ -2,7 +2,7 @@
 //! reference figures (§11) to compare against.
 
 use crate::{Maneuver, VehicleReference};
-use modia_runtime::{Options, SimError, Simulation, Solution};
+use modia_runtime::{Options, SimError, Simulation, Slots, Solution};
 
 /// The simulated span of every maneuver, `[0, 15]` s (spec §8).
 pub const SPAN: (f64, f64) = (0.0, 15.0);
@@ -52,12 +52,18 @@ pub const REFERENCE: [(&str, ReferenceFigures); 4] = [
 /// A simulation of the reference model driving `maneuver`.
 pub fn simulation(maneuver: &Maneuver) -> Result<Simulation<VehicleReference>, SimError> {
     let mut sim = Simulation::new(VehicleReference);
+    configure(&mut sim, maneuver)?;
+    Ok(sim)
+}
+
+/// Sets the maneuver parameters of a vehicle simulation (with any slots).
+pub fn configure<S: Slots>(sim: &mut Simulation<VehicleReference, S>, maneuver: &Maneuver) -> Result<(), SimError> {
     sim.set("delta_max", maneuver.delta_max)?
         .set("T_turn", maneuver.turn_time)?
         .set("S_switch", maneuver.switch_time)?
         .set("O_oncoming", maneuver.oncoming_time)?
         .set("T_F", maneuver.torque_front)?;
-    Ok(sim)
+    Ok(())
 }
 
 /// Solver options for `maneuver`: the given tolerances, the steering

@@ -1,6 +1,7 @@
 //! The grey-box vehicle experiment of the paper (spec `vehicle-model.md`).
 //!
 //! * [`experiment`]: simulating the maneuvers and the spec's reference figures.
+//! * [`grey_box`]: the paper's network in the normal-load slot.
 //! * [`functions`]: the elementary functions of the model (smooth pole, magic
 //!   formula, zero-slip-safe friction and magnitude, normal loads), generic
 //!   over the scalar so `model!` code can call them.
@@ -13,6 +14,7 @@
 
 pub mod experiment;
 pub mod functions;
+pub mod grey_box;
 pub mod hand_written;
 pub mod maneuver;
 pub mod model;

@@ -1,4 +1,7 @@
-//! The reference vehicle model (spec §4) written in the modeling language.
+//! The reference vehicle model (spec §4) written in the modeling language,
+//! with the normal-load equations tagged as the ANN slot `fxz`: with the
+//! slot set `()` it is the reference model, with a network in the slot the
+//! grey-box model of the paper (spec §9).
 //!
 //! Equations are in the spec's notation and in no particular order: the
 //! `model!` compiler sorts them. The steering angle is a user function of
@@ -50,9 +53,13 @@ modia_runtime::model! {
             mu_Fy = -s_Fy * friction_gain(s_F, B, C, D);
             mu_Rx = -s_Rx * friction_gain(s_R, B, C, D);
             mu_Ry = -s_Ry * friction_gain(s_R, B, C, D);
-            // §4.5: normal loads (the equations the grey-box model replaces).
+            // §4.5: normal loads, the slot `fxz` a network can replace (§9),
+            // with the paper's input order (Eq. 9).
+            #[replace_with_ann(fxz, inputs = [h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R])]
             A = h * (mu_Fx * cos(delta) - mu_Fy * sin(delta)) + l_F;
+            #[replace_with_ann(fxz)]
             f_Rz = m * g * A / (A - h * mu_Rx + l_R);
+            #[replace_with_ann(fxz)]
             f_Fz = m * g - f_Rz;
             // §4.7: tyre forces.
             f_Fx = mu_Fx * f_Fz;

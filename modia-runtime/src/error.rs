@@ -39,6 +39,10 @@ pub enum SimError {
     /// The options (or the span, or the initial state) are inconsistent; the
     /// message names the problem.
     InvalidOptions(String),
+    /// The slot implementations do not fit the model's slots (count, inputs
+    /// or outputs), or saved parameters do not fit the model; the message
+    /// says what differs.
+    Mismatch(String),
     /// A name given by the user is not a parameter, state or variable of the
     /// model.
     UnknownName {
@@ -90,6 +94,7 @@ impl fmt::Display for SimError {
                 )
             }
             SimError::InvalidOptions(message) => write!(f, "invalid options: {message}"),
+            SimError::Mismatch(message) => f.write_str(message),
             SimError::UnknownName { kind, name, valid } => {
                 write!(f, "unknown {kind} `{name}`; valid {kind} names: ")?;
                 if valid.is_empty() {

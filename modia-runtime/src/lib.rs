@@ -10,6 +10,7 @@ pub mod error;
 pub mod math;
 pub mod model;
 pub mod options;
+pub mod parameters;
 pub mod scalar;
 pub mod sensitivity;
 pub mod simulation;
@@ -31,11 +32,12 @@ pub use sensitivity::gradient::{
     CheckpointMse, Direction, Gradient, GradientError, Loss, TrajectorySensitivities, Wrt,
     gradient, gradient_chunked, trajectory_sensitivities,
 };
+pub use parameters::SavedParameters;
 pub use simulation::Simulation;
 pub use slots::{Slot, SlotShape, Slots};
 pub use solution::Solution;
 pub use solvers::solve;
-pub use structure::{BlockInfo, EquationInfo, SlotInfo, Structure};
+pub use structure::{BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
 pub use trajectory::{Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.

@@ -210,8 +210,8 @@ impl Options {
         self
     }
 
-    /// Times (within the span) the solver must land on exactly, e.g. kinks
-    /// of an input signal. It never steps across one.
+    /// Times the solver must land on exactly, e.g. kinks of an input signal.
+    /// It never steps across one; those outside the span are ignored.
     pub fn tstops(mut self, times: Vec<f64>) -> Self {
         self.tstops = times;
         self
@@ -262,9 +262,9 @@ impl Options {
     /// Checks the options against a span and a number of states and resolves
     /// them into what the integrator loop needs.
     ///
-    /// `events` are the model's time events (added to the tstops; those
-    /// outside `(t0, t1)` are ignored, unlike user tstops, which must be
-    /// within the span).
+    /// `events` are the model's time events, added to the tstops. Stops
+    /// outside `(t0, t1)` are ignored, so one list (e.g. a maneuver's
+    /// breakpoints) serves every span it is simulated over.
     pub fn plan(
         &self,
         t0: f64,
@@ -371,7 +371,7 @@ impl Options {
                 Some(ts)
             }
         };
-        for &t in &self.tstops {
+        for &t in self.tstops.iter().filter(|t| !t.is_finite()) {
             in_span("tstops", t)?;
         }
         let mut stops: Vec<f64> = self
@@ -470,12 +470,9 @@ mod tests {
         );
         rejects(o().saveat(vec![f64::NAN]), 0.0, 1.0, "saveat time NaN");
         rejects(o().saveat_every(0.0), 0.0, 1.0, "saveat_every");
-        rejects(
-            o().tstops(vec![-0.1]),
-            0.0,
-            1.0,
-            "tstops time -0.1 is outside",
-        );
+        rejects(o().tstops(vec![f64::NAN]), 0.0, 1.0, "tstops time NaN");
+        let plan = o().tstops(vec![-0.1, 0.5, 3.0]).plan(0.0, 1.0, 1, &[]).unwrap();
+        assert_eq!(plan.stops, vec![0.5, 1.0], "stops outside the span are ignored");
         rejects(o().max_steps(0), 0.0, 1.0, "max_steps");
         rejects(o().initial_step(-1.0), 0.0, 1.0, "initial_step");
         rejects(o().max_step(f64::NAN), 0.0, 1.0, "max_step");

@@ -20,36 +20,86 @@
 //! ```
 
 use crate::{Model, Options, SimError, Slots, Solution, solve};
+use std::ops::Range;
 
 /// A model with its slots and the values a user set by name.
 ///
 /// Parameter overrides are kept as `Option`s and resolved through
 /// [`Model::resolve_parameters`], so a parameter whose default depends on
 /// another (`b = 2 * a`) follows a changed `a` unless it was set itself.
+/// The slot weights follow the physical parameters in the flat parameter
+/// vector ([`Simulation::parameters`]), slot after slot.
 #[derive(Debug, Clone)]
 pub struct Simulation<M, S = ()> {
     model: M,
     slots: S,
     given: Vec<Option<f64>>,
     init: Vec<Option<f64>>,
+    weights: Vec<f64>,
 }
 
 impl<M: Model> Simulation<M, ()> {
     /// A simulation of `model` with every slot evaluated by its physics.
     pub fn new(model: M) -> Self {
-        Simulation::with_slots(model, ())
+        Simulation { model, slots: (), given: vec![None; M::PARAMETERS.len()], init: vec![None; M::STATES.len()], weights: Vec::new() }
     }
 }
 
 impl<M: Model, S: Slots> Simulation<M, S> {
-    /// A simulation of `model` with the given slot implementations.
-    pub fn with_slots(model: M, slots: S) -> Self {
-        Simulation {
-            model,
-            slots,
-            given: vec![None; M::PARAMETERS.len()],
-            init: vec![None; M::STATES.len()],
+    /// A simulation of `model` with the given slot implementations, starting
+    /// from their initial weights. Fails if the set does not have one
+    /// implementation per slot of the model, each with the slot's input and
+    /// output counts.
+    pub fn with_slots(model: M, slots: S) -> Result<Self, SimError> {
+        check_slots(model.structure(), &slots)?;
+        let weights = slots.initial_weights();
+        Ok(Simulation { model, slots, given: vec![None; M::PARAMETERS.len()], init: vec![None; M::STATES.len()], weights })
+    }
+
+    /// Names of the flat parameter vector: the physical parameters, then the
+    /// slot weights (`fxz.layer1.weight[3,2]`, ...).
+    pub fn parameter_names(&self) -> Vec<String> {
+        let slot_names: Vec<&str> = self.model.structure().slots.iter().map(|s| s.name).collect();
+        M::PARAMETERS.iter().map(|s| s.to_string()).chain(self.slots.weight_names(&slot_names)).collect()
+    }
+
+    /// Where the weights of slot `name` sit in the flat parameter vector,
+    /// e.g. to differentiate with respect to all of them.
+    pub fn slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
+        let slots = self.model.structure().slots;
+        let k = slots.iter().position(|s| s.name == name).ok_or_else(|| SimError::UnknownName {
+            kind: "slot",
+            name: name.to_string(),
+            valid: slots.iter().map(|s| s.name).collect(),
+        })?;
+        let mut start = M::PARAMETERS.len();
+        for j in 0..k {
+            start += self.slots.shape(j).map_or(0, |s| s.weights);
         }
+        let n = self.slots.shape(k).map_or(0, |s| s.weights);
+        Ok(start..start + n)
+    }
+
+    /// The slot weights, slot after slot.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// Replaces all slot weights (e.g. with trained ones).
+    pub fn set_weights(&mut self, weights: &[f64]) -> Result<&mut Self, SimError> {
+        if weights.len() != self.weights.len() {
+            return Err(SimError::Mismatch(format!(
+                "the slots of {} have {} weights, but {} were given",
+                M::NAME,
+                self.weights.len(),
+                weights.len()
+            )));
+        }
+        if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
+            return Err(SimError::InvalidOptions(format!("slot weight {i} is not finite")));
+        }
+        self.weights.copy_from_slice(weights);
+        Ok(self)
     }
 
     /// Sets parameter `name` (an entry of [`Model::PARAMETERS`]).
@@ -75,10 +125,12 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         self
     }
 
-    /// The flat parameter vector with defaults resolved.
+    /// The flat parameter vector: the physical parameters with defaults
+    /// resolved, then the slot weights.
     pub fn parameters(&self) -> Vec<f64> {
         let mut p = vec![0.0; M::PARAMETERS.len()];
         self.model.resolve_parameters(&self.given, &mut p);
+        p.extend_from_slice(&self.weights);
         p
     }
 
@@ -123,6 +175,33 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         let trajectory = solve(&self.model, &self.slots, &p, &x0, t0, t1, opts)?;
         Solution::new(self.model.clone(), self.slots.clone(), p, trajectory)
     }
+}
+
+/// Checks that `slots` has one implementation of the right shape per slot.
+fn check_slots<S: Slots>(structure: &crate::Structure, slots: &S) -> Result<(), SimError> {
+    let expected = structure.slots.len();
+    if let Some(n) = slots.len()
+        && n != expected
+    {
+        return Err(SimError::Mismatch(format!("the model has {expected} slots, but {n} slot implementations were given")));
+    }
+    for (k, info) in structure.slots.iter().enumerate() {
+        if let Some(shape) = slots.shape(k)
+            && (shape.inputs, shape.outputs) != (info.inputs.len(), info.outputs.len())
+        {
+            return Err(SimError::Mismatch(format!(
+                "slot `{}` takes {} inputs ({}) and gives {} outputs ({}), but its implementation has {} inputs and {} outputs",
+                info.name,
+                info.inputs.len(),
+                info.inputs.join(", "),
+                info.outputs.len(),
+                info.outputs.join(", "),
+                shape.inputs,
+                shape.outputs
+            )));
+        }
+    }
+    Ok(())
 }
 
 fn lookup(

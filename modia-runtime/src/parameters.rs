@@ -1,0 +1,104 @@
+//! Saving and loading a simulation's flat parameter vector (physical
+//! parameters and slot weights) as JSON, with the names of its entries and a
+//! fingerprint of the model's structure, so that a file is only ever loaded
+//! into the model and slot shapes it was saved from.
+
+use crate::{Model, SimError, Simulation, Slots, Structure};
+use serde::{Deserialize, Serialize};
+
+/// A saved parameter vector.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SavedParameters {
+    /// The model's name.
+    pub model: String,
+    /// Fingerprint of the model's structure and its slots' shapes (hex).
+    pub fingerprint: String,
+    /// One name per value: physical parameters, then slot weights.
+    pub names: Vec<String>,
+    /// The values.
+    pub values: Vec<f64>,
+}
+
+/// A stable 64-bit FNV-1a hash of everything that decides what the
+/// parameter vector means: states, parameters, variables, equations, slots
+/// and the names of the slot weights.
+fn fingerprint(name: &str, structure: &Structure, parameter_names: &[String]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut feed = |s: &str| {
+        for b in s.bytes().chain([0xff]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    feed(name);
+    structure.states.iter().for_each(|s| feed(s));
+    structure.equations.iter().for_each(|e| feed(e.text));
+    for slot in structure.slots {
+        feed(slot.name);
+        slot.inputs.iter().chain(slot.outputs).for_each(|s| feed(s));
+    }
+    parameter_names.iter().for_each(|s| feed(s));
+    format!("{h:016x}")
+}
+
+impl<M: Model, S: Slots> Simulation<M, S> {
+    /// The current parameter vector with names and fingerprint.
+    pub fn save_parameters(&self) -> SavedParameters {
+        let names = self.parameter_names();
+        SavedParameters {
+            model: M::NAME.to_owned(),
+            fingerprint: fingerprint(M::NAME, self.model().structure(), &names),
+            names,
+            values: self.parameters(),
+        }
+    }
+
+    /// The current parameter vector as pretty JSON.
+    pub fn save_parameters_json(&self) -> String {
+        serde_json::to_string_pretty(&self.save_parameters()).expect("parameters serialize")
+    }
+
+    /// Sets every physical parameter and slot weight from `saved`, which must
+    /// come from the same model with the same slot shapes; otherwise the
+    /// error says what differs.
+    pub fn load_parameters(&mut self, saved: &SavedParameters) -> Result<&mut Self, SimError> {
+        let names = self.parameter_names();
+        if saved.model != M::NAME {
+            return Err(SimError::Mismatch(format!("the parameters were saved from model `{}`, not `{}`", saved.model, M::NAME)));
+        }
+        if saved.names.len() != names.len() || saved.values.len() != names.len() {
+            return Err(SimError::Mismatch(format!(
+                "the saved vector has {} entries, but {} with these slots has {} ({} physical parameters and {} slot weights)",
+                saved.values.len(),
+                M::NAME,
+                names.len(),
+                M::PARAMETERS.len(),
+                names.len() - M::PARAMETERS.len()
+            )));
+        }
+        if let Some(i) = (0..names.len()).find(|&i| saved.names[i] != names[i]) {
+            return Err(SimError::Mismatch(format!(
+                "entry {i} of the saved vector is `{}`, but the model's is `{}`",
+                saved.names[i], names[i]
+            )));
+        }
+        if saved.fingerprint != fingerprint(M::NAME, self.model().structure(), &names) {
+            return Err(SimError::Mismatch(format!(
+                "the structure of `{}` changed since the parameters were saved (equations, states or slots differ)",
+                M::NAME
+            )));
+        }
+        let n = M::PARAMETERS.len();
+        for (name, &value) in M::PARAMETERS.iter().zip(&saved.values[..n]) {
+            self.set(name, value)?;
+        }
+        self.set_weights(&saved.values[n..])
+    }
+
+    /// [`Simulation::load_parameters`] from JSON text.
+    pub fn load_parameters_json(&mut self, json: &str) -> Result<&mut Self, SimError> {
+        let saved: SavedParameters =
+            serde_json::from_str(json).map_err(|e| SimError::Mismatch(format!("not a saved parameter file: {e}")))?;
+        self.load_parameters(&saved)
+    }
+}
