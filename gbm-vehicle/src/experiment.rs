@@ -57,7 +57,10 @@ pub fn simulation(maneuver: &Maneuver) -> Result<Simulation<VehicleReference>, S
 }
 
 /// Sets the maneuver parameters of a vehicle simulation (with any slots).
-pub fn configure<S: Slots>(sim: &mut Simulation<VehicleReference, S>, maneuver: &Maneuver) -> Result<(), SimError> {
+pub fn configure<S: Slots>(
+    sim: &mut Simulation<VehicleReference, S>,
+    maneuver: &Maneuver,
+) -> Result<(), SimError> {
     sim.set("delta_max", maneuver.delta_max)?
         .set("T_turn", maneuver.turn_time)?
         .set("S_switch", maneuver.switch_time)?

@@ -4,14 +4,18 @@
 use crate::experiment::configure;
 use crate::{Maneuver, VehicleReference};
 use modia_runtime::ann::{Activation, Mlp};
-use modia_runtime::{SimError, Simulation};
+use modia_runtime::sensitivity::gradient::CheckpointMse;
+use modia_runtime::{Model, SimError, Simulation, solve};
 
 /// The paper's network (Table 2): 9 inputs, two hidden layers of 10 ReLU
 /// units, 2 linear outputs; 232 weights, Glorot-uniform from `seed`.
 pub fn paper_network(seed: u64) -> Mlp {
-    Mlp::new(&[9, 10, 10, 2], &[Activation::Relu, Activation::Relu, Activation::Identity])
-        .expect("the paper's layer sizes are valid")
-        .with_seed(seed)
+    Mlp::new(
+        &[9, 10, 10, 2],
+        &[Activation::Relu, Activation::Relu, Activation::Identity],
+    )
+    .expect("the paper's layer sizes are valid")
+    .with_seed(seed)
 }
 
 /// Weights fitted by regression to the physical normal loads along the
@@ -22,14 +26,53 @@ pub fn fitted_theta() -> Vec<f64> {
     struct File {
         theta: Vec<f64>,
     }
-    let file: File = serde_json::from_str(include_str!("../data/gbm-theta-fitted.json")).expect("the shipped weights parse");
+    let file: File = serde_json::from_str(include_str!("../data/gbm-theta-fitted.json"))
+        .expect("the shipped weights parse");
     file.theta
 }
 
 /// The grey-box model driving `maneuver`, with the network's weights `theta`.
-pub fn simulation(maneuver: &Maneuver, theta: &[f64]) -> Result<Simulation<VehicleReference, (Mlp,)>, SimError> {
+pub fn simulation(
+    maneuver: &Maneuver,
+    theta: &[f64],
+) -> Result<Simulation<VehicleReference, (Mlp,)>, SimError> {
     let mut sim = Simulation::with_slots(VehicleReference, (paper_network(0),))?;
     sim.set_weights(theta)?;
     configure(&mut sim, maneuver)?;
     Ok(sim)
+}
+
+/// The paper's checkpoints `C_final`: `10/32 · k` s for `k = 1..=32` (spec §9.2).
+pub fn checkpoints() -> Vec<f64> {
+    (1..=32).map(|k| 10.0 / 32.0 * k as f64).collect()
+}
+
+/// The paper's loss (spec §9.2): the MSE of x and y at `checkpoints`
+/// against the reference model on `maneuver`, simulated at tight tolerance.
+pub fn paper_loss(maneuver: &Maneuver, checkpoints: Vec<f64>) -> Result<CheckpointMse, SimError> {
+    let t1 = checkpoints.iter().copied().fold(0.0, f64::max);
+    let reference = crate::experiment::simulation(maneuver)?;
+    let opts = crate::experiment::options(maneuver, 1e-10, 1e-12, 0.05)
+        .dense(false)
+        .saveat(checkpoints.clone());
+    let p = reference.parameters();
+    let traj = solve(
+        reference.model(),
+        &(),
+        &p,
+        &reference.initial_state(),
+        0.0,
+        t1,
+        &opts,
+    )?;
+    let states = ["x", "y"].map(|s| {
+        VehicleReference::STATES
+            .iter()
+            .position(|n| *n == s)
+            .expect("x and y are states")
+    });
+    let targets = (0..checkpoints.len())
+        .map(|k| states.iter().map(|&s| traj.saved(k)[s]).collect())
+        .collect();
+    CheckpointMse::new(checkpoints, states.to_vec(), targets)
 }

@@ -15,34 +15,69 @@ fn the_slot_report_lists_the_papers_inputs_and_outputs() {
     assert_eq!(s.slots.len(), 1);
     let fxz = s.slot("fxz").unwrap();
     assert_eq!(fxz.outputs, ["f_Rz", "f_Fz"]);
-    assert_eq!(fxz.inputs, ["h", "mu_Fx", "delta", "mu_Fy", "l_F", "m", "g", "mu_Rx", "l_R"]);
+    assert_eq!(
+        fxz.inputs,
+        [
+            "h", "mu_Fx", "delta", "mu_Fy", "l_F", "m", "g", "mu_Rx", "l_R"
+        ]
+    );
     assert!(fxz.inputs_given);
     assert_eq!(fxz.internals, ["A"]);
     assert_eq!(fxz.algebraic_loop, None);
     // The loads reach every dynamic equation but the kinematic ones.
-    assert_eq!(fxz.influences, ["xdot", "ydot", "psidot", "omega_F", "omega_R"]);
+    assert_eq!(
+        fxz.influences,
+        ["xdot", "ydot", "psidot", "omega_F", "omega_R"]
+    );
     let texts: Vec<&str> = fxz.equations.iter().map(|&e| s.equations[e].text).collect();
     assert_eq!(texts[2], "f_Fz = m * g - f_Rz");
     let table = fxz.to_string();
     assert!(table.contains("outputs (2): f_Rz, f_Fz"), "{table}");
-    assert!(table.contains("inputs  (9, given): h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R"), "{table}");
+    assert!(
+        table.contains("inputs  (9, given): h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R"),
+        "{table}"
+    );
 }
 
 #[test]
 fn the_papers_network_fits_the_slot() {
     let net = paper_network(1);
-    assert_eq!((net.n_inputs(), net.n_outputs(), net.n_weights()), (9, 2, 232));
+    assert_eq!(
+        (net.n_inputs(), net.n_outputs(), net.n_weights()),
+        (9, 2, 232)
+    );
     let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
-    assert_eq!(sim.parameters().len(), VehicleReference::PARAMETERS.len() + 232);
+    assert_eq!(
+        sim.parameters().len(),
+        VehicleReference::PARAMETERS.len() + 232
+    );
     let names = sim.parameter_names();
-    assert_eq!(names[VehicleReference::PARAMETERS.len()], "fxz.layer1.weight[1,1]");
+    assert_eq!(
+        names[VehicleReference::PARAMETERS.len()],
+        "fxz.layer1.weight[1,1]"
+    );
     assert_eq!(names.last().unwrap(), "fxz.layer3.bias[2]");
     let range = sim.slot_weights("fxz").unwrap();
-    assert_eq!(range, VehicleReference::PARAMETERS.len()..VehicleReference::PARAMETERS.len() + 232);
+    assert_eq!(
+        range,
+        VehicleReference::PARAMETERS.len()..VehicleReference::PARAMETERS.len() + 232
+    );
     // A network of the wrong shape is refused with what differs.
-    let wrong = Mlp::new(&[8, 10, 2], &[modia_runtime::ann::Activation::Relu, modia_runtime::ann::Activation::Identity]).unwrap();
-    let err = Simulation::with_slots(VehicleReference, (wrong,)).err().unwrap();
-    assert!(err.to_string().contains("slot `fxz` takes 9 inputs"), "{err}");
+    let wrong = Mlp::new(
+        &[8, 10, 2],
+        &[
+            modia_runtime::ann::Activation::Relu,
+            modia_runtime::ann::Activation::Identity,
+        ],
+    )
+    .unwrap();
+    let err = Simulation::with_slots(VehicleReference, (wrong,))
+        .err()
+        .unwrap();
+    assert!(
+        err.to_string().contains("slot `fxz` takes 9 inputs"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -51,21 +86,44 @@ fn the_network_in_the_slot_computes_the_loads_and_drives_the_car() {
     // close to the reference trajectory of p1.
     let theta = fitted_theta();
     let sim = simulation(&Maneuver::P1, &theta).unwrap();
-    let sol = sim.simulate(SPAN.0, 10.0, &options(&Maneuver::P1, 1e-8, 1e-10, 0.05)).unwrap();
+    let sol = sim
+        .simulate(SPAN.0, 10.0, &options(&Maneuver::P1, 1e-8, 1e-10, 0.05))
+        .unwrap();
     let reference = run(&Maneuver::P1, 1e-8, 1e-10, 0.05).unwrap();
     let dx = (sol.at("x", 10.0).unwrap() - reference.at("x", 10.0).unwrap()).abs();
     let dy = (sol.at("y", 10.0).unwrap() - reference.at("y", 10.0).unwrap()).abs();
-    assert!(dx < 5.0 && dy < 5.0, "grey box off the reference by {dx} m, {dy} m");
+    assert!(
+        dx < 5.0 && dy < 5.0,
+        "grey box off the reference by {dx} m, {dy} m"
+    );
     assert!(dx > 0.0, "the network, not the physics, computed the loads");
     // The observed loads are the network's output at the observed inputs.
     let k = 40;
     let p = sim.parameters();
-    let param = |n: &str| p[VehicleReference::PARAMETERS.iter().position(|x| *x == n).unwrap()];
-    let v = [param("h"), sol["mu_Fx"][k], sol["delta"][k], sol["mu_Fy"][k], param("l_F"), param("m"), param("g"), sol["mu_Rx"][k], param("l_R")];
+    let param = |n: &str| {
+        p[VehicleReference::PARAMETERS
+            .iter()
+            .position(|x| *x == n)
+            .unwrap()]
+    };
+    let v = [
+        param("h"),
+        sol["mu_Fx"][k],
+        sol["delta"][k],
+        sol["mu_Fy"][k],
+        param("l_F"),
+        param("m"),
+        param("g"),
+        sol["mu_Rx"][k],
+        param("l_R"),
+    ];
     let mut loads = [0.0; 2];
     paper_network(0).eval(&v, &theta, &mut loads);
     assert_eq!([sol["f_Rz"][k], sol["f_Fz"][k]], loads);
-    assert!(sol["A"][k].is_nan(), "the replaced physics' internal variable is not computed");
+    assert!(
+        sol["A"][k].is_nan(),
+        "the replaced physics' internal variable is not computed"
+    );
 }
 
 #[test]
@@ -75,16 +133,28 @@ fn with_the_physics_in_the_slot_the_model_is_the_reference() {
     VehicleReference.resolve_parameters(&vec![None; p.len()], &mut p);
     let u = [28.0, 3.0, 0.2, 0.3, 50.0, 2.0, 95.0, 92.0];
     let mut dx = [0.0; 8];
-    VehicleReference.derivatives(1.3, &u, &p, &(), &mut dx).unwrap();
+    VehicleReference
+        .derivatives(1.3, &u, &p, &(), &mut dx)
+        .unwrap();
     let hand = HandWrittenVehicle::default();
     let mut dh = [0.0; 8];
-    hand.derivatives(1.3, &u, &hand.parameter_vector(), &(), &mut dh).unwrap();
+    hand.derivatives(1.3, &u, &hand.parameter_vector(), &(), &mut dh)
+        .unwrap();
     for i in 0..8 {
-        assert!((dx[i] - dh[i]).abs() <= 1e-12 * dh[i].abs().max(1.0), "{i}: {} vs {}", dx[i], dh[i]);
+        assert!(
+            (dx[i] - dh[i]).abs() <= 1e-12 * dh[i].abs().max(1.0),
+            "{i}: {} vs {}",
+            dx[i],
+            dh[i]
+        );
     }
     // A weight vector passed with `()` slots is a dimension error, not ignored.
     p.push(0.0);
-    assert!(VehicleReference.derivatives(1.3, &u, &p, &(), &mut dx).is_err());
+    assert!(
+        VehicleReference
+            .derivatives(1.3, &u, &p, &(), &mut dx)
+            .is_err()
+    );
 }
 
 #[test]
@@ -100,10 +170,40 @@ fn weight_gradients_match_central_differences() {
     let p = sim.parameters();
     let n = VehicleReference::STATES.len();
     let range = sim.slot_weights("fxz").unwrap();
-    let sampled: Vec<usize> = [0, 7, 33, 89, 90, 95, 104, 150, 199, 210, 221, 230, 231].iter().map(|k| range.start + k).collect();
-    let wrt = sampled.iter().fold(Wrt::default(), |w, &i| w.and(Wrt::param_range(i..i + 1)));
-    let g = gradient(&VehicleReference, sim.slots(), &p, &vec![None; n], SPAN.0, 2.0, &opts, &wrt, &loss).unwrap();
-    let value = |p: &[f64]| gradient(&VehicleReference, sim.slots(), p, &vec![None; n], SPAN.0, 2.0, &opts, &Wrt::default(), &loss).unwrap().value;
+    let sampled: Vec<usize> = [0, 7, 33, 89, 90, 95, 104, 150, 199, 210, 221, 230, 231]
+        .iter()
+        .map(|k| range.start + k)
+        .collect();
+    let wrt = sampled
+        .iter()
+        .fold(Wrt::default(), |w, &i| w.and(Wrt::param_range(i..i + 1)));
+    let g = gradient(
+        &VehicleReference,
+        sim.slots(),
+        &p,
+        &vec![None; n],
+        SPAN.0,
+        2.0,
+        &opts,
+        &wrt,
+        &loss,
+    )
+    .unwrap();
+    let value = |p: &[f64]| {
+        gradient(
+            &VehicleReference,
+            sim.slots(),
+            p,
+            &vec![None; n],
+            SPAN.0,
+            2.0,
+            &opts,
+            &Wrt::default(),
+            &loss,
+        )
+        .unwrap()
+        .value
+    };
     for (k, &i) in sampled.iter().enumerate() {
         // Large enough that the solver's own error (rtol 1e-11) does not dominate.
         let h = 1e-4 * p[i].abs().max(0.1);
@@ -138,13 +238,26 @@ fn parameters_round_trip_through_json_and_refuse_another_model() {
     let mut plain = Simulation::new(VehicleReference);
     let err = plain.load_parameters_json(&json).err().unwrap();
     assert!(matches!(err, SimError::Mismatch(_)));
-    assert!(err.to_string().contains("the saved vector has 253 entries, but VehicleReference with these slots has 21"), "{err}");
+    assert!(
+        err.to_string().contains(
+            "the saved vector has 253 entries, but VehicleReference with these slots has 21"
+        ),
+        "{err}"
+    );
     // Into another model: the name differs.
     let mut hand = Simulation::new(HandWrittenVehicle::default());
     let err = hand.load_parameters_json(&json).err().unwrap();
-    assert!(err.to_string().contains("saved from model `VehicleReference`"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("saved from model `VehicleReference`"),
+        "{err}"
+    );
     // A renamed entry is named.
     let edited = json.replacen("fxz.layer2.bias[4]", "fxz.layer2.bias[40]", 1);
     let err = other.load_parameters_json(&edited).err().unwrap();
-    assert!(err.to_string().contains("is `fxz.layer2.bias[40]`, but the model's is `fxz.layer2.bias[4]`"), "{err}");
+    assert!(
+        err.to_string()
+            .contains("is `fxz.layer2.bias[40]`, but the model's is `fxz.layer2.bias[4]`"),
+        "{err}"
+    );
 }

@@ -24,33 +24,82 @@ mod syntax;
 
 /// Compiles acausal models into types that implement `modia_runtime::Model`.
 ///
-/// See the `modia_runtime` crate documentation for the language.
+/// See the `modia_runtime` crate documentation for the language. Models and
+/// connectors of one block are used by other blocks and other crates
+/// through their Rust path (`R: my_crate::circuits::Resistor;`, or after a
+/// `use`): every definition also expands to a hidden callback macro under
+/// its own name that hands its definition to the block that needs it. The
+/// module `flatten::export` describes the protocol. User functions called
+/// by a model that other crates reuse should be written by absolute path.
 #[proc_macro]
 pub fn model(input: TokenStream) -> TokenStream {
-    match syn::parse::<syntax::ModelBlock>(input).and_then(|block| compile(&block)) {
+    let input = proc_macro2::TokenStream::from(input);
+    match syn::parse2::<syntax::ModelBlock>(input.clone())
+        .and_then(|block| compile(&block, &input, &call_site()))
+    {
         Ok(tokens) => tokens.into(),
         Err(err) => err.to_compile_error().into(),
     }
+}
+
+/// Where this invocation stands, which makes the keys of its definitions
+/// unique across crates.
+fn call_site() -> String {
+    let span = proc_macro::Span::call_site();
+    format!("{}:{}:{}", span.file(), span.line(), span.column())
 }
 
 /// Causalizes a flat model, places its slots and generates its code.
 fn compile_flat(flat: &flatten::FlatModel) -> syn::Result<proc_macro2::TokenStream> {
     let tags = slots::collect_tags(flat)?;
     let causal = structure::causalize(flat)?;
+    let flat = causal.reduced.as_ref().unwrap_or(flat);
     let slots = slots::analyze(flat, &causal, &tags)?;
     let steps = slots::schedule(flat, &causal, &slots)?;
     codegen::generate(flat, &causal, &slots, &steps)
 }
 
-/// Compiles every model of a block; the errors of all models are reported together.
-fn compile(block: &syntax::ModelBlock) -> syn::Result<proc_macro2::TokenStream> {
+/// Compiles entry `k` without its aliases. A structural error is reported
+/// on the model as written (before alias elimination), in the modeler's terms.
+fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro2::TokenStream> {
+    let flat = flatten::flatten_entry(library, k)?;
+    compile_flat(&flatten::eliminate_aliases(flat)).map_err(|err| {
+        match flatten::flatten_entry(library, k).and_then(|f| structure::causalize(&f)) {
+            Err(as_written) => as_written,
+            Ok(_) => err,
+        }
+    })
+}
+
+/// Compiles every definition of a block, or first asks the callback of a
+/// model of another block for its definition; the errors of all models are
+/// reported together, each once.
+fn compile(
+    block: &syntax::ModelBlock,
+    input: &proc_macro2::TokenStream,
+    site: &str,
+) -> syn::Result<proc_macro2::TokenStream> {
+    let (library, unresolved) = flatten::Library::build(block, site)?;
+    if let Some(path) = unresolved.first() {
+        return Ok(flatten::callback_call(path, input.clone()));
+    }
     let mut errors = diag::Errors::default();
+    let mut seen = std::collections::HashSet::new();
     let mut out = proc_macro2::TokenStream::new();
-    for def in &block.models {
-        let result = flatten::flatten(def).and_then(|flat| compile_flat(&flat));
+    for k in (0..library.entries.len()).filter(|&k| library.entries[k].local) {
+        out.extend(flatten::exports(&library, k));
+        let result = if flatten::is_simulated(&library, k) {
+            compile_model(&library, k)
+        } else {
+            flatten::flatten_entry(&library, k).map(|_| flatten::component_type(&library, k))
+        };
         match result {
             Ok(tokens) => out.extend(tokens),
-            Err(err) => errors.push(err),
+            // A component's errors show again in every model that uses it.
+            Err(err) => err
+                .into_iter()
+                .filter(|e| seen.insert((format!("{:?}", e.span()), e.to_string())))
+                .for_each(|e| errors.push(e)),
         }
     }
     errors.finish(out)

@@ -7,8 +7,10 @@ extern crate self as modia_runtime;
 
 pub mod ann;
 pub mod error;
+pub mod library;
 pub mod math;
 pub mod model;
+pub mod nonlinear;
 pub mod options;
 pub mod parameters;
 pub mod scalar;
@@ -27,12 +29,12 @@ pub use error::SimError;
 pub use model::{Model, ModelError};
 pub use modia_macros::model;
 pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
+pub use parameters::SavedParameters;
 pub use scalar::Scalar;
 pub use sensitivity::gradient::{
     CheckpointMse, Direction, Gradient, GradientError, Loss, TrajectorySensitivities, Wrt,
     gradient, gradient_chunked, trajectory_sensitivities,
 };
-pub use parameters::SavedParameters;
 pub use simulation::Simulation;
 pub use slots::{Slot, SlotShape, Slots};
 pub use solution::Solution;

@@ -471,8 +471,15 @@ mod tests {
         rejects(o().saveat(vec![f64::NAN]), 0.0, 1.0, "saveat time NaN");
         rejects(o().saveat_every(0.0), 0.0, 1.0, "saveat_every");
         rejects(o().tstops(vec![f64::NAN]), 0.0, 1.0, "tstops time NaN");
-        let plan = o().tstops(vec![-0.1, 0.5, 3.0]).plan(0.0, 1.0, 1, &[]).unwrap();
-        assert_eq!(plan.stops, vec![0.5, 1.0], "stops outside the span are ignored");
+        let plan = o()
+            .tstops(vec![-0.1, 0.5, 3.0])
+            .plan(0.0, 1.0, 1, &[])
+            .unwrap();
+        assert_eq!(
+            plan.stops,
+            vec![0.5, 1.0],
+            "stops outside the span are ignored"
+        );
         rejects(o().max_steps(0), 0.0, 1.0, "max_steps");
         rejects(o().initial_step(-1.0), 0.0, 1.0, "initial_step");
         rejects(o().max_step(f64::NAN), 0.0, 1.0, "max_step");

@@ -64,7 +64,11 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     pub fn load_parameters(&mut self, saved: &SavedParameters) -> Result<&mut Self, SimError> {
         let names = self.parameter_names();
         if saved.model != M::NAME {
-            return Err(SimError::Mismatch(format!("the parameters were saved from model `{}`, not `{}`", saved.model, M::NAME)));
+            return Err(SimError::Mismatch(format!(
+                "the parameters were saved from model `{}`, not `{}`",
+                saved.model,
+                M::NAME
+            )));
         }
         if saved.names.len() != names.len() || saved.values.len() != names.len() {
             return Err(SimError::Mismatch(format!(
@@ -97,8 +101,8 @@ impl<M: Model, S: Slots> Simulation<M, S> {
 
     /// [`Simulation::load_parameters`] from JSON text.
     pub fn load_parameters_json(&mut self, json: &str) -> Result<&mut Self, SimError> {
-        let saved: SavedParameters =
-            serde_json::from_str(json).map_err(|e| SimError::Mismatch(format!("not a saved parameter file: {e}")))?;
+        let saved: SavedParameters = serde_json::from_str(json)
+            .map_err(|e| SimError::Mismatch(format!("not a saved parameter file: {e}")))?;
         self.load_parameters(&saved)
     }
 }

@@ -41,7 +41,13 @@ pub struct Simulation<M, S = ()> {
 impl<M: Model> Simulation<M, ()> {
     /// A simulation of `model` with every slot evaluated by its physics.
     pub fn new(model: M) -> Self {
-        Simulation { model, slots: (), given: vec![None; M::PARAMETERS.len()], init: vec![None; M::STATES.len()], weights: Vec::new() }
+        Simulation {
+            model,
+            slots: (),
+            given: vec![None; M::PARAMETERS.len()],
+            init: vec![None; M::STATES.len()],
+            weights: Vec::new(),
+        }
     }
 }
 
@@ -53,25 +59,44 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     pub fn with_slots(model: M, slots: S) -> Result<Self, SimError> {
         check_slots(model.structure(), &slots)?;
         let weights = slots.initial_weights();
-        Ok(Simulation { model, slots, given: vec![None; M::PARAMETERS.len()], init: vec![None; M::STATES.len()], weights })
+        Ok(Simulation {
+            model,
+            slots,
+            given: vec![None; M::PARAMETERS.len()],
+            init: vec![None; M::STATES.len()],
+            weights,
+        })
     }
 
     /// Names of the flat parameter vector: the physical parameters, then the
     /// slot weights (`fxz.layer1.weight[3,2]`, ...).
     pub fn parameter_names(&self) -> Vec<String> {
-        let slot_names: Vec<&str> = self.model.structure().slots.iter().map(|s| s.name).collect();
-        M::PARAMETERS.iter().map(|s| s.to_string()).chain(self.slots.weight_names(&slot_names)).collect()
+        let slot_names: Vec<&str> = self
+            .model
+            .structure()
+            .slots
+            .iter()
+            .map(|s| s.name)
+            .collect();
+        M::PARAMETERS
+            .iter()
+            .map(|s| s.to_string())
+            .chain(self.slots.weight_names(&slot_names))
+            .collect()
     }
 
     /// Where the weights of slot `name` sit in the flat parameter vector,
     /// e.g. to differentiate with respect to all of them.
     pub fn slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
         let slots = self.model.structure().slots;
-        let k = slots.iter().position(|s| s.name == name).ok_or_else(|| SimError::UnknownName {
-            kind: "slot",
-            name: name.to_string(),
-            valid: slots.iter().map(|s| s.name).collect(),
-        })?;
+        let k = slots
+            .iter()
+            .position(|s| s.name == name)
+            .ok_or_else(|| SimError::UnknownName {
+                kind: "slot",
+                name: name.to_string(),
+                valid: slots.iter().map(|s| s.name).collect(),
+            })?;
         let mut start = M::PARAMETERS.len();
         for j in 0..k {
             start += self.slots.shape(j).map_or(0, |s| s.weights);
@@ -96,7 +121,9 @@ impl<M: Model, S: Slots> Simulation<M, S> {
             )));
         }
         if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
-            return Err(SimError::InvalidOptions(format!("slot weight {i} is not finite")));
+            return Err(SimError::InvalidOptions(format!(
+                "slot weight {i} is not finite"
+            )));
         }
         self.weights.copy_from_slice(weights);
         Ok(self)
@@ -183,7 +210,9 @@ fn check_slots<S: Slots>(structure: &crate::Structure, slots: &S) -> Result<(), 
     if let Some(n) = slots.len()
         && n != expected
     {
-        return Err(SimError::Mismatch(format!("the model has {expected} slots, but {n} slot implementations were given")));
+        return Err(SimError::Mismatch(format!(
+            "the model has {expected} slots, but {n} slot implementations were given"
+        )));
     }
     for (k, info) in structure.slots.iter().enumerate() {
         if let Some(shape) = slots.shape(k)

@@ -12,6 +12,10 @@ pub struct Structure {
     pub blocks: &'static [BlockInfo],
     /// The states, in the order of the state vector.
     pub states: &'static [&'static str],
+    /// The dummy derivatives of index reduction: derivatives (and
+    /// variables) that state selection made algebraic unknowns, e.g.
+    /// `der(phi1)` of an inertia rigidly geared to another.
+    pub dummy_derivatives: &'static [&'static str],
     /// The ANN slots (`#[replace_with_ann]`), in order of their first equation.
     pub slots: &'static [SlotInfo],
 }
@@ -50,6 +54,9 @@ pub struct EquationInfo {
     pub text: &'static str,
     /// The unknown this equation is solved for (`der(x)` for a state equation).
     pub solved_for: &'static str,
+    /// For an equation added by index reduction: the equation it is the
+    /// time derivative of.
+    pub derivative_of: Option<usize>,
 }
 
 /// One block of the block-lower-triangular form.
@@ -59,6 +66,25 @@ pub struct BlockInfo {
     pub equations: &'static [usize],
     /// The unknowns the block computes.
     pub unknowns: &'static [&'static str],
+    /// How the block is solved.
+    pub kind: BlockKind,
+    /// The tearing (iteration) variables of a loop; empty for an explicit block.
+    pub tearing_variables: &'static [&'static str],
+    /// The residual equations of a loop (indices into
+    /// [`Structure::equations`]), one per tearing variable.
+    pub residuals: &'static [usize],
+}
+
+/// How a block of the evaluation order is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlockKind {
+    /// One equation solved symbolically for its unknown.
+    Explicit,
+    /// A torn loop whose residuals are affine in the tearing variables:
+    /// one linear solve.
+    Linear,
+    /// A torn nonlinear loop: Newton on the tearing variables.
+    Nonlinear,
 }
 
 impl Structure {
@@ -75,6 +101,7 @@ impl Structure {
             equations: &[],
             blocks: &[],
             states,
+            dummy_derivatives: &[],
             slots: &[],
         }
     }
@@ -131,11 +158,42 @@ impl fmt::Display for SlotInfo {
 impl fmt::Display for Structure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "states: {}", self.states.join(", "))?;
+        if !self.dummy_derivatives.is_empty() {
+            writeln!(
+                f,
+                "dummy derivatives: {}",
+                self.dummy_derivatives.join(", ")
+            )?;
+        }
         writeln!(f, "blocks in evaluation order:")?;
         for (k, block) in self.blocks.iter().enumerate() {
-            writeln!(f, "  block {k}: solve for {}", block.unknowns.join(", "))?;
+            let how = match block.kind {
+                BlockKind::Explicit => String::new(),
+                BlockKind::Linear | BlockKind::Nonlinear => format!(
+                    " ({} loop, tearing variables {}; residuals {:?})",
+                    if block.kind == BlockKind::Linear {
+                        "linear"
+                    } else {
+                        "nonlinear"
+                    },
+                    block.tearing_variables.join(", "),
+                    block.residuals
+                ),
+            };
+            writeln!(
+                f,
+                "  block {k}: solve for {}{how}",
+                block.unknowns.join(", ")
+            )?;
             for &e in block.equations {
-                writeln!(f, "    [{e}] {}", self.equations[e].text)?;
+                match self.equations[e].derivative_of {
+                    Some(d) => writeln!(
+                        f,
+                        "    [{e}] {} (derivative of [{d}])",
+                        self.equations[e].text
+                    )?,
+                    None => writeln!(f, "    [{e}] {}", self.equations[e].text)?,
+                }
             }
         }
         for slot in self.slots {

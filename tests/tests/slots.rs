@@ -71,15 +71,21 @@ fn physics_in_the_slot_is_the_untagged_model_bit_for_bit() {
     for state in [[1.0, 0.0], [0.3, -2.5], [-1.7, 0.9]] {
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
         Damped.derivatives(0.4, &state, &p, &(), &mut a).unwrap();
-        DampedPlain.derivatives(0.4, &state, &q, &(), &mut b).unwrap();
+        DampedPlain
+            .derivatives(0.4, &state, &q, &(), &mut b)
+            .unwrap();
         assert_eq!(a, b);
         let physics = (Physics::new(2, 1),);
-        Damped.derivatives(0.4, &state, &p, &physics, &mut a).unwrap();
+        Damped
+            .derivatives(0.4, &state, &p, &physics, &mut a)
+            .unwrap();
         assert_eq!(a, b);
     }
     let opts = Options::default().rtol(1e-9).saveat_every(0.5);
     let tagged = Simulation::new(Damped).simulate(0.0, 10.0, &opts).unwrap();
-    let plain = Simulation::new(DampedPlain).simulate(0.0, 10.0, &opts).unwrap();
+    let plain = Simulation::new(DampedPlain)
+        .simulate(0.0, 10.0, &opts)
+        .unwrap();
     assert_eq!(tagged["x"], plain["x"]);
     assert_eq!(tagged["f_d"], plain["f_d"]);
 }
@@ -89,17 +95,22 @@ fn a_users_slot_replaces_the_equation() {
     // m x'' = -k x - w v is a damped oscillator with a known solution.
     let mut sim = Simulation::with_slots(Damped, (Linear,)).unwrap();
     sim.set_weights(&[0.6]).unwrap();
-    let sol = sim.simulate(0.0, 3.0, &Options::default().rtol(1e-10).atol(1e-12)).unwrap();
+    let sol = sim
+        .simulate(0.0, 3.0, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
     let (k, m, w) = (4.0f64, 1.5f64, 0.6f64);
     let (alpha, omega) = (w / (2.0 * m), (k / m - (w / (2.0 * m)).powi(2)).sqrt());
-    let exact = |t: f64| (-alpha * t).exp() * ((omega * t).cos() + alpha / omega * (omega * t).sin());
+    let exact =
+        |t: f64| (-alpha * t).exp() * ((omega * t).cos() + alpha / omega * (omega * t).sin());
     assert!((sol.at("x", 3.0).unwrap() - exact(3.0)).abs() < 1e-8);
     assert_eq!(sim.parameter_names()[3], "drag.w[1]");
 }
 
 #[test]
 fn a_network_and_a_residual_network_fill_the_slot() {
-    let net = Mlp::new(&[2, 4, 1], &[Activation::Tanh, Activation::Identity]).unwrap().with_seed(5);
+    let net = Mlp::new(&[2, 4, 1], &[Activation::Tanh, Activation::Identity])
+        .unwrap()
+        .with_seed(5);
     let theta = net.initial_weights();
     let x = [0.3, -1.2];
     let mut p = [0.0; 3];
@@ -112,9 +123,13 @@ fn a_network_and_a_residual_network_fill_the_slot() {
     let accel = |f_d: f64| (-p[0] * x[0] - f_d) / p[2];
 
     let mut d = [0.0; 2];
-    Damped.derivatives(0.0, &x, &pw, &(net.clone(),), &mut d).unwrap();
+    Damped
+        .derivatives(0.0, &x, &pw, &(net.clone(),), &mut d)
+        .unwrap();
     assert_eq!(d[1], accel(f_net[0]));
-    Damped.derivatives(0.0, &x, &pw, &(Residual(net.clone()),), &mut d).unwrap();
+    Damped
+        .derivatives(0.0, &x, &pw, &(Residual(net.clone()),), &mut d)
+        .unwrap();
     assert_eq!(d[1], accel(physics + f_net[0]));
     // The weights must be passed: without them it is a dimension error.
     assert!(Damped.derivatives(0.0, &x, &p, &(net,), &mut d).is_err());

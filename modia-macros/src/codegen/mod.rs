@@ -1,7 +1,9 @@
 //! From a causalized flat model to the Rust type that implements
 //! `modia_runtime::Model`.
 
+mod events;
 mod expr;
+mod loops;
 mod names;
 mod report;
 mod slot;
@@ -31,10 +33,17 @@ pub fn generate(
     let source = pretty(&quote! {
         impl ::modia_runtime::Model for #name { #(#items)* }
     })?;
+    let aliases = crate::flatten::describe_aliases(model);
     Ok(quote! {
         #(#docs)*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
         #vis struct #name;
+
+        impl #name {
+            /// The variables that alias elimination removed before
+            /// matching, each as `name = value`; `observe` still reports them.
+            pub const ALIASES: &'static [&'static str] = &[#(#aliases),*];
+        }
 
         #[allow(non_snake_case, unused_variables, unused_parens, unused_doc_comments, clippy::all)]
         impl ::modia_runtime::Model for #name {
@@ -72,6 +81,8 @@ struct Generator<'a> {
 /// Signals of `observe`, in `Model::VARIABLES` order.
 enum Signal {
     Value(usize),
+    /// A variable removed by alias elimination, computed from its representative.
+    Alias(usize),
     Derivative(usize),
 }
 
@@ -99,13 +110,15 @@ impl<'a> Generator<'a> {
         let algebraic = (0..self.model.vars.len())
             .filter(|&v| !self.causal.is_state[v])
             .map(Signal::Value);
+        let aliases = (0..self.model.aliases.len()).map(Signal::Alias);
         let ders = self.causal.states.iter().map(|&v| Signal::Derivative(v));
-        states.chain(algebraic).chain(ders).collect()
+        states.chain(algebraic).chain(aliases).chain(ders).collect()
     }
 
     fn signal_name(&self, s: &Signal) -> String {
         match s {
             Signal::Value(v) => self.model.vars[*v].name.clone(),
+            Signal::Alias(a) => self.model.aliases[*a].name.clone(),
             Signal::Derivative(v) => format!("der({})", self.model.vars[*v].name),
         }
     }
@@ -134,6 +147,7 @@ impl<'a> Generator<'a> {
             initial,
             derivatives,
             observe,
+            events::time_events(self.model, &self.locals),
             quote! {
                 fn structure(&self) -> &'static ::modia_runtime::Structure {
                     static STRUCTURE: ::modia_runtime::Structure = #structure;
@@ -237,17 +251,28 @@ impl<'a> Generator<'a> {
         let stores = signals.iter().enumerate().map(|(k, s)| {
             let local = match s {
                 Signal::Value(v) => &self.locals.vars[*v],
+                Signal::Alias(a) => &self.locals.aliases[*a],
                 Signal::Derivative(v) => &self.locals.ders[*v],
             };
             let k = index(k);
             quote!(out[#k] = #local;)
         });
+        let aliases = self
+            .model
+            .aliases
+            .iter()
+            .zip(&self.locals.aliases)
+            .map(|(a, local)| {
+                let value = names::alias_value(&a.value, &self.locals);
+                quote!(let #local = #value;)
+            });
         quote! {
             fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
                 &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
             ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
                 #checks
                 #body
+                #(#aliases)*
                 #(#stores)*
                 Ok(())
             }
@@ -279,7 +304,7 @@ impl<'a> Generator<'a> {
                 Step::Slot(_) => None,
             })
             .collect();
-        let mut used: Vec<&Expr> = blocks.iter().map(|b| block_solution(b)).collect();
+        let mut used: Vec<&Expr> = blocks.iter().filter_map(|b| block_solution(b)).collect();
         let slot_steps: Vec<usize> = steps
             .iter()
             .filter_map(|s| {
@@ -312,9 +337,10 @@ impl<'a> Generator<'a> {
     /// One assignment per block, each preceded by the shared
     /// sub-expressions that it is the first to need (shared within `blocks`).
     fn assignments(&self, blocks: &[&Block]) -> Vec<TokenStream> {
-        let solutions: Vec<&Expr> = blocks.iter().map(|b| block_solution(b)).collect();
+        let solutions: Vec<&Expr> = blocks.iter().filter_map(|b| block_solution(b)).collect();
         let steps = cse::eliminate(&solutions);
         let shared = self.shared_names(&solutions, &steps);
+        let mut steps = steps.iter();
         let emitter = Emitter {
             locals: &self.locals,
             shared: &shared,
@@ -322,8 +348,14 @@ impl<'a> Generator<'a> {
         };
         blocks
             .iter()
-            .zip(&steps)
-            .map(|(Block::Explicit { equation, var, .. }, step)| {
+            .map(|block| {
+                let (equation, var) = match block {
+                    Block::Explicit { equation, var, .. } => (equation, var),
+                    Block::Torn(torn) => {
+                        return loops::torn_block(self.model, self.causal, &self.locals, torn);
+                    }
+                };
+                let step = steps.next().expect("one step per explicit block");
                 let target = if self.causal.is_state[*var] {
                     &self.locals.ders[*var]
                 } else {
@@ -493,10 +525,12 @@ impl<'a> Generator<'a> {
     }
 }
 
-/// The expression a block assigns.
-fn block_solution(block: &Block) -> &Expr {
+/// The expression an explicit block assigns (torn blocks read their
+/// parameters themselves).
+fn block_solution(block: &Block) -> Option<&Expr> {
     match block {
-        Block::Explicit { solution, .. } => solution,
+        Block::Explicit { solution, .. } => Some(solution),
+        Block::Torn(_) => None,
     }
 }
 

@@ -18,6 +18,8 @@ pub struct Locals {
     pub ders: Vec<Ident>,
     /// Local of parameter `i`.
     pub params: Vec<Ident>,
+    /// Local of alias `a` (a variable removed by alias elimination).
+    pub aliases: Vec<Ident>,
     /// The names above and the reserved ones.
     taken: Fresh,
 }
@@ -43,10 +45,16 @@ impl Locals {
             .iter()
             .map(|v| taken.name(&format!("der_{}", sanitize(&v.name))))
             .collect();
+        let aliases = model
+            .aliases
+            .iter()
+            .map(|a| taken.name(&sanitize(&a.name)))
+            .collect();
         Locals {
             vars,
             ders,
             params,
+            aliases,
             taken,
         }
     }
@@ -81,9 +89,33 @@ impl Fresh {
     }
 }
 
+/// The value of an alias (`±` a variable, a constant or `±` a parameter),
+/// reading parameters straight from `params`, which `observe` may not have
+/// loaded into locals.
+pub fn alias_value(value: &crate::symbolic::Expr, locals: &Locals) -> proc_macro2::TokenStream {
+    use crate::symbolic::Expr;
+    match value {
+        Expr::Var(v) => {
+            let local = &locals.vars[*v];
+            quote::quote!(#local)
+        }
+        Expr::Param(i) => {
+            let i = proc_macro2::Literal::usize_unsuffixed(*i);
+            quote::quote!(params[#i])
+        }
+        Expr::Const(c) => quote::quote!(<T>::from(#c)),
+        Expr::Neg(e) => {
+            let e = alias_value(e, locals);
+            quote::quote!(-#e)
+        }
+        other => unreachable!("alias elimination yields no value like {other:?}"),
+    }
+}
+
 /// A hierarchical name as a Rust identifier.
 fn sanitize(name: &str) -> String {
-    name.replace('.', "_")
+    // `der(C.v)`, a dummy derivative of index reduction, becomes `der_C_v`.
+    name.replace(['.', '('], "_").replace(')', "")
 }
 
 #[cfg(test)]

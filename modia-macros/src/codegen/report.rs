@@ -19,15 +19,40 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
     let equations = model.equations.iter().enumerate().map(|(e, eq)| {
         let text = &eq.text;
         let solved_for = unknown(causal.matched[e]);
-        quote!(::modia_runtime::EquationInfo { text: #text, solved_for: #solved_for })
+        let derivative_of = match causal.derivative_of.get(e).copied().flatten() {
+            Some(d) => quote!(Some(#d)),
+            None => quote!(None),
+        };
+        quote! {
+            ::modia_runtime::EquationInfo { text: #text, solved_for: #solved_for, derivative_of: #derivative_of }
+        }
     });
-    let blocks = causal
-        .blocks
-        .iter()
-        .map(|Block::Explicit { equation, var, .. }| {
-            let unknown = unknown(*var);
-            quote!(::modia_runtime::BlockInfo { equations: &[#equation], unknowns: &[#unknown] })
-        });
+    let blocks = causal.blocks.iter().map(|block| {
+        let equations = block.equations();
+        let unknowns = block.vars().into_iter().map(unknown);
+        let (kind, tearing, residuals) = match block {
+            Block::Explicit { .. } => (quote!(Explicit), Vec::new(), Vec::new()),
+            Block::Torn(t) => (
+                if t.linear {
+                    quote!(Linear)
+                } else {
+                    quote!(Nonlinear)
+                },
+                t.tearing.iter().map(|&v| unknown(v)).collect(),
+                t.residuals.clone(),
+            ),
+        };
+        quote! {
+            ::modia_runtime::BlockInfo {
+                equations: &[#(#equations),*],
+                unknowns: &[#(#unknowns),*],
+                kind: ::modia_runtime::BlockKind::#kind,
+                tearing_variables: &[#(#tearing),*],
+                residuals: &[#(#residuals),*],
+            }
+        }
+    });
+    let dummies = &causal.dummy_derivatives;
     let states = causal.states.iter().map(|&v| &model.vars[v].name);
     let slots = slots.iter().map(|slot| {
         let name = &slot.name;
@@ -42,6 +67,13 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
         let given = slot.inputs_given;
         let internals = slot.internals.iter().map(|&v| unknown(v));
         let influences = slot.influences.iter().map(|&v| &model.vars[v].name);
+        let in_loop = causal.blocks.iter().position(|b| {
+            matches!(b, Block::Torn(_)) && b.equations().iter().any(|e| slot.equations.contains(e))
+        });
+        let algebraic_loop = match in_loop {
+            Some(b) => quote!(Some(#b)),
+            None => quote!(None),
+        };
         quote! {
             ::modia_runtime::SlotInfo {
                 name: #name,
@@ -51,7 +83,7 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
                 inputs_given: #given,
                 internals: &[#(#internals),*],
                 influences: &[#(#influences),*],
-                algebraic_loop: None,
+                algebraic_loop: #algebraic_loop,
             }
         }
     });
@@ -60,6 +92,7 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             equations: &[#(#equations),*],
             blocks: &[#(#blocks),*],
             states: &[#(#states),*],
+            dummy_derivatives: &[#(#dummies),*],
             slots: &[#(#slots),*],
         }
     }

@@ -34,7 +34,7 @@ impl Generator<'_> {
         let physics = self
             .slot_blocks(k)
             .into_iter()
-            .map(|b| super::block_solution(b).clone());
+            .filter_map(|b| super::block_solution(b).cloned());
         inputs.chain(physics).collect()
     }
 

@@ -5,7 +5,7 @@ use proc_macro2::{Span, TokenStream};
 use syn::{Attribute, Ident, Visibility};
 
 /// A model reduced to scalar variables, parameters and equations.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct FlatModel {
     /// The model's name, which becomes the generated type's name.
     pub name: Ident,
@@ -17,12 +17,25 @@ pub struct FlatModel {
     pub params: Vec<FlatParam>,
     /// Variables in declaration order.
     pub vars: Vec<FlatVar>,
-    /// Equations in source order.
+    /// Equations in source order (a model's own, then its components',
+    /// then those of the connections).
     pub equations: Vec<FlatEquation>,
+    /// Variables removed by alias elimination ([`super::eliminate_aliases`]):
+    /// still observed under their own names, computed from `value`.
+    pub aliases: Vec<FlatAlias>,
+}
+
+/// A variable that alias elimination removed.
+#[derive(Debug, Clone)]
+pub struct FlatAlias {
+    /// Hierarchical name.
+    pub name: String,
+    /// Its value: `±` a remaining variable, a constant or `±` a parameter.
+    pub value: Expr,
 }
 
 /// A parameter with its default expression (over other parameters).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct FlatParam {
     /// Hierarchical name, e.g. `T` or `R.R`.
     pub name: String,
@@ -33,7 +46,7 @@ pub struct FlatParam {
 }
 
 /// An unknown of the model.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct FlatVar {
     /// Hierarchical name.
     pub name: String,
@@ -46,7 +59,7 @@ pub struct FlatVar {
 }
 
 /// One scalar equation `lhs = rhs`.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct FlatEquation {
     /// Left-hand side.
     pub lhs: Expr,
@@ -62,6 +75,13 @@ pub struct FlatEquation {
 }
 
 impl FlatModel {
+    /// `e` as readable text with this model's names.
+    pub fn print(&self, e: &Expr) -> String {
+        let vars: Vec<String> = self.vars.iter().map(|v| v.name.clone()).collect();
+        let params: Vec<String> = self.params.iter().map(|p| p.name.clone()).collect();
+        super::print::print_expr(e, &vars, &params)
+    }
+
     /// Whether variable `v` appears differentiated anywhere, i.e. is a state.
     pub fn state_flags(&self) -> Vec<bool> {
         let mut flags = vec![false; self.vars.len()];

@@ -1,53 +1,87 @@
 //! Name resolution and checking of expressions: `syn::Expr` → [`Expr`].
 
+use super::connect::connection_equations;
 use super::flat::{FlatEquation, FlatModel, FlatParam, FlatVar};
+use super::instance::{Instances, Site, Value, instantiate};
+use super::library::Library;
 use super::print::print_expr;
 use crate::diag::Errors;
 use crate::symbolic::{BinOp, CmpOp, Cond, Expr, Func};
-use crate::syntax::{ModelDef, VarDecl};
+use crate::syntax::ModelDef;
 use quote::ToTokens;
 use std::collections::HashMap;
 use syn::spanned::Spanned;
 
-/// Flattens one model definition, reporting every error it finds.
+/// Flattens one model definition that uses no other model (the form the
+/// unit tests of later passes use).
+#[cfg(test)]
 pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
-    let mut errors = Errors::default();
-    let names = declare(def, &mut errors);
-    let scope = |kind| Scope {
-        names: &names,
-        kind,
-        model: def.name.to_string(),
-    };
+    flatten_entry(&Library::single(def), 0)
+}
 
-    let params = def
+/// Flattens entry `k` of `lib` with all its components and bases,
+/// reporting every error it finds.
+pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
+    let def = lib.entries[k].def;
+    let mut errors = Errors::default();
+    let inst = instantiate(lib, k, &mut errors);
+    let names = declare(&inst, &mut errors);
+    let names = &names;
+    let params = inst
         .params
         .iter()
         .map(|p| FlatParam {
-            name: p.name.to_string(),
-            span: p.name.span(),
-            default: scope(Context::Parameter).expr(&p.default, &mut errors),
+            name: p.name.clone(),
+            span: p.span,
+            default: Scope::new(names, Context::Parameter, &p.value.site)
+                .expr(p.value.expr, &mut errors),
         })
         .collect();
-    let vars = def
+    let vars = inst
         .vars
         .iter()
-        .map(|v| flat_var(v, &scope(Context::Attribute), &mut errors))
-        .collect();
-    for eq in &def.equations {
-        check_attributes(&eq.attrs, &mut errors);
-    }
-    let equation_scope = scope(Context::Equation);
-    let mut equations: Vec<FlatEquation> = def
-        .equations
-        .iter()
-        .map(|eq| FlatEquation {
-            lhs: equation_scope.expr(&eq.lhs, &mut errors),
-            rhs: equation_scope.expr(&eq.rhs, &mut errors),
-            text: String::new(),
-            tokens: eq.tokens.clone(),
-            attrs: eq.attrs.clone(),
+        .map(|v| {
+            let mut attr = |value: &Option<Value>| {
+                value.as_ref().map(|a| {
+                    Scope::new(names, Context::Attribute, &a.site).expr(a.expr, &mut errors)
+                })
+            };
+            FlatVar {
+                name: v.name.clone(),
+                span: v.span,
+                init: attr(&v.init),
+                start: attr(&v.start),
+            }
         })
         .collect();
+    for eq in &inst.equations {
+        check_attributes(&eq.eq.attrs, &mut errors);
+    }
+    let mut equations: Vec<FlatEquation> = inst
+        .equations
+        .iter()
+        .map(|e| {
+            let s = Scope::new(names, Context::Equation, &e.site);
+            FlatEquation {
+                lhs: s.expr(&e.eq.lhs, &mut errors),
+                rhs: s.expr(&e.eq.rhs, &mut errors),
+                text: String::new(),
+                tokens: e.tokens.clone(),
+                attrs: e.eq.attrs.clone(),
+            }
+        })
+        .collect();
+    equations.extend(
+        connection_equations(&inst, &mut errors)
+            .into_iter()
+            .map(|c| FlatEquation {
+                lhs: c.lhs,
+                rhs: c.rhs,
+                text: String::new(),
+                tokens: c.tokens,
+                attrs: Vec::new(),
+            }),
+    );
 
     let model = FlatModel {
         name: def.name.clone(),
@@ -56,6 +90,7 @@ pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
         params,
         vars,
         equations: Vec::new(),
+        aliases: Vec::new(),
     };
     let var_names: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
     let param_names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
@@ -100,59 +135,36 @@ enum Name {
     Var(usize),
 }
 
-/// Builds the name table, reporting duplicates and reserved names.
-fn declare(def: &ModelDef, errors: &mut Errors) -> HashMap<String, Name> {
+/// Builds the table of hierarchical names, reporting duplicates and
+/// reserved names.
+fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
     let mut names = HashMap::new();
-    let declared = def
+    let declared = inst
         .params
         .iter()
         .enumerate()
-        .map(|(i, p)| (&p.name, Name::Param(i)))
+        .map(|(i, p)| (&p.name, p.span, &p.owner, Name::Param(i)))
         .chain(
-            def.vars
+            inst.vars
                 .iter()
                 .enumerate()
-                .map(|(i, v)| (&v.name, Name::Var(i))),
+                .map(|(i, v)| (&v.name, v.span, &v.owner, Name::Var(i))),
         );
-    for (ident, name) in declared {
-        let text = ident.to_string();
-        if text == "time" || text == "der" {
+    for (text, span, owner, name) in declared {
+        let local = &text[owner.prefix.len()..];
+        if local == "time" || local == "der" {
             errors.at(
-                ident.span(),
-                format!("`{text}` is reserved in models and cannot be declared"),
+                span,
+                format!("`{local}` is reserved in models and cannot be declared"),
             );
         } else if names.insert(text.clone(), name).is_some() {
             errors.at(
-                ident.span(),
-                format!("`{text}` is declared twice in model `{}`", def.name),
+                span,
+                format!("`{local}` is declared twice in model `{}`", owner.model),
             );
         }
     }
     names
-}
-
-fn flat_var(v: &VarDecl, scope: &Scope, errors: &mut Errors) -> FlatVar {
-    let mut var = FlatVar {
-        name: v.name.to_string(),
-        span: v.name.span(),
-        init: None,
-        start: None,
-    };
-    for attr in &v.attrs {
-        let value = scope.expr(&attr.value, errors);
-        let slot = if attr.key == "init" {
-            &mut var.init
-        } else {
-            &mut var.start
-        };
-        if slot.replace(value).is_some() {
-            errors.at(
-                attr.key.span(),
-                format!("`{}` is given twice for `{}`", attr.key, v.name),
-            );
-        }
-    }
-    var
 }
 
 /// Where an expression stands, which decides what it may refer to.
@@ -166,13 +178,31 @@ enum Context {
     Equation,
 }
 
+/// What the names of one expression may refer to.
 struct Scope<'a> {
     names: &'a HashMap<String, Name>,
     kind: Context,
-    model: String,
+    /// The instance's prefix, put before every name looked up.
+    prefix: &'a str,
+    /// The instance's model, for messages.
+    model: &'a str,
 }
 
-impl Scope<'_> {
+impl<'a> Scope<'a> {
+    fn new(names: &'a HashMap<String, Name>, kind: Context, site: &'a Site) -> Scope<'a> {
+        Scope {
+            names,
+            kind,
+            prefix: &site.prefix,
+            model: &site.model,
+        }
+    }
+
+    /// What `name`, written in this scope's instance, refers to.
+    fn lookup(&self, name: &str) -> Option<Name> {
+        self.names.get(&format!("{}{name}", self.prefix)).copied()
+    }
+
     /// Lowers `e`; on error records it and returns a placeholder constant so
     /// that the rest of the model is still checked.
     fn expr(&self, e: &syn::Expr, errors: &mut Errors) -> Expr {
@@ -236,9 +266,9 @@ impl Scope<'_> {
                 )),
             };
         }
-        match self.names.get(&text) {
-            Some(Name::Param(i)) => Ok(Expr::Param(*i)),
-            Some(Name::Var(i)) if self.kind == Context::Equation => Ok(Expr::Var(*i)),
+        match self.lookup(&text) {
+            Some(Name::Param(i)) => Ok(Expr::Param(i)),
+            Some(Name::Var(i)) if self.kind == Context::Equation => Ok(Expr::Var(i)),
             Some(Name::Var(_)) => Err(syn::Error::new_spanned(
                 e,
                 format!(
@@ -316,7 +346,7 @@ impl Scope<'_> {
             ));
         }
         let shown = arg.to_token_stream().to_string();
-        match dotted_name(arg).and_then(|n| self.names.get(&n).copied()) {
+        match dotted_name(arg).and_then(|n| self.lookup(&n)) {
             Some(Name::Var(i)) => Ok(Expr::Der(i)),
             Some(Name::Param(_)) => Err(syn::Error::new_spanned(
                 arg,

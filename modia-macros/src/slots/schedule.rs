@@ -19,9 +19,7 @@ pub enum Step {
 
 /// The equations a block solves.
 pub fn block_equations(block: &Block) -> Vec<usize> {
-    match block {
-        Block::Explicit { equation, .. } => vec![*equation],
-    }
+    block.equations()
 }
 
 /// Orders the blocks outside slots and the slots, keeping the BLT order

@@ -2,10 +2,12 @@
 //! explicit solution of every scalar block.
 
 use super::blt::strongly_connected_components;
+use super::index_reduction::reduce_index;
 use super::matching::maximum_matching;
+use super::tearing::{is_linear, tear};
 use crate::diag::Errors;
 use crate::flatten::FlatModel;
-use crate::symbolic::{Expr, SolveError, solve_for};
+use crate::symbolic::{Expr, solve_for};
 use std::collections::VecDeque;
 
 /// A flat model in evaluation order.
@@ -20,6 +22,16 @@ pub struct Causal {
     pub matched: Vec<usize>,
     /// Blocks in evaluation order.
     pub blocks: Vec<Block>,
+    /// `derivative_of[e]`: for an equation added by index reduction, the
+    /// equation it is the time derivative of.
+    pub derivative_of: Vec<Option<usize>>,
+    /// The names of the dummy derivatives chosen by state selection.
+    pub dummy_derivatives: Vec<String>,
+    /// The model after index reduction, if it needed one: the original
+    /// equations and variables (same indices), the added derivatives of
+    /// equations and the dummy derivatives. Later passes use it in place
+    /// of the flattened model.
+    pub reduced: Option<FlatModel>,
 }
 
 /// One step of the evaluation order.
@@ -34,6 +46,47 @@ pub enum Block {
         /// The expression that computes it from earlier results.
         solution: Expr,
     },
+    /// An algebraic loop (or one equation that cannot be solved
+    /// symbolically), torn and solved numerically.
+    Torn(Torn),
+}
+
+/// A torn algebraic loop; variables stand for their unknowns
+/// ([`Causal::unknown`]).
+#[derive(Debug)]
+pub struct Torn {
+    /// The block's position in [`Causal::blocks`].
+    pub index: usize,
+    /// The loop's equations (flat indices), in source order.
+    pub equations: Vec<usize>,
+    /// The variables whose unknowns the loop computes.
+    pub vars: Vec<usize>,
+    /// The tearing variables, a subset of `vars`.
+    pub tearing: Vec<usize>,
+    /// The residual equations, one per tearing variable.
+    pub residuals: Vec<usize>,
+    /// The other equations, each solved for its variable, in order.
+    pub inner: Vec<(usize, usize, Expr)>,
+    /// Whether every residual is affine in the tearing variables.
+    pub linear: bool,
+}
+
+impl Block {
+    /// The variables whose unknowns this block computes.
+    pub fn vars(&self) -> Vec<usize> {
+        match self {
+            Block::Explicit { var, .. } => vec![*var],
+            Block::Torn(t) => t.vars.clone(),
+        }
+    }
+
+    /// The block's equations (flat indices).
+    pub fn equations(&self) -> Vec<usize> {
+        match self {
+            Block::Explicit { equation, .. } => vec![*equation],
+            Block::Torn(t) => t.equations.clone(),
+        }
+    }
 }
 
 impl Causal {
@@ -48,7 +101,30 @@ impl Causal {
 }
 
 /// Causalizes `model`, reporting structural errors in the modeler's terms.
+///
+/// A square system whose highest derivatives cannot be matched is reduced
+/// to index 1 first (Pantelides, dummy derivatives); if that fails too,
+/// the matching's errors of the original system are reported.
 pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
+    match causalize_index_one(model) {
+        Err(err) if model.equations.len() == model.vars.len() => {
+            let Some(reduced) = reduce_index(model)? else {
+                return Err(err);
+            };
+            let causal = causalize_index_one(&reduced.model)?;
+            Ok(Causal {
+                derivative_of: reduced.derivative_of,
+                dummy_derivatives: reduced.dummies,
+                reduced: Some(reduced.model),
+                ..causal
+            })
+        }
+        result => result,
+    }
+}
+
+/// Causalizes a model of index 0 or 1.
+fn causalize_index_one(model: &FlatModel) -> syn::Result<Causal> {
     let is_state = model.state_flags();
     let states: Vec<usize> = (0..model.vars.len()).filter(|&v| is_state[v]).collect();
     let incidence = incidence(model, &is_state);
@@ -148,44 +224,58 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
         states,
         matched,
         blocks: Vec::new(),
+        derivative_of: vec![None; model.equations.len()],
+        dummy_derivatives: Vec::new(),
+        reduced: None,
     };
     let mut blocks = Vec::new();
     for component in strongly_connected_components(&successors) {
         if let [e] = component[..] {
             let var = causal.matched[e];
             let eq = &model.equations[e];
-            match solve_for(&eq.lhs, &eq.rhs, &causal.unknown(var)) {
-                Ok(solution) => blocks.push(Block::Explicit { equation: e, var, solution }),
-                Err(SolveError::Nonlinear | SolveError::Absent) => errors.spanned(
-                    &eq.tokens,
-                    format!(
-                        "equation `{}` is nonlinear in `{}`, the unknown it must determine; nonlinear equations are not solved yet (rewrite it so that `{}` appears linearly)",
-                        eq.text,
-                        unknown_name(var),
-                        unknown_name(var)
-                    ),
-                ),
+            if let Ok(solution) = solve_for(&eq.lhs, &eq.rhs, &causal.unknown(var)) {
+                blocks.push(Block::Explicit {
+                    equation: e,
+                    var,
+                    solution,
+                });
+                continue;
             }
-        } else {
-            let texts = component
-                .iter()
-                .map(|&e| format!("`{}`", model.equations[e].text))
-                .collect::<Vec<_>>()
-                .join(", ");
-            let unknowns = component
-                .iter()
-                .map(|&e| format!("`{}`", unknown_name(causal.matched[e])))
-                .collect::<Vec<_>>()
-                .join(", ");
-            errors.spanned(
-                &model.equations[component[0]].tokens,
-                format!(
-                    "algebraic loop: the equations {texts} must be solved together for {unknowns}; algebraic loops are not solved yet"
-                ),
-            );
         }
+        let torn = torn_block(model, &causal, &component, blocks.len());
+        blocks.push(Block::Torn(torn));
     }
     errors.finish(Causal { blocks, ..causal })
+}
+
+/// Tears the strongly connected `component` (equation indices) into
+/// block number `index`.
+fn torn_block(model: &FlatModel, causal: &Causal, component: &[usize], index: usize) -> Torn {
+    let vars: Vec<usize> = component.iter().map(|&e| causal.matched[e]).collect();
+    let equations: Vec<(&Expr, &Expr)> = component
+        .iter()
+        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
+        .collect();
+    let unknowns: Vec<Expr> = vars.iter().map(|&v| causal.unknown(v)).collect();
+    let has_start: Vec<bool> = vars
+        .iter()
+        .map(|&v| model.vars[v].start.is_some())
+        .collect();
+    let torn = tear(&equations, &unknowns, &has_start);
+    let linear = is_linear(&equations, &unknowns, &torn);
+    Torn {
+        index,
+        equations: component.to_vec(),
+        vars: vars.clone(),
+        tearing: torn.tearing.iter().map(|&u| vars[u]).collect(),
+        residuals: torn.residuals.iter().map(|&r| component[r]).collect(),
+        inner: torn
+            .inner
+            .into_iter()
+            .map(|s| (component[s.equation], vars[s.unknown], s.solution))
+            .collect(),
+        linear,
+    }
 }
 
 /// `n thing` or `n things`.
@@ -286,16 +376,14 @@ mod tests {
         let (flat, c) = causal("model M { param T = 0.2; var y, u, x; equations { y = 2*x; T*der(x) + x = u; u = sin(time); } }").unwrap();
         assert_eq!(c.states, vec![2]);
         assert_eq!(c.matched, vec![0, 2, 1]);
-        let order: Vec<usize> = c
-            .blocks
-            .iter()
-            .map(|Block::Explicit { equation, .. }| *equation)
-            .collect();
+        let order: Vec<usize> = c.blocks.iter().flat_map(Block::equations).collect();
         // u before der(x); y only needs the state, so it may come first.
         let pos = |e| order.iter().position(|&x| x == e).unwrap();
         assert!(pos(2) < pos(1));
         assert_eq!(order.len(), 3);
-        let Block::Explicit { solution, .. } = &c.blocks[pos(1)];
+        let Block::Explicit { solution, .. } = &c.blocks[pos(1)] else {
+            panic!("an explicit block")
+        };
         let text = crate::flatten::print_for_tests(&flat, solution);
         assert_eq!(text, "(u - x) / T");
     }
@@ -320,22 +408,38 @@ mod tests {
 
     #[test]
     fn explains_a_structurally_singular_subsystem() {
-        // Two equations fix a, while b is free.
-        let msg = error("model M { var a, b, x; equations { der(x) = b; a = 1; 2*a = x; } }");
+        // Two equations fix a, while b is free (no differentiation helps).
+        let msg = error("model M { var a, b, x; equations { der(x) = b; a = 1; 2*a = 3; } }");
         assert!(msg.contains("structurally singular"), "{msg}");
         assert!(
-            msg.contains("the 2 equations `a = 1`, `2 * a = x` involve only 1 unknown [`a`]"),
+            msg.contains("the 2 equations `a = 1`, `2 * a = 3` involve only 1 unknown [`a`]"),
             "{msg}"
         );
         assert!(msg.contains("determine `b`"), "{msg}");
     }
 
     #[test]
-    fn refuses_loops_and_nonlinear_blocks_for_now() {
-        let msg = error("model M { var a, b, x; equations { der(x) = a; a = b + x; b = 2*a; } }");
-        assert!(msg.contains("algebraic loop"), "{msg}");
-        assert!(msg.contains("`a = b + x`, `b = 2 * a`"), "{msg}");
-        let msg = error("model M { var a, x; equations { der(x) = a; sin(a) = x; } }");
-        assert!(msg.contains("nonlinear in `a`"), "{msg}");
+    fn tears_loops_and_nonlinear_equations() {
+        let (_, c) =
+            causal("model M { var a, b, x; equations { der(x) = a; a = b + x; b = 2*a; } }")
+                .unwrap();
+        let torn: Vec<&Torn> = c
+            .blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::Torn(t) => Some(t),
+                Block::Explicit { .. } => None,
+            })
+            .collect();
+        assert_eq!(torn.len(), 1);
+        assert_eq!(torn[0].equations, vec![1, 2]);
+        assert_eq!(torn[0].tearing.len(), 1);
+        assert!(torn[0].linear);
+        let (_, c) = causal("model M { var a, x; equations { der(x) = a; sin(a) = x; } }").unwrap();
+        let Block::Torn(t) = &c.blocks[0] else {
+            panic!("{:?}", c.blocks)
+        };
+        assert_eq!((t.tearing.clone(), t.residuals.clone()), (vec![0], vec![1]));
+        assert!(!t.linear && t.inner.is_empty());
     }
 }

@@ -4,6 +4,10 @@
 
 mod blt;
 mod causalize;
+mod index_reduction;
 mod matching;
+mod pantelides;
+mod state_selection;
+mod tearing;
 
-pub use causalize::{Block, Causal, causalize};
+pub use causalize::{Block, Causal, Torn, causalize};

@@ -1,8 +1,10 @@
 //! Expression trees of the flat model and the algebra on them.
 
 pub mod cse;
+mod differentiate;
 mod expr;
 mod solve;
 
+pub use differentiate::time_derivative;
 pub use expr::{BinOp, CmpOp, Cond, Expr, Func};
-pub use solve::{SolveError, solve_for};
+pub use solve::solve_for;

@@ -1,30 +1,124 @@
 //! The model AST: what the user wrote, with spans, before name resolution.
 
 use proc_macro2::TokenStream;
-use syn::{Attribute, Expr, Ident, Visibility};
+use syn::{Attribute, Expr, Ident, Path, Visibility};
 
 /// The contents of one `model! { ... }` invocation.
 #[derive(Debug)]
 pub struct ModelBlock {
-    /// The models, in source order.
+    /// Definitions of other blocks, added in front of the block by the
+    /// callbacks of [`crate::reuse`] (never written by users).
+    pub imports: Vec<Import>,
+    /// The models and connectors, in source order.
     pub models: Vec<ModelDef>,
 }
 
-/// `pub model Name { ... }`.
+/// `@import [path] => root { def ... }`: the definitions that a model of
+/// another block needs, delivered by that model's callback macro.
+#[derive(Debug)]
+pub struct Import {
+    /// The path by which this block refers to the model.
+    pub path: Path,
+    /// The key of the model itself among `defs`.
+    pub root: Ident,
+    /// The model and every definition it depends on.
+    pub defs: Vec<KeyedDef>,
+}
+
+/// `def KEY [(path) => KEY, ...] model ...`: one definition of an import,
+/// with the keys of the definitions its references resolve to.
+#[derive(Debug)]
+pub struct KeyedDef {
+    /// A name unique across crates (the model's name and a hash).
+    pub key: Ident,
+    /// What each model reference inside the definition resolves to.
+    pub scope: Vec<(Path, Ident)>,
+    /// The definition itself.
+    pub def: ModelDef,
+}
+
+/// What a definition is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DefKind {
+    /// `model`: simulatable unless it has ports of its own.
+    Model,
+    /// `partial model`: only a base or component, never simulated alone.
+    Partial,
+    /// `connector`: potential and flow variables, used as a port.
+    Connector,
+}
+
+/// `pub model Name { ... }` or `pub connector Name { ... }`.
 #[derive(Debug)]
 pub struct ModelDef {
     /// Doc comments and other outer attributes, passed on to the generated type.
     pub attrs: Vec<Attribute>,
     /// Visibility of the generated type.
     pub vis: Visibility,
+    /// Model, partial model or connector.
+    pub kind: DefKind,
     /// The model's name.
     pub name: Ident,
+    /// `extends` clauses, in source order.
+    pub extends: Vec<Extends>,
     /// `param` declarations, in source order.
     pub params: Vec<ParamDecl>,
-    /// `var` declarations, in source order (one entry per declared name).
+    /// `var` (and, in connectors, `potential`/`flow`) declarations, in
+    /// source order (one entry per declared name).
     pub vars: Vec<VarDecl>,
+    /// Components and ports, in source order.
+    pub components: Vec<Component>,
+    /// `connect` statements, in source order.
+    pub connects: Vec<Connect>,
     /// Equations of all `equations { }` sections, in source order.
     pub equations: Vec<Equation>,
+    /// Names of inherited equations that `remove a, b;` drops.
+    pub removes: Vec<Ident>,
+    /// The definition as written, so other blocks can receive it.
+    pub tokens: TokenStream,
+}
+
+/// `extends Base(modifications);`
+#[derive(Debug)]
+pub struct Extends {
+    /// The base model: a name of this block or a Rust path.
+    pub base: Path,
+    /// Modifications of the base's parameters and variable attributes.
+    pub mods: Vec<Modification>,
+}
+
+/// `name: Type(modifications);`: a component or a port.
+#[derive(Debug)]
+pub struct Component {
+    /// The component's name.
+    pub name: Ident,
+    /// Its model or connector: a name of this block or a Rust path.
+    pub ty: Path,
+    /// Modifications of its parameters and variable attributes.
+    pub mods: Vec<Modification>,
+    /// The declaration's tokens, for diagnostics.
+    pub tokens: TokenStream,
+}
+
+/// One leaf of a modification, with nesting flattened:
+/// `C(v(init = 0.1))` and `C.v(init = 0.1)` both become `C.v.init = 0.1`.
+#[derive(Debug, Clone)]
+pub struct Modification {
+    /// The modified element: a parameter (`R`, `C.R`) or a variable
+    /// attribute (`v.init`, `C.v.start`).
+    pub target: Vec<Ident>,
+    /// The new value, an expression of the modifying model's parameters.
+    pub value: Expr,
+}
+
+/// `connect(a, b, ...);`
+#[derive(Debug)]
+pub struct Connect {
+    /// The connected connectors: `p` (a port of this model) or `R.p` (a
+    /// port of a component).
+    pub ends: Vec<Vec<Ident>>,
+    /// The statement's tokens, for diagnostics.
+    pub tokens: TokenStream,
 }
 
 /// `param NAME = EXPR;`
@@ -36,11 +130,24 @@ pub struct ParamDecl {
     pub default: Expr,
 }
 
+/// What a variable is in connections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VarKind {
+    /// `var`: an ordinary unknown.
+    Plain,
+    /// `potential`: equal across a connection.
+    Potential,
+    /// `flow`: sums to zero across a connection.
+    Flow,
+}
+
 /// One name of a `var a, b(init = 1.0);` declaration.
 #[derive(Debug)]
 pub struct VarDecl {
     /// The variable's name.
     pub name: Ident,
+    /// Plain, potential or flow.
+    pub kind: VarKind,
     /// Attributes given in parentheses.
     pub attrs: Vec<VarAttr>,
 }
@@ -65,4 +172,23 @@ pub struct Equation {
     pub rhs: Expr,
     /// The equation's tokens, so diagnostics can underline all of it.
     pub tokens: TokenStream,
+}
+
+impl Equation {
+    /// The name given by `#[name(x)]`, if any.
+    pub fn name(&self) -> Option<Ident> {
+        self.ident_attr("name")
+    }
+
+    /// The inherited equation that `#[replaces(x)]` replaces, if any.
+    pub fn replaces(&self) -> Option<Ident> {
+        self.ident_attr("replaces")
+    }
+
+    fn ident_attr(&self, key: &str) -> Option<Ident> {
+        self.attrs
+            .iter()
+            .find(|a| a.path().is_ident(key))
+            .and_then(|a| a.parse_args::<Ident>().ok())
+    }
 }

@@ -1,9 +1,12 @@
 //! The surface language: tokens of a `model!` block → the model AST.
 //!
 //! One `Parse` impl per construct; expressions stay `syn::Expr` here and are
-//! checked and resolved by [`crate::lower`].
+//! checked and resolved by [`crate::flatten`].
 
 mod ast;
 mod parse;
 
-pub use ast::{ModelBlock, ModelDef, VarDecl};
+pub use ast::{
+    Component, Connect, DefKind, Equation, ModelBlock, ModelDef, Modification, ParamDecl, VarDecl,
+    VarKind,
+};

@@ -1,78 +1,325 @@
 //! `syn::Parse` implementations of the surface language.
 
-use super::ast::{Equation, ModelBlock, ModelDef, ParamDecl, VarAttr, VarDecl};
+use super::ast::{
+    Component, Connect, DefKind, Equation, Extends, Import, KeyedDef, ModelBlock, ModelDef,
+    Modification, ParamDecl, VarAttr, VarDecl, VarKind,
+};
+use proc_macro2::TokenStream;
 use quote::ToTokens;
 use syn::parse::{Parse, ParseStream};
-use syn::{Attribute, Expr, Ident, Token, Visibility, braced, parenthesized};
+use syn::punctuated::Punctuated;
+use syn::{Attribute, Expr, Ident, Path, Token, Visibility, braced, bracketed, parenthesized};
 
 mod kw {
     syn::custom_keyword!(model);
+    syn::custom_keyword!(connector);
+    syn::custom_keyword!(partial);
     syn::custom_keyword!(param);
     syn::custom_keyword!(var);
+    syn::custom_keyword!(potential);
+    syn::custom_keyword!(flow);
     syn::custom_keyword!(equations);
+    syn::custom_keyword!(extends);
+    syn::custom_keyword!(connect);
+    syn::custom_keyword!(remove);
     syn::custom_keyword!(init);
     syn::custom_keyword!(start);
+    syn::custom_keyword!(import);
+    syn::custom_keyword!(def);
 }
 
 impl Parse for ModelBlock {
     fn parse(input: ParseStream) -> syn::Result<Self> {
+        let mut imports = Vec::new();
+        while input.peek(Token![@]) {
+            imports.push(input.parse()?);
+        }
         let mut models = Vec::new();
         while !input.is_empty() {
             models.push(input.parse()?);
         }
-        Ok(ModelBlock { models })
+        Ok(ModelBlock { imports, models })
+    }
+}
+
+impl Parse for Import {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        input.parse::<Token![@]>()?;
+        input.parse::<kw::import>()?;
+        let path;
+        bracketed!(path in input);
+        let path: Path = path.parse()?;
+        input.parse::<Token![=>]>()?;
+        let root = input.parse()?;
+        let body;
+        braced!(body in input);
+        let mut defs = Vec::new();
+        while !body.is_empty() {
+            defs.push(body.parse()?);
+        }
+        Ok(Import { path, root, defs })
+    }
+}
+
+impl Parse for KeyedDef {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        input.parse::<kw::def>()?;
+        let key = input.parse()?;
+        let entries;
+        bracketed!(entries in input);
+        let scope =
+            Punctuated::<(Path, Ident), Token![,]>::parse_terminated_with(&entries, |entry| {
+                let path;
+                parenthesized!(path in entry);
+                let path = path.parse()?;
+                entry.parse::<Token![=>]>()?;
+                Ok((path, entry.parse()?))
+            })?;
+        Ok(KeyedDef {
+            key,
+            scope: scope.into_iter().collect(),
+            def: input.parse()?,
+        })
     }
 }
 
 impl Parse for ModelDef {
     fn parse(input: ParseStream) -> syn::Result<Self> {
+        let begin = input.cursor();
         let attrs = input.call(Attribute::parse_outer)?;
         let vis: Visibility = input.parse()?;
-        input.parse::<kw::model>()?;
+        let lookahead = input.lookahead1();
+        let kind = if lookahead.peek(kw::partial) {
+            input.parse::<kw::partial>()?;
+            input.parse::<kw::model>()?;
+            DefKind::Partial
+        } else if lookahead.peek(kw::model) {
+            input.parse::<kw::model>()?;
+            DefKind::Model
+        } else if lookahead.peek(kw::connector) {
+            input.parse::<kw::connector>()?;
+            DefKind::Connector
+        } else {
+            return Err(lookahead.error());
+        };
         let name: Ident = input.parse()?;
         let body;
         braced!(body in input);
         let mut def = ModelDef {
             attrs,
             vis,
+            kind,
             name,
+            extends: Vec::new(),
             params: Vec::new(),
             vars: Vec::new(),
+            components: Vec::new(),
+            connects: Vec::new(),
             equations: Vec::new(),
+            removes: Vec::new(),
+            tokens: TokenStream::new(),
         };
-        while !body.is_empty() {
-            let lookahead = body.lookahead1();
-            if lookahead.peek(kw::param) {
-                body.parse::<kw::param>()?;
-                loop {
-                    def.params.push(body.parse()?);
-                    if body.parse::<Option<Token![,]>>()?.is_none() {
-                        break;
-                    }
-                }
-                body.parse::<Token![;]>()?;
-            } else if lookahead.peek(kw::var) {
-                body.parse::<kw::var>()?;
-                loop {
-                    def.vars.push(body.parse()?);
-                    if body.parse::<Option<Token![,]>>()?.is_none() {
-                        break;
-                    }
-                }
-                body.parse::<Token![;]>()?;
-            } else if lookahead.peek(kw::equations) {
-                body.parse::<kw::equations>()?;
-                let eqs;
-                braced!(eqs in body);
-                while !eqs.is_empty() {
-                    def.equations.push(eqs.parse()?);
-                }
-            } else {
-                return Err(lookahead.error());
+        if kind == DefKind::Connector {
+            parse_connector_body(&body, &mut def)?;
+        } else {
+            while !body.is_empty() {
+                parse_model_item(&body, &mut def)?;
             }
         }
+        def.tokens = tokens_between(begin, input);
         Ok(def)
     }
+}
+
+/// The tokens from `begin` up to where `input` now stands.
+fn tokens_between(begin: syn::buffer::Cursor, input: ParseStream) -> TokenStream {
+    let end = input.cursor();
+    let mut cursor = begin;
+    let mut tokens = TokenStream::new();
+    while cursor != end {
+        let Some((tt, next)) = cursor.token_tree() else {
+            break;
+        };
+        tokens.extend([tt]);
+        cursor = next;
+    }
+    tokens
+}
+
+/// `potential a, b; flow i;` declarations of a connector.
+fn parse_connector_body(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
+    while !body.is_empty() {
+        let lookahead = body.lookahead1();
+        let kind = if lookahead.peek(kw::potential) {
+            body.parse::<kw::potential>()?;
+            VarKind::Potential
+        } else if lookahead.peek(kw::flow) {
+            body.parse::<kw::flow>()?;
+            VarKind::Flow
+        } else {
+            return Err(lookahead.error());
+        };
+        for mut var in comma_list::<VarDecl>(body)? {
+            var.kind = kind;
+            def.vars.push(var);
+        }
+        body.parse::<Token![;]>()?;
+    }
+    Ok(())
+}
+
+/// One item of a model body.
+fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
+    if body.peek(Ident) && body.peek2(Token![:]) && !body.peek2(Token![::]) {
+        def.components.push(body.parse()?);
+        return Ok(());
+    }
+    let lookahead = body.lookahead1();
+    if lookahead.peek(kw::param) {
+        body.parse::<kw::param>()?;
+        def.params.extend(comma_list::<ParamDecl>(body)?);
+        body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::var) {
+        body.parse::<kw::var>()?;
+        def.vars.extend(comma_list::<VarDecl>(body)?);
+        body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::extends) {
+        body.parse::<kw::extends>()?;
+        let base = body.call(Path::parse_mod_style)?;
+        let mods = parse_modifications(body)?;
+        body.parse::<Token![;]>()?;
+        def.extends.push(Extends { base, mods });
+    } else if lookahead.peek(kw::connect) {
+        def.connects.push(body.parse()?);
+    } else if lookahead.peek(kw::remove) {
+        body.parse::<kw::remove>()?;
+        def.removes.extend(comma_list::<Ident>(body)?);
+        body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::equations) {
+        body.parse::<kw::equations>()?;
+        let eqs;
+        braced!(eqs in body);
+        while !eqs.is_empty() {
+            if eqs.peek(kw::connect) && eqs.peek2(syn::token::Paren) {
+                def.connects.push(eqs.parse()?);
+            } else {
+                def.equations.push(eqs.parse()?);
+            }
+        }
+    } else {
+        let mut err = lookahead.error();
+        err.combine(syn::Error::new(
+            body.span(),
+            "or a component `name: Model(modifications);`",
+        ));
+        return Err(err);
+    }
+    Ok(())
+}
+
+/// `a, b, c` up to (not including) the `;`.
+fn comma_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
+    let mut items = vec![input.parse()?];
+    while input.parse::<Option<Token![,]>>()?.is_some() {
+        items.push(input.parse()?);
+    }
+    Ok(items)
+}
+
+impl Parse for Component {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let begin = input.cursor();
+        let name = input.parse()?;
+        input.parse::<Token![:]>()?;
+        let ty = input.call(Path::parse_mod_style)?;
+        let mods = parse_modifications(input)?;
+        let tokens = tokens_between(begin, input);
+        input.parse::<Token![;]>()?;
+        Ok(Component {
+            name,
+            ty,
+            mods,
+            tokens,
+        })
+    }
+}
+
+impl Parse for Connect {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let begin = input.cursor();
+        input.parse::<kw::connect>()?;
+        let inner;
+        parenthesized!(inner in input);
+        let ends =
+            Punctuated::<Vec<Ident>, Token![,]>::parse_terminated_with(&inner, |i| dotted(i))?;
+        let tokens = tokens_between(begin, input);
+        input.parse::<Token![;]>()?;
+        if ends.len() < 2 {
+            return Err(syn::Error::new_spanned(
+                &tokens,
+                "`connect` takes at least two connectors",
+            ));
+        }
+        Ok(Connect {
+            ends: ends.into_iter().collect(),
+            tokens,
+        })
+    }
+}
+
+/// `a.b.c`
+fn dotted(input: ParseStream) -> syn::Result<Vec<Ident>> {
+    let mut names = vec![input.parse::<Ident>()?];
+    while input.peek(Token![.]) {
+        input.parse::<Token![.]>()?;
+        names.push(input.parse::<Ident>()?);
+    }
+    Ok(names)
+}
+
+/// Optional `( modifications )`, flattened into leaves.
+fn parse_modifications(input: ParseStream) -> syn::Result<Vec<Modification>> {
+    let mut mods = Vec::new();
+    if input.peek(syn::token::Paren) {
+        let inner;
+        parenthesized!(inner in input);
+        parse_modification_list(&inner, &[], &mut mods)?;
+    }
+    Ok(mods)
+}
+
+/// `m, m, ...` where `m` is `a.b = value` or `a.b(m, ...)`, each leaf
+/// prefixed by `prefix`.
+fn parse_modification_list(
+    input: ParseStream,
+    prefix: &[Ident],
+    out: &mut Vec<Modification>,
+) -> syn::Result<()> {
+    while !input.is_empty() {
+        let mut target = prefix.to_vec();
+        target.extend(dotted(input)?);
+        if input.peek(syn::token::Paren) {
+            let inner;
+            parenthesized!(inner in input);
+            parse_modification_list(&inner, &target, out)?;
+        } else {
+            input.parse::<Token![=]>().map_err(|e| {
+                syn::Error::new(
+                    e.span(),
+                    "expected `= value` or `(attribute = value)` in a modification",
+                )
+            })?;
+            let value = parse_value(input)?;
+            out.push(Modification { target, value });
+        }
+        if input.parse::<Option<Token![,]>>()?.is_none() {
+            break;
+        }
+    }
+    if !input.is_empty() {
+        return Err(input.error("expected `,` or `)` after a modification"));
+    }
+    Ok(())
 }
 
 impl Parse for ParamDecl {
@@ -101,7 +348,11 @@ impl Parse for VarDecl {
                 return Err(inner.error("expected `,` or `)` after a variable attribute"));
             }
         }
-        Ok(VarDecl { name, attrs })
+        Ok(VarDecl {
+            name,
+            kind: VarKind::Plain,
+            attrs,
+        })
     }
 }
 

@@ -6,7 +6,7 @@ model! {
         equations {
             der(x) = b;
             a = 1;
-            2 * a = x;
+            2 * a = 3;
         }
     }
 }

@@ -1,0 +1,194 @@
+//! The grey-box vehicle: the cost of the network in the right-hand side, and
+//! the gradient of the paper's loss (32 checkpoints, x and y, [0, 10] s)
+//! with respect to all 232 weights by chunked forward mode, at the paper's
+//! tolerances (rtol 1e-3, atol 1e-6) and at rtol 1e-6, at the seeded
+//! initial weights and at the fitted ones.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
+use gbm_vehicle::{Maneuver, VehicleReference};
+use modia_runtime::num_dual::DualSVec64;
+use modia_runtime::sensitivity::gradient::{Wrt, gradient, gradient_chunked};
+use modia_runtime::{Model, Scalar, Slot, solve};
+use std::hint::black_box;
+
+const U: [f64; 8] = [28.0, 3.0, 0.2, 0.3, 50.0, 2.0, 95.0, 92.0];
+
+fn bench_rhs(c: &mut Criterion) {
+    let sim = simulation(&Maneuver::P1, &fitted_theta()).expect("grey box");
+    let p = sim.parameters();
+    let mut phys = p.clone();
+    phys.truncate(VehicleReference::PARAMETERS.len());
+    let mut dx = [0.0; 8];
+    c.bench_function("grey-box rhs: reference (physics) f64", |b| {
+        b.iter(|| {
+            VehicleReference
+                .derivatives(
+                    black_box(1.3),
+                    black_box(&U),
+                    black_box(&phys),
+                    &(),
+                    &mut dx,
+                )
+                .unwrap()
+        })
+    });
+    c.bench_function("grey-box rhs: 9-10-10-2 network f64", |b| {
+        b.iter(|| {
+            VehicleReference
+                .derivatives(
+                    black_box(1.3),
+                    black_box(&U),
+                    black_box(&p),
+                    sim.slots(),
+                    &mut dx,
+                )
+                .unwrap()
+        })
+    });
+    type D8 = DualSVec64<8>;
+    // Seeded on 8 weights, as one chunk of a weight gradient.
+    let pd: Vec<D8> = p
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let j = i.wrapping_sub(VehicleReference::PARAMETERS.len());
+            let mut seed = [0.0; 8];
+            if j < 8 {
+                seed[j] = 1.0;
+            }
+            D8::with_partials(v, &seed)
+        })
+        .collect();
+    let xd = U.map(D8::constant);
+    let mut dd = [D8::constant(0.0); 8];
+    c.bench_function(
+        "grey-box rhs: network DualSVec64<8> seeded on weights",
+        |b| {
+            b.iter(|| {
+                VehicleReference
+                    .derivatives(
+                        D8::constant(1.3),
+                        black_box(&xd),
+                        black_box(&pd),
+                        sim.slots(),
+                        &mut dd,
+                    )
+                    .unwrap()
+            })
+        },
+    );
+}
+
+fn bench_gradient(c: &mut Criterion) {
+    let maneuver = Maneuver::P1;
+    let loss = paper_loss(&maneuver, checkpoints()).expect("reference");
+    let mut group = c.benchmark_group("paper loss gradient, 232 weights");
+    group.sample_size(10);
+    for (theta_name, theta) in [
+        ("seeded", paper_network(0).initial_weights()),
+        ("fitted", fitted_theta()),
+    ] {
+        let sim = simulation(&maneuver, &theta).expect("grey box");
+        let p = sim.parameters();
+        let wrt = Wrt::param_range(sim.slot_weights("fxz").expect("slot"));
+        for rtol in [1e-3, 1e-6] {
+            let opts =
+                gbm_vehicle::experiment::options(&maneuver, rtol, rtol * 1e-3, 0.05).dense(false);
+            let primal = solve(
+                sim.model(),
+                sim.slots(),
+                &p,
+                &sim.initial_state(),
+                0.0,
+                10.0,
+                &opts.clone().saveat(checkpoints()),
+            );
+            let g = gradient(
+                &VehicleReference,
+                sim.slots(),
+                &p,
+                &[None; 8],
+                0.0,
+                10.0,
+                &opts,
+                &wrt,
+                &loss,
+            );
+            match (&primal, &g) {
+                (Ok(t), Ok(g)) => println!(
+                    "{theta_name} θ, rtol {rtol:e}: loss {:.4e}, primal {} steps; gradient {} passes, {} steps in all, value spread {:.1e}",
+                    g.value,
+                    t.stats().accepted_steps,
+                    g.passes,
+                    g.stats.accepted_steps,
+                    g.value_spread
+                ),
+                _ => println!(
+                    "{theta_name} θ, rtol {rtol:e}: primal {:?}, gradient {:?}",
+                    primal.as_ref().err(),
+                    g.as_ref().err()
+                ),
+            }
+            if g.is_err() {
+                continue;
+            }
+            group.bench_function(format!("{theta_name} θ, rtol {rtol:e}: primal"), |b| {
+                b.iter(|| {
+                    solve(
+                        sim.model(),
+                        sim.slots(),
+                        black_box(&p),
+                        &sim.initial_state(),
+                        0.0,
+                        10.0,
+                        &opts.clone().saveat(checkpoints()),
+                    )
+                    .unwrap()
+                })
+            });
+            group.bench_function(
+                format!("{theta_name} θ, rtol {rtol:e}: gradient N=8"),
+                |b| {
+                    b.iter(|| {
+                        gradient(
+                            &VehicleReference,
+                            sim.slots(),
+                            black_box(&p),
+                            &[None; 8],
+                            0.0,
+                            10.0,
+                            &opts,
+                            &wrt,
+                            &loss,
+                        )
+                        .unwrap()
+                    })
+                },
+            );
+            group.bench_function(
+                format!("{theta_name} θ, rtol {rtol:e}: gradient N=16"),
+                |b| {
+                    b.iter(|| {
+                        gradient_chunked::<_, _, _, 16>(
+                            &VehicleReference,
+                            sim.slots(),
+                            black_box(&p),
+                            &[None; 8],
+                            0.0,
+                            10.0,
+                            &opts,
+                            &wrt,
+                            &loss,
+                        )
+                        .unwrap()
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_rhs, bench_gradient);
+criterion_main!(benches);

@@ -1,0 +1,219 @@
+//! Inheritance: a model's own declarations merged with those of its bases
+//! (TinyModia's `|`), with named equations replaced or removed.
+
+use super::library::Library;
+use crate::diag::Errors;
+use crate::syntax::{Component, Connect, DefKind, Equation, Modification, ParamDecl, VarDecl};
+use syn::Ident;
+
+/// A definition with everything it inherits, in one namespace.
+pub struct Merged<'a> {
+    /// The definition's name, for messages.
+    pub name: &'a Ident,
+    /// Model, partial model or connector.
+    pub kind: DefKind,
+    /// Parameters: the bases' first, in `extends` order, then the own.
+    pub params: Vec<&'a ParamDecl>,
+    /// Variables, in the same order.
+    pub vars: Vec<&'a VarDecl>,
+    /// Components with the entry whose scope resolves their type.
+    pub components: Vec<(usize, &'a Component)>,
+    /// `connect` statements.
+    pub connects: Vec<&'a Connect>,
+    /// Equations, an inherited equation replaced in place.
+    pub equations: Vec<&'a Equation>,
+    /// Modifications of `extends` clauses, lowest priority first (a more
+    /// derived model's modification overrides its base's).
+    pub mods: Vec<&'a Modification>,
+}
+
+/// The name under which an equation can be replaced or removed: its own
+/// `#[name(..)]`, or the name of the inherited equation it replaces.
+pub fn equation_name(eq: &Equation) -> Option<Ident> {
+    eq.name().or_else(|| eq.replaces())
+}
+
+/// Merges entry `k` of `lib` with its bases (the library has no cycles).
+pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a> {
+    let def = lib.entries[k].def;
+    let mut merged = Merged {
+        name: &def.name,
+        kind: def.kind,
+        params: Vec::new(),
+        vars: Vec::new(),
+        components: Vec::new(),
+        connects: Vec::new(),
+        equations: Vec::new(),
+        mods: Vec::new(),
+    };
+    for ext in &def.extends {
+        let Some(base) = lib.resolve(k, &ext.base) else {
+            continue;
+        };
+        let inherited = merge(lib, base, errors);
+        if inherited.kind == DefKind::Connector {
+            errors.spanned(
+                &ext.base,
+                format!(
+                    "`{}` is a connector; a model extends models, and uses connectors as ports (`p: {}`)",
+                    inherited.name, inherited.name
+                ),
+            );
+            continue;
+        }
+        merged.params.extend(inherited.params);
+        merged.vars.extend(inherited.vars);
+        merged.components.extend(inherited.components);
+        merged.connects.extend(inherited.connects);
+        merged.equations.extend(inherited.equations);
+        merged.mods.extend(inherited.mods);
+        merged.mods.extend(&ext.mods);
+    }
+    remove_equations(&mut merged.equations, &def.removes, &def.name, errors);
+    for eq in &def.equations {
+        match eq.replaces() {
+            Some(target) => replace_equation(&mut merged.equations, eq, &target, &def.name, errors),
+            None => merged.equations.push(eq),
+        }
+    }
+    check_unique_names(&merged.equations, errors);
+    merged.params.extend(&def.params);
+    merged.vars.extend(&def.vars);
+    merged
+        .components
+        .extend(def.components.iter().map(|c| (k, c)));
+    merged.connects.extend(&def.connects);
+    merged
+}
+
+fn position(equations: &[&Equation], name: &Ident) -> Option<usize> {
+    equations
+        .iter()
+        .position(|eq| equation_name(eq).is_some_and(|n| n == *name))
+}
+
+/// The names of `equations`, for "did you mean" lists.
+fn named(equations: &[&Equation]) -> String {
+    let names: Vec<String> = equations
+        .iter()
+        .filter_map(|eq| equation_name(eq))
+        .map(|n| format!("`{n}`"))
+        .collect();
+    if names.is_empty() {
+        "it inherits no named equations; name one with `#[name(..)]`".to_owned()
+    } else {
+        format!("its inherited equations are named {}", names.join(", "))
+    }
+}
+
+fn remove_equations(
+    equations: &mut Vec<&Equation>,
+    removes: &[Ident],
+    model: &Ident,
+    errors: &mut Errors,
+) {
+    for name in removes {
+        match position(equations, name) {
+            Some(i) => {
+                equations.remove(i);
+            }
+            None => errors.at(
+                name.span(),
+                format!(
+                    "`remove {name}`: model `{model}` inherits no equation named `{name}`; {}",
+                    named(equations)
+                ),
+            ),
+        }
+    }
+}
+
+fn replace_equation<'a>(
+    equations: &mut [&'a Equation],
+    eq: &'a Equation,
+    target: &Ident,
+    model: &Ident,
+    errors: &mut Errors,
+) {
+    match position(equations, target) {
+        Some(i) => equations[i] = eq,
+        None => errors.at(
+            target.span(),
+            format!(
+                "`#[replaces({target})]`: model `{model}` inherits no equation named `{target}`; {}",
+                named(equations)
+            ),
+        ),
+    }
+}
+
+/// Two equations of one model may not share a name; the later one is blamed.
+fn check_unique_names(equations: &[&Equation], errors: &mut Errors) {
+    for (i, eq) in equations.iter().enumerate() {
+        let Some(name) = eq.name() else { continue };
+        let clash = equations[..i]
+            .iter()
+            .any(|other| equation_name(other).is_some_and(|n| n == name));
+        if clash {
+            errors.at(
+                name.span(),
+                format!("two equations are named `{name}`; to change an inherited equation, use `#[replaces({name})]`"),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::syntax::ModelBlock;
+
+    fn merged_texts(src: &str, model: usize) -> Result<Vec<String>, Vec<String>> {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let (lib, _) = Library::build(&block, "s").unwrap();
+        let mut errors = Errors::default();
+        let m = merge(&lib, model, &mut errors);
+        let texts = m.equations.iter().map(|e| e.tokens.to_string()).collect();
+        errors
+            .finish(texts)
+            .map_err(|e| e.into_iter().map(|e| e.to_string()).collect())
+    }
+
+    const BASE: &str = "model Base { param k = 1; var x, y; equations { #[name(drag)] y = k * x; #[name(lift)] x = 1; der(x) = y; } }";
+
+    #[test]
+    fn a_named_equation_is_replaced_in_place_over_several_levels() {
+        let src = format!(
+            "{BASE} model Mid {{ extends Base(k = 2); equations {{ #[replaces(drag)] y = 3 * x; }} }}
+             model Top {{ extends Mid; equations {{ #[replaces(drag)] y = 4 * x; }} }}"
+        );
+        assert_eq!(
+            merged_texts(&src, 2).unwrap(),
+            ["y = 4 * x", "x = 1", "der (x) = y"]
+        );
+    }
+
+    #[test]
+    fn a_named_equation_is_removed() {
+        let src = format!("{BASE} model D {{ extends Base; remove lift; equations {{ x = 2; }} }}");
+        assert_eq!(
+            merged_texts(&src, 1).unwrap(),
+            ["y = k * x", "der (x) = y", "x = 2"]
+        );
+    }
+
+    #[test]
+    fn unknown_and_duplicate_names_are_errors() {
+        let src = format!(
+            "{BASE} model D {{ extends Base; remove lfit; equations {{ #[replaces(darg)] y = 0; #[name(drag)] x = 0; }} }}"
+        );
+        let msgs = merged_texts(&src, 1).unwrap_err();
+        assert_eq!(msgs.len(), 3, "{msgs:?}");
+        assert!(msgs[0].contains("`remove lfit`: model `D` inherits no equation named `lfit`; its inherited equations are named `drag`, `lift`"), "{msgs:?}");
+        assert!(msgs[1].contains("`#[replaces(darg)]`"), "{msgs:?}");
+        assert!(
+            msgs[2].contains("two equations are named `drag`"),
+            "{msgs:?}"
+        );
+    }
+}

@@ -1,0 +1,310 @@
+//! Every definition a block can use: its own models and connectors, and
+//! those that other blocks delivered as imports, each under a key that is
+//! unique across crates, with its references resolved to other entries.
+
+use crate::diag::Errors;
+use crate::syntax::{ModelBlock, ModelDef};
+use quote::ToTokens;
+use std::collections::HashMap;
+use syn::Path;
+
+/// The definitions of one block and of its imports.
+pub struct Library<'a> {
+    /// All entries; the block's own come first, in source order.
+    pub entries: Vec<Entry<'a>>,
+}
+
+/// One definition.
+pub struct Entry<'a> {
+    /// Unique across crates: the definition's name and a hash of where and
+    /// what it is.
+    pub key: String,
+    /// The definition.
+    pub def: &'a ModelDef,
+    /// Whether the block defines it (rather than an import).
+    pub local: bool,
+    /// Each reference of the definition (base or component type, by its
+    /// path as written) and the entry it resolves to.
+    pub refs: Vec<(&'a Path, usize)>,
+}
+
+/// Paths of a block that name models of other blocks which have not been
+/// delivered yet: the block must be expanded through their callbacks first.
+pub type Unresolved<'a> = Vec<&'a Path>;
+
+impl<'a> Library<'a> {
+    /// The library of `block`, whose call site is described by `site` (it
+    /// makes the keys of local definitions unique), and the references that
+    /// still need an import.
+    pub fn build(block: &'a ModelBlock, site: &str) -> syn::Result<(Library<'a>, Unresolved<'a>)> {
+        let mut errors = Errors::default();
+        let mut entries: Vec<Entry<'a>> = Vec::new();
+        let mut by_key: HashMap<String, usize> = HashMap::new();
+        let mut local_names: HashMap<String, usize> = HashMap::new();
+        for def in &block.models {
+            let name = def.name.to_string();
+            if local_names.contains_key(&name) {
+                errors.at(
+                    def.name.span(),
+                    format!("a model or connector named `{name}` is already defined in this block"),
+                );
+                continue;
+            }
+            let key = local_key(def, site);
+            local_names.insert(name, entries.len());
+            by_key.insert(key.clone(), entries.len());
+            entries.push(Entry {
+                key,
+                def,
+                local: true,
+                refs: Vec::new(),
+            });
+        }
+        let mut scopes: Vec<(usize, &'a [(Path, syn::Ident)])> = Vec::new();
+        for import in &block.imports {
+            for keyed in &import.defs {
+                let key = keyed.key.to_string();
+                if by_key.contains_key(&key) {
+                    continue;
+                }
+                by_key.insert(key.clone(), entries.len());
+                scopes.push((entries.len(), &keyed.scope));
+                entries.push(Entry {
+                    key,
+                    def: &keyed.def,
+                    local: false,
+                    refs: Vec::new(),
+                });
+            }
+        }
+        let imported: HashMap<String, usize> = block
+            .imports
+            .iter()
+            .filter_map(|i| Some((path_key(&i.path), *by_key.get(&i.root.to_string())?)))
+            .collect();
+        let mut unresolved: Unresolved<'a> = Vec::new();
+        for entry in entries.iter_mut().filter(|e| e.local) {
+            for path in references(entry.def) {
+                let local = path
+                    .get_ident()
+                    .and_then(|i| local_names.get(&i.to_string()).copied());
+                match local.or_else(|| imported.get(&path_key(path)).copied()) {
+                    Some(target) => entry.refs.push((path, target)),
+                    None if !unresolved.iter().any(|p| path_key(p) == path_key(path)) => {
+                        unresolved.push(path)
+                    }
+                    None => {}
+                }
+            }
+        }
+        for (k, scope) in scopes {
+            for (path, key) in scope {
+                match by_key.get(&key.to_string()) {
+                    Some(&target) => entries[k].refs.push((path, target)),
+                    None => errors.spanned(
+                        path,
+                        format!(
+                            "the import of `{}` is incomplete: `{key}` is missing",
+                            path_key(path)
+                        ),
+                    ),
+                }
+            }
+        }
+        let library = Library { entries };
+        if unresolved.is_empty() {
+            library.check_cycles(&mut errors);
+        }
+        errors.finish((library, unresolved))
+    }
+
+    /// The library of a single definition that refers to no other model.
+    #[cfg(test)]
+    pub fn single(def: &'a ModelDef) -> Library<'a> {
+        Library {
+            entries: vec![Entry {
+                key: def.name.to_string(),
+                def,
+                local: true,
+                refs: Vec::new(),
+            }],
+        }
+    }
+
+    /// The entry that `path`, written in entry `from`, refers to.
+    pub fn resolve(&self, from: usize, path: &Path) -> Option<usize> {
+        let wanted = path_key(path);
+        self.entries[from]
+            .refs
+            .iter()
+            .find(|(p, _)| path_key(p) == wanted)
+            .map(|&(_, k)| k)
+    }
+
+    /// The entries that entry `k` depends on, transitively, with `k` last
+    /// and every entry after the ones it uses.
+    pub fn closure(&self, k: usize) -> Vec<usize> {
+        fn visit(lib: &Library, k: usize, seen: &mut Vec<bool>, out: &mut Vec<usize>) {
+            if std::mem::replace(&mut seen[k], true) {
+                return;
+            }
+            for &(_, j) in &lib.entries[k].refs {
+                visit(lib, j, seen, out);
+            }
+            out.push(k);
+        }
+        let mut seen = vec![false; self.entries.len()];
+        let mut out = Vec::new();
+        visit(self, k, &mut seen, &mut out);
+        out
+    }
+
+    /// A model that extends or contains itself, directly or through others,
+    /// is an error at the reference that closes the cycle.
+    fn check_cycles(&self, errors: &mut Errors) {
+        // 0 new, 1 on the stack, 2 done.
+        let mut state = vec![0u8; self.entries.len()];
+        let mut stack: Vec<usize> = Vec::new();
+        for root in 0..self.entries.len() {
+            self.dfs(root, &mut state, &mut stack, errors);
+        }
+    }
+
+    fn dfs(&self, k: usize, state: &mut [u8], stack: &mut Vec<usize>, errors: &mut Errors) {
+        if state[k] != 0 {
+            return;
+        }
+        state[k] = 1;
+        stack.push(k);
+        for &(path, j) in &self.entries[k].refs {
+            if state[j] == 1 {
+                let start = stack.iter().position(|&s| s == j).expect("on the stack");
+                let names: Vec<String> = stack[start..]
+                    .iter()
+                    .chain([&j])
+                    .map(|&s| self.entries[s].def.name.to_string())
+                    .collect();
+                let how = if self.entries[k]
+                    .def
+                    .extends
+                    .iter()
+                    .any(|e| std::ptr::eq(&e.base, path))
+                {
+                    "extends"
+                } else {
+                    "contains"
+                };
+                errors.spanned(
+                    path,
+                    format!(
+                        "model `{}` {how} itself: {}",
+                        self.entries[j].def.name,
+                        names.join(" → ")
+                    ),
+                );
+            } else {
+                self.dfs(j, state, stack, errors);
+            }
+        }
+        stack.pop();
+        state[k] = 2;
+    }
+}
+
+/// The model references of a definition: its bases and component types.
+fn references(def: &ModelDef) -> impl Iterator<Item = &Path> {
+    def.extends
+        .iter()
+        .map(|e| &e.base)
+        .chain(def.components.iter().map(|c| &c.ty))
+}
+
+/// A path as text, to compare references: `a :: b :: C`.
+pub fn path_key(path: &Path) -> String {
+    path.to_token_stream().to_string()
+}
+
+/// `Name_` and a hash of the block's site and the definition's tokens.
+fn local_key(def: &ModelDef, site: &str) -> String {
+    // FNV-1a: stable across compiler versions, unlike `DefaultHasher`.
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let text = format!("{site}\n{}", def.tokens);
+    for byte in text.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{}_{hash:016x}", def.name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn block(src: &str) -> ModelBlock {
+        syn::parse_str(src).unwrap()
+    }
+
+    #[test]
+    fn local_names_resolve_and_other_paths_wait_for_imports() {
+        let b = block(
+            "connector Pin { potential v; flow i; }
+             model R { p: Pin; q: lib::Pin; extends other::Base; }",
+        );
+        let (lib, unresolved) = Library::build(&b, "site").unwrap();
+        assert_eq!(lib.entries.len(), 2);
+        assert!(lib.entries[0].key.starts_with("Pin_"));
+        let paths: Vec<String> = unresolved.iter().map(|p| path_key(p)).collect();
+        assert_eq!(paths, ["other :: Base", "lib :: Pin"]);
+        let pin: Path = syn::parse_str("Pin").unwrap();
+        assert_eq!(lib.resolve(1, &pin), Some(0));
+        assert_eq!(lib.closure(1), vec![0, 1]);
+    }
+
+    #[test]
+    fn keys_differ_by_site_and_definition() {
+        let b = block("model A { var x; } model B { var x; }");
+        let (one, _) = Library::build(&b, "a.rs:1:1").unwrap();
+        let (two, _) = Library::build(&b, "a.rs:9:1").unwrap();
+        assert_ne!(one.entries[0].key, two.entries[0].key);
+        assert_ne!(one.entries[0].key, one.entries[1].key);
+    }
+
+    #[test]
+    fn cycles_of_extends_and_containment_are_named() {
+        let b = block("model A { extends B; } model B { extends C; } model C { a: A; }");
+        let Err(err) = Library::build(&b, "s") else {
+            panic!("a cycle")
+        };
+        assert!(
+            err.to_string()
+                .contains("model `A` contains itself: A → B → C → A"),
+            "{err}"
+        );
+        let b = block("model A { extends A; }");
+        let Err(err) = Library::build(&b, "s") else {
+            panic!("a cycle")
+        };
+        assert!(
+            err.to_string().contains("model `A` extends itself: A → A"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn imports_resolve_by_path_and_carry_their_scopes() {
+        let b = block(
+            "@import [lib::R] => R_1 {
+                 def Pin_2 [] connector Pin { potential v; flow i; }
+                 def R_1 [(Pin) => Pin_2] model R { p: Pin; }
+             }
+             model Top { r: lib::R; }",
+        );
+        let (lib, unresolved) = Library::build(&b, "s").unwrap();
+        assert!(unresolved.is_empty());
+        let r: Path = syn::parse_str("lib::R").unwrap();
+        let k = lib.resolve(0, &r).unwrap();
+        assert_eq!(lib.entries[k].key, "R_1");
+        let pin: Path = syn::parse_str("Pin").unwrap();
+        assert_eq!(lib.entries[lib.resolve(k, &pin).unwrap()].key, "Pin_2");
+    }
+}

@@ -1,0 +1,66 @@
+//! Signal blocks: a [`RealSignal`] carries one value `s` from an output to
+//! the inputs connected to it (a potential without a flow, so connected
+//! signals are equal).
+//!
+//! ```
+//! use modia_runtime::library::blocks::{FirstOrder, Step};
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     /// A unit step into `k / (T s + 1)`.
+//!     model StepResponse {
+//!         step: Step(height = 1.0);
+//!         lag: FirstOrder(k = 2.0, T = 0.5);
+//!         connect(step.y, lag.u);
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(StepResponse).simulate(0.0, 1.0, &Options::default()).unwrap();
+//! let exact = 2.0 * (1.0 - (-2.0f64).exp());
+//! assert!((sol.at("lag.y.s", 1.0).unwrap() - exact).abs() < 1e-3);
+//! ```
+
+crate::model! {
+    /// A real signal.
+    pub connector RealSignal { potential s; }
+
+    /// A block with one input `u` and one output `y`.
+    pub partial model SISO { u: RealSignal; y: RealSignal; }
+
+    /// `y = k * u`.
+    pub model Gain { extends SISO; param k = 1.0; equations { y.s = k * u.s; } }
+
+    /// `der(x) = k * u`, `y = x`; set the initial value with `x(init = ..)`.
+    pub model Integrator {
+        extends SISO;
+        param k = 1.0;
+        var x;
+        equations { der(x) = k * u.s; y.s = x; }
+    }
+
+    /// The first-order lag `T * der(x) + x = k * u`, `y = x`.
+    pub model FirstOrder {
+        extends SISO;
+        param k = 1.0, T = 1.0;
+        var x;
+        equations { T * der(x) + x = k * u.s; y.s = x; }
+    }
+
+    /// `y = offset + amplitude * sin(2π f (time - start_time) + phase)` from `start_time` on, `offset` before.
+    pub model Sine {
+        y: RealSignal;
+        param amplitude = 1.0, f = 1.0, phase = 0.0, offset = 0.0, start_time = 0.0;
+        equations {
+            y.s = offset + if time < start_time { 0.0 } else {
+                amplitude * sin(6.283185307179586 * f * (time - start_time) + phase)
+            };
+        }
+    }
+
+    /// `y = offset` before `start_time`, `offset + height` from then on.
+    pub model Step {
+        y: RealSignal;
+        param height = 1.0, offset = 0.0, start_time = 0.0;
+        equations { y.s = offset + if time < start_time { 0.0 } else { height }; }
+    }
+}

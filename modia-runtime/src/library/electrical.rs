@@ -1,0 +1,68 @@
+//! Analog electrical components: a [`Pin`] carries the potential `v` (V)
+//! and the current `i` (A) flowing into the component.
+//!
+//! ```
+//! use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Resistor};
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     /// A 10 V source charging a 2 F capacitor through 5 Ω.
+//!     model Filter {
+//!         V: ConstantVoltage(V = 10.0);
+//!         R: Resistor(R = 5.0);
+//!         C: Capacitor(C = 2.0, v(init = 3.0));
+//!         ground: Ground;
+//!         connect(V.p, R.p);
+//!         connect(R.n, C.p);
+//!         connect(C.n, V.n, ground.p);
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(Filter).simulate(0.0, 10.0, &Options::default()).unwrap();
+//! let exact = 10.0 - 7.0 * (-1.0f64).exp();
+//! assert!((sol.final_state()[0] - exact).abs() < 1e-3);
+//! assert_eq!(sol["ground.p.v"][0], 0.0);
+//! ```
+
+crate::model! {
+    /// An electrical port: potential `v` and the current `i` into the component.
+    pub connector Pin { potential v; flow i; }
+
+    /// Two pins with the voltage `v = p.v - n.v` between them and the
+    /// current `i` from `p` through the component to `n`.
+    pub partial model OnePort {
+        p: Pin;
+        n: Pin;
+        var v, i;
+        equations {
+            v = p.v - n.v;
+            0 = p.i + n.i;
+            i = p.i;
+        }
+    }
+
+    /// An ideal resistor: `R * i = v`.
+    pub model Resistor { extends OnePort; param R = 1.0; equations { R * i = v; } }
+
+    /// An ideal capacitor: `C * der(v) = i`; set the initial voltage with `v(init = ..)`.
+    pub model Capacitor { extends OnePort; param C = 1.0; equations { C * der(v) = i; } }
+
+    /// An ideal inductor: `L * der(i) = v`; set the initial current with `i(init = ..)`.
+    pub model Inductor { extends OnePort; param L = 1.0; equations { L * der(i) = v; } }
+
+    /// A constant voltage source: `v = V`.
+    pub model ConstantVoltage { extends OnePort; param V = 1.0; equations { v = V; } }
+
+    /// A sine voltage source: `v = offset + V * sin(2π f time + phase)`.
+    pub model SineVoltage {
+        extends OnePort;
+        param V = 1.0, f = 1.0, phase = 0.0, offset = 0.0;
+        equations { v = offset + V * sin(6.283185307179586 * f * time + phase); }
+    }
+
+    /// A constant current source: `i = I` from `p` to `n` through the source.
+    pub model ConstantCurrent { extends OnePort; param I = 1.0; equations { i = I; } }
+
+    /// The reference potential: `p.v = 0`.
+    pub model Ground { p: Pin; equations { p.v = 0.0; } }
+}

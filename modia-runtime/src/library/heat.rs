@@ -1,0 +1,53 @@
+//! Lumped heat transfer: a [`HeatPort`] carries the temperature `T` (K) and
+//! the heat flow `Q_flow` (W) into the component.
+//!
+//! ```
+//! use modia_runtime::library::heat::{FixedTemperature, HeatCapacitor, ThermalConductor};
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     /// A rod of 200 J/K heated through 100 W/K from a 393.15 K source.
+//!     model Rod {
+//!         source: FixedTemperature(T = 393.15);
+//!         conductor: ThermalConductor(G = 100.0);
+//!         mass: HeatCapacitor(C = 200.0, T(init = 293.15));
+//!         connect(source.port, conductor.port_a);
+//!         connect(conductor.port_b, mass.port);
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(Rod).simulate(0.0, 15.0, &Options::default().rtol(1e-8)).unwrap();
+//! let exact = 393.15 - 100.0 * (-7.5f64).exp();
+//! assert!((sol.at("mass.T", 15.0).unwrap() - exact).abs() < 1e-6);
+//! ```
+
+crate::model! {
+    /// A thermal port: temperature `T` and the heat flow `Q_flow` into the component.
+    pub connector HeatPort { potential T; flow Q_flow; }
+
+    /// A lumped heat capacity: `C * der(T) = port.Q_flow`; set the initial
+    /// temperature with `T(init = ..)`.
+    pub model HeatCapacitor {
+        port: HeatPort;
+        param C = 1.0;
+        var T;
+        equations { T = port.T; C * der(T) = port.Q_flow; }
+    }
+
+    /// Conduction without storage: `Q_flow = G * (port_a.T - port_b.T)` from `port_a` to `port_b`.
+    pub model ThermalConductor {
+        port_a: HeatPort;
+        port_b: HeatPort;
+        param G = 1.0;
+        var Q_flow, dT;
+        equations {
+            dT = port_a.T - port_b.T;
+            port_a.Q_flow = Q_flow;
+            port_b.Q_flow = -Q_flow;
+            Q_flow = G * dT;
+        }
+    }
+
+    /// A fixed temperature: `port.T = T`.
+    pub model FixedTemperature { port: HeatPort; param T = 293.15; equations { port.T = T; } }
+}

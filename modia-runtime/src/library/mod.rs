@@ -1,0 +1,26 @@
+//! The standard component library, written in the modeling language
+//! itself: each module is one `model!` block, and its models are used in
+//! other blocks and crates by their Rust path, as components
+//! (`R: modia_runtime::library::electrical::Resistor(R = 5.0);`) or as
+//! bases (`extends Mass;`), or brought into scope with `use`.
+//!
+//! | module | connector | components |
+//! |---|---|---|
+//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, ConstantCurrent, Ground |
+//! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, IdealGear, Torque, Fixed |
+//! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, Force, Fixed |
+//! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, FixedTemperature |
+//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Sine, Step |
+//!
+//! Each module shows one complete example. Results are read by
+//! hierarchical name: `sol["C.v"]`, `sol["R.p.i"]`, `sol["ground.p.i"]`;
+//! [`crate::Solution::names`] lists them all (states, algebraic variables,
+//! the variables alias elimination removed, then `der(x)` of the states).
+//! Parameters of every level are set by hierarchical name too:
+//! `Simulation::set("R.R", 2.0)`.
+
+pub mod blocks;
+pub mod electrical;
+pub mod heat;
+pub mod rotational;
+pub mod translational;

@@ -1,0 +1,91 @@
+//! One-dimensional rotational mechanics: a [`Flange`] carries the angle
+//! `phi` (rad) and the torque `tau` (N·m) acting on the component.
+//!
+//! ```
+//! use modia_runtime::library::rotational::{Damper, Fixed, Inertia, Spring};
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     /// An inertia on a spring and a damper to the housing.
+//!     model Oscillator {
+//!         inertia: Inertia(J = 2.0, phi(init = 1.0), w(init = 0.0));
+//!         spring: Spring(c = 8.0);
+//!         damper: Damper(d = 0.8);
+//!         fixed: Fixed;
+//!         connect(fixed.flange, spring.flange_a, damper.flange_a);
+//!         connect(spring.flange_b, damper.flange_b, inertia.flange_a);
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(Oscillator).simulate(0.0, 1.0, &Options::default().rtol(1e-8)).unwrap();
+//! // J φ'' + d φ' + c φ = 0: δ = d / 2J = 0.2, ω_d = sqrt(c/J - δ²).
+//! let (delta, wd) = (0.2f64, (4.0f64 - 0.04).sqrt());
+//! let exact = (-delta).exp() * ((wd).cos() + delta / wd * (wd).sin());
+//! assert!((sol.at("inertia.phi", 1.0).unwrap() - exact).abs() < 1e-6);
+//! ```
+
+crate::model! {
+    /// A rotational port: angle `phi` and the torque `tau` acting on the component.
+    pub connector Flange { potential phi; flow tau; }
+
+    /// A rigid body rotating with both flanges: `J * der(w) = flange_a.tau + flange_b.tau`.
+    pub model Inertia {
+        flange_a: Flange;
+        flange_b: Flange;
+        param J = 1.0;
+        var phi, w, a;
+        equations {
+            phi = flange_a.phi;
+            phi = flange_b.phi;
+            w = der(phi);
+            a = der(w);
+            J * a = flange_a.tau + flange_b.tau;
+        }
+    }
+
+    /// Two flanges with the relative angle `phi_rel = flange_b.phi - flange_a.phi`
+    /// and the torque `tau` transmitted between them.
+    pub partial model Compliant {
+        flange_a: Flange;
+        flange_b: Flange;
+        var phi_rel, tau;
+        equations {
+            phi_rel = flange_b.phi - flange_a.phi;
+            flange_b.tau = tau;
+            flange_a.tau = -tau;
+        }
+    }
+
+    /// A linear torsion spring: `tau = c * (phi_rel - phi_rel0)`.
+    pub model Spring { extends Compliant; param c = 1.0, phi_rel0 = 0.0; equations { tau = c * (phi_rel - phi_rel0); } }
+
+    /// A linear damper: `tau = d * w_rel` with the relative angular velocity
+    /// `w_rel = der(flange_b.phi) - der(flange_a.phi)`.
+    pub model Damper {
+        extends Compliant;
+        param d = 1.0;
+        var w_rel;
+        equations { w_rel = der(flange_b.phi) - der(flange_a.phi); tau = d * w_rel; }
+    }
+
+    /// An ideal gear without inertia: `flange_a.phi = ratio * flange_b.phi`.
+    pub model IdealGear {
+        flange_a: Flange;
+        flange_b: Flange;
+        param ratio = 1.0;
+        equations {
+            flange_a.phi = ratio * flange_b.phi;
+            0 = ratio * flange_a.tau + flange_b.tau;
+        }
+    }
+
+    /// A torque from the signal `tau` (N·m) driving `flange`.
+    pub model Torque {
+        flange: Flange;
+        tau: super::blocks::RealSignal;
+        equations { flange.tau = -tau.s; }
+    }
+
+    /// The housing: `flange.phi = phi0`.
+    pub model Fixed { flange: Flange; param phi0 = 0.0; equations { flange.phi = phi0; } }
+}

@@ -1,0 +1,82 @@
+//! One-dimensional translational mechanics: a [`Flange`] carries the
+//! position `s` (m) and the force `f` (N) acting on the component.
+//!
+//! ```
+//! use modia_runtime::library::translational::{Damper, Fixed, Mass, Spring};
+//! use modia_runtime::{Options, Simulation, model};
+//!
+//! model! {
+//!     /// A mass on a spring and a damper, released 0.5 m from rest.
+//!     model SpringMass {
+//!         mass: Mass(m = 1.0, s(init = 0.5), v(init = 0.0));
+//!         spring: Spring(c = 4.0);
+//!         damper: Damper(d = 0.4);
+//!         wall: Fixed;
+//!         connect(wall.flange, spring.flange_a, damper.flange_a);
+//!         connect(spring.flange_b, damper.flange_b, mass.flange_a);
+//!     }
+//! }
+//!
+//! let sol = Simulation::new(SpringMass).simulate(0.0, 2.0, &Options::default().rtol(1e-8)).unwrap();
+//! let (delta, wd) = (0.2f64, (4.0f64 - 0.04).sqrt());
+//! let exact = 0.5 * (-2.0 * delta).exp() * ((2.0 * wd).cos() + delta / wd * (2.0 * wd).sin());
+//! assert!((sol.at("mass.s", 2.0).unwrap() - exact).abs() < 1e-6);
+//! ```
+
+crate::model! {
+    /// A translational port: position `s` and the force `f` acting on the component.
+    pub connector Flange { potential s; flow f; }
+
+    /// A sliding mass moving with both flanges: `m * der(v) = flange_a.f + flange_b.f`.
+    pub model Mass {
+        flange_a: Flange;
+        flange_b: Flange;
+        param m = 1.0;
+        var s, v, a;
+        equations {
+            s = flange_a.s;
+            s = flange_b.s;
+            v = der(s);
+            a = der(v);
+            #[name(newton)]
+            m * a = flange_a.f + flange_b.f;
+        }
+    }
+
+    /// Two flanges with the relative position `s_rel = flange_b.s - flange_a.s`
+    /// and the force `f` transmitted between them.
+    pub partial model Compliant {
+        flange_a: Flange;
+        flange_b: Flange;
+        var s_rel, f;
+        equations {
+            s_rel = flange_b.s - flange_a.s;
+            flange_b.f = f;
+            flange_a.f = -f;
+        }
+    }
+
+    /// A linear spring: `f = c * (s_rel - s_rel0)`.
+    pub model Spring { extends Compliant; param c = 1.0, s_rel0 = 0.0; equations { f = c * (s_rel - s_rel0); } }
+
+    /// A linear damper: `f = d * v_rel` with the relative velocity
+    /// `v_rel = der(flange_b.s) - der(flange_a.s)` (written with the
+    /// flanges' positions, which alias elimination joins with the states of
+    /// the connected masses).
+    pub model Damper {
+        extends Compliant;
+        param d = 1.0;
+        var v_rel;
+        equations { v_rel = der(flange_b.s) - der(flange_a.s); #[name(law)] f = d * v_rel; }
+    }
+
+    /// A force from the signal `f` (N) driving `flange`.
+    pub model Force {
+        flange: Flange;
+        f: super::blocks::RealSignal;
+        equations { flange.f = -f.s; }
+    }
+
+    /// The housing: `flange.s = s0`.
+    pub model Fixed { flange: Flange; param s0 = 0.0; equations { flange.s = s0; } }
+}

@@ -1,0 +1,372 @@
+//! Solving the torn algebraic loops of generated models.
+//!
+//! The macro tears every algebraic loop: given values of a few *tearing
+//! variables*, the other unknowns of the loop follow equation by equation,
+//! and the remaining *residual equations* must vanish. Generated code
+//! describes each loop as a [`TornBlock`] (the residuals as a function
+//! generic over the scalar) and calls [`solve_linear`] or
+//! [`solve_nonlinear`] on it.
+//!
+//! Nonlinear loops are solved by a damped Newton method in `f64` from the
+//! `start` values, with the Jacobian from one dual-number evaluation per
+//! iteration; then one Newton step is taken in the caller's scalar type.
+//! At the converged solution that step leaves the value unchanged (to
+//! rounding) and gives the derivative parts `−J⁻¹·∂r/∂p·ṗ` exactly: the
+//! implicit function theorem, without iterating in dual numbers.
+//!
+//! Nothing here allocates: sizes are const generics.
+
+use crate::{ModelError, Scalar};
+use num_dual::DualSVec64;
+use std::ops::{Div, Mul};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// One torn algebraic loop of a generated model.
+///
+/// `N` tearing variables, `M` known inputs (states, parameters and results
+/// of earlier blocks), `I` inner unknowns solved in sequence.
+pub trait TornBlock<const N: usize, const M: usize, const I: usize> {
+    /// The block's index in [`crate::Structure::blocks`], for errors.
+    const BLOCK: usize;
+    /// The names of the tearing variables, for errors.
+    const TEARING: [&'static str; N];
+
+    /// The residuals for given tearing variables `tear`, writing the inner
+    /// unknowns that follow from them to `inner`.
+    fn residuals<U: Scalar>(
+        &self,
+        time: U,
+        known: &[U; M],
+        tear: &[U; N],
+        inner: &mut [U; I],
+    ) -> [U; N];
+
+    /// The starting point of the Newton iteration (the `start` values of
+    /// the tearing variables, `0` where none is given), from the real
+    /// parts of the known inputs.
+    fn start(&self, known: &[f64; M]) -> [f64; N];
+}
+
+/// Maximal number of Newton iterations before a loop counts as not converged.
+pub const MAX_ITERATIONS: u32 = 50;
+
+/// Counters of the Newton iterations of this process, for reports and tests.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct NewtonStats {
+    /// Nonlinear loops solved (calls of [`solve_nonlinear`] that converged).
+    pub solves: u64,
+    /// Newton iterations (Jacobian evaluations) over all of them.
+    pub iterations: u64,
+    /// The most iterations one solve needed.
+    pub max_iterations: u64,
+}
+
+static SOLVES: AtomicU64 = AtomicU64::new(0);
+static ITERATIONS: AtomicU64 = AtomicU64::new(0);
+static MAX: AtomicU64 = AtomicU64::new(0);
+
+/// The Newton statistics accumulated since the start of the process (or
+/// the last [`reset_newton_stats`]).
+pub fn newton_stats() -> NewtonStats {
+    NewtonStats {
+        solves: SOLVES.load(Ordering::Relaxed),
+        iterations: ITERATIONS.load(Ordering::Relaxed),
+        max_iterations: MAX.load(Ordering::Relaxed),
+    }
+}
+
+/// Sets the Newton statistics back to zero.
+pub fn reset_newton_stats() {
+    SOLVES.store(0, Ordering::Relaxed);
+    ITERATIONS.store(0, Ordering::Relaxed);
+    MAX.store(0, Ordering::Relaxed);
+}
+
+fn not_converged<B, const N: usize, const M: usize, const I: usize>(
+    residual_norm: f64,
+) -> ModelError
+where
+    B: TornBlock<N, M, I>,
+{
+    ModelError::LoopNotConverged {
+        block: B::BLOCK,
+        tearing_variables: B::TEARING.to_vec(),
+        residual_norm,
+    }
+}
+
+/// Solves a block whose residuals are affine in the tearing variables:
+/// `N + 1` evaluations in the caller's scalar give `r(t) = A·t + b`, then
+/// `A·t = −b` is solved by Gaussian elimination in `T` (exact dual parts).
+///
+/// Returns the tearing variables and the inner unknowns.
+pub fn solve_linear<B, T, const N: usize, const M: usize, const I: usize>(
+    block: &B,
+    time: T,
+    known: &[T; M],
+) -> Result<([T; N], [T; I]), ModelError>
+where
+    B: TornBlock<N, M, I>,
+    T: Scalar,
+{
+    let mut inner = [T::zero(); I];
+    let mut tear = [T::zero(); N];
+    let mut b = block.residuals(time, known, &tear, &mut inner);
+    let mut a = [[T::zero(); N]; N];
+    for j in 0..N {
+        tear[j] = T::one();
+        let r = block.residuals(time, known, &tear, &mut inner);
+        tear[j] = T::zero();
+        for i in 0..N {
+            a[i][j] = r[i] - b[i];
+        }
+    }
+    for bi in &mut b {
+        *bi = -*bi;
+    }
+    if gauss(&mut a, &mut b).is_err() {
+        return Err(not_converged::<B, N, M, I>(norm(&b.map(|v| v.value()))));
+    }
+    let r = block.residuals(time, known, &b, &mut inner);
+    let res = norm(&r.map(|v| v.value()));
+    if !res.is_finite() {
+        return Err(not_converged::<B, N, M, I>(res));
+    }
+    Ok((b, inner))
+}
+
+/// Solves a nonlinear block by damped Newton in `f64` from
+/// [`TornBlock::start`], then one Newton step in `T` for exact dual parts.
+///
+/// Converged means a full Newton step smaller than `1e-10·(1 + |t|)` in
+/// every tearing variable; otherwise, after [`MAX_ITERATIONS`], or on a
+/// singular Jacobian or a non-finite residual, the error names the block,
+/// its tearing variables and the residual norm reached.
+pub fn solve_nonlinear<B, T, const N: usize, const M: usize, const I: usize>(
+    block: &B,
+    time: T,
+    known: &[T; M],
+) -> Result<([T; N], [T; I]), ModelError>
+where
+    B: TornBlock<N, M, I>,
+    T: Scalar,
+{
+    let known_f = known.map(|k| k.value());
+    let known_d = known_f.map(DualSVec64::<N>::from);
+    let time_d = DualSVec64::<N>::from(time.value());
+    let mut inner_d = [DualSVec64::<N>::from(0.0); I];
+    // Residuals and Jacobian at `t`.
+    let mut eval = |t: &[f64; N]| {
+        let mut seeded = [DualSVec64::<N>::from(0.0); N];
+        for j in 0..N {
+            let mut unit = [0.0; N];
+            unit[j] = 1.0;
+            seeded[j] = DualSVec64::<N>::with_partials(t[j], &unit);
+        }
+        let r = block.residuals(time_d, &known_d, &seeded, &mut inner_d);
+        let jac: [[f64; N]; N] = std::array::from_fn(|i| std::array::from_fn(|j| r[i].partial(j)));
+        (r.map(|v| v.value()), jac)
+    };
+    let mut t = block.start(&known_f);
+    let (mut r, mut jac) = eval(&t);
+    let mut iterations = 0u64;
+    let converged = loop {
+        let r_norm = norm(&r);
+        if !r_norm.is_finite() || iterations >= u64::from(MAX_ITERATIONS) {
+            return Err(not_converged::<B, N, M, I>(r_norm));
+        }
+        iterations += 1;
+        let mut step = r;
+        let mut lu = jac;
+        if gauss(&mut lu, &mut step).is_err() {
+            return Err(not_converged::<B, N, M, I>(r_norm));
+        }
+        let small = (0..N).all(|j| step[j].abs() <= 1e-10 * (1.0 + t[j].abs()));
+        // Damping: halve the step until the residual norm decreases (a
+        // step this small is taken whole: the iteration has converged).
+        let mut lambda = 1.0;
+        loop {
+            let mut trial = t;
+            for j in 0..N {
+                trial[j] -= lambda * step[j];
+            }
+            let (r_trial, jac_trial) = eval(&trial);
+            let n_trial = norm(&r_trial);
+            if small || (n_trial.is_finite() && n_trial < r_norm) || lambda < 1e-3 {
+                (t, r, jac) = (trial, r_trial, jac_trial);
+                break;
+            }
+            lambda *= 0.5;
+        }
+        if small {
+            break t;
+        }
+    };
+    SOLVES.fetch_add(1, Ordering::Relaxed);
+    ITERATIONS.fetch_add(iterations, Ordering::Relaxed);
+    MAX.fetch_max(iterations, Ordering::Relaxed);
+    // One Newton step in T at the solution, with the f64 Jacobian there.
+    let mut inner = [T::zero(); I];
+    let tear_t = converged.map(T::from);
+    let mut step = block.residuals(time, known, &tear_t, &mut inner);
+    if gauss(&mut jac, &mut step).is_err() {
+        return Err(not_converged::<B, N, M, I>(norm(&r)));
+    }
+    let mut tear = tear_t;
+    for j in 0..N {
+        tear[j] -= step[j];
+    }
+    block.residuals(time, known, &tear, &mut inner);
+    Ok((tear, inner))
+}
+
+/// The largest absolute value (infinite if any is NaN).
+fn norm<const N: usize>(r: &[f64; N]) -> f64 {
+    r.iter().fold(0.0, |m: f64, v| {
+        if v.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(v.abs())
+        }
+    })
+}
+
+/// A zero or non-finite pivot in Gaussian elimination.
+#[derive(Debug)]
+struct SingularMatrix;
+
+/// Solves `a·x = b` in place (`b` becomes `x`) by Gaussian elimination with
+/// partial pivoting on the real parts; `A` and `b` may be of different
+/// scalar types (an `f64` matrix with a dual right-hand side).
+fn gauss<A, V, const N: usize>(a: &mut [[A; N]; N], b: &mut [V; N]) -> Result<(), SingularMatrix>
+where
+    A: Scalar,
+    V: Scalar + Mul<A, Output = V> + Div<A, Output = V>,
+{
+    for k in 0..N {
+        let mut p = k;
+        for i in k + 1..N {
+            if a[i][k].value().abs() > a[p][k].value().abs() {
+                p = i;
+            }
+        }
+        let pivot = a[p][k].value();
+        if !(pivot.is_finite() && pivot != 0.0) {
+            return Err(SingularMatrix);
+        }
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..N {
+            let l = a[i][k] / a[k][k];
+            let row_k = a[k];
+            for (aij, &ukj) in a[i][k + 1..].iter_mut().zip(&row_k[k + 1..]) {
+                *aij -= l * ukj;
+            }
+            let bk = b[k];
+            b[i] -= bk * l;
+        }
+    }
+    for i in (0..N).rev() {
+        let mut s = b[i];
+        for j in i + 1..N {
+            s -= b[j] * a[i][j];
+        }
+        b[i] = s / a[i][i];
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::Dual64;
+
+    /// `t0² + t1 = k0`, `t0 − t1 = k1`, inner `t0 · t1`.
+    struct Quadratic;
+    impl TornBlock<2, 2, 1> for Quadratic {
+        const BLOCK: usize = 3;
+        const TEARING: [&'static str; 2] = ["a", "b"];
+        fn residuals<U: Scalar>(
+            &self,
+            _time: U,
+            known: &[U; 2],
+            tear: &[U; 2],
+            inner: &mut [U; 1],
+        ) -> [U; 2] {
+            inner[0] = tear[0] * tear[1];
+            [
+                tear[0] * tear[0] + tear[1] - known[0],
+                tear[0] - tear[1] - known[1],
+            ]
+        }
+        fn start(&self, _known: &[f64; 2]) -> [f64; 2] {
+            [1.0, 1.0]
+        }
+    }
+
+    /// `t = k0 + 2`, `t · k1 = 0`: linear, and singular when `k1 = 0`.
+    struct Affine;
+    impl TornBlock<1, 2, 0> for Affine {
+        const BLOCK: usize = 0;
+        const TEARING: [&'static str; 1] = ["t"];
+        fn residuals<U: Scalar>(
+            &self,
+            _time: U,
+            known: &[U; 2],
+            tear: &[U; 1],
+            _inner: &mut [U; 0],
+        ) -> [U; 1] {
+            [tear[0] * known[1] - (known[0] + U::from(2.0)) * known[1]]
+        }
+        fn start(&self, _known: &[f64; 2]) -> [f64; 1] {
+            [0.0]
+        }
+    }
+
+    #[test]
+    fn newton_converges_and_the_dual_parts_follow_the_implicit_function_theorem() {
+        // With k1 = 0: t0 = t1 and t0² + t0 = k0.
+        let k0 = Dual64::new(6.0, 1.0);
+        let (t, inner) =
+            solve_nonlinear(&Quadratic, Dual64::from(0.0), &[k0, Dual64::from(0.0)]).unwrap();
+        assert!((t[0].re - 2.0).abs() < 1e-14 && (t[1].re - 2.0).abs() < 1e-14);
+        // d t0 / d k0 = 1 / (2 t0 + 1) = 0.2
+        assert!((t[0].eps - 0.2).abs() < 1e-14, "{}", t[0].eps);
+        assert!((inner[0].re - 4.0).abs() < 1e-13);
+        assert!((inner[0].eps - 0.8).abs() < 1e-13, "{}", inner[0].eps);
+    }
+
+    #[test]
+    fn non_convergence_names_the_block() {
+        // t0² + t1 = −10 with t0 = t1: no real solution.
+        let err = solve_nonlinear(&Quadratic, 0.0, &[-10.0, 0.0]).unwrap_err();
+        match err {
+            ModelError::LoopNotConverged {
+                block,
+                tearing_variables,
+                residual_norm,
+            } => {
+                assert_eq!(block, 3);
+                assert_eq!(tearing_variables, vec!["a", "b"]);
+                assert!(residual_norm > 1.0);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn linear_blocks_are_solved_in_the_callers_scalar() {
+        let k0 = Dual64::new(1.0, 1.0);
+        let (t, _) = solve_linear(&Affine, Dual64::from(0.0), &[k0, Dual64::from(4.0)]).unwrap();
+        assert_eq!((t[0].re, t[0].eps), (3.0, 1.0));
+        assert!(solve_linear(&Affine, 0.0, &[1.0, 0.0]).is_err());
+    }
+
+    #[test]
+    fn gaussian_elimination_pivots() {
+        let mut a = [[0.0, 2.0], [1.0, 1.0]];
+        let mut b = [2.0, 3.0];
+        gauss(&mut a, &mut b).unwrap();
+        assert_eq!(b, [2.0, 1.0]);
+    }
+}
