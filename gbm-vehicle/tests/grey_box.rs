@@ -261,3 +261,46 @@ fn parameters_round_trip_through_json_and_refuse_another_model() {
         "{err}"
     );
 }
+
+/// DESIGN.md's step-size case: at the paper's tolerances (rtol 1e-3, atol
+/// 1e-6) and the fitted weights, the gradient of the paper's loss with
+/// respect to all 232 weights agrees with the tight-tolerance gradient to
+/// 1e-2 (relative, in the 2-norm), with Tsit5 and with Rodas4, because the
+/// error norm controls the partials too.
+#[test]
+fn paper_tolerance_weight_gradient_agrees_with_the_tight_one() {
+    // rtol 1e-9 fails with a step-size underflow at t ≈ 1.0065 s, where a
+    // ReLU unit switches and the partials' derivative jumps; 1e-8 is the
+    // tightest reference that runs (seen: Tsit5 3.2e-3, Rodas4 1.9e-4).
+    const TIGHT_RTOL: f64 = 1e-8;
+    use gbm_vehicle::grey_box::{checkpoints, paper_loss};
+    use modia_runtime::Solver;
+    let maneuver = Maneuver::P1;
+    let loss = paper_loss(&maneuver, checkpoints()).unwrap();
+    let sim = simulation(&maneuver, &fitted_theta()).unwrap();
+    let p = sim.parameters();
+    let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
+    let grad = |opts: modia_runtime::Options| {
+        gradient(
+            &VehicleReference,
+            sim.slots(),
+            &p,
+            &[None; 8],
+            0.0,
+            10.0,
+            &opts,
+            &wrt,
+            &loss,
+        )
+        .unwrap()
+        .gradient
+    };
+    let tight = grad(options(&maneuver, TIGHT_RTOL, TIGHT_RTOL * 1e-2, 0.05));
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    for solver in [Solver::Tsit5, Solver::Rodas4] {
+        let loose = grad(options(&maneuver, 1e-3, 1e-6, 0.05).solver(solver));
+        let diff: Vec<f64> = loose.iter().zip(&tight).map(|(a, b)| a - b).collect();
+        let rel = norm(&diff) / norm(&tight);
+        assert!(rel < 1e-2, "{solver:?}: relative gradient error {rel:e}");
+    }
+}
