@@ -64,6 +64,28 @@ pub fn analyze(model: &FlatModel, causal: &Causal, tags: &[SlotTag]) -> syn::Res
         }
     }
     errors.take()?;
+    for tag in tags {
+        let in_loop = causal.blocks.iter().find(|b| {
+            matches!(b, crate::structure::Block::Torn(_))
+                && b.equations().iter().any(|e| tag.equations.contains(e))
+        });
+        if let Some(block) = in_loop {
+            let texts: Vec<String> = block
+                .equations()
+                .iter()
+                .map(|&e| format!("`{}`", model.equations[e].text))
+                .collect();
+            errors.at(
+                tag.span,
+                format!(
+                    "slot `{}` lies inside an algebraic loop (the equations {} are solved together); slots inside algebraic loops are not supported yet",
+                    tag.name,
+                    texts.join(", ")
+                ),
+            );
+        }
+    }
+    errors.take()?;
     let reads = equation_reads(model, causal);
     let slots: Vec<Slot> = tags
         .iter()
