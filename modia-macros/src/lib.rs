@@ -24,7 +24,46 @@ mod syntax;
 
 /// Compiles acausal models into types that implement `modia_runtime::Model`.
 ///
-/// See the `modia_runtime` crate documentation for the language. Models and
+/// See the `modia_runtime` crate documentation for the language.
+///
+/// # Varying a base model equation by equation
+///
+/// A derived model (`extends Base(modifications);`) inherits the base's
+/// declarations and equations. Equations named with `#[name(..)]` can then
+/// be changed without copying the others:
+///
+/// ```text
+/// model Vehicle { ... equations { #[name(load_f)] f_Fz = ...; #[name(load_r)] f_Rz = ...; } }
+///
+/// model Quadratic {
+///     extends Vehicle;
+///     equations { #[replaces(drag)] f_d = c * v * abs(v); }  // restated, in place
+/// }
+/// model Frictionless {
+///     extends Vehicle;
+///     remove drag;                                            // dropped
+///     equations { f_d = 0; }
+/// }
+/// model GreyBox {
+///     extends Vehicle;
+///     #[replace_with_ann(fxz, inputs = [h, m, g])]            // tagged, not restated
+///     tag load_f, load_r;
+/// }
+/// ```
+///
+/// `#[replace_with_ann(..)] tag a, b;` attaches the attribute to the named
+/// inherited equations exactly as if it had been written on each of them
+/// in the base, so a grey-box variant derives from an untagged base and its
+/// `Physics` slot is the base bit for bit. Several `tag` items may tag one
+/// slot; the tags are inherited by models that extend the variant, and an
+/// equation that a further derived model replaces loses them with it. Only
+/// `#[replace_with_ann]` can be attached this way. Replacing, removing or
+/// tagging a name that the model does not inherit is a compile error at
+/// that name, listing the names it does inherit.
+///
+/// # Reuse across blocks and crates
+///
+/// Models and
 /// connectors of one block are used by other blocks and other crates
 /// through their Rust path (`R: my_crate::circuits::Resistor;`, or after a
 /// `use`): every definition also expands to a hidden callback macro under
@@ -51,19 +90,56 @@ fn call_site() -> String {
 
 /// Causalizes a flat model, places its slots and generates its code.
 fn compile_flat(flat: &flatten::FlatModel) -> syn::Result<proc_macro2::TokenStream> {
+    let mut timer = PassTimer::new(&flat.name);
     let tags = slots::collect_tags(flat)?;
     let causal = structure::causalize(flat)?;
+    timer.pass("causalize");
     let flat = causal.reduced.as_ref().unwrap_or(flat);
     let slots = slots::analyze(flat, &causal, &tags)?;
     let steps = slots::schedule(flat, &causal, &slots)?;
-    codegen::generate(flat, &causal, &slots, &steps)
+    timer.pass("slots");
+    let tokens = codegen::generate(flat, &causal, &slots, &steps);
+    timer.pass("codegen");
+    tokens
+}
+
+/// With `MODIA_TIME_PASSES` set in the environment of the build, prints the
+/// time of each pass of each model to stderr (`tests/bench/rc_ladder.sh`
+/// uses it); otherwise does nothing.
+struct PassTimer {
+    model: Option<String>,
+    last: std::time::Instant,
+}
+
+impl PassTimer {
+    fn new(model: &syn::Ident) -> PassTimer {
+        PassTimer {
+            model: std::env::var_os("MODIA_TIME_PASSES").map(|_| model.to_string()),
+            last: std::time::Instant::now(),
+        }
+    }
+
+    fn pass(&mut self, pass: &str) {
+        if let Some(model) = &self.model {
+            let now = std::time::Instant::now();
+            eprintln!(
+                "modia: {model}: {pass} {:.3} s",
+                (now - self.last).as_secs_f64()
+            );
+            self.last = now;
+        }
+    }
 }
 
 /// Compiles entry `k` without its aliases. A structural error is reported
 /// on the model as written (before alias elimination), in the modeler's terms.
 fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro2::TokenStream> {
+    let mut timer = PassTimer::new(&library.entries[k].def.name);
     let flat = flatten::flatten_entry(library, k)?;
-    compile_flat(&flatten::eliminate_aliases(flat)).map_err(|err| {
+    timer.pass("flatten");
+    let flat = flatten::eliminate_aliases(flat);
+    timer.pass("aliases");
+    compile_flat(&flat).map_err(|err| {
         match flatten::flatten_entry(library, k).and_then(|f| structure::causalize(&f)) {
             Err(as_written) => as_written,
             Ok(_) => err,

@@ -39,7 +39,7 @@ pub use simulation::Simulation;
 pub use slots::{Slot, SlotShape, Slots};
 pub use solution::Solution;
 pub use solvers::solve;
-pub use structure::{BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
+pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
 pub use trajectory::{Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.

@@ -32,6 +32,16 @@ pub enum ModelError {
         /// The length given.
         given: usize,
     },
+    /// An `init` value given to a variable that did not become a state
+    /// differs from the value the equations give it at the initial state.
+    InconsistentInit {
+        /// The variable with the `init`.
+        variable: &'static str,
+        /// The `init` value requested.
+        requested: f64,
+        /// The value computed from the initial state and the parameters.
+        computed: f64,
+    },
     /// A user's function or a slot refused its arguments.
     Evaluation {
         /// What failed, for the modeler.
@@ -61,6 +71,14 @@ impl fmt::Display for ModelError {
                     "the model needs {expected} {argument}, but {given} were given"
                 )
             }
+            ModelError::InconsistentInit {
+                variable,
+                requested,
+                computed,
+            } => write!(
+                f,
+                "inconsistent initial value: `{variable}` is not a state; its init requests {requested}, but the initial states give {computed}"
+            ),
             ModelError::Evaluation { message } => f.write_str(message),
         }
     }
@@ -100,6 +118,28 @@ pub trait Model {
     /// parameters) into `x0`.
     fn initial_state<T: Scalar>(&self, p: &[T], x0: &mut [T]);
 
+    /// Checks the `init` values of the variables that did not become states
+    /// (Modia's rule: honoured if consistent, an error otherwise).
+    ///
+    /// `x0` is the initial state at time `t0` (from
+    /// [`Model::initial_state`], possibly overridden by the user). Every
+    /// variable with an `init` that is not a state is computed from it and
+    /// compared with its `init` expression at the parameters `p`; the first
+    /// one that differs by more than [`INIT_TOLERANCE`] (relative) is
+    /// returned as [`ModelError::InconsistentInit`]. Simulations and
+    /// gradients call this before integrating. The default accepts every
+    /// initial state (a model without such `init` values).
+    fn check_initial<S: Slots>(
+        &self,
+        t0: f64,
+        x0: &[f64],
+        p: &[f64],
+        slots: &S,
+    ) -> Result<(), ModelError> {
+        let _ = (t0, x0, p, slots);
+        Ok(())
+    }
+
     /// Computes the state derivatives `dx` at time `t`.
     ///
     /// Straight-line generated code without heap allocation. `slots` supplies
@@ -132,6 +172,25 @@ pub trait Model {
 
     /// The result of causalization: matching, sorted blocks, states.
     fn structure(&self) -> &'static Structure;
+}
+
+/// Relative tolerance of the `init` check of [`Model::check_initial`]:
+/// `|requested − computed| ≤ INIT_TOLERANCE · max(1, |requested|, |computed|)`.
+pub const INIT_TOLERANCE: f64 = 1e-8;
+
+/// The check of one `init` value of a variable that is not a state
+/// (generated `check_initial` calls it for each).
+pub fn check_init(variable: &'static str, requested: f64, computed: f64) -> Result<(), ModelError> {
+    let scale = 1f64.max(requested.abs()).max(computed.abs());
+    if (requested - computed).abs() <= INIT_TOLERANCE * scale {
+        Ok(())
+    } else {
+        Err(ModelError::InconsistentInit {
+            variable,
+            requested,
+            computed,
+        })
+    }
 }
 
 /// `slice` as an array of the length a model needs, or the error that names

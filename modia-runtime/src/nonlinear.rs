@@ -14,12 +14,19 @@
 //! rounding) and gives the derivative parts `−J⁻¹·∂r/∂p·ṗ` exactly: the
 //! implicit function theorem, without iterating in dual numbers.
 //!
-//! Nothing here allocates: sizes are const generics.
+//! Nothing here allocates: sizes are const generics, and the linear
+//! systems are solved by the array variant of the runtime's one LU
+//! factorisation, [`LuArray`].
+//!
+//! The Newton iterations are counted per thread ([`newton_stats`]): a
+//! simulation runs on one thread, so the solver reads the difference over
+//! a solve into its [`crate::Stats`], and simulations on other threads
+//! (parallel tests, chunked gradients) do not disturb the count.
 
+use crate::solvers::lu::LuArray;
 use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
-use std::ops::{Div, Mul};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 /// One torn algebraic loop of a generated model.
 ///
@@ -50,7 +57,7 @@ pub trait TornBlock<const N: usize, const M: usize, const I: usize> {
 /// Maximal number of Newton iterations before a loop counts as not converged.
 pub const MAX_ITERATIONS: u32 = 50;
 
-/// Counters of the Newton iterations of this process, for reports and tests.
+/// Counters of the Newton iterations of one thread, for reports and tests.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct NewtonStats {
     /// Nonlinear loops solved (calls of [`solve_nonlinear`] that converged).
@@ -61,25 +68,37 @@ pub struct NewtonStats {
     pub max_iterations: u64,
 }
 
-static SOLVES: AtomicU64 = AtomicU64::new(0);
-static ITERATIONS: AtomicU64 = AtomicU64::new(0);
-static MAX: AtomicU64 = AtomicU64::new(0);
-
-/// The Newton statistics accumulated since the start of the process (or
-/// the last [`reset_newton_stats`]).
-pub fn newton_stats() -> NewtonStats {
-    NewtonStats {
-        solves: SOLVES.load(Ordering::Relaxed),
-        iterations: ITERATIONS.load(Ordering::Relaxed),
-        max_iterations: MAX.load(Ordering::Relaxed),
-    }
+thread_local! {
+    static STATS: Cell<NewtonStats> = const {
+        Cell::new(NewtonStats {
+            solves: 0,
+            iterations: 0,
+            max_iterations: 0,
+        })
+    };
 }
 
-/// Sets the Newton statistics back to zero.
+/// The Newton statistics of the calling thread since it started (or since
+/// its last [`reset_newton_stats`]).
+pub fn newton_stats() -> NewtonStats {
+    STATS.with(Cell::get)
+}
+
+/// Sets the calling thread's Newton statistics back to zero.
 pub fn reset_newton_stats() {
-    SOLVES.store(0, Ordering::Relaxed);
-    ITERATIONS.store(0, Ordering::Relaxed);
-    MAX.store(0, Ordering::Relaxed);
+    STATS.with(|s| s.set(NewtonStats::default()));
+}
+
+/// Counts one converged solve of `iterations` Newton iterations.
+fn record(iterations: u64) {
+    STATS.with(|s| {
+        let old = s.get();
+        s.set(NewtonStats {
+            solves: old.solves + 1,
+            iterations: old.iterations + iterations,
+            max_iterations: old.max_iterations.max(iterations),
+        });
+    });
 }
 
 fn not_converged<B, const N: usize, const M: usize, const I: usize>(
@@ -97,7 +116,7 @@ where
 
 /// Solves a block whose residuals are affine in the tearing variables:
 /// `N + 1` evaluations in the caller's scalar give `r(t) = A·t + b`, then
-/// `A·t = −b` is solved by Gaussian elimination in `T` (exact dual parts).
+/// `A·t = −b` is solved by an LU factorisation in `T` (exact dual parts).
 ///
 /// Returns the tearing variables and the inner unknowns.
 pub fn solve_linear<B, T, const N: usize, const M: usize, const I: usize>(
@@ -124,8 +143,9 @@ where
     for bi in &mut b {
         *bi = -*bi;
     }
-    if gauss(&mut a, &mut b).is_err() {
-        return Err(not_converged::<B, N, M, I>(norm(&b.map(|v| v.value()))));
+    match LuArray::factor(a) {
+        Ok(lu) => lu.solve(&mut b),
+        Err(_) => return Err(not_converged::<B, N, M, I>(norm(&b.map(|v| v.value())))),
     }
     let r = block.residuals(time, known, &b, &mut inner);
     let res = norm(&r.map(|v| v.value()));
@@ -177,9 +197,9 @@ where
         }
         iterations += 1;
         let mut step = r;
-        let mut lu = jac;
-        if gauss(&mut lu, &mut step).is_err() {
-            return Err(not_converged::<B, N, M, I>(r_norm));
+        match LuArray::factor(jac) {
+            Ok(lu) => lu.solve(&mut step),
+            Err(_) => return Err(not_converged::<B, N, M, I>(r_norm)),
         }
         let small = (0..N).all(|j| step[j].abs() <= 1e-10 * (1.0 + t[j].abs()));
         // Damping: halve the step until the residual norm decreases (a
@@ -202,15 +222,14 @@ where
             break t;
         }
     };
-    SOLVES.fetch_add(1, Ordering::Relaxed);
-    ITERATIONS.fetch_add(iterations, Ordering::Relaxed);
-    MAX.fetch_max(iterations, Ordering::Relaxed);
+    record(iterations);
     // One Newton step in T at the solution, with the f64 Jacobian there.
     let mut inner = [T::zero(); I];
     let tear_t = converged.map(T::from);
     let mut step = block.residuals(time, known, &tear_t, &mut inner);
-    if gauss(&mut jac, &mut step).is_err() {
-        return Err(not_converged::<B, N, M, I>(norm(&r)));
+    match LuArray::factor(jac) {
+        Ok(lu) => lu.solve(&mut step),
+        Err(_) => return Err(not_converged::<B, N, M, I>(norm(&r))),
     }
     let mut tear = tear_t;
     for j in 0..N {
@@ -229,51 +248,6 @@ fn norm<const N: usize>(r: &[f64; N]) -> f64 {
             m.max(v.abs())
         }
     })
-}
-
-/// A zero or non-finite pivot in Gaussian elimination.
-#[derive(Debug)]
-struct SingularMatrix;
-
-/// Solves `a·x = b` in place (`b` becomes `x`) by Gaussian elimination with
-/// partial pivoting on the real parts; `A` and `b` may be of different
-/// scalar types (an `f64` matrix with a dual right-hand side).
-fn gauss<A, V, const N: usize>(a: &mut [[A; N]; N], b: &mut [V; N]) -> Result<(), SingularMatrix>
-where
-    A: Scalar,
-    V: Scalar + Mul<A, Output = V> + Div<A, Output = V>,
-{
-    for k in 0..N {
-        let mut p = k;
-        for i in k + 1..N {
-            if a[i][k].value().abs() > a[p][k].value().abs() {
-                p = i;
-            }
-        }
-        let pivot = a[p][k].value();
-        if !(pivot.is_finite() && pivot != 0.0) {
-            return Err(SingularMatrix);
-        }
-        a.swap(k, p);
-        b.swap(k, p);
-        for i in k + 1..N {
-            let l = a[i][k] / a[k][k];
-            let row_k = a[k];
-            for (aij, &ukj) in a[i][k + 1..].iter_mut().zip(&row_k[k + 1..]) {
-                *aij -= l * ukj;
-            }
-            let bk = b[k];
-            b[i] -= bk * l;
-        }
-    }
-    for i in (0..N).rev() {
-        let mut s = b[i];
-        for j in i + 1..N {
-            s -= b[j] * a[i][j];
-        }
-        b[i] = s / a[i][i];
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -363,10 +337,24 @@ mod tests {
     }
 
     #[test]
-    fn gaussian_elimination_pivots() {
-        let mut a = [[0.0, 2.0], [1.0, 1.0]];
-        let mut b = [2.0, 3.0];
-        gauss(&mut a, &mut b).unwrap();
-        assert_eq!(b, [2.0, 1.0]);
+    fn iterations_are_counted_per_thread() {
+        reset_newton_stats();
+        solve_nonlinear(&Quadratic, 0.0, &[6.0, 0.0]).unwrap();
+        let here = newton_stats();
+        assert_eq!(here.solves, 1);
+        assert!(here.iterations >= 2 && here.iterations == here.max_iterations);
+        // Another thread counts its own solves only.
+        let there = std::thread::spawn(|| {
+            solve_nonlinear(&Quadratic, 0.0, &[6.0, 0.0]).unwrap();
+            solve_nonlinear(&Quadratic, 0.0, &[12.0, 0.0]).unwrap();
+            newton_stats()
+        })
+        .join()
+        .unwrap();
+        assert_eq!(there.solves, 2);
+        assert_eq!(newton_stats(), here);
+        // Failed solves are not counted as solves.
+        assert!(solve_nonlinear(&Quadratic, 0.0, &[-10.0, 0.0]).is_err());
+        assert_eq!(newton_stats(), here);
     }
 }

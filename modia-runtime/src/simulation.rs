@@ -199,6 +199,9 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     {
         let p = self.parameters();
         let x0 = self.initial_state_at(&p);
+        self.model
+            .check_initial(t0, &x0, &p, &self.slots)
+            .map_err(|source| SimError::Model { t: t0, source })?;
         let trajectory = solve(&self.model, &self.slots, &p, &x0, t0, t1, opts)?;
         Solution::new(self.model.clone(), self.slots.clone(), p, trajectory)
     }

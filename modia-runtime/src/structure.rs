@@ -18,6 +18,28 @@ pub struct Structure {
     pub dummy_derivatives: &'static [&'static str],
     /// The ANN slots (`#[replace_with_ann]`), in order of their first equation.
     pub slots: &'static [SlotInfo],
+    /// The variables that alias elimination removed before matching
+    /// (mostly what `connect` produces: `R.p.v = V.p.v`, `C.n.v = 0`), in
+    /// declaration order. Their equations are not in [`Structure::equations`];
+    /// the observer still reports each under its own name.
+    pub aliases: &'static [AliasInfo],
+}
+
+/// A variable removed by alias elimination and what it is computed from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AliasInfo {
+    /// The eliminated variable's hierarchical name, e.g. `C.n.v`.
+    pub name: &'static str,
+    /// Its value in terms of what remains: `±` a variable, `±` a
+    /// parameter or a constant (`C.v`, `-R.i`, `V.V`, `0`).
+    pub value: &'static str,
+}
+
+impl fmt::Display for AliasInfo {
+    /// `name = value`.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {}", self.name, self.value)
+    }
 }
 
 /// Where the equations of one `#[replace_with_ann(slot)]` tag ended up after
@@ -103,7 +125,13 @@ impl Structure {
             states,
             dummy_derivatives: &[],
             slots: &[],
+            aliases: &[],
         }
+    }
+
+    /// The alias that eliminated variable `name`, if alias elimination removed it.
+    pub fn alias(&self, name: &str) -> Option<&'static AliasInfo> {
+        self.aliases.iter().find(|a| a.name == name)
     }
 
     /// The slot called `name`.
@@ -194,6 +222,16 @@ impl fmt::Display for Structure {
                     )?,
                     None => writeln!(f, "    [{e}] {}", self.equations[e].text)?,
                 }
+            }
+        }
+        if !self.aliases.is_empty() {
+            writeln!(
+                f,
+                "aliases eliminated before matching ({}):",
+                self.aliases.len()
+            )?;
+            for alias in self.aliases {
+                writeln!(f, "  {alias}")?;
             }
         }
         for slot in self.slots {

@@ -1,13 +1,9 @@
-//! Hand-written models for the runtime's tests: each implements [`Model`]
-//! directly, as generated code would, with a known solution.
+//! Models for the runtime's tests, each with a known solution, written in
+//! the modeling language (the runtime is its own first user). Only
+//! [`Failing`], which returns an error on purpose, implements [`Model`] by
+//! hand.
 
 use crate::{Model, ModelError, Scalar, Slots, Structure};
-
-macro_rules! structure {
-    ($name:ident, $($state:literal),*) => {
-        static $name: Structure = Structure::states_only(&[$($state),*]);
-    };
-}
 
 /// A small deterministic generator of uniform numbers in [0, 1).
 pub struct Lcg(pub u64);
@@ -22,247 +18,129 @@ impl Lcg {
     }
 }
 
-fn resolve(defaults: &[f64], given: &[Option<f64>], p: &mut [f64]) {
-    for i in 0..defaults.len() {
-        p[i] = given.get(i).copied().flatten().unwrap_or(defaults[i]);
+crate::model! {
+    /// `x' = p·x + 1`, `x(0) = 0`; `p` defaults to −1.
+    pub model Linear {
+        param p = -1.0;
+        var x(init = 0.0);
+        equations { der(x) = p * x + 1; }
+    }
+
+    /// Harmonic oscillator `x' = v, v' = −w2·x` with `w2` defaulting to `w²`
+    /// (a dependent default), `x(0) = 1, v(0) = 0`, and the algebraic
+    /// variable `E = (v² + w2·x²) / 2` (constant `w2 / 2`).
+    pub model Oscillator {
+        param w = 1.0, w2 = w * w;
+        var x(init = 1.0), v(init = 0.0), E;
+        equations {
+            der(x) = v;
+            der(v) = -(w2 * x);
+            E = (v * v + w2 * x * x) * 0.5;
+        }
+    }
+
+    /// `x' = a·x·cos t`: `x(t) = x(0)·exp(a·sin t)`.
+    pub model Growth {
+        param a = 1.0;
+        var x(init = 1.0);
+        equations { der(x) = a * x * cos(time); }
+    }
+
+    /// `x' = 1` before `t = 0.5`, `−1` from then on, announced as a time
+    /// event (the condition compares `time` with a constant).
+    pub model Kinked {
+        var x(init = 0.0);
+        equations { der(x) = if time < 0.5 { 1.0 } else { -1.0 }; }
+    }
+
+    /// [`Kinked`] without the time event: the condition does not compare
+    /// `time` itself, so the solver has to find the jump.
+    pub model KinkedUnannounced {
+        var x(init = 0.0);
+        equations { der(x) = if time - 0.5 < 0.0 { 1.0 } else { -1.0 }; }
+    }
+
+    /// `a' = −a`, `b' = sqrt(0.5 − t)`: the derivative of `b` is NaN past 0.5.
+    pub model Blowup {
+        var a(init = 1.0), b(init = 0.0);
+        equations { der(a) = -a; der(b) = sqrt(0.5 - time); }
+    }
+
+    /// `x' = −x + a·sin(w·t)`, `x(0) = 1`; `a = 0`, `w = 20` by default.
+    pub model Forced {
+        param a = 0.0, w = 20.0;
+        var x(init = 1.0);
+        equations { der(x) = -x + a * sin(w * time); }
+    }
+
+    /// `x' = x²`, `x(0) = 1`: blows up at `t = 1`.
+    pub model Riccati {
+        var x(init = 1.0);
+        equations { der(x) = x * x; }
+    }
+
+    /// `x' = a·x`, `x(0) = b·a`: the init depends on a parameter.
+    pub model Scaled {
+        param a = 1.0, b = 1.0;
+        var x(init = b * a);
+        equations { der(x) = a * x; }
+    }
+
+    /// Robertson's chemical kinetics: `y1' = −k1 y1 + k3 y2 y3`,
+    /// `y2' = k1 y1 − k3 y2 y3 − k2 y2²`, `y3' = k2 y2²`.
+    pub model Robertson {
+        param k1 = 0.04, k2 = 3e7, k3 = 1e4;
+        var y1(init = 1.0), y2(init = 0.0), y3(init = 0.0);
+        equations {
+            der(y1) = -(k1 * y1) + k3 * y2 * y3;
+            der(y2) = k1 * y1 - k3 * y2 * y3 - k2 * y2 * y2;
+            der(y3) = k2 * y2 * y2;
+        }
+    }
+
+    /// Van der Pol: `x' = v`, `v' = μ(1 − x²)v − x`.
+    pub model VanDerPol {
+        param mu = 1000.0;
+        var x(init = 2.0), v(init = 0.0);
+        equations { der(x) = v; der(v) = mu * (1.0 - x * x) * v - x; }
+    }
+
+    /// Prothero–Robinson: `x' = λ(x − sin t) + cos t`, solution `sin t` for
+    /// `x(0) = 0`: stiff and non-autonomous (exercises `f_t`).
+    pub model Prothero {
+        param lambda = -1e6;
+        var x(init = 0.0);
+        equations { der(x) = lambda * (x - sin(time)) + cos(time); }
+    }
+
+    /// A nonlinear, non-autonomous model with 11 states (two Jacobian
+    /// chunks) and three parameters, cyclic in the states:
+    /// `x_i' = a·sin(x_{i+1})·x_i − b·x_{i−1}² + c·cos(t·x_i)`.
+    pub model Chain {
+        param a = 0.7, b = 0.3, c = 1.1;
+        var x0(init = 1.0), x1(init = 1.0), x2(init = 1.0), x3(init = 1.0),
+            x4(init = 1.0), x5(init = 1.0), x6(init = 1.0), x7(init = 1.0),
+            x8(init = 1.0), x9(init = 1.0), x10(init = 1.0);
+        equations {
+            der(x0) = a * sin(x1) * x0 - b * x10 * x10 + c * cos(time * x0);
+            der(x1) = a * sin(x2) * x1 - b * x0 * x0 + c * cos(time * x1);
+            der(x2) = a * sin(x3) * x2 - b * x1 * x1 + c * cos(time * x2);
+            der(x3) = a * sin(x4) * x3 - b * x2 * x2 + c * cos(time * x3);
+            der(x4) = a * sin(x5) * x4 - b * x3 * x3 + c * cos(time * x4);
+            der(x5) = a * sin(x6) * x5 - b * x4 * x4 + c * cos(time * x5);
+            der(x6) = a * sin(x7) * x6 - b * x5 * x5 + c * cos(time * x6);
+            der(x7) = a * sin(x8) * x7 - b * x6 * x6 + c * cos(time * x7);
+            der(x8) = a * sin(x9) * x8 - b * x7 * x7 + c * cos(time * x8);
+            der(x9) = a * sin(x10) * x9 - b * x8 * x8 + c * cos(time * x9);
+            der(x10) = a * sin(x0) * x10 - b * x9 * x9 + c * cos(time * x10);
+        }
     }
 }
 
-/// `x' = p·x + 1`, `x(0) = 0`; `p` defaults to −1.
-#[derive(Debug, Clone)]
-pub struct Linear;
-structure!(LINEAR, "x");
-
-impl Model for Linear {
-    const NAME: &'static str = "Linear";
-    const STATES: &'static [&'static str] = &["x"];
-    const PARAMETERS: &'static [&'static str] = &["p"];
-    const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-    const SOURCE: &'static str = "der(x) = p * x + 1";
-    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
-        resolve(&[-1.0], given, p);
-    }
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::zero();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        _t: T,
-        x: &[T],
-        p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = p[0] * x[0] + 1.0;
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        self.derivatives(t, x, p, s, &mut out[1..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &LINEAR
-    }
-}
-
-/// Harmonic oscillator `x' = v, v' = −w2·x` with `w2` defaulting to `w²`
-/// (a dependent default), `x(0) = 1, v(0) = 0`, and the algebraic variable
-/// `E = (v² + w2·x²) / 2` (constant `w2 / 2`).
-#[derive(Debug, Clone)]
-pub struct Oscillator;
-structure!(OSCILLATOR, "x", "v");
-
-impl Model for Oscillator {
-    const NAME: &'static str = "Oscillator";
-    const STATES: &'static [&'static str] = &["x", "v"];
-    const PARAMETERS: &'static [&'static str] = &["w", "w2"];
-    const VARIABLES: &'static [&'static str] = &["x", "v", "E", "der(x)", "der(v)"];
-    const SOURCE: &'static str = "der(x) = v; der(v) = -w2 * x; E = (v^2 + w2 x^2) / 2";
-    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
-        p[0] = given[0].unwrap_or(1.0);
-        p[1] = given[1].unwrap_or(p[0] * p[0]);
-    }
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::one();
-        x0[1] = T::zero();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        _t: T,
-        x: &[T],
-        p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = x[1];
-        dx[1] = -(p[1] * x[0]);
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        out[1] = x[1];
-        out[2] = (x[1] * x[1] + p[1] * x[0] * x[0]) * 0.5;
-        self.derivatives(t, x, p, s, &mut out[3..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &OSCILLATOR
-    }
-}
-
-/// `x' = a·x·cos t`: `x(t) = x(0)·exp(a·sin t)`.
-#[derive(Debug, Clone)]
-pub struct Growth;
-structure!(GROWTH, "x");
-
-impl Model for Growth {
-    const NAME: &'static str = "Growth";
-    const STATES: &'static [&'static str] = &["x"];
-    const PARAMETERS: &'static [&'static str] = &["a"];
-    const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-    const SOURCE: &'static str = "der(x) = a * x * cos(time)";
-    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
-        resolve(&[1.0], given, p);
-    }
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::one();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = p[0] * x[0] * t.cos();
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        self.derivatives(t, x, p, s, &mut out[1..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &GROWTH
-    }
-}
-
-/// `x' = 1` before `t = 0.5`, `−1` from then on; `announce` reports the
-/// jump as a time event.
-#[derive(Debug, Clone)]
-pub struct Kinked {
-    pub announce: bool,
-}
-structure!(KINKED, "x");
-
-impl Model for Kinked {
-    const NAME: &'static str = "Kinked";
-    const STATES: &'static [&'static str] = &["x"];
-    const PARAMETERS: &'static [&'static str] = &[];
-    const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-    const SOURCE: &'static str = "der(x) = if time < 0.5 then 1 else -1";
-    fn resolve_parameters(&self, _given: &[Option<f64>], _p: &mut [f64]) {}
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::zero();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        _x: &[T],
-        _p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = if t < 0.5 { T::one() } else { -T::one() };
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        self.derivatives(t, x, p, s, &mut out[1..])
-    }
-    fn time_events(&self, _p: &[f64]) -> Vec<f64> {
-        if self.announce { vec![0.5] } else { Vec::new() }
-    }
-    fn structure(&self) -> &'static Structure {
-        &KINKED
-    }
-}
-
-/// `a' = −a`, `b' = sqrt(0.5 − t)`: the derivative of `b` is NaN past 0.5.
-#[derive(Debug, Clone)]
-pub struct Blowup;
-structure!(BLOWUP, "a", "b");
-
-impl Model for Blowup {
-    const NAME: &'static str = "Blowup";
-    const STATES: &'static [&'static str] = &["a", "b"];
-    const PARAMETERS: &'static [&'static str] = &[];
-    const VARIABLES: &'static [&'static str] = &["a", "b", "der(a)", "der(b)"];
-    const SOURCE: &'static str = "der(a) = -a; der(b) = sqrt(0.5 - time)";
-    fn resolve_parameters(&self, _given: &[Option<f64>], _p: &mut [f64]) {}
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::one();
-        x0[1] = T::zero();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        _p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = -x[0];
-        dx[1] = (-t + 0.5).sqrt();
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[..2].copy_from_slice(x);
-        self.derivatives(t, x, p, s, &mut out[2..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &BLOWUP
-    }
-}
-
-/// `x' = 1`, but the model refuses to evaluate past `t = 0.5`.
+/// `x' = 1`, but the model refuses to evaluate past `t = 0.5`: an error the
+/// language cannot raise, so this one is written by hand.
 #[derive(Debug, Clone)]
 pub struct Failing;
-structure!(FAILING, "x");
 
 impl Model for Failing {
     const NAME: &'static str = "Failing";
@@ -302,92 +180,7 @@ impl Model for Failing {
         self.derivatives(t, x, p, s, &mut out[1..])
     }
     fn structure(&self) -> &'static Structure {
+        static FAILING: Structure = Structure::states_only(&["x"]);
         &FAILING
-    }
-}
-
-/// `x' = −x + a·sin(w·t)`, `x(0) = 1`; `a = 0`, `w = 20` by default.
-#[derive(Debug, Clone)]
-pub struct Forced;
-structure!(FORCED, "x");
-
-impl Model for Forced {
-    const NAME: &'static str = "Forced";
-    const STATES: &'static [&'static str] = &["x"];
-    const PARAMETERS: &'static [&'static str] = &["a", "w"];
-    const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-    const SOURCE: &'static str = "der(x) = -x + a * sin(w * time)";
-    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
-        resolve(&[0.0, 20.0], given, p);
-    }
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::one();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = -x[0] + p[0] * (p[1] * t).sin();
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        self.derivatives(t, x, p, s, &mut out[1..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &FORCED
-    }
-}
-
-/// `x' = x²`, `x(0) = 1`: blows up at `t = 1`.
-#[derive(Debug, Clone)]
-pub struct Riccati;
-structure!(RICCATI, "x");
-
-impl Model for Riccati {
-    const NAME: &'static str = "Riccati";
-    const STATES: &'static [&'static str] = &["x"];
-    const PARAMETERS: &'static [&'static str] = &[];
-    const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-    const SOURCE: &'static str = "der(x) = x^2";
-    fn resolve_parameters(&self, _given: &[Option<f64>], _p: &mut [f64]) {}
-    fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-        x0[0] = T::one();
-    }
-    fn derivatives<T: Scalar, S: Slots>(
-        &self,
-        _t: T,
-        x: &[T],
-        _p: &[T],
-        _s: &S,
-        dx: &mut [T],
-    ) -> Result<(), ModelError> {
-        dx[0] = x[0] * x[0];
-        Ok(())
-    }
-    fn observe<T: Scalar, S: Slots>(
-        &self,
-        t: T,
-        x: &[T],
-        p: &[T],
-        s: &S,
-        out: &mut [T],
-    ) -> Result<(), ModelError> {
-        out[0] = x[0];
-        self.derivatives(t, x, p, s, &mut out[1..])
-    }
-    fn structure(&self) -> &'static Structure {
-        &RICCATI
     }
 }

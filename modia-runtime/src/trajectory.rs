@@ -26,6 +26,20 @@ pub struct Stats {
     /// LU factorisations of the iteration matrix `I/(hγ) − J`: one per
     /// attempted step of a Rosenbrock method, 0 for explicit methods.
     pub lu_factorizations: usize,
+    /// Nonlinear algebraic loops solved by Newton's method, in every
+    /// evaluation of the model (see [`crate::nonlinear::newton_stats`]).
+    pub newton_solves: u64,
+    /// Newton iterations over all of those solves.
+    pub newton_iterations: u64,
+}
+
+impl Stats {
+    /// Adds the Newton work this thread did since `start` was read.
+    pub(crate) fn add_newton_since(&mut self, start: crate::nonlinear::NewtonStats) {
+        let now = crate::nonlinear::newton_stats();
+        self.newton_solves += now.solves.saturating_sub(start.solves);
+        self.newton_iterations += now.iterations.saturating_sub(start.iterations);
+    }
 }
 
 /// Field-wise sum (the work of several solves, e.g. chunked gradient passes).
@@ -38,6 +52,8 @@ impl std::ops::Add for Stats {
             derivative_evaluations: self.derivative_evaluations + o.derivative_evaluations,
             jacobian_evaluations: self.jacobian_evaluations + o.jacobian_evaluations,
             lu_factorizations: self.lu_factorizations + o.lu_factorizations,
+            newton_solves: self.newton_solves + o.newton_solves,
+            newton_iterations: self.newton_iterations + o.newton_iterations,
         }
     }
 }

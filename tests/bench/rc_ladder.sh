@@ -1,25 +1,45 @@
 #!/usr/bin/env bash
-# RC-ladder scaling benchmark (not a test): generates a crate whose model is
-# a voltage source driving N sections (R_k in series, C_k to ground) built
-# from the standard library, then reports for each N
-#   - macro expansion time (rustc -Z time-passes: expand_crate),
-#   - build time of the crate (dependencies already built),
-#   - simulation time of 0..1 s.
-# Usage: tests/bench/rc_ladder.sh [N...]   (default: 10 100 1000)
+# RC-ladder scaling benchmark (not a test). For each N it generates a crate
+# whose model is a 1 V source driving N sections (R_k in series, C_k to
+# ground) built from the standard library, builds it (dependencies built
+# once beforehand, so only the model's crate is timed) and reports
+#   - macro expansion time: rustc's `expand_crate` pass (-Z time-passes,
+#     enabled on stable through RUSTC_BOOTSTRAP), i.e. the `model!` macro;
+#   - the time of the whole build of the crate (wall clock, cargo included);
+#   - the simulation of 0..1 s (Tsit5, default tolerances) in the built binary.
+# With MODIA_TIME_PASSES=1 the macro also prints the time of each of its passes.
+#
+# Usage: tests/bench/rc_ladder.sh [N...]          (default: 10 100 1000)
+#   PROFILE=dev|release (default dev; dependencies at opt-level 2 in both,
+#   the model crate at opt-level 0 in dev, 3 in release without LTO)
+#   LADDER_DIR=/tmp/rc-ladder   where the generated crate and its target live
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 work="${LADDER_DIR:-/tmp/rc-ladder}"
+profile="${PROFILE:-dev}"
 export CARGO_TARGET_DIR="$work/target"
+# For -Z time-passes; set for every build, since cargo rebuilds what was
+# built without it.
+export RUSTC_BOOTSTRAP=1
 mkdir -p "$work/src"
 cat > "$work/Cargo.toml" <<TOML
 [package]
 name = "rc-ladder"
 version = "0.1.0"
 edition = "2024"
+publish = false
 [dependencies]
 modia-runtime = { path = "$root/modia-runtime" }
 [workspace]
+[profile.dev]
+debug = false
+[profile.dev.package."*"]
+opt-level = 2
+[profile.release]
+lto = false
 TOML
+
+# The crate of an N-section ladder.
 gen() {
   local n=$1
   {
@@ -27,31 +47,58 @@ gen() {
     echo 'use modia_runtime::{Model, Options, Simulation, model};'
     echo 'model! { pub model Ladder {'
     echo '  V: ConstantVoltage(V = 1.0); ground: Ground;'
-    for k in $(seq 1 "$n"); do echo "  R$k: Resistor(R = 1.0); C$k: Capacitor(C = 1.0);"; done
+    for ((k = 1; k <= n; k++)); do echo "  R$k: Resistor(R = 1.0); C$k: Capacitor(C = 1.0);"; done
     echo '  connect(V.n, ground.p); connect(V.p, R1.p);'
-    for k in $(seq 1 "$n"); do
+    for ((k = 1; k <= n; k++)); do
       echo "  connect(R$k.n, C$k.p); connect(C$k.n, ground.p);"
-      if [ "$k" -lt "$n" ]; then echo "  connect(R$k.n, R$((k + 1)).p);"; fi
+      if ((k < n)); then echo "  connect(R$k.n, R$((k + 1)).p);"; fi
     done
     echo '} }'
-    echo 'fn main() {'
-    echo '  let sim = Simulation::new(Ladder);'
-    echo '  let t = std::time::Instant::now();'
-    echo '  let sol = sim.simulate(0.0, 1.0, &Options::default()).unwrap();'
-    echo '  let dt = t.elapsed();'
-    echo "  println!(\"states {} simulation {:.3} ms ({} steps) C1.v(1) = {:.6}\", Ladder::STATES.len(), dt.as_secs_f64() * 1e3, sol.stats().steps, sol.at(\"C1.v\", 1.0).unwrap());"
-    echo '}'
+    cat <<'RS'
+fn main() {
+    let sim = Simulation::new(Ladder);
+    let options = Options::default();
+    // Best of several runs of the whole simulation.
+    let mut best = f64::INFINITY;
+    let mut sol = None;
+    for _ in 0..5 {
+        let t = std::time::Instant::now();
+        let s = sim.simulate(0.0, 1.0, &options).unwrap();
+        best = best.min(t.elapsed().as_secs_f64());
+        sol = Some(s);
+    }
+    let sol = sol.unwrap();
+    let s = Ladder.structure();
+    println!(
+        "states {}, equations left {}, aliases {}, simulation {:.3} ms ({} steps), C1.v(1) = {:.6}",
+        Ladder::STATES.len(),
+        s.equations.len(),
+        s.aliases.len(),
+        best * 1e3,
+        sol.stats().accepted_steps,
+        sol.at("C1.v", 1.0).unwrap()
+    );
+}
+RS
   } > "$work/src/main.rs"
 }
+
+flag=()
+dir=debug
+if [ "$profile" = release ]; then flag=(--release); dir=release; fi
 cd "$work"
-gen 1 && cargo build --release -q 2>/dev/null  # dependencies
-for n in "${@:-10 100 1000}"; do
-  for m in $n; do
-    gen "$m"
-    touch src/main.rs
-    start=$(date +%s.%N)
-    expand=$(RUSTC_BOOTSTRAP=1 cargo rustc --release -q -- -Z time-passes 2>&1 | awk '$1=="time:" && $NF=="expand_crate" {gsub(";","",$2); print $2}')
-    build=$(echo "$(date +%s.%N) - $start" | bc)
-    echo "N=$m: macro expansion ${expand}s, build ${build}s, $(./target/release/rc-ladder)"
-  done
+gen 1
+echo "building dependencies ($profile)..."
+cargo build "${flag[@]}" -q
+echo "profile $profile, $(nproc) cores, $(rustc --version)"
+for n in ${@:-10 100 1000}; do
+  gen "$n"
+  start=$(date +%s.%N)
+  log=$(cargo rustc "${flag[@]}" -q -- -Z time-passes 2>&1)
+  build=$(echo "$(date +%s.%N) - $start" | bc)
+  expand=$(awk '$1=="time:" && $NF=="expand_crate" {gsub(";","",$2); print $2}' <<<"$log")
+  llvm=$(awk '$1=="time:" && $NF=="LLVM_passes" {gsub(";","",$2); print $2}' <<<"$log")
+  if [ -n "${MODIA_TIME_PASSES:-}" ]; then grep '^modia' <<<"$log" || true; fi
+  printf 'N=%s: macro expansion %ss, build %.2fs (LLVM %ss), %s\n' \
+    "$n" "$expand" "$build" "${llvm:-?}" "$(./target/$dir/rc-ladder)"
 done

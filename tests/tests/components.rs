@@ -131,25 +131,35 @@ fn filter_circuit_matches_the_exponential() {
 fn filter_circuit_structure_has_its_connections_eliminated_as_aliases() {
     let s = FilterCircuit.structure();
     println!("{s}");
-    println!("aliases:\n  {}", FilterCircuit::ALIASES.join("\n  "));
     // 20 unknowns and 20 equations flattened; 3 remain after alias
-    // elimination (the report shows them as written).
-    assert_eq!(FilterCircuit::ALIASES.len(), 17);
+    // elimination (the report shows them as written), 17 are aliases.
+    assert_eq!(s.aliases.len(), 17, "{s}");
     assert_eq!(s.equations.len(), 3);
-    for alias in [
-        "R.p.v = V.V",
-        "C.p.v = C.v",
-        "C.n.v = 0",
-        "ground.p.v = 0",
-        "ground.p.i = 0",
-        "C.i = R.i",
+    for (name, value) in [
+        ("R.p.v", "V.V"),
+        ("C.p.v", "C.v"),
+        ("C.n.v", "0"),
+        ("ground.p.v", "0"),
+        ("ground.p.i", "0"),
+        ("C.i", "R.i"),
     ] {
+        let alias = s.alias(name).unwrap_or_else(|| panic!("{name} in {s}"));
+        assert_eq!(alias.value, value, "{s}");
+        // The report prints each eliminated variable with its value.
         assert!(
-            FilterCircuit::ALIASES.contains(&alias),
-            "{alias} in {:?}",
-            FilterCircuit::ALIASES
+            s.to_string().contains(&format!("\n  {name} = {value}\n")),
+            "{s}"
         );
     }
+    assert!(
+        s.to_string()
+            .contains("aliases eliminated before matching (17):"),
+        "{s}"
+    );
+    // Every flattened variable is either left to solve or an alias.
+    let solved: Vec<&str> = s.equations.iter().map(|e| e.solved_for).collect();
+    assert!(s.aliases.iter().all(|a| !solved.contains(&a.name)));
+    assert_eq!(solved.len() + s.aliases.len(), 20);
     // No connection equation is left to solve.
     assert!(
         s.equations.iter().all(|e| !e.text.contains(".p.v = ")),

@@ -2,7 +2,10 @@
 //! reduction, symbolic differentiation, dummy-derivative state selection,
 //! and time events from `if` conditions on `time`.
 
-use modia_runtime::{BlockKind, Model, Options, Simulation, model};
+use modia_runtime::{
+    BlockKind, CheckpointMse, GradientError, Model, ModelError, Options, SimError, Simulation, Wrt,
+    gradient, model,
+};
 
 model! {
     /// Modia's TwoInertiasAndIdealGear: two inertias rigidly coupled by an
@@ -17,6 +20,46 @@ model! {
             r * tau1 = tau2;
             w2 = der(phi2);
             J2 * der(w2) = tau2;
+        }
+    }
+
+    /// TwoInertiasAndIdealGear with the inits on the fast side: state
+    /// selection keeps phi1 and w1 as states.
+    pub model GearInitOnPhi1 {
+        param J1 = 0.0025, J2 = 170, r = 105, phi1_0 = 52.5;
+        var phi1(init = phi1_0), w1(init = 0), tau1, phi2, w2, tau2;
+        equations {
+            w1 = der(phi1);
+            J1 * der(w1) = (if time < 1 { 1 } else if time < 2 { 0 } else if time < 3 { -1 } else { 0 }) - tau1;
+            phi1 = r * phi2;
+            r * tau1 = tau2;
+            w2 = der(phi2);
+            J2 * der(w2) = tau2;
+        }
+    }
+
+    /// Inits on both sides of the gear: two become states, the other two
+    /// are checked against the constraint at run time.
+    pub model GearInitOnBoth {
+        param J1 = 0.0025, J2 = 170, r = 105, phi1_0 = 52.5, w1_0 = 0;
+        var phi1(init = phi1_0), w1(init = w1_0), tau1, phi2(init = 0.5), w2(init = 0), tau2;
+        equations {
+            w1 = der(phi1);
+            J1 * der(w1) = (if time < 1 { 1 } else if time < 2 { 0 } else if time < 3 { -1 } else { 0 }) - tau1;
+            phi1 = r * phi2;
+            r * tau1 = tau2;
+            w2 = der(phi2);
+            J2 * der(w2) = tau2;
+        }
+    }
+
+    /// Index 1: an init on an algebraic variable is checked the same way.
+    pub model InitOnAlgebraic {
+        param k = 2, y0 = 2;
+        var x(init = 1), y(init = y0);
+        equations {
+            der(x) = -x;
+            y = k * x;
         }
     }
 
@@ -108,6 +151,21 @@ fn the_cartesian_pendulum_agrees_with_the_angle_formulation() {
     let angle = Simulation::new(AnglePendulum)
         .simulate(0.0, 10.0, &opts)
         .unwrap();
+    let stats = cart.stats();
+    println!(
+        "pendulum: {} Newton solves of the y block, {} iterations ({:.2} per solve), {} derivative evaluations",
+        stats.newton_solves,
+        stats.newton_iterations,
+        stats.newton_iterations as f64 / stats.newton_solves as f64,
+        stats.derivative_evaluations
+    );
+    // One solve of the nonlinear block per evaluation of the derivatives.
+    assert_eq!(stats.newton_solves, stats.derivative_evaluations as u64);
+    assert!(stats.newton_iterations >= stats.newton_solves);
+    assert!(
+        stats.newton_iterations <= 10 * stats.newton_solves,
+        "{stats:?}"
+    );
     for (k, &t) in cart.t().iter().enumerate() {
         let (x, y) = (cart["x"][k], cart["y"][k]);
         let theta = x.atan2(-y);
@@ -135,4 +193,159 @@ fn singular_lrrl_has_one_state_and_its_time_constant() {
     assert!((i - exact).abs() < 1e-9, "{i} vs {exact}");
     assert!((i - 1.4999999997).abs() < 1e-9);
     assert_eq!(sol.at("iL2", 1.0).unwrap(), i);
+}
+
+#[test]
+fn inits_on_phi1_and_w1_make_them_the_states_and_are_honoured() {
+    let s = GearInitOnPhi1.structure();
+    assert_eq!(s.states, &["phi1", "w1"], "{s}");
+    assert_eq!(
+        s.dummy_derivatives,
+        &["der(phi2)", "der(w2)", "der(der(phi1))", "der(der(phi2))"],
+        "{s}"
+    );
+    let (j1, j2, r) = (0.0025, 170.0, 105.0);
+    let sol = Simulation::new(GearInitOnPhi1)
+        .simulate(0.0, 4.0, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    assert_eq!(sol.at("phi1", 0.0).unwrap(), 52.5);
+    assert!((sol.at("phi2", 0.0).unwrap() - 0.5).abs() < 1e-15);
+    let phi2 = sol.at("phi2", 4.0).unwrap();
+    let exact = 0.5 + 2.0 * r / (j2 + r * r * j1);
+    assert!((phi2 - exact).abs() < 1e-9, "{phi2} vs {exact}");
+    assert!(sol.at("w2", 4.0).unwrap().abs() < 1e-12);
+}
+
+#[test]
+fn consistent_inits_on_non_states_are_honoured() {
+    let s = GearInitOnBoth.structure();
+    // Every coordinate has an init: phi2 and w2 stay states (as without
+    // inits on phi1 and w1), and the inits of phi1 and w1 are checked.
+    assert_eq!(s.states, &["phi2", "w2"], "{s}");
+    let opts = Options::default().rtol(1e-10).atol(1e-12);
+    let sol = Simulation::new(GearInitOnBoth)
+        .simulate(0.0, 4.0, &opts)
+        .unwrap();
+    assert!((sol.at("phi1", 0.0).unwrap() - 52.5).abs() < 1e-12);
+    assert_eq!(sol.at("phi2", 0.0).unwrap(), 0.5);
+    let exact = 0.5 + 2.0 * 105.0 / (170.0 + 105.0 * 105.0 * 0.0025);
+    assert!((sol.at("phi2", 4.0).unwrap() - exact).abs() < 1e-9);
+    // Consistent after a change of both the parameter and the state.
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set("phi1_0", 105.0).unwrap();
+    sim.set_init("phi2", 1.0).unwrap();
+    let sol = sim.simulate(0.0, 1.0, &opts).unwrap();
+    assert!((sol.at("phi1", 0.0).unwrap() - 105.0).abs() < 1e-12);
+    // The check is relative: rounding in r · phi2 is no inconsistency.
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set("r", 1.0 / 3.0)
+        .unwrap()
+        .set("phi1_0", 0.5 / 3.0)
+        .unwrap();
+    assert!(sim.simulate(0.0, 0.1, &opts).is_ok());
+}
+
+fn inconsistent(err: SimError) -> (f64, &'static str, f64, f64) {
+    match err {
+        SimError::Model {
+            t,
+            source:
+                ModelError::InconsistentInit {
+                    variable,
+                    requested,
+                    computed,
+                },
+        } => (t, variable, requested, computed),
+        other => panic!("{other}"),
+    }
+}
+
+#[test]
+fn inconsistent_inits_on_non_states_are_errors_naming_the_variable_and_both_values() {
+    let opts = Options::default();
+    // phi1 = 50 requested, r · phi2 = 52.5 computed.
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set("phi1_0", 50.0).unwrap();
+    let err = sim.simulate(0.0, 4.0, &opts).unwrap_err();
+    let message = err.to_string();
+    assert_eq!(inconsistent(err), (0.0, "phi1", 50.0, 52.5));
+    assert!(
+        message.contains("`phi1`") && message.contains("50") && message.contains("52.5"),
+        "{message}"
+    );
+    assert_eq!(
+        message,
+        "model evaluation failed at t = 0: inconsistent initial value: `phi1` is not a state; its init requests 50, but the initial states give 52.5"
+    );
+    // w1 = 1 requested, r · w2 = 0 computed; checked at the start time.
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set("w1_0", 1.0).unwrap();
+    let err = sim.simulate(0.5, 4.0, &opts).unwrap_err();
+    assert_eq!(inconsistent(err), (0.5, "w1", 1.0, 0.0));
+    // Overriding the state's initial value alone makes phi1 inconsistent.
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set_init("phi2", 1.0).unwrap();
+    let err = sim.simulate(0.0, 4.0, &opts).unwrap_err();
+    assert_eq!(inconsistent(err), (0.0, "phi1", 52.5, 105.0));
+    // Gradients check the same.
+    let p = {
+        let mut sim = Simulation::new(GearInitOnBoth);
+        sim.set("phi1_0", 50.0).unwrap();
+        sim.parameters()
+    };
+    let loss = CheckpointMse::new(vec![1.0], vec![0], vec![vec![0.5]]).unwrap();
+    let wrt = Wrt::params(&["J2"]);
+    let err = gradient(
+        &GearInitOnBoth,
+        &(),
+        &p,
+        &[None, None],
+        0.0,
+        1.0,
+        &opts,
+        &wrt,
+        &loss,
+    )
+    .unwrap_err();
+    match err {
+        GradientError::Sim(e) => assert_eq!(inconsistent(e), (0.0, "phi1", 50.0, 52.5)),
+        other => panic!("{other}"),
+    }
+    let good = Simulation::new(GearInitOnBoth).parameters();
+    assert!(
+        gradient(
+            &GearInitOnBoth,
+            &(),
+            &good,
+            &[None, None],
+            0.0,
+            1.0,
+            &opts,
+            &wrt,
+            &loss
+        )
+        .is_ok()
+    );
+}
+
+#[test]
+fn an_init_on_an_algebraic_variable_of_an_index_one_model_is_checked() {
+    assert_eq!(InitOnAlgebraic.structure().states, &["x"]);
+    let opts = Options::default();
+    let sol = Simulation::new(InitOnAlgebraic)
+        .simulate(0.0, 1.0, &opts)
+        .unwrap();
+    assert!((sol.at("y", 1.0).unwrap() - 2.0 * (-1.0f64).exp()).abs() < 1e-5);
+    let mut sim = Simulation::new(InitOnAlgebraic);
+    sim.set("k", 3.0).unwrap();
+    let err = sim.simulate(0.0, 1.0, &opts).unwrap_err();
+    assert_eq!(inconsistent(err), (0.0, "y", 2.0, 3.0));
+    sim.set("y0", 3.0).unwrap();
+    assert!(sim.simulate(0.0, 1.0, &opts).is_ok());
+    // The generated check is part of the model's source.
+    assert!(
+        InitOnAlgebraic::SOURCE.contains("fn check_initial"),
+        "{}",
+        InitOnAlgebraic::SOURCE
+    );
 }

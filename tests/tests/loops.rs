@@ -117,15 +117,30 @@ fn the_diode_loop_agrees_with_a_hand_solved_reference() {
     let sol = Simulation::new(DiodeCircuit)
         .simulate(0.0, 1.0, &tight().saveat_every(0.1))
         .unwrap();
-    let stats = newton_stats();
+    // This thread's counters: the solve and the observations at the save
+    // points (parallel tests count on their own threads).
+    let thread = newton_stats();
+    // The solver's statistics: the Newton work of the solve itself.
+    let solve = sol.stats();
     println!(
-        "diode loop: {} Newton solves, {} iterations ({:.2} per solve, at most {})",
-        stats.solves,
-        stats.iterations,
-        stats.iterations as f64 / stats.solves as f64,
-        stats.max_iterations
+        "diode loop: {} Newton solves, {} iterations ({:.2} per solve) in the solve \
+         ({} derivative evaluations); {} solves, {} iterations, at most {} in one, with the observer",
+        solve.newton_solves,
+        solve.newton_iterations,
+        solve.newton_iterations as f64 / solve.newton_solves as f64,
+        solve.derivative_evaluations,
+        thread.solves,
+        thread.iterations,
+        thread.max_iterations
     );
-    assert!(stats.solves > 0 && stats.max_iterations <= 20, "{stats:?}");
+    // One loop solve per derivative evaluation; 11 more for the save points.
+    assert_eq!(solve.newton_solves, solve.derivative_evaluations as u64);
+    assert_eq!(thread.solves, solve.newton_solves + 11, "{thread:?}");
+    assert!(solve.newton_iterations <= thread.iterations);
+    assert!(
+        solve.newton_iterations >= solve.newton_solves && thread.max_iterations <= 20,
+        "{thread:?}"
+    );
 
     // Reference: RK4 with the loop solved by bisection, 20 000 steps.
     let n = 20_000;

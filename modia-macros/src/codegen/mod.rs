@@ -3,6 +3,7 @@
 
 mod events;
 mod expr;
+mod initial;
 mod loops;
 mod names;
 mod report;
@@ -33,17 +34,10 @@ pub fn generate(
     let source = pretty(&quote! {
         impl ::modia_runtime::Model for #name { #(#items)* }
     })?;
-    let aliases = crate::flatten::describe_aliases(model);
     Ok(quote! {
         #(#docs)*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
         #vis struct #name;
-
-        impl #name {
-            /// The variables that alias elimination removed before
-            /// matching, each as `name = value`; `observe` still reports them.
-            pub const ALIASES: &'static [&'static str] = &[#(#aliases),*];
-        }
 
         #[allow(non_snake_case, unused_variables, unused_parens, unused_doc_comments, clippy::all)]
         impl ::modia_runtime::Model for #name {
@@ -145,6 +139,7 @@ impl<'a> Generator<'a> {
             quote!(const VARIABLES: &'static [&'static str] = &[#(#variables),*];),
             resolve,
             initial,
+            self.check_initial(),
             derivatives,
             observe,
             events::time_events(self.model, &self.locals),

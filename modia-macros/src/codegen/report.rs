@@ -87,6 +87,11 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             }
         }
     });
+    let aliases = model.aliases.iter().map(|alias| {
+        let name = &alias.name;
+        let value = model.print(&alias.value);
+        quote!(::modia_runtime::AliasInfo { name: #name, value: #value })
+    });
     quote! {
         ::modia_runtime::Structure {
             equations: &[#(#equations),*],
@@ -94,6 +99,7 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             states: &[#(#states),*],
             dummy_derivatives: &[#(#dummies),*],
             slots: &[#(#slots),*],
+            aliases: &[#(#aliases),*],
         }
     }
 }

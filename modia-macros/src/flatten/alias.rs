@@ -11,7 +11,6 @@
 //! is seen as what it is.
 
 use super::flat::{FlatAlias, FlatModel};
-use super::print::print_expr;
 use crate::symbolic::{BinOp, Expr};
 use proc_macro2::{TokenStream, TokenTree};
 use quote::ToTokens;
@@ -119,17 +118,6 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
         aliases,
         ..model
     }
-}
-
-/// For reports: each alias as `name = value`.
-pub fn describe_aliases(model: &FlatModel) -> Vec<String> {
-    let vars: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
-    let params: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
-    model
-        .aliases
-        .iter()
-        .map(|a| format!("{} = {}", a.name, print_expr(&a.value, &vars, &params)))
-        .collect()
 }
 
 /// Whether an equation carries `#[replace_with_ann(..)]`.
@@ -446,6 +434,19 @@ impl Classes {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flatten::print::print_expr;
+
+    /// Each alias as `name = value`, as the tests read them.
+    fn describe_aliases(model: &FlatModel) -> Vec<String> {
+        let vars: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
+        let params: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
+        model
+            .aliases
+            .iter()
+            .map(|a| format!("{} = {}", a.name, print_expr(&a.value, &vars, &params)))
+            .collect()
+    }
+
     use crate::syntax::ModelBlock;
 
     fn reduced(src: &str) -> FlatModel {

@@ -83,14 +83,11 @@ pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<Connec
             let var = |e: Element| Expr::Var(inst.connectors[e.connector].vars[k].2);
             match kind {
                 VarKind::Flow => {
-                    let sum = set
+                    let terms: Vec<Expr> = set
                         .iter()
                         .map(|&(e, _)| if e.inside { var(e) } else { var(e).neg() })
-                        .reduce(|acc, term| match term {
-                            Expr::Neg(t) => Expr::bin(BinOp::Sub, acc, *t),
-                            t => Expr::bin(BinOp::Add, acc, t),
-                        })
-                        .expect("a set is not empty");
+                        .collect();
+                    let sum = flow_sum(terms);
                     equations.push(ConnectionEquation {
                         lhs: sum,
                         rhs: Expr::Const(0.0),
@@ -128,6 +125,29 @@ pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<Connec
         }
     }
     equations
+}
+
+/// Longest run of terms summed left to right in one flow balance; longer
+/// sums are split in halves.
+const CHAIN: usize = 16;
+
+/// `t1 + t2 - t3 ...`, left to right for a few terms as written; a longer
+/// sum (the ground node of a ladder of a thousand sections) is a balanced
+/// tree of such runs, so that its depth, and the recursion of every later
+/// pass over it, grows with the logarithm of the number of terms.
+fn flow_sum(mut terms: Vec<Expr>) -> Expr {
+    let combine = |acc: Expr, term: Expr| match term {
+        Expr::Neg(t) => Expr::bin(BinOp::Sub, acc, *t),
+        t => Expr::bin(BinOp::Add, acc, t),
+    };
+    if terms.len() <= CHAIN {
+        return terms
+            .into_iter()
+            .reduce(combine)
+            .expect("a set is not empty");
+    }
+    let right = terms.split_off(terms.len() / 2);
+    combine(flow_sum(terms), flow_sum(right))
 }
 
 /// The connector that `end`, written in the instance `prefix`, names.
@@ -258,5 +278,64 @@ impl<'t> Sets<'t> {
         }
         groups.retain(|g| g.len() > 1);
         groups
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn depth(e: &Expr) -> usize {
+        match e {
+            Expr::Bin(_, a, b) => 1 + depth(a).max(depth(b)),
+            Expr::Neg(a) => 1 + depth(a),
+            _ => 1,
+        }
+    }
+
+    #[test]
+    fn a_long_flow_balance_is_a_shallow_tree_with_every_term_once() {
+        let terms = |n: usize| {
+            (0..n).map(|v| {
+                if v % 3 == 0 {
+                    Expr::Var(v).neg()
+                } else {
+                    Expr::Var(v)
+                }
+            })
+        };
+        // Few terms: left to right, as written.
+        let short = flow_sum(terms(3).collect());
+        assert_eq!(
+            short,
+            Expr::bin(
+                BinOp::Add,
+                Expr::bin(BinOp::Add, Expr::Var(0).neg(), Expr::Var(1)),
+                Expr::Var(2)
+            )
+        );
+        let long = flow_sum(terms(4000).collect());
+        assert!(depth(&long) < 2 * CHAIN, "{}", depth(&long));
+        // Every variable once, with its sign.
+        let mut signs = vec![0.0; 4000];
+        fn collect(e: &Expr, sign: f64, out: &mut [f64]) {
+            match e {
+                Expr::Var(v) => out[*v] += sign,
+                Expr::Neg(a) => collect(a, -sign, out),
+                Expr::Bin(BinOp::Add, a, b) => {
+                    collect(a, sign, out);
+                    collect(b, sign, out);
+                }
+                Expr::Bin(BinOp::Sub, a, b) => {
+                    collect(a, sign, out);
+                    collect(b, -sign, out);
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        collect(&long, 1.0, &mut signs);
+        for (v, s) in signs.iter().enumerate() {
+            assert_eq!(*s, if v % 3 == 0 { -1.0 } else { 1.0 }, "{v}");
+        }
     }
 }

@@ -1,10 +1,10 @@
 //! Inheritance: a model's own declarations merged with those of its bases
-//! (TinyModia's `|`), with named equations replaced or removed.
+//! (TinyModia's `|`), with named equations replaced, removed or tagged.
 
 use super::library::Library;
 use crate::diag::Errors;
-use crate::syntax::{Component, Connect, DefKind, Equation, Modification, ParamDecl, VarDecl};
-use syn::Ident;
+use crate::syntax::{Component, Connect, DefKind, Equation, Modification, ParamDecl, Tag, VarDecl};
+use syn::{Attribute, Ident};
 
 /// A definition with everything it inherits, in one namespace.
 pub struct Merged<'a> {
@@ -21,10 +21,29 @@ pub struct Merged<'a> {
     /// `connect` statements.
     pub connects: Vec<&'a Connect>,
     /// Equations, an inherited equation replaced in place.
-    pub equations: Vec<&'a Equation>,
+    pub equations: Vec<MergedEquation<'a>>,
     /// Modifications of `extends` clauses, lowest priority first (a more
     /// derived model's modification overrides its base's).
     pub mods: Vec<&'a Modification>,
+}
+
+/// An equation of a merged definition.
+#[derive(Clone)]
+pub struct MergedEquation<'a> {
+    /// The equation as written.
+    pub eq: &'a Equation,
+    /// Attributes that `tag` items of this or a derived definition attach
+    /// to it (after the equation's own ones).
+    pub tags: Vec<&'a Attribute>,
+}
+
+impl<'a> From<&'a Equation> for MergedEquation<'a> {
+    fn from(eq: &'a Equation) -> Self {
+        MergedEquation {
+            eq,
+            tags: Vec::new(),
+        }
+    }
 }
 
 /// The name under which an equation can be replaced or removed: its own
@@ -70,10 +89,21 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         merged.mods.extend(&ext.mods);
     }
     remove_equations(&mut merged.equations, &def.removes, &def.name, errors);
+    for tag in &def.tags {
+        tag_equations(&mut merged.equations, tag, &def.name, errors);
+    }
     for eq in &def.equations {
         match eq.replaces() {
-            Some(target) => replace_equation(&mut merged.equations, eq, &target, &def.name, errors),
-            None => merged.equations.push(eq),
+            Some(target) => {
+                if def.tags.iter().any(|t| t.names.contains(&target)) {
+                    errors.at(
+                        target.span(),
+                        format!("model `{}` both tags and replaces `{target}`; put `#[replace_with_ann(..)]` on the replacing equation instead", def.name),
+                    );
+                }
+                replace_equation(&mut merged.equations, eq, &target, &def.name, errors)
+            }
+            None => merged.equations.push(eq.into()),
         }
     }
     check_unique_names(&merged.equations, errors);
@@ -86,17 +116,17 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
     merged
 }
 
-fn position(equations: &[&Equation], name: &Ident) -> Option<usize> {
+fn position(equations: &[MergedEquation], name: &Ident) -> Option<usize> {
     equations
         .iter()
-        .position(|eq| equation_name(eq).is_some_and(|n| n == *name))
+        .position(|m| equation_name(m.eq).is_some_and(|n| n == *name))
 }
 
 /// The names of `equations`, for "did you mean" lists.
-fn named(equations: &[&Equation]) -> String {
+fn named(equations: &[MergedEquation]) -> String {
     let names: Vec<String> = equations
         .iter()
-        .filter_map(|eq| equation_name(eq))
+        .filter_map(|m| equation_name(m.eq))
         .map(|n| format!("`{n}`"))
         .collect();
     if names.is_empty() {
@@ -107,7 +137,7 @@ fn named(equations: &[&Equation]) -> String {
 }
 
 fn remove_equations(
-    equations: &mut Vec<&Equation>,
+    equations: &mut Vec<MergedEquation>,
     removes: &[Ident],
     model: &Ident,
     errors: &mut Errors,
@@ -128,15 +158,51 @@ fn remove_equations(
     }
 }
 
+/// Attaches the attributes of `tag` to each inherited equation it names.
+/// Only `#[replace_with_ann(..)]` may be attached this way.
+fn tag_equations<'a>(
+    equations: &mut [MergedEquation<'a>],
+    tag: &'a Tag,
+    model: &Ident,
+    errors: &mut Errors,
+) {
+    if tag.attrs.is_empty() {
+        errors.at(
+            tag.keyword.span(),
+            "`tag` needs the attribute to attach, e.g. `#[replace_with_ann(slot)] tag name;`",
+        );
+    }
+    for attr in &tag.attrs {
+        if !attr.path().is_ident("replace_with_ann") {
+            errors.spanned(
+                attr,
+                "`tag` attaches `#[replace_with_ann(..)]` to inherited equations; to rename or replace an equation, restate it with `#[replaces(..)]`",
+            );
+        }
+    }
+    for name in &tag.names {
+        match position(equations, name) {
+            Some(i) => equations[i].tags.extend(&tag.attrs),
+            None => errors.at(
+                name.span(),
+                format!(
+                    "`tag {name}`: model `{model}` inherits no equation named `{name}`; {}",
+                    named(equations)
+                ),
+            ),
+        }
+    }
+}
+
 fn replace_equation<'a>(
-    equations: &mut [&'a Equation],
+    equations: &mut [MergedEquation<'a>],
     eq: &'a Equation,
     target: &Ident,
     model: &Ident,
     errors: &mut Errors,
 ) {
     match position(equations, target) {
-        Some(i) => equations[i] = eq,
+        Some(i) => equations[i] = eq.into(),
         None => errors.at(
             target.span(),
             format!(
@@ -148,12 +214,12 @@ fn replace_equation<'a>(
 }
 
 /// Two equations of one model may not share a name; the later one is blamed.
-fn check_unique_names(equations: &[&Equation], errors: &mut Errors) {
-    for (i, eq) in equations.iter().enumerate() {
-        let Some(name) = eq.name() else { continue };
+fn check_unique_names(equations: &[MergedEquation], errors: &mut Errors) {
+    for (i, m) in equations.iter().enumerate() {
+        let Some(name) = m.eq.name() else { continue };
         let clash = equations[..i]
             .iter()
-            .any(|other| equation_name(other).is_some_and(|n| n == name));
+            .any(|other| equation_name(other.eq).is_some_and(|n| n == name));
         if clash {
             errors.at(
                 name.span(),
@@ -167,13 +233,23 @@ fn check_unique_names(equations: &[&Equation], errors: &mut Errors) {
 mod tests {
     use super::*;
     use crate::syntax::ModelBlock;
+    use quote::ToTokens;
 
     fn merged_texts(src: &str, model: usize) -> Result<Vec<String>, Vec<String>> {
         let block: ModelBlock = syn::parse_str(src).unwrap();
         let (lib, _) = Library::build(&block, "s").unwrap();
         let mut errors = Errors::default();
         let m = merge(&lib, model, &mut errors);
-        let texts = m.equations.iter().map(|e| e.tokens.to_string()).collect();
+        let texts = m
+            .equations
+            .iter()
+            .map(|e| {
+                let tags = e.tags.iter().map(|a| a.to_token_stream().to_string());
+                let mut text: Vec<String> = tags.collect();
+                text.push(e.eq.tokens.to_string());
+                text.join(" ")
+            })
+            .collect();
         errors
             .finish(texts)
             .map_err(|e| e.into_iter().map(|e| e.to_string()).collect())
@@ -213,6 +289,48 @@ mod tests {
         assert!(msgs[1].contains("`#[replaces(darg)]`"), "{msgs:?}");
         assert!(
             msgs[2].contains("two equations are named `drag`"),
+            "{msgs:?}"
+        );
+    }
+
+    #[test]
+    fn tag_attaches_its_attribute_to_named_inherited_equations_over_levels() {
+        let src = format!(
+            "{BASE} model Mid {{ extends Base; #[replace_with_ann(s, inputs = [x])] tag drag; }}
+             model Top {{ extends Mid; #[replace_with_ann(s)] tag lift; }}"
+        );
+        assert_eq!(
+            merged_texts(&src, 2).unwrap(),
+            [
+                "# [replace_with_ann (s , inputs = [x])] y = k * x",
+                "# [replace_with_ann (s)] x = 1",
+                "der (x) = y"
+            ]
+        );
+        // A replacement further down drops the tag with the equation it replaces.
+        let src = format!(
+            "{BASE} model Mid {{ extends Base; #[replace_with_ann(s)] tag drag; }}
+             model Top {{ extends Mid; equations {{ #[replaces(drag)] y = 0; }} }}"
+        );
+        assert_eq!(merged_texts(&src, 2).unwrap()[0], "y = 0");
+    }
+
+    #[test]
+    fn tag_errors_name_the_unknown_equation_and_the_wrong_attribute() {
+        let src = format!(
+            "{BASE} model D {{ extends Base; #[replace_with_ann(s)] tag darg; #[name(n)] tag lift; }}
+             model E {{ extends Base; #[replace_with_ann(s)] tag drag; equations {{ #[replaces(drag)] y = 0; }} }}"
+        );
+        let msgs = merged_texts(&src, 1).unwrap_err();
+        assert_eq!(msgs.len(), 2, "{msgs:?}");
+        assert!(msgs[0].contains("`tag darg`: model `D` inherits no equation named `darg`; its inherited equations are named `drag`, `lift`"), "{msgs:?}");
+        assert!(
+            msgs[1].contains("`tag` attaches `#[replace_with_ann(..)]`"),
+            "{msgs:?}"
+        );
+        let msgs = merged_texts(&src, 2).unwrap_err();
+        assert!(
+            msgs[0].contains("model `E` both tags and replaces `drag`"),
             "{msgs:?}"
         );
     }

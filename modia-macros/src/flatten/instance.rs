@@ -62,6 +62,8 @@ pub struct VarInst<'a> {
 pub struct EqInst<'a> {
     /// The equation as written.
     pub eq: &'a Equation,
+    /// Attributes attached by `tag` items of derived definitions.
+    pub tags: Vec<&'a syn::Attribute>,
     /// The instance it belongs to.
     pub site: Rc<Site>,
     /// What diagnostics underline: the equation itself, or the declaration
@@ -220,11 +222,12 @@ impl<'a> Walker<'_, 'a, '_> {
             });
         }
         let tokens_of = |own: &'a TokenStream| anchor.map_or(own, |c| &c.tokens);
-        for eq in &merged.equations {
+        for m in &merged.equations {
             self.out.equations.push(EqInst {
-                eq,
+                eq: m.eq,
+                tags: m.tags.clone(),
                 site: site.clone(),
-                tokens: tokens_of(&eq.tokens),
+                tokens: tokens_of(&m.eq.tokens),
             });
         }
         for c in &merged.connects {

@@ -14,7 +14,7 @@ mod params;
 mod print;
 mod resolve;
 
-pub use alias::{describe_aliases, eliminate_aliases};
+pub use alias::eliminate_aliases;
 pub use export::{callback_call, component_type, exports};
 pub use flat::FlatModel;
 pub use library::Library;

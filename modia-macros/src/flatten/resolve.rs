@@ -67,7 +67,13 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
                 rhs: s.expr(&e.eq.rhs, &mut errors),
                 text: String::new(),
                 tokens: e.tokens.clone(),
-                attrs: e.eq.attrs.clone(),
+                attrs: e
+                    .eq
+                    .attrs
+                    .iter()
+                    .chain(e.tags.iter().copied())
+                    .cloned()
+                    .collect(),
             }
         })
         .collect();

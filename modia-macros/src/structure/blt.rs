@@ -110,4 +110,105 @@ mod tests {
         assert_eq!(c.len(), n);
         assert_eq!(c[0], vec![n - 1]);
     }
+
+    /// Tarjan (1972), "Depth-first search and linear graph algorithms",
+    /// Fig. 3, p. 158, as in ModiaBase's `test/TestBLTandPantelides.jl`
+    /// (there 1-based: `G = [[2], [3,8], [4,7], [5], [3,6], [], [4,6],
+    /// [1,7]]`, `assign == [8,1,2,7,4,5,3,0]`, and with `assign = 1:8` the
+    /// components `[[6], [7,5,4,3], [8,2,1]]`). Here 0-based.
+    fn tarjan_graph() -> Vec<Vec<usize>> {
+        vec![
+            vec![1],
+            vec![2, 7],
+            vec![3, 6],
+            vec![4],
+            vec![2, 5],
+            vec![],
+            vec![3, 5],
+            vec![0, 6],
+        ]
+    }
+
+    #[test]
+    fn matches_tarjans_graph_as_modiabase_does() {
+        let g = tarjan_graph();
+        let m = super::super::matching::maximum_matching(&g, 8);
+        // ModiaBase: assign == [8,1,2,7,4,5,3,0] (variable → equation, 1-based).
+        assert_eq!(
+            m.unknown_to_equation,
+            vec![
+                Some(7),
+                Some(0),
+                Some(1),
+                Some(6),
+                Some(3),
+                Some(4),
+                Some(2),
+                None
+            ]
+        );
+        assert_eq!(
+            m.equation_to_unknown,
+            vec![
+                Some(1),
+                Some(2),
+                Some(6),
+                Some(4),
+                Some(5),
+                None,
+                Some(3),
+                Some(0)
+            ]
+        );
+    }
+
+    #[test]
+    fn finds_the_components_of_tarjans_graph() {
+        // With the identity assignment the graph itself: ModiaBase's
+        // components [[6], [7,5,4,3], [8,2,1]], each sorted here.
+        let g = tarjan_graph();
+        assert_eq!(
+            strongly_connected_components(&g),
+            vec![vec![5], vec![2, 3, 4, 6], vec![0, 1, 7]]
+        );
+        // With the maximum matching above, "equation → equations computing
+        // the other unknowns it reads" is acyclic: eight single blocks.
+        let m = super::super::matching::maximum_matching(&g, 8);
+        let successors: Vec<Vec<usize>> = g
+            .iter()
+            .enumerate()
+            .map(|(e, vars)| {
+                vars.iter()
+                    .filter(|&&v| m.equation_to_unknown[e] != Some(v))
+                    .filter_map(|&v| m.unknown_to_equation[v])
+                    .collect()
+            })
+            .collect();
+        assert_eq!(
+            successors,
+            vec![
+                vec![],
+                vec![],
+                vec![6],
+                vec![],
+                vec![1],
+                vec![],
+                vec![4],
+                vec![2]
+            ]
+        );
+        assert_eq!(
+            strongly_connected_components(&successors),
+            vec![
+                vec![0],
+                vec![1],
+                vec![4],
+                vec![6],
+                vec![2],
+                vec![3],
+                vec![5],
+                vec![7]
+            ]
+        );
+    }
 }

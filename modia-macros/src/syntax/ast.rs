@@ -74,8 +74,23 @@ pub struct ModelDef {
     pub equations: Vec<Equation>,
     /// Names of inherited equations that `remove a, b;` drops.
     pub removes: Vec<Ident>,
+    /// `#[replace_with_ann(..)] tag a, b;` items: attributes attached to
+    /// named inherited equations without restating them.
+    pub tags: Vec<Tag>,
     /// The definition as written, so other blocks can receive it.
     pub tokens: TokenStream,
+}
+
+/// `#[replace_with_ann(slot, inputs = [..])] tag a, b;`: tags the named
+/// inherited equations as if the attribute were written on each of them.
+#[derive(Debug)]
+pub struct Tag {
+    /// The attributes written before `tag`.
+    pub attrs: Vec<Attribute>,
+    /// The `tag` keyword, for diagnostics.
+    pub keyword: Ident,
+    /// The names of the inherited equations (`#[name(..)]`).
+    pub names: Vec<Ident>,
 }
 
 /// `extends Base(modifications);`

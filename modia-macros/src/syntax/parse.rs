@@ -2,10 +2,11 @@
 
 use super::ast::{
     Component, Connect, DefKind, Equation, Extends, Import, KeyedDef, ModelBlock, ModelDef,
-    Modification, ParamDecl, VarAttr, VarDecl, VarKind,
+    Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind,
 };
 use proc_macro2::TokenStream;
 use quote::ToTokens;
+use syn::ext::IdentExt;
 use syn::parse::{Parse, ParseStream};
 use syn::punctuated::Punctuated;
 use syn::{Attribute, Expr, Ident, Path, Token, Visibility, braced, bracketed, parenthesized};
@@ -22,6 +23,7 @@ mod kw {
     syn::custom_keyword!(extends);
     syn::custom_keyword!(connect);
     syn::custom_keyword!(remove);
+    syn::custom_keyword!(tag);
     syn::custom_keyword!(init);
     syn::custom_keyword!(start);
     syn::custom_keyword!(import);
@@ -117,6 +119,7 @@ impl Parse for ModelDef {
             connects: Vec::new(),
             equations: Vec::new(),
             removes: Vec::new(),
+            tags: Vec::new(),
             tokens: TokenStream::new(),
         };
         if kind == DefKind::Connector {
@@ -174,6 +177,10 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         def.components.push(body.parse()?);
         return Ok(());
     }
+    if body.peek(Token![#]) {
+        def.tags.push(body.parse()?);
+        return Ok(());
+    }
     let lookahead = body.lookahead1();
     if lookahead.peek(kw::param) {
         body.parse::<kw::param>()?;
@@ -195,6 +202,8 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         body.parse::<kw::remove>()?;
         def.removes.extend(comma_list::<Ident>(body)?);
         body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::tag) {
+        def.tags.push(body.parse()?);
     } else if lookahead.peek(kw::equations) {
         body.parse::<kw::equations>()?;
         let eqs;
@@ -224,6 +233,26 @@ fn comma_list<T: Parse>(input: ParseStream) -> syn::Result<Vec<T>> {
         items.push(input.parse()?);
     }
     Ok(items)
+}
+
+impl Parse for Tag {
+    /// `#[attr] ... tag a, b;` (the attributes are checked by `extends`).
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let attrs = input.call(Attribute::parse_outer)?;
+        if !input.peek(kw::tag) {
+            return Err(input.error(
+                "expected `tag` after an attribute in a model body: `#[replace_with_ann(slot)] tag name, ...;` tags named inherited equations (attributes of an equation go inside `equations { }`)",
+            ));
+        }
+        let keyword = input.call(Ident::parse_any)?;
+        let names = comma_list::<Ident>(input)?;
+        input.parse::<Token![;]>()?;
+        Ok(Tag {
+            attrs,
+            keyword,
+            names,
+        })
+    }
 }
 
 impl Parse for Component {
@@ -456,6 +485,27 @@ mod tests {
         assert!(
             msg.contains("param") && msg.contains("var") && msg.contains("equations"),
             "{msg}"
+        );
+    }
+
+    #[test]
+    fn parses_tag_items_with_their_attributes() {
+        let block = parse(
+            "model D { extends B; remove x; #[replace_with_ann(s, inputs = [a])] tag f, g; tag h; tag: Pin; }",
+        )
+        .unwrap();
+        let d = &block.models[0];
+        assert_eq!(d.tags.len(), 2);
+        assert!(d.tags[0].attrs[0].path().is_ident("replace_with_ann"));
+        assert_eq!(d.tags[0].names, ["f", "g"]);
+        assert!(d.tags[1].attrs.is_empty());
+        // `tag` stays usable as a component name.
+        assert_eq!(d.components[0].name, "tag");
+        let err = parse("model D { #[replace_with_ann(s)] var x; }").unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("expected `tag` after an attribute"),
+            "{err}"
         );
     }
 }

@@ -404,54 +404,128 @@ fn describe<M: Model>(d: Direction) -> String {
     }
 }
 
-/// Runs one pass in `T` with `dirs` (at most `T::PARTIALS`) seeded.
-#[allow(clippy::too_many_arguments)]
-fn pass<M: Model, S: Slots, T: Scalar>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
+/// What every pass solves: the arguments the public functions share.
+struct Problem<'a, M, S> {
+    model: &'a M,
+    slots: &'a S,
+    p: &'a [f64],
+    init: &'a [Option<f64>],
     t0: f64,
     t1: f64,
-    opts: &Options,
-    dirs: &[Direction],
-) -> Result<Trajectory<T>, GradientError> {
-    let n = M::STATES.len();
-    if init.len() != n {
-        return Err(SimError::InvalidOptions(format!(
-            "{} initial values given; model {} has {n} states (use None for the model's init)",
-            init.len(),
-            M::NAME
-        ))
-        .into());
-    }
-    let mut seed = vec![0.0; dirs.len()];
-    let mut seeded = |j: usize, v: f64| {
-        seed.iter_mut().for_each(|s| *s = 0.0);
-        seed[j] = 1.0;
-        T::with_partials(v, &seed)
-    };
-    let mut pt: Vec<T> = p.iter().map(|&v| T::constant(v)).collect();
-    for (j, d) in dirs.iter().enumerate() {
-        if let Direction::Param(i) = *d {
-            pt[i] = seeded(j, p[i]);
+}
+
+impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
+    fn new(
+        model: &'a M,
+        slots: &'a S,
+        p: &'a [f64],
+        init: &'a [Option<f64>],
+        t0: f64,
+        t1: f64,
+    ) -> Self {
+        Problem {
+            model,
+            slots,
+            p,
+            init,
+            t0,
+            t1,
         }
     }
-    let mut x0 = vec![T::zero(); n];
-    model.initial_state(&pt, &mut x0);
-    for (x, given) in x0.iter_mut().zip(init) {
-        if let Some(v) = given {
-            *x = T::constant(*v);
+
+    /// Runs one pass in `T` with `dirs` (at most `T::PARTIALS`) seeded.
+    fn pass<T: Scalar>(
+        &self,
+        opts: &Options,
+        dirs: &[Direction],
+    ) -> Result<Trajectory<T>, GradientError> {
+        let Problem {
+            model,
+            slots,
+            p,
+            init,
+            t0,
+            t1,
+        } = *self;
+        let n = M::STATES.len();
+        if init.len() != n {
+            return Err(SimError::InvalidOptions(format!(
+                "{} initial values given; model {} has {n} states (use None for the model's init)",
+                init.len(),
+                M::NAME
+            ))
+            .into());
         }
-    }
-    for (j, d) in dirs.iter().enumerate() {
-        if let Direction::Init(i) = *d {
-            x0[i] = seeded(j, x0[i].value());
+        let mut seed = vec![0.0; dirs.len()];
+        let mut seeded = |j: usize, v: f64| {
+            seed.iter_mut().for_each(|s| *s = 0.0);
+            seed[j] = 1.0;
+            T::with_partials(v, &seed)
+        };
+        let mut pt: Vec<T> = p.iter().map(|&v| T::constant(v)).collect();
+        for (j, d) in dirs.iter().enumerate() {
+            if let Direction::Param(i) = *d {
+                pt[i] = seeded(j, p[i]);
+            }
         }
+        let mut x0 = vec![T::zero(); n];
+        model.initial_state(&pt, &mut x0);
+        for (x, given) in x0.iter_mut().zip(init) {
+            if let Some(v) = given {
+                *x = T::constant(*v);
+            }
+        }
+        for (j, d) in dirs.iter().enumerate() {
+            if let Direction::Init(i) = *d {
+                x0[i] = seeded(j, x0[i].value());
+            }
+        }
+        let x0_values: Vec<f64> = x0.iter().map(|x| x.value()).collect();
+        model
+            .check_initial(t0, &x0_values, p, slots)
+            .map_err(|source| SimError::Model { t: t0, source })?;
+        let traj = solve(model, slots, &pt, &x0, t0, t1, opts)?;
+        check_growth::<M, T>(&traj, dirs)?;
+        Ok(traj)
     }
-    let traj = solve(model, slots, &pt, &x0, t0, t1, opts)?;
-    check_growth::<M, T>(&traj, dirs)?;
-    Ok(traj)
+
+    /// One forward-mode pass per chunk of `N` directions, `f` applied to
+    /// each pass's trajectory with the chunk's directions and its offset.
+    fn chunked<const N: usize>(
+        &self,
+        opts: &Options,
+        dirs: &[Direction],
+        mut f: impl FnMut(usize, &[Direction], &Trajectory<DualSVec64<N>>),
+    ) -> Result<Vec<Stats>, GradientError> {
+        assert!(N > 0, "a chunk must hold at least one direction");
+        let mut stats = Vec::new();
+        for (c, chunk) in dirs.chunks(N).enumerate() {
+            let traj = self.pass::<DualSVec64<N>>(opts, chunk)?;
+            f(c * N, chunk, &traj);
+            stats.push(traj.stats());
+        }
+        Ok(stats)
+    }
+
+    /// A gradient from a single pass in `T`, which seeds every direction.
+    fn single_pass<T: Scalar, L: Loss>(
+        &self,
+        opts: &Options,
+        dirs: Vec<Direction>,
+        loss: &L,
+    ) -> Result<Gradient, GradientError> {
+        let traj = self.pass::<T>(opts, &dirs)?;
+        let l = loss.eval(&traj);
+        Ok(Gradient {
+            value: l.value(),
+            gradient: (0..dirs.len()).map(|j| l.partial(j)).collect(),
+            directions: dirs,
+            passes: 1,
+            value_spread: 0.0,
+            stats: traj.stats(),
+            pass_stats: vec![traj.stats()],
+        })
+    }
 }
 
 /// The growth check on the saved points and the final state.
@@ -504,34 +578,6 @@ fn loss_options<L: Loss>(opts: &Options, loss: &L) -> Options {
     o
 }
 
-/// One forward-mode pass per chunk of `N` directions, `f` applied to each
-/// pass's trajectory with the chunk's directions and its offset.
-#[allow(clippy::too_many_arguments)]
-fn chunked<M, S, const N: usize>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
-    t0: f64,
-    t1: f64,
-    opts: &Options,
-    dirs: &[Direction],
-    mut f: impl FnMut(usize, &[Direction], &Trajectory<DualSVec64<N>>),
-) -> Result<Vec<Stats>, GradientError>
-where
-    M: Model,
-    S: Slots,
-{
-    assert!(N > 0, "a chunk must hold at least one direction");
-    let mut stats = Vec::new();
-    for (c, chunk) in dirs.chunks(N).enumerate() {
-        let traj = pass::<M, S, DualSVec64<N>>(model, slots, p, init, t0, t1, opts, chunk)?;
-        f(c * N, chunk, &traj);
-        stats.push(traj.stats());
-    }
-    Ok(stats)
-}
-
 fn sum_stats(all: &[Stats]) -> Stats {
     all.iter().fold(Stats::default(), |total, s| total + *s)
 }
@@ -564,32 +610,10 @@ pub fn gradient<M: Model, S: Slots, L: Loss>(
 ) -> Result<Gradient, GradientError> {
     let dirs = prepare::<M>(p, wrt)?;
     let o = loss_options(opts, loss);
+    let problem = Problem::new(model, slots, p, init, t0, t1);
     match dirs.len() {
-        0 => {
-            let traj = pass::<M, S, f64>(model, slots, p, init, t0, t1, &o, &[])?;
-            Ok(Gradient {
-                value: loss.eval(&traj),
-                gradient: Vec::new(),
-                directions: dirs,
-                passes: 1,
-                value_spread: 0.0,
-                stats: traj.stats(),
-                pass_stats: vec![traj.stats()],
-            })
-        }
-        1 => {
-            let traj = pass::<M, S, Dual64>(model, slots, p, init, t0, t1, &o, &dirs)?;
-            let l = loss.eval(&traj);
-            Ok(Gradient {
-                value: l.value(),
-                gradient: vec![l.partial(0)],
-                directions: dirs,
-                passes: 1,
-                value_spread: 0.0,
-                stats: traj.stats(),
-                pass_stats: vec![traj.stats()],
-            })
-        }
+        0 => problem.single_pass::<f64, L>(&o, dirs, loss),
+        1 => problem.single_pass::<Dual64, L>(&o, dirs, loss),
         _ => gradient_chunked::<M, S, L, DEFAULT_CHUNK>(
             model, slots, p, init, t0, t1, opts, wrt, loss,
         ),
@@ -614,14 +638,14 @@ pub fn gradient_chunked<M: Model, S: Slots, L: Loss, const N: usize>(
     let o = loss_options(opts, loss);
     let mut values = Vec::new();
     let mut grad = vec![0.0; dirs.len()];
-    let pass_stats =
-        chunked::<M, S, N>(model, slots, p, init, t0, t1, &o, &dirs, |off, ch, tr| {
-            let l = loss.eval(tr);
-            values.push(l.value());
-            for j in 0..ch.len() {
-                grad[off + j] = l.partial(j);
-            }
-        })?;
+    let problem = Problem::new(model, slots, p, init, t0, t1);
+    let pass_stats = problem.chunked::<N>(&o, &dirs, |off, ch, tr| {
+        let l = loss.eval(tr);
+        values.push(l.value());
+        for j in 0..ch.len() {
+            grad[off + j] = l.partial(j);
+        }
+    })?;
     if pass_stats.is_empty() {
         // No direction: the value alone.
         return gradient(model, slots, p, init, t0, t1, opts, &Wrt::default(), loss);
@@ -687,27 +711,27 @@ pub fn trajectory_sensitivities_chunked<M: Model, S: Slots, const N: usize>(
     let mut states: Vec<Vec<f64>> = Vec::new();
     let mut sens: Vec<DMatrix<f64>> = Vec::new();
     let mut spread = 0.0f64;
-    let pass_stats =
-        chunked::<M, S, N>(model, slots, p, init, t0, t1, &o, &dirs, |off, ch, tr| {
-            if times.is_empty() && states.is_empty() {
-                times = tr.times().to_vec();
-                states = (0..tr.len())
-                    .map(|k| tr.saved(k).iter().map(|v| v.value()).collect())
-                    .collect();
-                sens = vec![DMatrix::zeros(n, dirs.len()); tr.len()];
-            }
-            for k in 0..tr.len() {
-                for (i, xi) in tr.saved(k).iter().enumerate() {
-                    spread = spread.max((xi.value() - states[k][i]).abs());
-                    for j in 0..ch.len() {
-                        sens[k][(i, off + j)] = xi.partial(j);
-                    }
+    let problem = Problem::new(model, slots, p, init, t0, t1);
+    let pass_stats = problem.chunked::<N>(&o, &dirs, |off, ch, tr| {
+        if times.is_empty() && states.is_empty() {
+            times = tr.times().to_vec();
+            states = (0..tr.len())
+                .map(|k| tr.saved(k).iter().map(|v| v.value()).collect())
+                .collect();
+            sens = vec![DMatrix::zeros(n, dirs.len()); tr.len()];
+        }
+        for k in 0..tr.len() {
+            for (i, xi) in tr.saved(k).iter().enumerate() {
+                spread = spread.max((xi.value() - states[k][i]).abs());
+                for j in 0..ch.len() {
+                    sens[k][(i, off + j)] = xi.partial(j);
                 }
             }
-        })?;
+        }
+    })?;
     let mut stats = sum_stats(&pass_stats);
     if dirs.is_empty() {
-        let tr = pass::<M, S, f64>(model, slots, p, init, t0, t1, &o, &[])?;
+        let tr = problem.pass::<f64>(&o, &[])?;
         times = tr.times().to_vec();
         states = (0..tr.len()).map(|k| tr.saved(k).to_vec()).collect();
         sens = vec![DMatrix::zeros(n, 0); tr.len()];
@@ -727,8 +751,8 @@ pub fn trajectory_sensitivities_chunked<M: Model, S: Slots, const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_models::{Linear, Oscillator};
-    use crate::{ModelError, Solver, Structure};
+    use crate::Solver;
+    use crate::test_models::{Linear, Oscillator, Scaled};
 
     /// `x(1)`: the final state of the first state.
     struct Final;
@@ -996,50 +1020,6 @@ mod tests {
         )
         .unwrap();
         assert_eq!((none.times.len(), none.sensitivities[0].ncols()), (5, 0));
-    }
-
-    /// `x' = a·x`, `x(0) = b·a`: the init depends on a parameter.
-    #[derive(Debug, Clone)]
-    struct Scaled;
-    static SCALED: Structure = Structure::states_only(&["x"]);
-    impl Model for Scaled {
-        const NAME: &'static str = "Scaled";
-        const STATES: &'static [&'static str] = &["x"];
-        const PARAMETERS: &'static [&'static str] = &["a", "b"];
-        const VARIABLES: &'static [&'static str] = &["x", "der(x)"];
-        const SOURCE: &'static str = "der(x) = a * x; x(0) = b * a";
-        fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
-            p[0] = given[0].unwrap_or(1.0);
-            p[1] = given[1].unwrap_or(1.0);
-        }
-        fn initial_state<T: Scalar>(&self, p: &[T], x0: &mut [T]) {
-            x0[0] = p[1] * p[0];
-        }
-        fn derivatives<T: Scalar, S: Slots>(
-            &self,
-            _t: T,
-            x: &[T],
-            p: &[T],
-            _s: &S,
-            dx: &mut [T],
-        ) -> Result<(), ModelError> {
-            dx[0] = p[0] * x[0];
-            Ok(())
-        }
-        fn observe<T: Scalar, S: Slots>(
-            &self,
-            t: T,
-            x: &[T],
-            p: &[T],
-            s: &S,
-            out: &mut [T],
-        ) -> Result<(), ModelError> {
-            out[0] = x[0];
-            self.derivatives(t, x, p, s, &mut out[1..])
-        }
-        fn structure(&self) -> &'static Structure {
-            &SCALED
-        }
     }
 
     #[test]

@@ -258,57 +258,9 @@ pub fn time_derivative<M: Model, S: Slots>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Structure;
-    use crate::test_models::{Forced, Oscillator};
+    use crate::test_models::{Chain, Forced, Oscillator};
 
-    /// A nonlinear, non-autonomous model with 11 states (two chunks) and
-    /// three parameters: `x_i' = a·sin(x_{i+1})·x_i − b·x_{i−1}² + c·cos(t·x_i)`.
-    struct Chain;
-    static CHAIN: Structure = Structure::states_only(&[]);
     const NS: usize = 11;
-    impl Model for Chain {
-        const NAME: &'static str = "Chain";
-        const STATES: &'static [&'static str] = &[
-            "x0", "x1", "x2", "x3", "x4", "x5", "x6", "x7", "x8", "x9", "x10",
-        ];
-        const PARAMETERS: &'static [&'static str] = &["a", "b", "c"];
-        const VARIABLES: &'static [&'static str] = &[];
-        const SOURCE: &'static str = "";
-        fn resolve_parameters(&self, _given: &[Option<f64>], p: &mut [f64]) {
-            p.copy_from_slice(&[0.7, 0.3, 1.1]);
-        }
-        fn initial_state<T: Scalar>(&self, _p: &[T], x0: &mut [T]) {
-            x0.fill(T::one());
-        }
-        fn derivatives<T: Scalar, S: Slots>(
-            &self,
-            t: T,
-            x: &[T],
-            p: &[T],
-            _s: &S,
-            dx: &mut [T],
-        ) -> Result<(), ModelError> {
-            for i in 0..NS {
-                let next = x[(i + 1) % NS];
-                let prev = x[(i + NS - 1) % NS];
-                dx[i] = p[0] * next.sin() * x[i] - p[1] * prev * prev + p[2] * (t * x[i]).cos();
-            }
-            Ok(())
-        }
-        fn observe<T: Scalar, S: Slots>(
-            &self,
-            _t: T,
-            _x: &[T],
-            _p: &[T],
-            _s: &S,
-            _out: &mut [T],
-        ) -> Result<(), ModelError> {
-            Ok(())
-        }
-        fn structure(&self) -> &'static Structure {
-            &CHAIN
-        }
-    }
 
     fn f<M: Model>(m: &M, t: f64, x: &[f64], p: &[f64]) -> Vec<f64> {
         let mut dx = vec![0.0; x.len()];

@@ -117,6 +117,7 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     let mut y_new = vec![T::zero(); n];
     let mut err = vec![T::zero(); n];
     let mut rec = Recorder::start::<Me>(plan, &y);
+    let newton = crate::nonlinear::newton_stats();
     rhs.eval(t0, &y, method.first_derivative_mut())
         .map_err(Failure::into_error::<M>)?;
     let mut h = match plan.initial_step {
@@ -202,6 +203,7 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     }
     stats.derivative_evaluations = rhs.evaluations;
     (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
+    stats.add_newton_since(newton);
     Ok(rec.finish(t, &y, stats))
 }
 
@@ -222,6 +224,7 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     let mut y = x0.to_vec();
     let mut y_new = vec![T::zero(); n];
     let mut rec = Recorder::start::<Me>(plan, &y);
+    let newton = crate::nonlinear::newton_stats();
     rhs.eval(t0, &y, method.first_derivative_mut())
         .map_err(Failure::into_error::<M>)?;
     let mut stats = Stats::default();
@@ -275,13 +278,16 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     }
     stats.derivative_evaluations = rhs.evaluations;
     (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
+    stats.add_newton_since(newton);
     Ok(rec.finish(t, &y, stats))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_models::{Blowup, Failing, Forced, Kinked, Linear, Oscillator, Riccati};
+    use crate::test_models::{
+        Blowup, Failing, Forced, Kinked, KinkedUnannounced, Linear, Oscillator, Riccati,
+    };
     use crate::{ErrorNorm, ModelError};
     use num_dual::DualSVec64;
 
@@ -314,7 +320,7 @@ mod tests {
         let exact = |tr: &Trajectory<f64>| tr.final_state()[0].abs();
         let opts = Options::default();
         let with_user_stop = solve(
-            &Kinked { announce: false },
+            &KinkedUnannounced,
             &(),
             &[],
             &[0.0],
@@ -323,26 +329,8 @@ mod tests {
             &opts.clone().tstops(vec![0.5]),
         )
         .unwrap();
-        let with_event = solve(
-            &Kinked { announce: true },
-            &(),
-            &[],
-            &[0.0],
-            0.0,
-            1.0,
-            &opts,
-        )
-        .unwrap();
-        let without = solve(
-            &Kinked { announce: false },
-            &(),
-            &[],
-            &[0.0],
-            0.0,
-            1.0,
-            &opts,
-        )
-        .unwrap();
+        let with_event = solve(&Kinked, &(), &[], &[0.0], 0.0, 1.0, &opts).unwrap();
+        let without = solve(&KinkedUnannounced, &(), &[], &[0.0], 0.0, 1.0, &opts).unwrap();
         assert!(
             exact(&with_user_stop) < 1e-14,
             "{:e}",
@@ -357,7 +345,7 @@ mod tests {
         assert!(without.stats().rejected_steps > with_event.stats().rejected_steps);
         // RK4 with the event is exact too.
         let rk = solve(
-            &Kinked { announce: true },
+            &Kinked,
             &(),
             &[],
             &[0.0],

@@ -1,5 +1,6 @@
 //! A small dense LU factorisation with partial pivoting, generic over the
-//! [`Scalar`], for the linear systems of the Rosenbrock methods.
+//! [`Scalar`], for the linear systems of the Rosenbrock methods and of the
+//! torn algebraic loops ([`crate::nonlinear`]).
 //!
 //! `P·A = L·U` is computed in place once ([`Lu::factor`]); every solve
 //! ([`Lu::solve`]) then reuses it without allocating. Pivots are chosen on
@@ -8,6 +9,11 @@
 //! The right-hand side of a solve may be of a different scalar type than the
 //! matrix: a factorisation in `f64` solves for dual-number right-hand sides
 //! (exact for their values and linear in their derivative parts).
+//!
+//! [`Lu`] keeps its storage on the heap, for a dimension known at run time;
+//! [`LuArray`] is the same factorisation for a dimension `N` known at
+//! compile time, in arrays, without any allocation. Both run the one
+//! elimination below ([`factor_rows`], [`solve_rows`]).
 
 use crate::Scalar;
 use std::fmt;
@@ -76,41 +82,8 @@ impl<T: Scalar> Lu<T> {
 
     /// Factorises the matrix written through [`Lu::matrix_mut`].
     pub fn factor_in_place(&mut self) -> Result<(), Singular> {
-        let n = self.n;
         self.ok = false;
-        let a = &mut self.lu;
-        for k in 0..n {
-            let mut p = k;
-            let mut best = a[k * n + k].value().abs();
-            for i in k + 1..n {
-                let v = a[i * n + k].value().abs();
-                // `!(best >= v)` also moves away from a NaN pivot.
-                if v > best || (best.is_nan() && v.is_finite()) {
-                    best = v;
-                    p = i;
-                }
-            }
-            if !(best.is_finite() && best > 0.0) {
-                return Err(Singular { column: k });
-            }
-            self.perm[k] = p;
-            if p != k {
-                for j in 0..n {
-                    a.swap(k * n + j, p * n + j);
-                }
-            }
-            let pivot = a[k * n + k];
-            for i in k + 1..n {
-                let l = a[i * n + k] / pivot;
-                a[i * n + k] = l;
-                if l.value() != 0.0 || T::PARTIALS > 0 {
-                    for j in k + 1..n {
-                        let u = a[k * n + j];
-                        a[i * n + j] -= l * u;
-                    }
-                }
-            }
-        }
+        factor_rows(&mut self.lu, self.n, &mut self.perm)?;
         self.ok = true;
         Ok(())
     }
@@ -125,28 +98,101 @@ impl<T: Scalar> Lu<T> {
         U: Scalar + Mul<T, Output = U> + Div<T, Output = U>,
     {
         assert!(self.ok, "Lu::solve without a successful factorisation");
-        let n = self.n;
-        assert_eq!(b.len(), n, "right-hand side of the wrong size");
-        let a = &self.lu;
-        for k in 0..n {
-            b.swap(k, self.perm[k]);
-        }
-        // Forward substitution with the unit lower triangle.
-        for i in 1..n {
-            let mut s = b[i];
-            for j in 0..i {
-                s -= b[j] * a[i * n + j];
+        assert_eq!(b.len(), self.n, "right-hand side of the wrong size");
+        solve_rows(&self.lu, self.n, &self.perm, b);
+    }
+}
+
+/// An LU factorisation of an `N×N` matrix held in arrays: for the small
+/// systems of fixed size in generated code, which must not allocate.
+#[derive(Debug, Clone, Copy)]
+pub struct LuArray<T, const N: usize> {
+    /// `L` (unit lower triangle, below the diagonal) and `U`.
+    lu: [[T; N]; N],
+    /// `perm[k]`: the row swapped with row `k` at elimination step `k`.
+    perm: [usize; N],
+}
+
+impl<T: Scalar, const N: usize> LuArray<T, N> {
+    /// Factorises `a` (taken by value: its storage becomes the factors).
+    pub fn factor(mut a: [[T; N]; N]) -> Result<Self, Singular> {
+        let mut perm = [0; N];
+        factor_rows(a.as_flattened_mut(), N, &mut perm)?;
+        Ok(LuArray { lu: a, perm })
+    }
+
+    /// Solves `A·x = b` in place (`b` becomes `x`).
+    pub fn solve<U>(&self, b: &mut [U; N])
+    where
+        U: Scalar + Mul<T, Output = U> + Div<T, Output = U>,
+    {
+        solve_rows(self.lu.as_flattened(), N, &self.perm, b);
+    }
+}
+
+/// Factorises the row-major `n×n` matrix `a` in place into `L` and `U`,
+/// writing the row interchanges to `perm` (length `n`).
+fn factor_rows<T: Scalar>(a: &mut [T], n: usize, perm: &mut [usize]) -> Result<(), Singular> {
+    debug_assert!(a.len() == n * n && perm.len() == n);
+    for k in 0..n {
+        let mut p = k;
+        let mut best = a[k * n + k].value().abs();
+        for i in k + 1..n {
+            let v = a[i * n + k].value().abs();
+            // `!(best >= v)` also moves away from a NaN pivot.
+            if v > best || (best.is_nan() && v.is_finite()) {
+                best = v;
+                p = i;
             }
-            b[i] = s;
         }
-        // Back substitution with U.
-        for i in (0..n).rev() {
-            let mut s = b[i];
-            for j in i + 1..n {
-                s -= b[j] * a[i * n + j];
+        if !(best.is_finite() && best > 0.0) {
+            return Err(Singular { column: k });
+        }
+        perm[k] = p;
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
             }
-            b[i] = s / a[i * n + i];
         }
+        let pivot = a[k * n + k];
+        for i in k + 1..n {
+            let l = a[i * n + k] / pivot;
+            a[i * n + k] = l;
+            if l.value() != 0.0 || T::PARTIALS > 0 {
+                for j in k + 1..n {
+                    let u = a[k * n + j];
+                    a[i * n + j] -= l * u;
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves `A·x = b` in place with the factors of [`factor_rows`].
+fn solve_rows<T, U>(a: &[T], n: usize, perm: &[usize], b: &mut [U])
+where
+    T: Scalar,
+    U: Scalar + Mul<T, Output = U> + Div<T, Output = U>,
+{
+    for (k, &p) in perm.iter().enumerate() {
+        b.swap(k, p);
+    }
+    // Forward substitution with the unit lower triangle.
+    for i in 1..n {
+        let mut s = b[i];
+        for j in 0..i {
+            s -= b[j] * a[i * n + j];
+        }
+        b[i] = s;
+    }
+    // Back substitution with U.
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for j in i + 1..n {
+            s -= b[j] * a[i * n + j];
+        }
+        b[i] = s / a[i * n + i];
     }
 }
 
@@ -243,5 +289,37 @@ mod tests {
             assert!((rhs[i].re - x[i]).abs() < 1e-14);
             assert!((rhs[i].eps - 2.0 * x[i]).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn the_array_variant_agrees_with_the_heap_one() {
+        // A zero in the top-left corner needs a row swap.
+        let a = [[0.0, 2.0, 1.0], [1.0, 1.0, 1.0], [4.0, -1.0, 3.0]];
+        let x = [1.0, -2.0, 0.5];
+        let flat = a.as_flattened();
+        let rhs: [f64; 3] = matvec(flat, &x).try_into().unwrap();
+        let small = LuArray::factor(a).unwrap();
+        let mut b = rhs;
+        small.solve(&mut b);
+        let mut heap = Lu::new(3);
+        heap.factor(flat).unwrap();
+        let mut c = rhs;
+        heap.solve(&mut c);
+        assert_eq!(b, c);
+        for i in 0..3 {
+            assert!((b[i] - x[i]).abs() < 1e-14, "{b:?}");
+        }
+        // Dual right-hand sides with an f64 factorisation.
+        let mut d = rhs.map(|v| Dual64::new(v, 3.0 * v));
+        small.solve(&mut d);
+        for i in 0..3 {
+            assert!((d[i].eps - 3.0 * x[i]).abs() < 1e-13);
+        }
+        assert_eq!(
+            LuArray::factor([[1.0, 2.0], [2.0, 4.0]]).unwrap_err(),
+            Singular { column: 1 }
+        );
+        assert!(LuArray::factor([[f64::NAN]]).is_err());
+        LuArray::<f64, 0>::factor([]).unwrap().solve::<f64>(&mut []);
     }
 }

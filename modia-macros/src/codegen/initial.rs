@@ -1,0 +1,56 @@
+//! The run-time check of the `init` values of variables that did not
+//! become states (`Model::check_initial`): each is computed by `observe`
+//! from the initial state and compared with its `init` expression at the
+//! parameters, so that a consistent `init` is honoured and an inconsistent
+//! one is an error naming the variable, the requested and the computed
+//! value (Modia's behaviour). The values depend on the parameters, so the
+//! check cannot be done at compile time.
+
+use super::{Generator, Signal, index};
+use crate::symbolic::Expr;
+use proc_macro2::TokenStream;
+use quote::quote;
+
+impl Generator<'_> {
+    /// `fn check_initial`, or nothing (the trait's default accepts every
+    /// initial state) if no variable outside the states has an `init`.
+    pub(super) fn check_initial(&self) -> TokenStream {
+        let signals = self.signals();
+        // (position in `observe`'s output, name, init expression)
+        let checked: Vec<(usize, &str, &Expr)> = signals
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| match s {
+                Signal::Value(v) if !self.causal.is_state[*v] => {
+                    let var = &self.model.vars[*v];
+                    var.init.as_ref().map(|e| (k, var.name.as_str(), e))
+                }
+                _ => None,
+            })
+            .collect();
+        if checked.is_empty() {
+            return TokenStream::new();
+        }
+        let inits: Vec<&Expr> = checked.iter().map(|(_, _, e)| *e).collect();
+        let loads = self.load_params(&inits);
+        let emitter = self.emitter(quote!(f64));
+        let checks = checked.iter().map(|(k, name, e)| {
+            let (k, value) = (index(*k), emitter.scalar(e));
+            quote!(::modia_runtime::model::check_init(#name, #value, out[#k])?;)
+        });
+        let (n_out, n_p) = (index(signals.len()), index(self.model.params.len()));
+        quote! {
+            fn check_initial<S: ::modia_runtime::Slots>(
+                &self, t0: f64, x0: &[f64], params: &[f64], slots: &S,
+            ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                let mut out = [0.0f64; #n_out];
+                ::modia_runtime::Model::observe(self, t0, x0, params, slots, &mut out)?;
+                let (params, _): (&[f64; #n_p], &[f64]) =
+                    ::modia_runtime::model::split_parameters(params, slots)?;
+                #(#loads)*
+                #(#checks)*
+                Ok(())
+            }
+        }
+    }
+}
