@@ -61,6 +61,41 @@ mod syntax;
 /// tagging a name that the model does not inherit is a compile error at
 /// that name, listing the names it does inherit.
 ///
+/// # Derivative rules of user functions
+///
+/// An equation may call a user's Rust function `fn f<T: Scalar>(a: T, ..) -> T`.
+/// Index reduction differentiates the constraints of a higher-index model
+/// symbolically, which it can do through a user function only with the
+/// function's partial derivatives, declared by a `derivative` item of the
+/// block, next to its models:
+///
+/// ```text
+/// fn len<T: Scalar>(x: T, y: T) -> T { (x * x + y * y).sqrt() }
+///
+/// model! {
+///     model Pendulum { ... equations { ...; len(x, y) = L; } }
+///
+///     derivative len(x, y) = [x / len(x, y), y / len(x, y)];
+/// }
+/// ```
+///
+/// `derivative f(a, b) = [∂f/∂a, ∂f/∂b];` names the function as models
+/// call it (a name or a path such as `my::f`), its arguments, and in
+/// brackets one partial derivative per argument, in order, each an
+/// expression of the arguments only (no parameters, variables, `time` or
+/// `der`). Index reduction applies the chain rule, `d f(u, v)/dt =
+/// ∂f/∂a(u, v)·u' + ∂f/∂b(u, v)·v'`; the partials may call user functions
+/// themselves (including `f`), which need rules of their own only where
+/// a further derivative goes through them. A rule applies to every model
+/// of its block that calls `f`, including components that other blocks
+/// deliver; it is not exported with a model, so a block that simulates a
+/// model of another block that needs it declares the rule again. It is a
+/// compile error at the rule to give a number of partials other than the
+/// number of arguments, to declare a rule for a built-in function (whose
+/// derivative is known) or to declare two rules for one function; a
+/// constraint that must be differentiated through a function without a
+/// rule is a compile error at the equation.
+///
 /// # Reuse across blocks and crates
 ///
 /// Models and

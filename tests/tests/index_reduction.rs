@@ -3,9 +3,15 @@
 //! and time events from `if` conditions on `time`.
 
 use modia_runtime::{
-    BlockKind, CheckpointMse, GradientError, Model, ModelError, Options, SimError, Simulation, Wrt,
-    gradient, model,
+    BlockKind, CheckpointMse, GradientError, Model, ModelError, Options, Scalar, SimError,
+    Simulation, Wrt, gradient, model,
 };
+
+/// The length of `(x, y)`, a user function that index reduction
+/// differentiates through its `derivative` rule.
+fn len<T: Scalar>(x: T, y: T) -> T {
+    (x * x + y * y).sqrt()
+}
 
 model! {
     /// Modia's TwoInertiasAndIdealGear: two inertias rigidly coupled by an
@@ -75,6 +81,22 @@ model! {
             x * x + y * y = L * L;
         }
     }
+
+    /// The Cartesian pendulum with its constraint through a user function
+    /// (index 3): index reduction differentiates `len` twice by its rule.
+    pub model LenPendulum {
+        param L = 1, m = 1, g = 9.81, theta0 = 0.5;
+        var x(init = L * sin(theta0)), y(start = -1), vx(init = 0), vy, F;
+        equations {
+            der(x) = vx;
+            der(y) = vy;
+            m * der(vx) = -F * x / L;
+            m * der(vy) = -F * y / L - m * g;
+            len(x, y) = L;
+        }
+    }
+
+    derivative len(x, y) = [x / len(x, y), y / len(x, y)];
 
     /// The same pendulum by its angle.
     pub model AnglePendulum {
@@ -176,6 +198,42 @@ fn the_cartesian_pendulum_agrees_with_the_angle_formulation() {
         );
         assert!((x * x + y * y - 1.0).abs() < 1e-8, "drift at t = {t}");
         // The velocity constraint holds too.
+        assert!((x * cart["vx"][k] + y * cart["vy"][k]).abs() < 1e-8);
+    }
+}
+
+#[test]
+fn a_user_function_with_a_derivative_rule_can_be_a_constraint() {
+    let s = LenPendulum.structure();
+    assert_eq!(s.states, &["x", "vx"], "{s}");
+    assert_eq!(
+        s.equations
+            .iter()
+            .filter(|e| e.derivative_of.is_some())
+            .count(),
+        CartesianPendulum
+            .structure()
+            .equations
+            .iter()
+            .filter(|e| e.derivative_of.is_some())
+            .count()
+    );
+    let opts = Options::default().rtol(1e-12).atol(1e-12).saveat_every(0.1);
+    let cart = Simulation::new(LenPendulum)
+        .simulate(0.0, 10.0, &opts)
+        .unwrap();
+    let angle = Simulation::new(AnglePendulum)
+        .simulate(0.0, 10.0, &opts)
+        .unwrap();
+    for (k, &t) in cart.t().iter().enumerate() {
+        let (x, y) = (cart["x"][k], cart["y"][k]);
+        let theta = x.atan2(-y);
+        assert!(
+            (theta - angle["theta"][k]).abs() < 1e-6,
+            "t = {t}: {theta} vs {}",
+            angle["theta"][k]
+        );
+        assert!((len(x, y) - 1.0).abs() < 1e-8, "drift at t = {t}");
         assert!((x * cart["vx"][k] + y * cart["vy"][k]).abs() < 1e-8);
     }
 }

@@ -8,6 +8,7 @@ mod loops;
 mod names;
 mod report;
 mod slot;
+mod split;
 
 use crate::flatten::FlatModel;
 use crate::slots::{Slot, Step};
@@ -221,8 +222,31 @@ impl<'a> Generator<'a> {
             .filter(|(_, n)| **n)
             .map(|(s, _)| *s)
             .collect();
-        let body = self.evaluate(&steps);
         let checks = self.dimension_checks(quote!(ders), "derivatives", self.causal.states.len());
+        if steps.len() > split::SPLIT_ABOVE {
+            let position: std::collections::HashMap<usize, usize> = (self.causal.states)
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| (v, k))
+                .collect();
+            let store = |value: split::Value| match value {
+                split::Value::Der(v) => position.get(&v).copied(),
+                split::Value::Var(_) => None,
+            };
+            let ders = format_ident!("ders");
+            let n = self.causal.states.len();
+            let body = self.split("derivatives", &steps, &ders, n, &store);
+            return quote! {
+                fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                    &self, time: T, states: &[T], params: &[T], slots: &S, ders: &mut [T],
+                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                    #checks
+                    #body
+                    Ok(())
+                }
+            };
+        }
+        let body = self.evaluate(&steps);
         let stores = self.causal.states.iter().enumerate().map(|(k, &v)| {
             let (local, k) = (&self.locals.ders[v], index(k));
             quote!(ders[#k] = #local;)
@@ -240,9 +264,32 @@ impl<'a> Generator<'a> {
     }
 
     fn observe(&self) -> TokenStream {
-        let body = self.evaluate(self.steps);
         let signals = self.signals();
         let checks = self.dimension_checks(quote!(out), "outputs", signals.len());
+        if self.steps.len() > split::SPLIT_ABOVE {
+            let position = split::observe_positions(&signals);
+            let store = |value: split::Value| position.get(&value).copied();
+            let out = format_ident!("out");
+            let body = self.split("observe", self.steps, &out, signals.len(), &store);
+            let n_x = index(self.causal.states.len());
+            let first_alias = signals
+                .iter()
+                .position(|s| matches!(s, Signal::Alias(_)))
+                .unwrap_or(signals.len());
+            let aliases = self.split_aliases(&position, first_alias);
+            return quote! {
+                fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                    &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
+                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                    #checks
+                    out[..#n_x].copy_from_slice(states);
+                    #body
+                    #aliases
+                    Ok(())
+                }
+            };
+        }
+        let body = self.evaluate(self.steps);
         let stores = signals.iter().enumerate().map(|(k, s)| {
             let local = match s {
                 Signal::Value(v) => &self.locals.vars[*v],
@@ -320,13 +367,26 @@ impl<'a> Generator<'a> {
             let (local, k) = (&self.locals.vars[v], index(k));
             quote!(let #local = states[#k];)
         });
+        let code = self.step_code(steps);
+        quote!(#(#states)* #(#loads)* #(#code)*)
+    }
+
+    /// The statements of the steps in order: one assignment per block, each
+    /// slot as a unit.
+    fn step_code(&self, steps: &[Step]) -> Vec<TokenStream> {
+        let blocks: Vec<&Block> = steps
+            .iter()
+            .filter_map(|s| match s {
+                Step::Block(b) => Some(&self.causal.blocks[*b]),
+                Step::Slot(_) => None,
+            })
+            .collect();
         let mut assignments = self.assignments(&blocks).into_iter();
         let code = steps.iter().map(|s| match s {
             Step::Block(_) => assignments.next().expect("one assignment per block"),
             Step::Slot(k) => self.slot_code(*k),
         });
-        let code: Vec<TokenStream> = code.collect();
-        quote!(#(#states)* #(#loads)* #(#code)*)
+        code.collect()
     }
 
     /// One assignment per block, each preceded by the shared

@@ -1,6 +1,6 @@
 //! The flat model: parameters, variables and equations, all by index.
 
-use crate::symbolic::Expr;
+use crate::symbolic::{DerivativeRule, Expr};
 use proc_macro2::{Span, TokenStream};
 use syn::{Attribute, Ident, Visibility};
 
@@ -23,6 +23,9 @@ pub struct FlatModel {
     /// Variables removed by alias elimination ([`super::eliminate_aliases`]):
     /// still observed under their own names, computed from `value`.
     pub aliases: Vec<FlatAlias>,
+    /// The derivative rules of user functions (`derivative f(a) = [..];`),
+    /// which index reduction differentiates through.
+    pub derivatives: Vec<DerivativeRule>,
 }
 
 /// A variable that alias elimination removed.

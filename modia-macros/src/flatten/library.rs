@@ -3,6 +3,7 @@
 //! unique across crates, with its references resolved to other entries.
 
 use crate::diag::Errors;
+use crate::symbolic::DerivativeRule;
 use crate::syntax::{ModelBlock, ModelDef};
 use quote::ToTokens;
 use std::collections::HashMap;
@@ -12,6 +13,8 @@ use syn::Path;
 pub struct Library<'a> {
     /// All entries; the block's own come first, in source order.
     pub entries: Vec<Entry<'a>>,
+    /// The block's `derivative` rules, for every model it compiles.
+    pub derivatives: Vec<DerivativeRule>,
 }
 
 /// One definition.
@@ -111,7 +114,11 @@ impl<'a> Library<'a> {
                 }
             }
         }
-        let library = Library { entries };
+        let derivatives = super::resolve::derivative_rules(&block.derivatives, &mut errors);
+        let library = Library {
+            entries,
+            derivatives,
+        };
         if unresolved.is_empty() {
             library.check_cycles(&mut errors);
         }
@@ -128,6 +135,7 @@ impl<'a> Library<'a> {
                 local: true,
                 refs: Vec::new(),
             }],
+            derivatives: Vec::new(),
         }
     }
 
@@ -306,5 +314,54 @@ mod tests {
         assert_eq!(lib.entries[k].key, "R_1");
         let pin: Path = syn::parse_str("Pin").unwrap();
         assert_eq!(lib.entries[lib.resolve(k, &pin).unwrap()].key, "Pin_2");
+    }
+
+    #[test]
+    fn derivative_rules_are_checked_and_lowered() {
+        let b = block(
+            "model M { var x; equations { der(x) = -x; } }
+             derivative my::f(a, b) = [2 * a, cos(b)];",
+        );
+        let (lib, _) = Library::build(&b, "site").unwrap();
+        assert_eq!(lib.derivatives.len(), 1);
+        use crate::symbolic::{BinOp, Expr, Func};
+        assert_eq!(
+            lib.derivatives[0].partials,
+            [
+                Expr::bin(BinOp::Mul, Expr::Const(2.0), Expr::Var(0)),
+                Expr::Call(Func::Cos, vec![Expr::Var(1)])
+            ]
+        );
+        let messages = |src: &str| -> Vec<String> {
+            let b = block(src);
+            match Library::build(&b, "site") {
+                Ok(_) => Vec::new(),
+                Err(e) => e.into_iter().map(|e| e.to_string()).collect(),
+            }
+        };
+        let msgs = messages(
+            "derivative sin(a) = [cos(a)];
+             derivative f(a) = [1];
+             derivative f(a) = [2];
+             derivative g(a, b) = [1, 2, 3];
+             derivative h(a) = [a * z];
+             derivative k(a, a) = [1, 1];",
+        );
+        assert_eq!(msgs.len(), 5, "{msgs:?}");
+        assert!(msgs[0].contains("`sin` is a built-in function"), "{msgs:?}");
+        assert!(msgs[1].contains("a derivative rule for `f` is already declared"));
+        assert!(
+            msgs[2].contains("`g` takes 2 arguments, so its rule needs 2 partial derivatives")
+                && msgs[2].contains("but 3 are given"),
+            "{msgs:?}"
+        );
+        assert!(
+            msgs[3].contains("unknown identifier `z` in the derivative rule of `h`"),
+            "{msgs:?}"
+        );
+        assert!(
+            msgs[4].contains("the argument `a` is named twice"),
+            "{msgs:?}"
+        );
     }
 }

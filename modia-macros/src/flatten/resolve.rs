@@ -6,8 +6,8 @@ use super::instance::{Instances, Site, Value, instantiate};
 use super::library::Library;
 use super::print::print_expr;
 use crate::diag::Errors;
-use crate::symbolic::{BinOp, CmpOp, Cond, Expr, Func};
-use crate::syntax::ModelDef;
+use crate::symbolic::{BinOp, CmpOp, Cond, DerivativeRule, Expr, Func};
+use crate::syntax::{DerivativeDecl, ModelDef};
 use quote::ToTokens;
 use std::collections::HashMap;
 use syn::spanned::Spanned;
@@ -97,6 +97,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         vars,
         equations: Vec::new(),
         aliases: Vec::new(),
+        derivatives: lib.derivatives.clone(),
     };
     let var_names: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
     let param_names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
@@ -108,6 +109,83 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         );
     }
     errors.finish(FlatModel { equations, ..model })
+}
+
+/// Checks and lowers the `derivative` rules of a block; `Var(i)` stands
+/// for argument `i` in the partials.
+pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<DerivativeRule> {
+    let mut rules: Vec<DerivativeRule> = Vec::new();
+    for decl in decls {
+        let shown = crate::symbolic::path_key(&decl.func);
+        let builtin = decl.func.get_ident().is_some_and(|i| {
+            let name = i.to_string();
+            name == "der" || name == "powi" || Func::by_name(&name).is_some()
+        });
+        if builtin {
+            errors.spanned(
+                &decl.func,
+                format!("`{shown}` is a built-in function, whose derivative is known; derivative rules are for user functions"),
+            );
+            continue;
+        }
+        if rules
+            .iter()
+            .any(|r| crate::symbolic::path_key(&r.func) == shown)
+        {
+            errors.spanned(
+                &decl.func,
+                format!("a derivative rule for `{shown}` is already declared in this block"),
+            );
+            continue;
+        }
+        let mut names = HashMap::new();
+        let mut ok = true;
+        for (i, a) in decl.args.iter().enumerate() {
+            if names.insert(a.to_string(), Name::Var(i)).is_some() {
+                errors.at(a.span(), format!("the argument `{a}` is named twice"));
+                ok = false;
+            }
+        }
+        let (n, k) = (decl.args.len(), decl.partials.len());
+        if n != k {
+            let plural =
+                |m: usize, what: &str| format!("{m} {what}{}", if m == 1 { "" } else { "s" });
+            errors.spanned(
+                &decl.partials_tokens,
+                format!(
+                    "`{shown}` takes {}, so its rule needs {}, one per argument in order, but {} given",
+                    plural(n, "argument"),
+                    plural(n, "partial derivative"),
+                    match k {
+                        1 => "1 is".to_owned(),
+                        k => format!("{k} are"),
+                    }
+                ),
+            );
+            continue;
+        }
+        let args: Vec<String> = decl.args.iter().map(|a| a.to_string()).collect();
+        let model = format!("the derivative rule of `{shown}`");
+        let scope = Scope {
+            names: &names,
+            kind: Context::Rule,
+            prefix: "",
+            model: &model,
+            args: &args,
+        };
+        let partials: Vec<Expr> = decl
+            .partials
+            .iter()
+            .map(|p| scope.expr(p, errors))
+            .collect();
+        if ok {
+            rules.push(DerivativeRule {
+                func: decl.func.clone(),
+                partials,
+            });
+        }
+    }
+    rules
 }
 
 /// Attributes an equation may carry; later passes interpret them.
@@ -182,6 +260,9 @@ enum Context {
     Attribute,
     /// An equation: everything.
     Equation,
+    /// A partial derivative of a `derivative` rule: its arguments (as
+    /// variables) and constants.
+    Rule,
 }
 
 /// What the names of one expression may refer to.
@@ -192,6 +273,8 @@ struct Scope<'a> {
     prefix: &'a str,
     /// The instance's model, for messages.
     model: &'a str,
+    /// The arguments of a derivative rule, for messages.
+    args: &'a [String],
 }
 
 impl<'a> Scope<'a> {
@@ -201,6 +284,7 @@ impl<'a> Scope<'a> {
             kind,
             prefix: &site.prefix,
             model: &site.model,
+            args: &[],
         }
     }
 
@@ -266,6 +350,10 @@ impl<'a> Scope<'a> {
         if text == "time" {
             return match self.kind {
                 Context::Equation => Ok(Expr::Time),
+                Context::Rule => Err(syn::Error::new_spanned(
+                    e,
+                    "`time` cannot be used in a derivative rule; its partials are expressions of the function's arguments",
+                )),
                 _ => Err(syn::Error::new_spanned(
                     e,
                     "`time` cannot be used in a parameter default or an initial value",
@@ -274,7 +362,17 @@ impl<'a> Scope<'a> {
         }
         match self.lookup(&text) {
             Some(Name::Param(i)) => Ok(Expr::Param(i)),
-            Some(Name::Var(i)) if self.kind == Context::Equation => Ok(Expr::Var(i)),
+            Some(Name::Var(i)) if matches!(self.kind, Context::Equation | Context::Rule) => {
+                Ok(Expr::Var(i))
+            }
+            None if self.kind == Context::Rule => Err(syn::Error::new_spanned(
+                e,
+                format!(
+                    "unknown identifier `{text}` in {}: its partials may use only the arguments `{}`",
+                    self.model,
+                    self.args.join("`, `")
+                ),
+            )),
             Some(Name::Var(_)) => Err(syn::Error::new_spanned(
                 e,
                 format!(

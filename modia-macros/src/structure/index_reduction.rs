@@ -26,8 +26,8 @@ pub struct IndexReduced {
 /// Reduces the index of `model`, or `Ok(None)` if Pantelides' algorithm
 /// finds nothing to differentiate or the system is structurally singular
 /// (the caller then reports the matching's errors). Errors: an equation to
-/// differentiate calls a user function; state selection would make a
-/// derivative itself a state.
+/// differentiate calls a user function without a derivative rule; state
+/// selection would make a derivative itself a state.
 pub fn reduce_index(model: &FlatModel) -> syn::Result<Option<IndexReduced>> {
     let n = model.vars.len();
     // Augmented variables: the model's, then one per `der(v)` used.
@@ -74,8 +74,8 @@ pub fn reduce_index(model: &FlatModel) -> syn::Result<Option<IndexReduced>> {
             _ => unreachable!("augmented equations have no der()"),
         };
         let (lhs, rhs) = &eqs[l];
-        let derived =
-            time_derivative(lhs, &leaf).and_then(|l| Ok((l, time_derivative(rhs, &leaf)?)));
+        let derived = time_derivative(lhs, &leaf, &model.derivatives)
+            .and_then(|l| Ok((l, time_derivative(rhs, &leaf, &model.derivatives)?)));
         match derived {
             Ok(pair) => eqs.push(pair),
             Err(path) => {
@@ -84,7 +84,7 @@ pub fn reduce_index(model: &FlatModel) -> syn::Result<Option<IndexReduced>> {
                 return Err(syn::Error::new_spanned(
                     &eq.tokens,
                     format!(
-                        "index reduction must differentiate `{}` with respect to time, but it calls the user function `{f}`, which has no derivative rule; write the constraint with built-in functions",
+                        "index reduction must differentiate `{}` with respect to time, but it calls the user function `{f}`, which has no derivative rule; declare one in the `model!` block (`derivative {f}(a, ..) = [∂{f}/∂a, ..];`, one partial derivative per argument) or write the constraint with built-in functions",
                         eq.text
                     ),
                 ));

@@ -4,16 +4,45 @@
 //! and constants are constant, both branches of an `if` are differentiated
 //! under the same condition. The derivative of a variable comes from the
 //! caller (index reduction knows which variable stands for it). A user's
-//! function has no derivative rule in the language, so differentiating
-//! through one is an error that names it.
+//! function is differentiated by the chain rule over the partial
+//! derivatives of its `derivative f(a, b) = [..];` rule; differentiating
+//! through one without a rule is an error that names it.
 
-use super::expr::{BinOp, Expr, Func};
+use super::expr::{BinOp, Cond, Expr, Func};
+use quote::ToTokens;
+
+/// The derivative rule of a user function: `partials[i]` is `∂f/∂aᵢ`, an
+/// expression in which `Var(j)` stands for argument `j`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DerivativeRule {
+    /// The function, as models call it.
+    pub func: syn::Path,
+    /// One partial derivative per argument.
+    pub partials: Vec<Expr>,
+}
+
+impl DerivativeRule {
+    /// Whether this is the rule of a call of `path` with `arity` arguments.
+    pub fn applies_to(&self, path: &syn::Path, arity: usize) -> bool {
+        self.partials.len() == arity && path_key(&self.func) == path_key(path)
+    }
+}
+
+/// A function path as text, without spaces.
+pub fn path_key(path: &syn::Path) -> String {
+    path.to_token_stream().to_string().replace(' ', "")
+}
 
 /// `d e / dt`, with `leaf(x)` the time derivative of a variable leaf `x`
-/// ([`Expr::Var`] or [`Expr::Der`]); `Err(path)` names a user function that
+/// ([`Expr::Var`] or [`Expr::Der`]) and `rules` the derivative rules of
+/// user functions; `Err(path)` names a user function without a rule that
 /// would have to be differentiated.
-pub fn time_derivative(e: &Expr, leaf: &impl Fn(&Expr) -> Expr) -> Result<Expr, syn::Path> {
-    let d = |e: &Expr| time_derivative(e, leaf);
+pub fn time_derivative(
+    e: &Expr,
+    leaf: &impl Fn(&Expr) -> Expr,
+    rules: &[DerivativeRule],
+) -> Result<Expr, syn::Path> {
+    let d = |e: &Expr| time_derivative(e, leaf, rules);
     let c = Expr::Const;
     Ok(match e {
         Expr::Const(_) | Expr::Param(_) => c(0.0),
@@ -34,7 +63,17 @@ pub fn time_derivative(e: &Expr, leaf: &impl Fn(&Expr) -> Expr) -> Result<Expr, 
         }
         Expr::Powi(a, n) => mul(mul(c(f64::from(*n)), Expr::Powi(a.clone(), n - 1)), d(a)?),
         Expr::If(cond, a, b) => Expr::If(cond.clone(), Box::new(d(a)?), Box::new(d(b)?)),
-        Expr::User(path, _) => return Err(path.clone()),
+        Expr::User(path, args) => {
+            // The chain rule: Σᵢ ∂f/∂aᵢ(args) · aᵢ'.
+            let Some(rule) = rules.iter().find(|r| r.applies_to(path, args.len())) else {
+                return Err(path.clone());
+            };
+            let mut sum = c(0.0);
+            for (partial, a) in rule.partials.iter().zip(args) {
+                sum = add(sum, mul(substitute(partial, args), d(a)?));
+            }
+            sum
+        }
         Expr::Call(f, args) => {
             let call = |f: Func, a: &Expr| Expr::Call(f, vec![a.clone()]);
             let a = &args[0];
@@ -95,6 +134,32 @@ pub fn time_derivative(e: &Expr, leaf: &impl Fn(&Expr) -> Expr) -> Result<Expr, 
             }
         }
     })
+}
+
+/// `e` with `Var(j)` replaced by `args[j]`.
+fn substitute(e: &Expr, args: &[Expr]) -> Expr {
+    let s = |e: &Expr| substitute(e, args);
+    let b = |e: &Expr| Box::new(s(e));
+    match e {
+        Expr::Var(j) => args[*j].clone(),
+        Expr::Const(_) | Expr::Time | Expr::Param(_) | Expr::Der(_) | Expr::Shared(_) => e.clone(),
+        Expr::Neg(a) => s(a).neg(),
+        Expr::Bin(op, x, y) => Expr::bin(*op, s(x), s(y)),
+        Expr::Powi(a, n) => Expr::Powi(b(a), *n),
+        Expr::Call(f, xs) => Expr::Call(*f, xs.iter().map(s).collect()),
+        Expr::User(p, xs) => Expr::User(p.clone(), xs.iter().map(s).collect()),
+        Expr::If(cond, x, y) => Expr::If(Box::new(substitute_cond(cond, args)), b(x), b(y)),
+    }
+}
+
+fn substitute_cond(cond: &Cond, args: &[Expr]) -> Cond {
+    let s = |c: &Cond| Box::new(substitute_cond(c, args));
+    match cond {
+        Cond::Cmp(op, x, y) => Cond::Cmp(*op, substitute(x, args), substitute(y, args)),
+        Cond::And(x, y) => Cond::And(s(x), s(y)),
+        Cond::Or(x, y) => Cond::Or(s(x), s(y)),
+        Cond::Not(x) => Cond::Not(s(x)),
+    }
 }
 
 fn is_zero(e: &Expr) -> bool {
@@ -197,7 +262,7 @@ mod tests {
         let t = 0.7;
         let h = 1e-6;
         for e in &exprs {
-            let de = time_derivative(e, &leaf).unwrap();
+            let de = time_derivative(e, &leaf, &[]).unwrap();
             let fd = (eval(e, &values(t + h), t + h) - eval(e, &values(t - h), t - h)) / (2.0 * h);
             let got = eval(&de, &values(t), t);
             assert!(
@@ -211,9 +276,83 @@ mod tests {
     fn constants_vanish_and_user_functions_are_refused() {
         let leaf = |_: &Expr| Expr::Const(0.0);
         let e = Expr::bin(BinOp::Mul, Expr::Param(0), Expr::Time);
-        assert_eq!(time_derivative(&e, &leaf).unwrap(), Expr::Param(0));
+        assert_eq!(time_derivative(&e, &leaf, &[]).unwrap(), Expr::Param(0));
         let path: syn::Path = syn::parse_str("my::f").unwrap();
         let e = Expr::User(path.clone(), vec![Expr::Var(0)]);
-        assert_eq!(time_derivative(&e, &leaf).unwrap_err(), path);
+        assert_eq!(time_derivative(&e, &leaf, &[]).unwrap_err(), path);
+        // A rule of another function, or of `f` with another arity, does not apply.
+        let other = DerivativeRule {
+            func: syn::parse_str("g").unwrap(),
+            partials: vec![Expr::Const(1.0)],
+        };
+        let binary = DerivativeRule {
+            func: path.clone(),
+            partials: vec![Expr::Const(1.0), Expr::Const(1.0)],
+        };
+        assert_eq!(
+            time_derivative(&e, &leaf, &[other, binary]).unwrap_err(),
+            path
+        );
+    }
+
+    #[test]
+    fn user_functions_follow_the_chain_rule_over_their_partials() {
+        // len(a, b) = sqrt(a² + b²) with the rule [a / len(a, b), b / len(a, b)],
+        // applied to len(x, y·t): the derivative (twice, through the rule
+        // itself) agrees with finite differences of the built-in form.
+        let len: syn::Path = syn::parse_str("len").unwrap();
+        let user = |a: Expr, b: Expr| Expr::User(len.clone(), vec![a, b]);
+        let rule = DerivativeRule {
+            func: len.clone(),
+            partials: vec![
+                Expr::bin(BinOp::Div, Expr::Var(0), user(Expr::Var(0), Expr::Var(1))),
+                Expr::bin(BinOp::Div, Expr::Var(1), user(Expr::Var(0), Expr::Var(1))),
+            ],
+        };
+        let (x, y) = (Expr::Var(0), Expr::Var(1));
+        let e = user(x, Expr::bin(BinOp::Mul, y, Expr::Time));
+        // x(t) = sin t, y(t) = t² + 1; first derivatives are Var(10), Var(11),
+        // second derivatives Var(20), Var(21).
+        let leaf = |e: &Expr| match e {
+            Expr::Var(i) => Expr::Var(i + 10),
+            _ => unreachable!(),
+        };
+        let d1 = time_derivative(&e, &leaf, std::slice::from_ref(&rule)).unwrap();
+        let d2 = time_derivative(&d1, &leaf, std::slice::from_ref(&rule)).unwrap();
+        // Evaluates a `len` call as the function it stands for.
+        fn with_len(e: &Expr) -> Expr {
+            let w = |e: &Expr| Box::new(with_len(e));
+            match e {
+                Expr::User(_, args) => Expr::Call(
+                    Func::Sqrt,
+                    vec![Expr::bin(
+                        BinOp::Add,
+                        Expr::Powi(w(&args[0]), 2),
+                        Expr::Powi(w(&args[1]), 2),
+                    )],
+                ),
+                Expr::Bin(op, a, b) => Expr::Bin(*op, w(a), w(b)),
+                Expr::Neg(a) => Expr::Neg(w(a)),
+                Expr::Powi(a, n) => Expr::Powi(w(a), *n),
+                Expr::Call(f, args) => Expr::Call(*f, args.iter().map(with_len).collect()),
+                other => other.clone(),
+            }
+        }
+        let values = |t: f64| {
+            let mut v = vec![0.0; 22];
+            v[0] = t.sin();
+            v[1] = t * t + 1.0;
+            v[10] = t.cos();
+            v[11] = 2.0 * t;
+            v[20] = -t.sin();
+            v[21] = 2.0;
+            v
+        };
+        let at = |e: &Expr, t: f64| eval(&with_len(e), &values(t), t);
+        let (t, h) = (0.7, 1e-5);
+        let fd1 = (at(&e, t + h) - at(&e, t - h)) / (2.0 * h);
+        let fd2 = (at(&e, t + h) - 2.0 * at(&e, t) + at(&e, t - h)) / (h * h);
+        assert!((at(&d1, t) - fd1).abs() < 1e-7, "{} vs {fd1}", at(&d1, t));
+        assert!((at(&d2, t) - fd2).abs() < 1e-4, "{} vs {fd2}", at(&d2, t));
     }
 }

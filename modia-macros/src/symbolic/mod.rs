@@ -5,6 +5,6 @@ mod differentiate;
 mod expr;
 mod solve;
 
-pub use differentiate::time_derivative;
+pub use differentiate::{DerivativeRule, path_key, time_derivative};
 pub use expr::{BinOp, CmpOp, Cond, Expr, Func};
 pub use solve::solve_for;

@@ -11,6 +11,23 @@ pub struct ModelBlock {
     pub imports: Vec<Import>,
     /// The models and connectors, in source order.
     pub models: Vec<ModelDef>,
+    /// `derivative f(a, b) = [..];` items: derivative rules of user
+    /// functions, for every model of the block.
+    pub derivatives: Vec<DerivativeDecl>,
+}
+
+/// `derivative f(a, b) = [df_da, df_db];`: the partial derivatives of a
+/// user function, one per argument, each an expression of the arguments.
+#[derive(Debug)]
+pub struct DerivativeDecl {
+    /// The function, as models call it.
+    pub func: Path,
+    /// The names of its arguments.
+    pub args: Vec<Ident>,
+    /// The partial derivatives with respect to each argument, in order.
+    pub partials: Vec<Expr>,
+    /// The bracketed list of partials, for diagnostics.
+    pub partials_tokens: TokenStream,
 }
 
 /// `@import [path] => root { def ... }`: the definitions that a model of

@@ -7,6 +7,6 @@ mod ast;
 mod parse;
 
 pub use ast::{
-    Component, Connect, DefKind, Equation, ModelBlock, ModelDef, Modification, ParamDecl, Tag,
-    VarDecl, VarKind,
+    Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
+    ParamDecl, Tag, VarDecl, VarKind,
 };

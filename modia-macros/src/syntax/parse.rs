@@ -1,8 +1,8 @@
 //! `syn::Parse` implementations of the surface language.
 
 use super::ast::{
-    Component, Connect, DefKind, Equation, Extends, Import, KeyedDef, ModelBlock, ModelDef,
-    Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind,
+    Component, Connect, DefKind, DerivativeDecl, Equation, Extends, Import, KeyedDef, ModelBlock,
+    ModelDef, Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind,
 };
 use proc_macro2::TokenStream;
 use quote::ToTokens;
@@ -28,6 +28,7 @@ mod kw {
     syn::custom_keyword!(start);
     syn::custom_keyword!(import);
     syn::custom_keyword!(def);
+    syn::custom_keyword!(derivative);
 }
 
 impl Parse for ModelBlock {
@@ -37,10 +38,19 @@ impl Parse for ModelBlock {
             imports.push(input.parse()?);
         }
         let mut models = Vec::new();
+        let mut derivatives = Vec::new();
         while !input.is_empty() {
-            models.push(input.parse()?);
+            if input.peek(kw::derivative) {
+                derivatives.push(input.parse()?);
+            } else {
+                models.push(input.parse()?);
+            }
         }
-        Ok(ModelBlock { imports, models })
+        Ok(ModelBlock {
+            imports,
+            models,
+            derivatives,
+        })
     }
 }
 
@@ -251,6 +261,40 @@ impl Parse for Tag {
             attrs,
             keyword,
             names,
+        })
+    }
+}
+
+impl Parse for DerivativeDecl {
+    /// `derivative f(a, b) = [df_da, df_db];`
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        input.parse::<kw::derivative>()?;
+        let func = input.call(Path::parse_mod_style)?;
+        let args;
+        parenthesized!(args in input);
+        let args = Punctuated::<Ident, Token![,]>::parse_terminated(&args)?;
+        input.parse::<Token![=]>().map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                "expected `= [..]` with the partial derivatives, one per argument: `derivative f(a, b) = [df_da, df_db];`",
+            )
+        })?;
+        if !input.peek(syn::token::Bracket) {
+            return Err(input.error(
+                "expected `[..]` with the partial derivatives, one per argument: `derivative f(a, b) = [df_da, df_db];`",
+            ));
+        }
+        let begin = input.cursor();
+        let partials;
+        bracketed!(partials in input);
+        let partials = Punctuated::<Expr, Token![,]>::parse_terminated(&partials)?;
+        let partials_tokens = tokens_between(begin, input);
+        input.parse::<Token![;]>()?;
+        Ok(DerivativeDecl {
+            func,
+            args: args.into_iter().collect(),
+            partials: partials.into_iter().collect(),
+            partials_tokens,
         })
     }
 }
@@ -486,6 +530,24 @@ mod tests {
             msg.contains("param") && msg.contains("var") && msg.contains("equations"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn parses_derivative_rules_between_models() {
+        let block = parse(
+            "model M { var x; equations { der(x) = -x; } }
+             derivative my::f(a, b) = [2 * a, cos(b)];
+             derivative g(x) = [1];",
+        )
+        .unwrap();
+        assert_eq!(block.models.len(), 1);
+        assert_eq!(block.derivatives.len(), 2);
+        let f = &block.derivatives[0];
+        assert_eq!(f.func.to_token_stream().to_string(), "my :: f");
+        assert_eq!(f.args, ["a", "b"]);
+        assert_eq!(f.partials.len(), 2);
+        let err = parse("derivative g(x) = 1;").unwrap_err();
+        assert!(err.to_string().contains("expected `[..]`"), "{err}");
     }
 
     #[test]

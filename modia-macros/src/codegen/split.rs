@@ -1,0 +1,291 @@
+//! Large models: `derivatives` and `observe` as a sequence of calls of
+//! separate functions (parts), each evaluating a run of consecutive steps.
+//!
+//! LLVM's optimisation time grows faster than linearly with the size of a
+//! function, so one straight-line function of thousands of statements takes
+//! minutes to build in release. Above [`SPLIT_ABOVE`] steps the steps are cut
+//! into parts of [`PART_STEPS`]; each part is a nested `#[inline(never)]`
+//! generic function that receives the values of earlier parts it reads as an
+//! array, loads the states and parameters it reads, evaluates its steps,
+//! stores its results into the output array itself and returns the values
+//! that later parts read. Smaller models keep their single function.
+
+use super::{Generator, Signal, index};
+use crate::slots::Step;
+use crate::structure::Block;
+use crate::symbolic::{BinOp, Expr};
+use proc_macro2::{Ident, TokenStream};
+use quote::{format_ident, quote};
+use std::collections::HashMap;
+
+/// Functions with more steps than this are split into parts.
+pub const SPLIT_ABOVE: usize = 200;
+/// Steps per part.
+const PART_STEPS: usize = 100;
+/// Alias copies per part of `observe`.
+const PART_ALIASES: usize = 500;
+
+/// A value that a step computes: an algebraic variable or a state derivative.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub(super) enum Value {
+    Var(usize),
+    Der(usize),
+}
+
+/// What one step reads and computes.
+struct StepIo {
+    /// Computed values that the step reads.
+    reads: Vec<Value>,
+    /// States whose values the step reads.
+    states: Vec<usize>,
+    /// Parameters the step reads (as expressions, for `load_params`).
+    params: Vec<Expr>,
+    /// The values the step computes.
+    defines: Vec<Value>,
+}
+
+impl Generator<'_> {
+    /// The value variable `v`'s equation computes: its derivative for a state.
+    fn computed(&self, v: usize) -> Value {
+        if self.causal.is_state[v] {
+            Value::Der(v)
+        } else {
+            Value::Var(v)
+        }
+    }
+
+    fn value_local(&self, value: Value) -> &Ident {
+        match value {
+            Value::Var(v) => &self.locals.vars[v],
+            Value::Der(v) => &self.locals.ders[v],
+        }
+    }
+
+    fn step_io(&self, step: &Step) -> StepIo {
+        let mut exprs: Vec<Expr> = Vec::new();
+        let defines: Vec<usize> = match step {
+            Step::Block(b) => {
+                let block = &self.causal.blocks[*b];
+                match block {
+                    Block::Explicit { solution, .. } => exprs.push(solution.clone()),
+                    Block::Torn(torn) => {
+                        exprs.extend(torn.inner.iter().map(|(_, _, s)| s.clone()));
+                        exprs.extend(torn.residuals.iter().map(|&e| {
+                            let eq = &self.model.equations[e];
+                            Expr::bin(BinOp::Sub, eq.lhs.clone(), eq.rhs.clone())
+                        }));
+                        exprs.extend(
+                            torn.tearing
+                                .iter()
+                                .filter_map(|&v| self.model.vars[v].start.clone()),
+                        );
+                    }
+                }
+                block.vars()
+            }
+            Step::Slot(k) => {
+                let slot = &self.slots[*k];
+                exprs.extend(slot.inputs.iter().filter_map(|i| match i {
+                    crate::slots::Input::Param(p) => Some(Expr::Param(*p)),
+                    crate::slots::Input::Var(v) => Some(Expr::Var(*v)),
+                    crate::slots::Input::Der(v) => Some(Expr::Der(*v)),
+                    crate::slots::Input::Time => None,
+                }));
+                exprs.extend(self.slot_parameter_reads(*k));
+                slot.outputs
+                    .iter()
+                    .chain(&slot.internals)
+                    .copied()
+                    .collect()
+            }
+        };
+        let mut io = StepIo {
+            reads: Vec::new(),
+            states: Vec::new(),
+            params: Vec::new(),
+            defines: defines.into_iter().map(|v| self.computed(v)).collect(),
+        };
+        for e in &exprs {
+            e.visit(&mut |leaf| match leaf {
+                Expr::Var(v) if self.causal.is_state[*v] => io.states.push(*v),
+                Expr::Var(v) => io.reads.push(Value::Var(*v)),
+                Expr::Der(v) => io.reads.push(Value::Der(*v)),
+                Expr::Param(_) => io.params.push(leaf.clone()),
+                _ => {}
+            });
+        }
+        io
+    }
+
+    /// The statements of a split function body: one nested function per
+    /// part of `steps`, then their calls in order. `output` names the output
+    /// array (`&mut [T; n_out]`), `store` gives a computed value's position
+    /// in it, if it is stored.
+    pub(super) fn split(
+        &self,
+        function: &str,
+        steps: &[Step],
+        output: &Ident,
+        n_out: usize,
+        store: &dyn Fn(Value) -> Option<usize>,
+    ) -> TokenStream {
+        let parts: Vec<&[Step]> = steps.chunks(PART_STEPS).collect();
+        let ios: Vec<Vec<StepIo>> = parts
+            .iter()
+            .map(|p| p.iter().map(|s| self.step_io(s)).collect())
+            .collect();
+        // The part that computes each value, and the last part that reads it.
+        let mut producer: HashMap<Value, usize> = HashMap::new();
+        let mut last_reader: HashMap<Value, usize> = HashMap::new();
+        for (k, part) in ios.iter().enumerate() {
+            for io in part {
+                for &r in &io.reads {
+                    if producer.get(&r).is_some_and(|&p| p < k) {
+                        last_reader.insert(r, k);
+                    }
+                }
+                for &d in &io.defines {
+                    producer.insert(d, k);
+                }
+            }
+        }
+        let (n_x, n_p, n_out) = (
+            index(self.causal.states.len()),
+            index(self.model.params.len()),
+            index(n_out),
+        );
+        let mut functions = Vec::new();
+        let mut calls = Vec::new();
+        for (k, (steps, part)) in parts.iter().zip(&ios).enumerate() {
+            let name = format_ident!("{function}_part_{}", k + 1);
+            let mut inputs: Vec<Value> = Vec::new();
+            let mut states: Vec<usize> = Vec::new();
+            let mut params: Vec<&Expr> = Vec::new();
+            for io in part {
+                for &r in &io.reads {
+                    if producer.get(&r).is_some_and(|&p| p < k) && !inputs.contains(&r) {
+                        inputs.push(r);
+                    }
+                }
+                states.extend(&io.states);
+                params.extend(&io.params);
+            }
+            inputs.sort_by_key(|&v| self.value_local(v).to_string());
+            let outputs: Vec<Value> = part
+                .iter()
+                .flat_map(|io| &io.defines)
+                .copied()
+                .filter(|d| last_reader.get(d).is_some_and(|&r| r > k))
+                .collect();
+            let stores = part.iter().flat_map(|io| &io.defines).filter_map(|&d| {
+                let (local, at) = (self.value_local(d), index(store(d)?));
+                Some(quote!(#output[#at] = #local;))
+            });
+            let mut loaded = vec![false; self.causal.states.len()];
+            let state_loads = self.causal.states.iter().enumerate().filter_map(|(i, &v)| {
+                if !states.contains(&v) || std::mem::replace(&mut loaded[i], true) {
+                    return None;
+                }
+                let (local, i) = (&self.locals.vars[v], index(i));
+                Some(quote!(let #local = states[#i];))
+            });
+            let param_loads = self.load_params(&params);
+            let code = self.step_code(steps);
+            let input_locals: Vec<&Ident> = inputs.iter().map(|&v| self.value_local(v)).collect();
+            let output_locals: Vec<&Ident> = outputs.iter().map(|&v| self.value_local(v)).collect();
+            let (n_in, n_res) = (index(inputs.len()), index(outputs.len()));
+            let doc = format!(
+                " Steps {} to {} of {}.",
+                k * PART_STEPS + 1,
+                k * PART_STEPS + steps.len(),
+                parts.iter().map(|p| p.len()).sum::<usize>()
+            );
+            functions.push(quote! {
+                #[doc = #doc]
+                #[inline(never)]
+                fn #name<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                    time: T, states: &[T; #n_x], params: &[T; #n_p], weights: &[T], slots: &S,
+                    #output: &mut [T; #n_out], earlier: [T; #n_in],
+                ) -> ::core::result::Result<[T; #n_res], ::modia_runtime::ModelError> {
+                    let [#(#input_locals),*] = earlier;
+                    #(#state_loads)*
+                    #(#param_loads)*
+                    #(#code)*
+                    #(#stores)*
+                    Ok([#(#output_locals),*])
+                }
+            });
+            calls.push(quote! {
+                let [#(#output_locals),*] =
+                    #name(time, states, params, weights, slots, #output, [#(#input_locals),*])?;
+            });
+        }
+        quote!(#(#functions)* #(#calls)*)
+    }
+
+    /// The alias copies of a split `observe`, in parts, each reading its
+    /// representative from `out` (`position` gives a signal's place there).
+    pub(super) fn split_aliases(
+        &self,
+        position: &HashMap<Value, usize>,
+        first: usize,
+    ) -> TokenStream {
+        let (n_p, n_out) = (index(self.model.params.len()), index(self.signals().len()));
+        let copies: Vec<TokenStream> = self
+            .model
+            .aliases
+            .iter()
+            .enumerate()
+            .map(|(a, alias)| {
+                let at = index(first + a);
+                let value = alias_from_out(&alias.value, position);
+                quote!(out[#at] = #value;)
+            })
+            .collect();
+        let parts = copies.chunks(PART_ALIASES).enumerate().map(|(k, copies)| {
+            let name = format_ident!("observe_aliases_{}", k + 1);
+            quote! {
+                #[inline(never)]
+                fn #name<T: ::modia_runtime::Scalar>(params: &[T; #n_p], out: &mut [T; #n_out]) {
+                    #(#copies)*
+                }
+                #name(params, out);
+            }
+        });
+        quote!(#(#parts)*)
+    }
+}
+
+/// An alias's value (`±` a variable, a constant or `±` a parameter),
+/// reading the variable from `out`.
+fn alias_from_out(value: &Expr, position: &HashMap<Value, usize>) -> TokenStream {
+    match value {
+        Expr::Var(v) => {
+            let at = index(position[&Value::Var(*v)]);
+            quote!(out[#at])
+        }
+        Expr::Param(i) => {
+            let i = index(*i);
+            quote!(params[#i])
+        }
+        Expr::Const(c) => quote!(<T>::from(#c)),
+        Expr::Neg(e) => {
+            let e = alias_from_out(e, position);
+            quote!(-#e)
+        }
+        other => unreachable!("alias elimination yields no value like {other:?}"),
+    }
+}
+
+/// Where `observe` stores each computed value: positions in `VARIABLES`.
+pub(super) fn observe_positions(signals: &[Signal]) -> HashMap<Value, usize> {
+    signals
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| match s {
+            Signal::Value(v) => Some((Value::Var(*v), k)),
+            Signal::Derivative(v) => Some((Value::Der(*v), k)),
+            Signal::Alias(_) => None,
+        })
+        .collect()
+}
