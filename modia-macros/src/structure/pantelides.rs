@@ -110,18 +110,13 @@ fn augment(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    /// 1-based index lists as in ModiaBase's tests (0 for none).
-    fn one_based(v: &[Option<usize>]) -> Vec<usize> {
-        v.iter().map(|x| x.map_or(0, |i| i + 1)).collect()
-    }
-
-    #[test]
-    fn the_planar_pendulum_of_pantelides_as_in_modiabase() {
-        // Variables x, y, w, z, der(x), der(y), der(w), der(z), T;
-        // der(x) = w, der(y) = z, der(w) = T x, der(z) = T y − g, 0 = x² + y² − L².
+    /// Pantelides' planar pendulum as in ModiaBase's tests: the incidence of
+    /// its 5 equations over x, y, w, z, der(x), der(y), der(w), der(z), T,
+    /// and the assignment of the derivatives to their defining equations.
+    pub(crate) fn pendulum() -> (Vec<Vec<usize>>, [Option<usize>; 9]) {
         let g = vec![
             vec![2, 4],
             vec![3, 5],
@@ -140,6 +135,19 @@ mod tests {
             None,
             None,
         ];
+        (g, a)
+    }
+
+    /// 1-based index lists as in ModiaBase's tests (0 for none).
+    fn one_based(v: &[Option<usize>]) -> Vec<usize> {
+        v.iter().map(|x| x.map_or(0, |i| i + 1)).collect()
+    }
+
+    #[test]
+    fn the_planar_pendulum_of_pantelides_as_in_modiabase() {
+        // Variables x, y, w, z, der(x), der(y), der(w), der(z), T;
+        // der(x) = w, der(y) = z, der(w) = T x, der(z) = T y − g, 0 = x² + y² − L².
+        let (g, a) = pendulum();
         let r = pantelides(&g, &a, 100).unwrap();
         // ModiaBase test/TestBLTandPantelides.jl, "testPendulum 2"
         // (Pantelides 1988, pages 224-225).

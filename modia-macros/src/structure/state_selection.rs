@@ -106,29 +106,13 @@ pub fn dummy_derivatives(
 #[cfg(test)]
 mod tests {
     use super::super::pantelides::pantelides;
+    use super::super::pantelides::tests::pendulum;
     use super::*;
 
     #[test]
     fn the_pendulum_keeps_x_and_w_when_they_have_inits() {
         // x, y, w, z, x', y', w', z', T as in ModiaBase's test.
-        let g = vec![
-            vec![2, 4],
-            vec![3, 5],
-            vec![0, 6, 8],
-            vec![1, 7, 8],
-            vec![0, 1],
-        ];
-        let a = [
-            Some(4),
-            Some(5),
-            Some(6),
-            Some(7),
-            None,
-            None,
-            None,
-            None,
-            None,
-        ];
+        let (g, a) = pendulum();
         let r = pantelides(&g, &a, 100).unwrap();
         // Variables 9 and 10 are x'' and y''; x and w (and so x'', w') are kept.
         let mut keep = vec![false; r.a.len()];

@@ -59,6 +59,16 @@ fn seed(v: f64, k: usize) -> D {
     D::with_partials(v, &e)
 }
 
+/// Writes the partials of `dx` (directions `0..c1 - c0`) into columns
+/// `c0..c1` of the row-major `out` with `cols` columns.
+fn scatter(dx: &[D], out: &mut [f64], cols: usize, c0: usize, c1: usize) {
+    for (i, d) in dx.iter().enumerate() {
+        for c in c0..c1 {
+            out[i * cols + c] = d.partial(c - c0);
+        }
+    }
+}
+
 impl JacobianWorkspace {
     /// An empty workspace; buffers grow to the model's size on first use.
     pub fn new() -> Self {
@@ -99,11 +109,7 @@ impl JacobianWorkspace {
                 *xd = D::from(xv);
             }
             r?;
-            for i in 0..n {
-                for j in j0..j1 {
-                    out[i * n + j] = self.dx[i].partial(j - j0);
-                }
-            }
+            scatter(&self.dx, out, n, j0, j1);
         }
         Ok(())
     }
@@ -161,11 +167,7 @@ impl JacobianWorkspace {
                 self.p[q] = D::from(p[q]);
             }
             r?;
-            for i in 0..n {
-                for k in k0..k1 {
-                    out[i * m + k] = self.dx[i].partial(k - k0);
-                }
-            }
+            scatter(&self.dx, out, m, k0, k1);
         }
         Ok(())
     }
