@@ -175,10 +175,15 @@ impl modia_runtime::Slot for FixedLoads {
     fn needs_physics(&self) -> bool {
         false
     }
-    fn eval<T: modia_runtime::Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
-        assert_eq!((inputs.len(), weights.len(), outputs.len()), (9, 1, 2));
-        outputs[0] = T::constant(self.0[0]) * weights[0];
-        outputs[1] = T::constant(self.0[1]) * weights[0];
+    fn eval<T: modia_runtime::Scalar, W: modia_runtime::Weights<T>>(
+        &self,
+        inputs: &[T],
+        weights: W,
+        outputs: &mut [T],
+    ) {
+        assert_eq!((inputs.len(), weights.count(), outputs.len()), (9, 1, 2));
+        outputs[0] = T::constant(self.0[0]) * weights.at(0);
+        outputs[1] = T::constant(self.0[1]) * weights.at(0);
     }
 }
 

@@ -127,11 +127,11 @@ fn call_site() -> String {
 fn compile_flat(flat: &flatten::FlatModel) -> syn::Result<proc_macro2::TokenStream> {
     let mut timer = PassTimer::new(&flat.name);
     let tags = slots::collect_tags(flat)?;
-    let causal = structure::causalize(flat)?;
+    let causal = structure::causalize(flat, &slots::units(flat, &tags))?;
     timer.pass("causalize");
     let flat = causal.reduced.as_ref().unwrap_or(flat);
     let slots = slots::analyze(flat, &causal, &tags)?;
-    let steps = slots::schedule(flat, &causal, &slots)?;
+    let steps = slots::schedule(&causal, &slots);
     timer.pass("slots");
     let tokens = codegen::generate(flat, &causal, &slots, &steps);
     timer.pass("codegen");
@@ -175,7 +175,11 @@ fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro
     let flat = flatten::eliminate_aliases(flat);
     timer.pass("aliases");
     compile_flat(&flat).map_err(|err| {
-        match flatten::flatten_entry(library, k).and_then(|f| structure::causalize(&f)) {
+        let as_written = flatten::flatten_entry(library, k).and_then(|f| {
+            let tags = slots::collect_tags(&f)?;
+            structure::causalize(&f, &slots::units(&f, &tags))
+        });
+        match as_written {
             Err(as_written) => as_written,
             Ok(_) => err,
         }

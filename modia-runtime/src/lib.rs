@@ -36,7 +36,7 @@ pub use sensitivity::gradient::{
     gradient, gradient_chunked, trajectory_sensitivities,
 };
 pub use simulation::Simulation;
-pub use slots::{Slot, SlotShape, Slots};
+pub use slots::{Constant, Slot, SlotShape, Slots, Weights};
 pub use solution::Solution;
 pub use solvers::solve;
 pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};

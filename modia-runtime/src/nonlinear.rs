@@ -28,18 +28,25 @@ use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
 use std::cell::Cell;
 
-/// One torn algebraic loop of a generated model.
+/// One torn algebraic loop of a generated model, evaluated in the model's
+/// scalar `T`.
 ///
 /// `N` tearing variables, `M` known inputs (states, parameters and results
-/// of earlier blocks), `I` inner unknowns solved in sequence.
-pub trait TornBlock<const N: usize, const M: usize, const I: usize> {
+/// of earlier blocks), `I` inner unknowns solved in sequence. A loop that
+/// contains an ANN slot also reads the slot weights, which are not among
+/// the known inputs (their number is chosen at run time): the Newton
+/// iteration evaluates the loop in its own dual type with the weights by
+/// value ([`TornBlock::residuals`]), and the final step in `T` with their
+/// derivative parts ([`TornBlock::residuals_exact`]).
+pub trait TornBlock<T: Scalar, const N: usize, const M: usize, const I: usize> {
     /// The block's index in [`crate::Structure::blocks`], for errors.
     const BLOCK: usize;
     /// The names of the tearing variables, for errors.
     const TEARING: [&'static str; N];
 
     /// The residuals for given tearing variables `tear`, writing the inner
-    /// unknowns that follow from them to `inner`.
+    /// unknowns that follow from them to `inner`; slot weights enter by
+    /// value only.
     fn residuals<U: Scalar>(
         &self,
         time: U,
@@ -47,6 +54,18 @@ pub trait TornBlock<const N: usize, const M: usize, const I: usize> {
         tear: &[U; N],
         inner: &mut [U; I],
     ) -> [U; N];
+
+    /// The residuals in the model's scalar, slot weights with their
+    /// derivative parts (for a loop without slots, [`TornBlock::residuals`]).
+    fn residuals_exact(
+        &self,
+        time: T,
+        known: &[T; M],
+        tear: &[T; N],
+        inner: &mut [T; I],
+    ) -> [T; N] {
+        self.residuals(time, known, tear, inner)
+    }
 
     /// The starting point of the Newton iteration (the `start` values of
     /// the tearing variables, `0` where none is given), from the real
@@ -101,11 +120,12 @@ fn record(iterations: u64) {
     });
 }
 
-fn not_converged<B, const N: usize, const M: usize, const I: usize>(
+fn not_converged<B, T, const N: usize, const M: usize, const I: usize>(
     residual_norm: f64,
 ) -> ModelError
 where
-    B: TornBlock<N, M, I>,
+    B: TornBlock<T, N, M, I>,
+    T: Scalar,
 {
     ModelError::LoopNotConverged {
         block: B::BLOCK,
@@ -125,16 +145,16 @@ pub fn solve_linear<B, T, const N: usize, const M: usize, const I: usize>(
     known: &[T; M],
 ) -> Result<([T; N], [T; I]), ModelError>
 where
-    B: TornBlock<N, M, I>,
+    B: TornBlock<T, N, M, I>,
     T: Scalar,
 {
     let mut inner = [T::zero(); I];
     let mut tear = [T::zero(); N];
-    let mut b = block.residuals(time, known, &tear, &mut inner);
+    let mut b = block.residuals_exact(time, known, &tear, &mut inner);
     let mut a = [[T::zero(); N]; N];
     for j in 0..N {
         tear[j] = T::one();
-        let r = block.residuals(time, known, &tear, &mut inner);
+        let r = block.residuals_exact(time, known, &tear, &mut inner);
         tear[j] = T::zero();
         for i in 0..N {
             a[i][j] = r[i] - b[i];
@@ -145,12 +165,12 @@ where
     }
     match LuArray::factor(a) {
         Ok(lu) => lu.solve(&mut b),
-        Err(_) => return Err(not_converged::<B, N, M, I>(norm(&b.map(|v| v.value())))),
+        Err(_) => return Err(not_converged::<B, T, N, M, I>(norm(&b.map(|v| v.value())))),
     }
-    let r = block.residuals(time, known, &b, &mut inner);
+    let r = block.residuals_exact(time, known, &b, &mut inner);
     let res = norm(&r.map(|v| v.value()));
     if !res.is_finite() {
-        return Err(not_converged::<B, N, M, I>(res));
+        return Err(not_converged::<B, T, N, M, I>(res));
     }
     Ok((b, inner))
 }
@@ -168,7 +188,7 @@ pub fn solve_nonlinear<B, T, const N: usize, const M: usize, const I: usize>(
     known: &[T; M],
 ) -> Result<([T; N], [T; I]), ModelError>
 where
-    B: TornBlock<N, M, I>,
+    B: TornBlock<T, N, M, I>,
     T: Scalar,
 {
     let known_f = known.map(|k| k.value());
@@ -193,13 +213,13 @@ where
     let converged = loop {
         let r_norm = norm(&r);
         if !r_norm.is_finite() || iterations >= u64::from(MAX_ITERATIONS) {
-            return Err(not_converged::<B, N, M, I>(r_norm));
+            return Err(not_converged::<B, T, N, M, I>(r_norm));
         }
         iterations += 1;
         let mut step = r;
         match LuArray::factor(jac) {
             Ok(lu) => lu.solve(&mut step),
-            Err(_) => return Err(not_converged::<B, N, M, I>(r_norm)),
+            Err(_) => return Err(not_converged::<B, T, N, M, I>(r_norm)),
         }
         let small = (0..N).all(|j| step[j].abs() <= 1e-10 * (1.0 + t[j].abs()));
         // Damping: halve the step until the residual norm decreases (a
@@ -226,16 +246,16 @@ where
     // One Newton step in T at the solution, with the f64 Jacobian there.
     let mut inner = [T::zero(); I];
     let tear_t = converged.map(T::from);
-    let mut step = block.residuals(time, known, &tear_t, &mut inner);
+    let mut step = block.residuals_exact(time, known, &tear_t, &mut inner);
     match LuArray::factor(jac) {
         Ok(lu) => lu.solve(&mut step),
-        Err(_) => return Err(not_converged::<B, N, M, I>(norm(&r))),
+        Err(_) => return Err(not_converged::<B, T, N, M, I>(norm(&r))),
     }
     let mut tear = tear_t;
     for j in 0..N {
         tear[j] -= step[j];
     }
-    block.residuals(time, known, &tear, &mut inner);
+    block.residuals_exact(time, known, &tear, &mut inner);
     Ok((tear, inner))
 }
 
@@ -257,7 +277,7 @@ mod tests {
 
     /// `t0² + t1 = k0`, `t0 − t1 = k1`, inner `t0 · t1`.
     struct Quadratic;
-    impl TornBlock<2, 2, 1> for Quadratic {
+    impl<T: Scalar> TornBlock<T, 2, 2, 1> for Quadratic {
         const BLOCK: usize = 3;
         const TEARING: [&'static str; 2] = ["a", "b"];
         fn residuals<U: Scalar>(
@@ -280,7 +300,7 @@ mod tests {
 
     /// `t = k0 + 2`, `t · k1 = 0`: linear, and singular when `k1 = 0`.
     struct Affine;
-    impl TornBlock<1, 2, 0> for Affine {
+    impl<T: Scalar> TornBlock<T, 1, 2, 0> for Affine {
         const BLOCK: usize = 0;
         const TEARING: [&'static str; 1] = ["t"];
         fn residuals<U: Scalar>(
@@ -295,6 +315,46 @@ mod tests {
         fn start(&self, _known: &[f64; 2]) -> [f64; 1] {
             [0.0]
         }
+    }
+
+    /// `t³ + w·t = k0` with a weight `w` outside the known inputs, as a
+    /// loop with an ANN slot has.
+    struct Weighted<'a, T>(&'a [T]);
+    impl<T: Scalar> TornBlock<T, 1, 1, 0> for Weighted<'_, T> {
+        const BLOCK: usize = 1;
+        const TEARING: [&'static str; 1] = ["t"];
+        fn residuals<U: Scalar>(
+            &self,
+            _time: U,
+            known: &[U; 1],
+            tear: &[U; 1],
+            _inner: &mut [U; 0],
+        ) -> [U; 1] {
+            let w = U::constant(self.0[0].value());
+            [tear[0].powi(3) + w * tear[0] - known[0]]
+        }
+        fn residuals_exact(
+            &self,
+            _time: T,
+            known: &[T; 1],
+            tear: &[T; 1],
+            _inner: &mut [T; 0],
+        ) -> [T; 1] {
+            [tear[0].powi(3) + self.0[0] * tear[0] - known[0]]
+        }
+        fn start(&self, _known: &[f64; 1]) -> [f64; 1] {
+            [1.0]
+        }
+    }
+
+    #[test]
+    fn weights_outside_the_known_inputs_get_their_dual_parts_in_the_final_step() {
+        // t = 2 at w = 3, k0 = 14; dt/dw = -t / (3t² + w) = -2/15.
+        let w = [Dual64::new(3.0, 1.0)];
+        let (t, _) =
+            solve_nonlinear(&Weighted(&w), Dual64::from(0.0), &[Dual64::from(14.0)]).unwrap();
+        assert!((t[0].re - 2.0).abs() < 1e-14);
+        assert!((t[0].eps + 2.0 / 15.0).abs() < 1e-14, "{}", t[0].eps);
     }
 
     #[test]

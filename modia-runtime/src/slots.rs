@@ -10,6 +10,7 @@
 //! parameters, slot after slot.
 
 use crate::Scalar;
+use std::ops::Range;
 
 /// One replaceable part: a function from the slot's inputs (and its
 /// weights) to its outputs.
@@ -24,8 +25,10 @@ pub trait Slot {
     /// results are in `outputs` when [`Slot::eval`] is called.
     fn needs_physics(&self) -> bool;
     /// Computes the outputs. On entry `outputs` holds the physics' values if
-    /// [`Slot::needs_physics`], zeros otherwise.
-    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]);
+    /// [`Slot::needs_physics`], zeros otherwise. `weights` is this slot's
+    /// part of the parameter vector, read with [`Weights::at`] or
+    /// [`Weights::values`].
+    fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]);
     /// Names of the weights, each prefixed by `slot` (e.g. `fxz.layer1.weight[3,2]`).
     fn weight_names(&self, slot: &str) -> Vec<String> {
         (0..self.n_weights())
@@ -54,13 +57,95 @@ pub trait Slots {
     fn needs_physics(&self, slot: usize) -> bool;
     /// Evaluates slot `slot`; `weights` is the whole weight tail of the
     /// parameter vector (the set knows where each slot's part starts).
-    fn eval<T: Scalar>(&self, slot: usize, inputs: &[T], weights: &[T], outputs: &mut [T]);
+    fn eval<T: Scalar, W: Weights<T>>(
+        &self,
+        slot: usize,
+        inputs: &[T],
+        weights: W,
+        outputs: &mut [T],
+    );
     /// Total number of weights of all slots.
     fn weight_count(&self) -> usize;
     /// Names of all weights, given the slot names of the model.
     fn weight_names(&self, slot_names: &[&str]) -> Vec<String>;
     /// All initial weights, concatenated.
     fn initial_weights(&self) -> Vec<f64>;
+}
+
+/// How a slot reads its weights, in the scalar type `T` of the evaluation.
+///
+/// Normally the weights are a slice of the parameter vector in that same
+/// type (`&[T]`), and their derivative parts flow into the outputs. Inside
+/// an algebraic loop, the Newton iteration evaluates the loop in its own
+/// dual type to get the Jacobian with respect to the tearing variables;
+/// there the weights enter by value only ([`Constant`]).
+pub trait Weights<T: Scalar>: Copy {
+    /// The view of a sub-range (a slice for slices, vectors and arrays).
+    type Part: Weights<T>;
+    /// Number of weights in view.
+    fn count(&self) -> usize;
+    /// Weight `i` (panics when `i >= count()`, as slice indexing does).
+    fn at(&self, i: usize) -> T;
+    /// The weights in `range`.
+    fn part(self, range: Range<usize>) -> Self::Part;
+    /// The weights in order.
+    fn values(self) -> impl Iterator<Item = T>;
+}
+
+/// Weights held in the evaluation's own scalar type, as a slice.
+macro_rules! slice_weights {
+    ($($ty:ty => [$($generics:tt)*]),*) => {$(
+        impl<$($generics)*> Weights<T> for $ty {
+            type Part = &'a [T];
+            #[inline]
+            fn count(&self) -> usize {
+                <[T]>::len(&self[..])
+            }
+            #[inline]
+            fn at(&self, i: usize) -> T {
+                self[i]
+            }
+            #[inline]
+            fn part(self, range: Range<usize>) -> &'a [T] {
+                &self[range]
+            }
+            #[inline]
+            fn values(self) -> impl Iterator<Item = T> {
+                <[T]>::iter(&self[..]).copied()
+            }
+        }
+    )*};
+}
+
+slice_weights!(
+    &'a [T] => ['a, T: Scalar],
+    &'a Vec<T> => ['a, T: Scalar],
+    &'a [T; N] => ['a, T: Scalar, const N: usize]
+);
+
+/// Weights of any scalar type seen by their values only: constants of the
+/// evaluation's type, with zero derivative parts.
+#[derive(Debug, Clone, Copy)]
+pub struct Constant<'a, W>(pub &'a [W]);
+
+impl<'a, T: Scalar, W: Scalar> Weights<T> for Constant<'a, W> {
+    type Part = Constant<'a, W>;
+    #[inline]
+    fn count(&self) -> usize {
+        self.0.len()
+    }
+    #[inline]
+    fn at(&self, i: usize) -> T {
+        T::constant(self.0[i].value())
+    }
+    #[inline]
+    fn part(self, range: Range<usize>) -> Self {
+        Constant(&self.0[range])
+    }
+    #[inline]
+    fn values(self) -> impl Iterator<Item = T> {
+        self.0.iter().map(|w| T::constant(w.value()))
+    }
 }
 
 /// Input, output and weight counts of one slot implementation.
@@ -87,7 +172,14 @@ impl Slots for () {
         true
     }
     #[inline]
-    fn eval<T: Scalar>(&self, _slot: usize, _inputs: &[T], _weights: &[T], _outputs: &mut [T]) {}
+    fn eval<T: Scalar, W: Weights<T>>(
+        &self,
+        _slot: usize,
+        _inputs: &[T],
+        _weights: W,
+        _outputs: &mut [T],
+    ) {
+    }
     fn weight_count(&self) -> usize {
         0
     }
@@ -128,12 +220,12 @@ macro_rules! tuple_slots {
                 }
             }
             #[inline]
-            fn eval<T: Scalar>(&self, slot: usize, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+            fn eval<T: Scalar, W: Weights<T>>(&self, slot: usize, inputs: &[T], weights: W, outputs: &mut [T]) {
                 let mut start = 0;
                 $(
                     let n = self.$k.n_weights();
                     if slot == $k {
-                        return self.$k.eval(inputs, &weights[start..start + n], outputs);
+                        return self.$k.eval(inputs, weights.part(start..start + n), outputs);
                     }
                     start += n;
                 )+

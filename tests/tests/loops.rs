@@ -240,7 +240,7 @@ fn generated_loop_code_reads_as_a_torn_block() {
     let src = DiodeCircuit::SOURCE;
     assert!(src.contains("nonlinear loop (block"), "{src}");
     assert!(
-        src.contains("impl ::modia_runtime::nonlinear::TornBlock<1,"),
+        src.contains("::modia_runtime::nonlinear::TornBlock<T, 1,"),
         "{src}"
     );
     assert!(src.contains("solve_nonlinear"), "{src}");

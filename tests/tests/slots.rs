@@ -3,7 +3,7 @@
 //! and a user's own `Slot` plugs in.
 
 use modia_runtime::ann::{Activation, Mlp, Physics, Residual};
-use modia_runtime::{Model, Options, Scalar, Simulation, Slot, model};
+use modia_runtime::{Model, Options, Scalar, Simulation, Slot, Weights, model};
 
 model! {
     /// A damped oscillator whose damping force is in question.
@@ -49,8 +49,8 @@ impl Slot for Linear {
     fn needs_physics(&self) -> bool {
         false
     }
-    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
-        outputs[0] = weights[0] * inputs[1];
+    fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
+        outputs[0] = weights.at(0) * inputs[1];
     }
 }
 

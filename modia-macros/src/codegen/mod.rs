@@ -92,6 +92,15 @@ impl<'a> Generator<'a> {
         }
     }
 
+    /// The local of variable `v`'s unknown: its derivative for a state.
+    fn target(&self, v: usize) -> &Ident {
+        if self.causal.is_state[v] {
+            &self.locals.ders[v]
+        } else {
+            &self.locals.vars[v]
+        }
+    }
+
     fn emitter(&self, ty: TokenStream) -> Emitter<'_> {
         Emitter {
             locals: &self.locals,
@@ -406,16 +415,10 @@ impl<'a> Generator<'a> {
             .map(|block| {
                 let (equation, var) = match block {
                     Block::Explicit { equation, var, .. } => (equation, var),
-                    Block::Torn(torn) => {
-                        return loops::torn_block(self.model, self.causal, &self.locals, torn);
-                    }
+                    Block::Torn(torn) => return self.torn_block(torn),
                 };
                 let step = steps.next().expect("one step per explicit block");
-                let target = if self.causal.is_state[*var] {
-                    &self.locals.ders[*var]
-                } else {
-                    &self.locals.vars[*var]
-                };
+                let target = self.target(*var);
                 let defs = step.defs.iter().map(|def| match def {
                     Def::Value { local, value } => {
                         let (name, value) = (&shared[*local], emitter.scalar(value));
@@ -598,7 +601,7 @@ mod tests {
     fn derivatives_source(src: &str) -> String {
         let block: ModelBlock = syn::parse_str(src).unwrap();
         let flat = crate::flatten::flatten(&block.models[0]).unwrap();
-        let causal = crate::structure::causalize(&flat).unwrap();
+        let causal = crate::structure::causalize(&flat, &[]).unwrap();
         let steps: Vec<Step> = (0..causal.blocks.len()).map(Step::Block).collect();
         let item = Generator::new(&flat, &causal, &[], &steps).derivatives();
         pretty(&quote!(impl M for N { #item })).unwrap()

@@ -6,8 +6,9 @@ use std::collections::HashSet;
 
 /// Names of the arguments of generated functions; model names that clash
 /// with them get a trailing underscore.
-const RESERVED: [&str; 10] = [
-    "time", "states", "params", "slots", "ders", "out", "given", "x0", "self", "Ok",
+const RESERVED: [&str; 14] = [
+    "time", "states", "params", "slots", "weights", "ders", "out", "given", "x0", "self", "Ok",
+    "known", "tear", "inner",
 ];
 
 /// The local identifier of every variable, parameter and state derivative.

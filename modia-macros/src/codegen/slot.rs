@@ -6,7 +6,7 @@ use super::{Generator, index};
 use crate::slots::Input;
 use crate::structure::Block;
 use crate::symbolic::Expr;
-use proc_macro2::TokenStream;
+use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
 impl Generator<'_> {
@@ -38,20 +38,35 @@ impl Generator<'_> {
         inputs.chain(physics).collect()
     }
 
-    /// The statements that evaluate slot `k`.
+    /// The statements that evaluate slot `k` outside algebraic loops.
     pub(super) fn slot_code(&self, k: usize) -> TokenStream {
+        let physics = self.assignments(&self.slot_blocks(k));
+        let targets: Vec<Ident> = self.slots[k]
+            .outputs
+            .iter()
+            .map(|&v| self.target(v).clone())
+            .collect();
+        self.slot_call(k, physics, &quote!(T), &quote!(slots), &targets)
+    }
+
+    /// The statements that evaluate slot `k` in scalar `ty` through the
+    /// slot set `slots` with the `weights` in scope: its inputs gathered,
+    /// `physics` (which binds the locals of its outputs and internals) run
+    /// if the implementation asks for it, the slot called, its outputs
+    /// bound to `targets` and its internals to their locals.
+    pub(super) fn slot_call(
+        &self,
+        k: usize,
+        physics: Vec<TokenStream>,
+        ty: &TokenStream,
+        slots: &TokenStream,
+        targets: &[Ident],
+    ) -> TokenStream {
         let slot = &self.slots[k];
         let mut fresh = self.locals.fresh();
         let inputs = fresh.name(&format!("{}_inputs", slot.name));
         let outputs = fresh.name(&format!("{}_outputs", slot.name));
         let internals = fresh.name(&format!("{}_internals", slot.name));
-        let value = |v: usize| {
-            if self.causal.is_state[v] {
-                &self.locals.ders[v]
-            } else {
-                &self.locals.vars[v]
-            }
-        };
         let input_values = slot.inputs.iter().map(|i| match i {
             Input::Param(p) => {
                 let l = &self.locals.params[*p];
@@ -67,10 +82,9 @@ impl Generator<'_> {
             }
             Input::Time => quote!(time),
         });
-        let out_locals: Vec<_> = slot.outputs.iter().map(|&v| value(v)).collect();
-        let int_locals: Vec<_> = slot.internals.iter().map(|&v| value(v)).collect();
+        let out_locals: Vec<&Ident> = slot.outputs.iter().map(|&v| self.target(v)).collect();
+        let int_locals: Vec<&Ident> = slot.internals.iter().map(|&v| self.target(v)).collect();
         let (n_out, n_int) = (index(out_locals.len()), index(int_locals.len()));
-        let physics = self.assignments(&self.slot_blocks(k));
         let slot_index = index(k);
         let comment = format!(
             " slot `{}`: {} from ({})",
@@ -92,7 +106,7 @@ impl Generator<'_> {
         } else {
             (
                 // Values of the original equations only; NaN when a network replaces them.
-                quote!(let mut #internals = [<T>::from(f64::NAN); #n_int];),
+                quote!(let mut #internals = [<#ty>::from(f64::NAN); #n_int];),
                 quote!(#internals = [#(#int_locals),*];),
                 quote!(let [#(#int_locals),*] = #internals;),
             )
@@ -100,15 +114,15 @@ impl Generator<'_> {
         quote! {
             #[#doc = #comment]
             let #inputs = [#(#input_values),*];
-            let mut #outputs = [<T>::from(0.0); #n_out];
+            let mut #outputs = [<#ty>::from(0.0); #n_out];
             #declare_internals
-            if slots.needs_physics(#slot_index) {
+            if #slots.needs_physics(#slot_index) {
                 #(#physics)*
                 #outputs = [#(#out_locals),*];
                 #store_internals
             }
-            slots.eval(#slot_index, &#inputs, weights, &mut #outputs);
-            let [#(#out_locals),*] = #outputs;
+            #slots.eval(#slot_index, &#inputs, weights, &mut #outputs);
+            let [#(#targets),*] = #outputs;
             #bind_internals
         }
     }

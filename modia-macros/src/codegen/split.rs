@@ -13,7 +13,7 @@
 use super::{Generator, Signal, index};
 use crate::slots::Step;
 use crate::structure::Block;
-use crate::symbolic::{BinOp, Expr};
+use crate::symbolic::Expr;
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::HashMap;
@@ -68,29 +68,13 @@ impl Generator<'_> {
                 let block = &self.causal.blocks[*b];
                 match block {
                     Block::Explicit { solution, .. } => exprs.push(solution.clone()),
-                    Block::Torn(torn) => {
-                        exprs.extend(torn.inner.iter().map(|(_, _, s)| s.clone()));
-                        exprs.extend(torn.residuals.iter().map(|&e| {
-                            let eq = &self.model.equations[e];
-                            Expr::bin(BinOp::Sub, eq.lhs.clone(), eq.rhs.clone())
-                        }));
-                        exprs.extend(
-                            torn.tearing
-                                .iter()
-                                .filter_map(|&v| self.model.vars[v].start.clone()),
-                        );
-                    }
+                    Block::Torn(torn) => exprs.extend(self.torn_reads(torn)),
                 }
                 block.vars()
             }
             Step::Slot(k) => {
                 let slot = &self.slots[*k];
-                exprs.extend(slot.inputs.iter().filter_map(|i| match i {
-                    crate::slots::Input::Param(p) => Some(Expr::Param(*p)),
-                    crate::slots::Input::Var(v) => Some(Expr::Var(*v)),
-                    crate::slots::Input::Der(v) => Some(Expr::Der(*v)),
-                    crate::slots::Input::Time => None,
-                }));
+                exprs.extend(slot.inputs.iter().filter_map(crate::slots::Input::expr));
                 exprs.extend(self.slot_parameter_reads(*k));
                 slot.outputs
                     .iter()

@@ -22,13 +22,24 @@ pub enum Input {
     Time,
 }
 
+impl Input {
+    /// The input as an expression (`None` for `time`, which generated
+    /// functions take as an argument).
+    pub fn expr(&self) -> Option<Expr> {
+        match *self {
+            Input::Param(p) => Some(Expr::Param(p)),
+            Input::Var(v) => Some(Expr::Var(v)),
+            Input::Der(v) => Some(Expr::Der(v)),
+            Input::Time => None,
+        }
+    }
+}
+
 /// One slot after causalization.
 #[derive(Debug)]
 pub struct Slot {
     /// The slot's name.
     pub name: String,
-    /// Where it was named, for diagnostics.
-    pub span: Span,
     /// Its equations in source order.
     pub equations: Vec<usize>,
     /// Variables its equations compute that the rest of the model reads
@@ -64,28 +75,6 @@ pub fn analyze(model: &FlatModel, causal: &Causal, tags: &[SlotTag]) -> syn::Res
         }
     }
     errors.take()?;
-    for tag in tags {
-        let in_loop = causal.blocks.iter().find(|b| {
-            matches!(b, crate::structure::Block::Torn(_))
-                && b.equations().iter().any(|e| tag.equations.contains(e))
-        });
-        if let Some(block) = in_loop {
-            let texts: Vec<String> = block
-                .equations()
-                .iter()
-                .map(|&e| format!("`{}`", model.equations[e].text))
-                .collect();
-            errors.at(
-                tag.span,
-                format!(
-                    "slot `{}` lies inside an algebraic loop (the equations {} are solved together); slots inside algebraic loops are not supported yet",
-                    tag.name,
-                    texts.join(", ")
-                ),
-            );
-        }
-    }
-    errors.take()?;
     let reads = equation_reads(model, causal);
     let slots: Vec<Slot> = tags
         .iter()
@@ -117,7 +106,6 @@ pub fn analyze(model: &FlatModel, causal: &Causal, tags: &[SlotTag]) -> syn::Res
             let influences = influenced_states(model, causal, &reads, &outputs);
             Slot {
                 name: tag.name.clone(),
-                span: tag.span,
                 equations: tag.equations.clone(),
                 outputs,
                 internals,
@@ -308,8 +296,9 @@ mod tests {
     fn slots(tag: &str) -> syn::Result<(FlatModel, Vec<Slot>)> {
         let block: ModelBlock = syn::parse_str(&LOADS.replace("TAG", tag)).unwrap();
         let flat = crate::flatten::flatten(&block.models[0]).unwrap();
-        let causal = crate::structure::causalize(&flat).unwrap();
         let tags = collect_tags(&flat)?;
+        let causal =
+            crate::structure::causalize(&flat, &crate::slots::units(&flat, &tags)).unwrap();
         analyze(&flat, &causal, &tags).map(|s| (flat, s))
     }
 

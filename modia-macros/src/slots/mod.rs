@@ -8,4 +8,4 @@ mod tags;
 
 pub use analysis::{Input, Slot, analyze, equation_reads};
 pub use schedule::{Step, block_equations, schedule};
-pub use tags::collect_tags;
+pub use tags::{collect_tags, units};

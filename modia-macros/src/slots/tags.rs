@@ -3,6 +3,7 @@
 
 use crate::diag::Errors;
 use crate::flatten::FlatModel;
+use crate::structure::Unit;
 use proc_macro2::Span;
 use syn::parse::ParseStream;
 use syn::{Ident, Token};
@@ -63,6 +64,23 @@ pub fn collect_tags(model: &FlatModel) -> syn::Result<Vec<SlotTag>> {
         }
     }
     errors.finish(tags)
+}
+
+/// The slots as units for causalization: each slot's equations, and the
+/// variables among its given inputs (names that are not variables are
+/// left to the slot analysis to report).
+pub fn units(model: &FlatModel, tags: &[SlotTag]) -> Vec<Unit> {
+    tags.iter()
+        .map(|tag| Unit {
+            equations: tag.equations.clone(),
+            reads: tag
+                .inputs
+                .iter()
+                .flatten()
+                .filter_map(|(name, _)| model.vars.iter().position(|v| &v.name == name))
+                .collect(),
+        })
+        .collect()
 }
 
 type Parsed = (Ident, Option<Vec<(String, Span)>>);

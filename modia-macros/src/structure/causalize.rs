@@ -4,10 +4,11 @@
 use super::blt::strongly_connected_components;
 use super::index_reduction::reduce_index;
 use super::matching::maximum_matching;
-use super::tearing::{is_linear, tear};
+use super::tearing::{LoopUnit, Step, is_linear, tear};
+use super::units::{OrderError, Unit, internal_order, link_units};
 use crate::diag::Errors;
 use crate::flatten::FlatModel;
-use crate::symbolic::{Expr, solve_for};
+use crate::symbolic::Expr;
 use std::collections::VecDeque;
 
 /// A flat model in evaluation order.
@@ -65,10 +66,28 @@ pub struct Torn {
     pub tearing: Vec<usize>,
     /// The residual equations, one per tearing variable.
     pub residuals: Vec<usize>,
-    /// The other equations, each solved for its variable, in order.
-    pub inner: Vec<(usize, usize, Expr)>,
+    /// The steps that compute the other variables, in order.
+    pub inner: Vec<Inner>,
     /// Whether every residual is affine in the tearing variables.
     pub linear: bool,
+}
+
+/// One step inside a torn loop.
+#[derive(Debug)]
+pub enum Inner {
+    /// Equation `.0` solved for the unknown of variable `.1` as `.2`.
+    Solved(usize, usize, Expr),
+    /// Unit number `unit` of [`causalize`]'s list, evaluated as a whole.
+    /// `physics` solves its equations one after another (equation,
+    /// variable, solution); a variable that is a tearing variable of the
+    /// loop is not assigned: its equation is a residual, `variable − the
+    /// unit's value`.
+    Unit {
+        /// The unit's index.
+        unit: usize,
+        /// Its equations solved in order.
+        physics: Vec<(usize, usize, Expr)>,
+    },
 }
 
 impl Block {
@@ -104,14 +123,29 @@ impl Causal {
 ///
 /// A square system whose highest derivatives cannot be matched is reduced
 /// to index 1 first (Pantelides, dummy derivatives); if that fails too,
-/// the matching's errors of the original system are reported.
-pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
-    match causalize_index_one(model) {
+/// the matching's errors of the original system are reported. Each of
+/// `units` ends up in one block: as explicit blocks of its own, or whole
+/// inside a torn loop.
+pub fn causalize(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal> {
+    match causalize_index_one(model, units) {
         Err(err) if model.equations.len() == model.vars.len() => {
             let Some(reduced) = reduce_index(model)? else {
                 return Err(err);
             };
-            let causal = causalize_index_one(&reduced.model)?;
+            let mut errors = Errors::default();
+            for &e in units.iter().flat_map(|u| &u.equations) {
+                if reduced.derivative_of.contains(&Some(e)) {
+                    errors.spanned(
+                        &model.equations[e].tokens,
+                        format!(
+                            "the tagged equation `{}` constrains the states: index reduction must differentiate it, and a slot's outputs cannot be differentiated symbolically, so tagging it would leave the model unsolvable; tag equations that are not constraints",
+                            model.equations[e].text
+                        ),
+                    );
+                }
+            }
+            errors.take()?;
+            let causal = causalize_index_one(&reduced.model, units)?;
             Ok(Causal {
                 derivative_of: reduced.derivative_of,
                 dummy_derivatives: reduced.dummies,
@@ -124,11 +158,12 @@ pub fn causalize(model: &FlatModel) -> syn::Result<Causal> {
 }
 
 /// Causalizes a model of index 0 or 1.
-fn causalize_index_one(model: &FlatModel) -> syn::Result<Causal> {
+fn causalize_index_one(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal> {
     let is_state = model.state_flags();
     let states: Vec<usize> = (0..model.vars.len()).filter(|&v| is_state[v]).collect();
     let incidence = incidence(model, &is_state);
-    let matching = maximum_matching(&incidence, model.vars.len());
+    let matching = unit_matching(model, &is_state, &incidence, units)
+        .unwrap_or_else(|| maximum_matching(&incidence, model.vars.len()));
 
     let mut errors = Errors::default();
     let unmatched_eqs: Vec<usize> = (0..incidence.len())
@@ -209,7 +244,7 @@ fn causalize_index_one(model: &FlatModel) -> syn::Result<Causal> {
         .collect();
 
     // Equation e depends on the equations that compute its other unknowns.
-    let successors: Vec<Vec<usize>> = incidence
+    let mut successors: Vec<Vec<usize>> = incidence
         .iter()
         .enumerate()
         .map(|(e, us)| {
@@ -219,6 +254,11 @@ fn causalize_index_one(model: &FlatModel) -> syn::Result<Causal> {
                 .collect()
         })
         .collect();
+    link_units(&mut successors, units, |v| {
+        (!is_state[v])
+            .then(|| matching.unknown_to_equation[v])
+            .flatten()
+    });
     let causal = Causal {
         is_state: is_state.clone(),
         states,
@@ -230,27 +270,155 @@ fn causalize_index_one(model: &FlatModel) -> syn::Result<Causal> {
     };
     let mut blocks = Vec::new();
     for component in strongly_connected_components(&successors) {
-        if let [e] = component[..] {
-            let var = causal.matched[e];
-            let eq = &model.equations[e];
-            if let Ok(solution) = solve_for(&eq.lhs, &eq.rhs, &causal.unknown(var)) {
-                blocks.push(Block::Explicit {
-                    equation: e,
-                    var,
-                    solution,
-                });
-                continue;
+        let explicit = explicit_blocks(model, &causal, units, &component, &mut errors);
+        match explicit {
+            Some(explicit) => blocks.extend(explicit),
+            None => {
+                let torn = torn_block(model, &causal, units, &component, blocks.len(), &mut errors);
+                blocks.push(Block::Torn(torn));
             }
         }
-        let torn = torn_block(model, &causal, &component, blocks.len());
-        blocks.push(Block::Torn(torn));
     }
     errors.finish(Causal { blocks, ..causal })
 }
 
+/// A perfect matching in which each unit equation written `x = ...` (or
+/// `der(x) = ...`) computes `x`, as the modeler who tagged it means: the
+/// unknowns it computes are the slot's outputs. `None` if there is none.
+fn unit_matching(
+    model: &FlatModel,
+    is_state: &[bool],
+    incidence: &[Vec<usize>],
+    units: &[Unit],
+) -> Option<super::matching::Matching> {
+    let mut restricted = incidence.to_vec();
+    let mut any = false;
+    for &e in units.iter().flat_map(|u| &u.equations) {
+        let lhs = match model.equations[e].lhs {
+            Expr::Var(v) if !is_state[v] => v,
+            Expr::Der(v) => v,
+            _ => continue,
+        };
+        restricted[e] = vec![lhs];
+        any = true;
+    }
+    if !any {
+        return None;
+    }
+    let matching = maximum_matching(&restricted, model.vars.len());
+    matching
+        .equation_to_unknown
+        .iter()
+        .all(Option::is_some)
+        .then_some(matching)
+}
+
+/// The explicit blocks of `component`, if it is one equation solvable for
+/// its unknown, or exactly one unit whose equations are solvable one after
+/// another (an error if a unit's equations are not).
+fn explicit_blocks(
+    model: &FlatModel,
+    causal: &Causal,
+    units: &[Unit],
+    component: &[usize],
+    errors: &mut Errors,
+) -> Option<Vec<Block>> {
+    let unit = units.iter().find(|u| u.equations.contains(&component[0]));
+    let equations: Vec<usize> = match unit {
+        Some(u) if component.len() == u.equations.len() => u.equations.clone(),
+        Some(_) => return None,
+        None if component.len() == 1 => component.to_vec(),
+        None => return None,
+    };
+    match unit_physics(model, causal, &equations) {
+        Ok(physics) => Some(
+            physics
+                .into_iter()
+                .map(|(equation, var, solution)| Block::Explicit {
+                    equation,
+                    var,
+                    solution,
+                })
+                .collect(),
+        ),
+        Err(_) if unit.is_none() => None,
+        Err(err) => {
+            unit_error(model, causal, &equations, &err, errors);
+            Some(Vec::new())
+        }
+    }
+}
+
+/// `equations` solved one after another for their matched unknowns.
+fn unit_physics(
+    model: &FlatModel,
+    causal: &Causal,
+    equations: &[usize],
+) -> Result<Vec<(usize, usize, Expr)>, OrderError> {
+    let pairs: Vec<(&Expr, &Expr)> = equations
+        .iter()
+        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
+        .collect();
+    let unknowns: Vec<Expr> = equations
+        .iter()
+        .map(|&e| causal.unknown(causal.matched[e]))
+        .collect();
+    let order = internal_order(&pairs, &unknowns)?;
+    Ok(order
+        .into_iter()
+        .map(|(i, s)| (equations[i], causal.matched[equations[i]], s))
+        .collect())
+}
+
+/// The error for a unit whose equations cannot be evaluated one after another.
+fn unit_error(
+    model: &FlatModel,
+    causal: &Causal,
+    equations: &[usize],
+    err: &OrderError,
+    errors: &mut Errors,
+) {
+    let text = |e: usize| format!("`{}`", model.equations[e].text);
+    match err {
+        OrderError::Cycle(local) => {
+            let list: Vec<String> = local.iter().map(|&i| text(equations[i])).collect();
+            errors.spanned(
+                &model.equations[equations[local[0]]].tokens,
+                format!(
+                    "the equations {} of one `#[replace_with_ann]` slot need each other's results: the slot's own equations form an algebraic loop, which its physics cannot evaluate one after another; tag fewer of them",
+                    list.join(", ")
+                ),
+            );
+        }
+        OrderError::Unsolvable(i) => {
+            let e = equations[*i];
+            let v = causal.matched[e];
+            let name = if causal.is_state[v] {
+                format!("der({})", model.vars[v].name)
+            } else {
+                model.vars[v].name.clone()
+            };
+            errors.spanned(
+                &model.equations[e].tokens,
+                format!(
+                    "the tagged equation {} cannot be solved symbolically for `{name}`, so the slot's physics cannot compute it; write it solved for `{name}`",
+                    text(e)
+                ),
+            );
+        }
+    }
+}
+
 /// Tears the strongly connected `component` (equation indices) into
-/// block number `index`.
-fn torn_block(model: &FlatModel, causal: &Causal, component: &[usize], index: usize) -> Torn {
+/// block number `index`, keeping the units in it whole.
+fn torn_block(
+    model: &FlatModel,
+    causal: &Causal,
+    units: &[Unit],
+    component: &[usize],
+    index: usize,
+    errors: &mut Errors,
+) -> Torn {
     let vars: Vec<usize> = component.iter().map(|&e| causal.matched[e]).collect();
     let equations: Vec<(&Expr, &Expr)> = component
         .iter()
@@ -261,19 +429,57 @@ fn torn_block(model: &FlatModel, causal: &Causal, component: &[usize], index: us
         .iter()
         .map(|&v| model.vars[v].start.is_some())
         .collect();
-    let torn = tear(&equations, &unknowns, &has_start);
+    let local = |e: usize| component.iter().position(|&c| c == e);
+    let inside: Vec<usize> = (0..units.len())
+        .filter(|&k| units[k].equations.iter().any(|&e| local(e).is_some()))
+        .collect();
+    let loop_units: Vec<LoopUnit> = inside
+        .iter()
+        .map(|&k| {
+            let own: Vec<usize> = units[k]
+                .equations
+                .iter()
+                .filter_map(|&e| local(e))
+                .collect();
+            let reads = (0..vars.len())
+                .filter(|u| !own.contains(u))
+                .filter(|&u| {
+                    units[k].reads.contains(&vars[u])
+                        || own.iter().any(|&i| {
+                            let (l, r) = equations[i];
+                            l.any(&|s| *s == unknowns[u]) || r.any(&|s| *s == unknowns[u])
+                        })
+                })
+                .collect();
+            LoopUnit {
+                equations: own,
+                reads,
+            }
+        })
+        .collect();
+    let torn = tear(&equations, &unknowns, &has_start, &loop_units);
     let linear = is_linear(&equations, &unknowns, &torn);
+    let mut inner = Vec::with_capacity(torn.inner.len());
+    for step in torn.inner {
+        inner.push(match step {
+            Step::Solved(s) => Inner::Solved(component[s.equation], vars[s.unknown], s.solution),
+            Step::Unit(k) => {
+                let (unit, equations) = (inside[k], &units[inside[k]].equations);
+                let physics = unit_physics(model, causal, equations).unwrap_or_else(|err| {
+                    unit_error(model, causal, equations, &err, errors);
+                    Vec::new()
+                });
+                Inner::Unit { unit, physics }
+            }
+        });
+    }
     Torn {
         index,
         equations: component.to_vec(),
         vars: vars.clone(),
         tearing: torn.tearing.iter().map(|&u| vars[u]).collect(),
         residuals: torn.residuals.iter().map(|&r| component[r]).collect(),
-        inner: torn
-            .inner
-            .into_iter()
-            .map(|s| (component[s.equation], vars[s.unknown], s.solution))
-            .collect(),
+        inner,
         linear,
     }
 }
@@ -359,7 +565,7 @@ mod tests {
     fn causal(src: &str) -> syn::Result<(FlatModel, Causal)> {
         let block: ModelBlock = syn::parse_str(src).unwrap();
         let flat = flatten(&block.models[0]).unwrap();
-        causalize(&flat).map(|c| (flat, c))
+        causalize(&flat, &[]).map(|c| (flat, c))
     }
 
     fn error(src: &str) -> String {
@@ -441,5 +647,52 @@ mod tests {
         };
         assert_eq!((t.tearing.clone(), t.residuals.clone()), (vec![0], vec![1]));
         assert!(!t.linear && t.inner.is_empty());
+    }
+
+    fn unit(equations: &[usize]) -> Unit {
+        Unit {
+            equations: equations.to_vec(),
+            reads: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn a_tagged_equation_computes_its_left_hand_side_inside_a_loop() {
+        let src =
+            "model M { param R = 100; var vS, vR, vD(start = 0.6), i, vC(init = 0); equations {
+            vS = sin(time); vS = vR + vD + vC; vR = R * i; i = exp(vD) - 1; der(vC) = i; } }";
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let flat = flatten(&block.models[0]).unwrap();
+        let c = causalize(&flat, &[unit(&[3])]).unwrap();
+        assert_eq!(flat.vars[c.matched[3]].name, "i");
+        let torn = c
+            .blocks
+            .iter()
+            .find_map(|b| match b {
+                Block::Torn(t) => Some(t),
+                Block::Explicit { .. } => None,
+            })
+            .unwrap();
+        assert!(
+            torn.inner
+                .iter()
+                .any(|s| matches!(s, Inner::Unit { unit: 0, physics } if physics.len() == 1))
+        );
+        assert!(!torn.residuals.contains(&3) && !torn.linear);
+    }
+
+    #[test]
+    fn a_tagged_equation_the_physics_cannot_solve_is_an_error() {
+        let block: ModelBlock =
+            syn::parse_str("model M { var a, x(init = 1); equations { der(x) = a; sin(a) = x; } }")
+                .unwrap();
+        let flat = flatten(&block.models[0]).unwrap();
+        let msg = causalize(&flat, &[unit(&[1])]).unwrap_err().to_string();
+        assert!(
+            msg.contains(
+                "cannot be solved symbolically for `a`, so the slot's physics cannot compute it"
+            ),
+            "{msg}"
+        );
     }
 }

@@ -9,5 +9,7 @@ mod matching;
 mod pantelides;
 mod state_selection;
 mod tearing;
+mod units;
 
-pub use causalize::{Block, Causal, Torn, causalize};
+pub use causalize::{Block, Causal, Inner, Torn, causalize};
+pub use units::Unit;

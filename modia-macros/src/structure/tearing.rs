@@ -8,6 +8,12 @@
 //! value and then those that occur in the most unused equations (each of
 //! which it brings closer to solvable). The equations left over are the
 //! residuals, one per tearing variable.
+//!
+//! A [`LoopUnit`] (an ANN slot) is evaluated as a whole once everything it
+//! reads is known, and its unknowns come from it alone: they are tearing
+//! variables only when no other unknown is left to choose (two slots
+//! feeding each other), and then the unit's equation for such an unknown
+//! is a residual, `unknown − unit's value`.
 
 use crate::symbolic::{BinOp, Expr, solve_for};
 
@@ -22,6 +28,25 @@ pub struct Solved {
     pub solution: Expr,
 }
 
+/// A unit of the loop: equations evaluated as a whole, each computing the
+/// unknown of the same index (the matching's choice).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LoopUnit {
+    /// Indices into the loop's equations (and unknowns).
+    pub equations: Vec<usize>,
+    /// The other unknowns of the loop that it reads.
+    pub reads: Vec<usize>,
+}
+
+/// One step of the sequence that computes the loop's other unknowns.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// One equation solved for one unknown.
+    Solved(Solved),
+    /// Unit number `k` of the loop's units.
+    Unit(usize),
+}
+
 /// The result of tearing one loop; indices are into the loop's own lists.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tearing {
@@ -29,68 +54,110 @@ pub struct Tearing {
     pub tearing: Vec<usize>,
     /// The residual equations, as many as tearing variables.
     pub residuals: Vec<usize>,
-    /// The other unknowns, solved in this order.
-    pub inner: Vec<Solved>,
+    /// The steps that compute the other unknowns, in order.
+    pub inner: Vec<Step>,
 }
 
 /// Tears the loop of `equations` (`lhs = rhs`) in `unknowns` (each an
 /// [`Expr::Var`] or [`Expr::Der`] leaf); `has_start[u]` tells whether
-/// unknown `u` has a `start` value.
-pub fn tear(equations: &[(&Expr, &Expr)], unknowns: &[Expr], has_start: &[bool]) -> Tearing {
+/// unknown `u` has a `start` value; `units` are evaluated as a whole.
+pub fn tear(
+    equations: &[(&Expr, &Expr)],
+    unknowns: &[Expr],
+    has_start: &[bool],
+    units: &[LoopUnit],
+) -> Tearing {
     let occurs = |e: usize, u: usize| {
         let (l, r) = equations[e];
         l.any(&|s| *s == unknowns[u]) || r.any(&|s| *s == unknowns[u])
     };
+    // Equation `i` computes unknown `i`: a unit's equations and unknowns
+    // have the same indices.
+    let mut in_unit = vec![false; equations.len()];
+    for unit in units {
+        for &e in &unit.equations {
+            in_unit[e] = true;
+        }
+    }
     let mut known = vec![false; unknowns.len()];
     let mut used = vec![false; equations.len()];
+    let mut unit_done = vec![false; units.len()];
+    let mut unit_residual = vec![false; equations.len()];
     let mut result = Tearing {
         tearing: Vec::new(),
         residuals: Vec::new(),
         inner: Vec::new(),
     };
     while known.iter().any(|k| !k) {
-        let solvable = (0..equations.len()).filter(|&e| !used[e]).find_map(|e| {
-            let mut open = (0..unknowns.len()).filter(|&u| !known[u] && occurs(e, u));
-            let (Some(u), None) = (open.next(), open.next()) else {
-                return None;
-            };
-            let (l, r) = equations[e];
-            solve_for(l, r, &unknowns[u]).ok().map(|s| (e, u, s))
-        });
-        match solvable {
-            Some((equation, unknown, solution)) => {
-                used[equation] = true;
-                known[unknown] = true;
-                result.inner.push(Solved {
-                    equation,
-                    unknown,
-                    solution,
-                });
-            }
-            None => {
-                let score = |u: usize| {
-                    let count = (0..equations.len())
-                        .filter(|&e| !used[e] && occurs(e, u))
-                        .count();
-                    (has_start[u], count)
+        let solvable = (0..equations.len())
+            .filter(|&e| !used[e] && !in_unit[e])
+            .find_map(|e| {
+                let mut open = (0..unknowns.len()).filter(|&u| !known[u] && occurs(e, u));
+                let (Some(u), None) = (open.next(), open.next()) else {
+                    return None;
                 };
-                let u = (0..unknowns.len())
-                    .filter(|&u| !known[u])
-                    .rev()
-                    .max_by_key(|&u| score(u))
-                    .expect("an unknown is left");
-                known[u] = true;
-                result.tearing.push(u);
-            }
+                if in_unit[u] {
+                    return None;
+                }
+                let (l, r) = equations[e];
+                solve_for(l, r, &unknowns[u]).ok().map(|s| (e, u, s))
+            });
+        if let Some((equation, unknown, solution)) = solvable {
+            used[equation] = true;
+            known[unknown] = true;
+            result.inner.push(Step::Solved(Solved {
+                equation,
+                unknown,
+                solution,
+            }));
+            continue;
         }
+        let ready =
+            (0..units.len()).find(|&k| !unit_done[k] && units[k].reads.iter().all(|&u| known[u]));
+        if let Some(k) = ready {
+            unit_done[k] = true;
+            for &e in &units[k].equations {
+                used[e] = true;
+                unit_residual[e] = std::mem::replace(&mut known[e], true);
+            }
+            result.inner.push(Step::Unit(k));
+            continue;
+        }
+        // A unit's unknown only if it lets another unit go ahead.
+        let score = |u: usize| {
+            let count = (0..equations.len())
+                .filter(|&e| !used[e] && occurs(e, u))
+                .count();
+            let awaited = (0..units.len()).any(|k| !unit_done[k] && units[k].reads.contains(&u));
+            (!in_unit[u], awaited, has_start[u], count)
+        };
+        let u = (0..unknowns.len())
+            .filter(|&u| !known[u])
+            .rev()
+            .max_by_key(|&u| score(u))
+            .expect("an unknown is left");
+        known[u] = true;
+        result.tearing.push(u);
     }
-    result.residuals = (0..equations.len()).filter(|&e| !used[e]).collect();
+    // Every unit is evaluated, even one whose unknowns all became tearing
+    // variables before it was ready.
+    for k in (0..units.len()).filter(|&k| !unit_done[k]) {
+        for &e in &units[k].equations {
+            used[e] = true;
+            unit_residual[e] = true;
+        }
+        result.inner.push(Step::Unit(k));
+    }
+    result.residuals = (0..equations.len())
+        .filter(|&e| !used[e] || unit_residual[e])
+        .collect();
     result
 }
 
 /// Whether the torn loop is linear: every inner solution and every
 /// residual `lhs − rhs` is affine in the tearing variables (coefficients
 /// may depend on anything known before the loop).
+/// A loop with a unit is not: a network may replace the unit's equations.
 pub fn is_linear(equations: &[(&Expr, &Expr)], unknowns: &[Expr], torn: &Tearing) -> bool {
     // The degree in the tearing variables of each unknown, once known.
     let mut degree: Vec<Option<u8>> = vec![None; unknowns.len()];
@@ -103,7 +170,10 @@ pub fn is_linear(equations: &[(&Expr, &Expr)], unknowns: &[Expr], torn: &Tearing
             .position(|u| u == e)
             .map(|u| degree[u].expect("tearing order defines every unknown before use"))
     };
-    for s in &torn.inner {
+    for step in &torn.inner {
+        let Step::Solved(s) = step else {
+            return false;
+        };
         match affine_degree(&s.solution, &|e| leaf(&degree, e)) {
             Some(d) => degree[s.unknown] = Some(d),
             None => return false,
@@ -178,7 +248,7 @@ mod tests {
         // a = b + x, b = 2 a  (x known, var 2)
         let eqs = [(v(0), add(v(1), v(2))), (v(1), mul(c(2.0), v(0)))];
         let unknowns = [v(0), v(1)];
-        let t = tear(&pairs(&eqs), &unknowns, &[false, false]);
+        let t = tear(&pairs(&eqs), &unknowns, &[false, false], &[]);
         assert_eq!(t.tearing.len(), 1);
         assert_eq!(t.residuals.len(), 1);
         assert_eq!(t.inner.len(), 1);
@@ -190,13 +260,60 @@ mod tests {
         let eqs = [(v(0), add(v(1), v(2))), (v(1), mul(c(2.0), v(0)))];
         let unknowns = [v(0), v(1)];
         assert_eq!(
-            tear(&pairs(&eqs), &unknowns, &[false, true]).tearing,
+            tear(&pairs(&eqs), &unknowns, &[false, true], &[]).tearing,
             vec![1]
         );
         assert_eq!(
-            tear(&pairs(&eqs), &unknowns, &[true, false]).tearing,
+            tear(&pairs(&eqs), &unknowns, &[true, false], &[]).tearing,
             vec![0]
         );
+    }
+
+    #[test]
+    fn a_unit_is_evaluated_whole_and_never_torn() {
+        // The diode loop: vS = vR + vD + vC (vD), vR = R i (vR), and the
+        // unit i = Is (exp(vD / Vt) − 1) (i), reading vD. Unknowns vD vR i
+        // (0 1 2); vS vC known (3 4); R (5).
+        let exp = |a| Expr::Call(crate::symbolic::Func::Exp, vec![a]);
+        let eqs = [
+            (v(3), add(add(v(1), v(0)), v(4))),
+            (v(1), mul(v(5), v(2))),
+            (v(2), exp(v(0))),
+        ];
+        let unknowns = [v(0), v(1), v(2)];
+        let unit = LoopUnit {
+            equations: vec![2],
+            reads: vec![0],
+        };
+        let t = tear(&pairs(&eqs), &unknowns, &[false; 3], &[unit]);
+        // vD is torn, vR follows from the mesh, the unit gives i, and
+        // `vR = R i` is the residual: never the unit's own equation.
+        assert_eq!((t.tearing.clone(), t.residuals.clone()), (vec![0], vec![1]));
+        assert!(matches!(&t.inner[0], Step::Solved(s) if s.unknown == 1 && s.equation == 0));
+        assert_eq!(t.inner[1], Step::Unit(0));
+        assert!(!is_linear(&pairs(&eqs), &unknowns, &t));
+    }
+
+    #[test]
+    fn two_units_feeding_each_other_tear_at_one_of_their_unknowns() {
+        // a = sin(b) and b = 2 a, each a unit.
+        let eqs = [(v(0), sin(v(1))), (v(1), mul(c(2.0), v(0)))];
+        let unknowns = [v(0), v(1)];
+        let units = [
+            LoopUnit {
+                equations: vec![0],
+                reads: vec![1],
+            },
+            LoopUnit {
+                equations: vec![1],
+                reads: vec![0],
+            },
+        ];
+        let t = tear(&pairs(&eqs), &unknowns, &[false; 2], &units);
+        assert_eq!(t.tearing.len(), 1);
+        // The unit of the tearing variable gives the residual.
+        assert_eq!(t.residuals, t.tearing);
+        assert_eq!(t.inner.len(), 2);
     }
 
     #[test]
@@ -209,7 +326,7 @@ mod tests {
             (v(0), sin(v(3))),
         ];
         let unknowns = [v(0), v(1), v(2), v(3)];
-        let t = tear(&pairs(&eqs), &unknowns, &[false; 4]);
+        let t = tear(&pairs(&eqs), &unknowns, &[false; 4], &[]);
         assert_eq!(t.tearing.len(), 1, "{t:?}");
         assert_eq!(t.inner.len(), 3);
         assert!(!is_linear(&pairs(&eqs), &unknowns, &t));
@@ -232,7 +349,7 @@ mod tests {
             (add(v(3), v(6)), v(5)),
         ];
         let unknowns: Vec<Expr> = (0..7).map(v).collect();
-        let t = tear(&pairs(&eqs), &unknowns, &[false; 7]);
+        let t = tear(&pairs(&eqs), &unknowns, &[false; 7], &[]);
         // v1 gives i1, i3, then i5 by the node equation and v2 by R5's.
         assert_eq!(t.tearing, vec![0], "{t:?}");
         assert_eq!(t.residuals, vec![6]);

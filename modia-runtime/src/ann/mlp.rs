@@ -3,7 +3,7 @@
 
 use super::Activation;
 use crate::Scalar;
-use crate::slots::Slot;
+use crate::slots::{Slot, Weights};
 use arrayvec::ArrayVec;
 use rand::{RngExt, SeedableRng};
 
@@ -152,7 +152,7 @@ impl Slot for Mlp {
     }
 
     #[inline]
-    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+    fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
         let mut a: ArrayVec<T, MAX_WIDTH> = match &self.input_scaling {
             Some(s) => inputs
                 .iter()
@@ -163,12 +163,12 @@ impl Slot for Mlp {
         };
         let mut start = 0;
         for (n_in, n_out, act) in self.layers() {
-            let (w, b) = weights[start..start + n_out * n_in + n_out].split_at(n_out * n_in);
-            let next: ArrayVec<T, MAX_WIDTH> = w
-                .chunks_exact(n_in)
-                .zip(b)
-                .map(|(row, &bias)| {
-                    act.apply(row.iter().zip(&a).fold(bias, |z, (&wi, &xi)| z + wi * xi))
+            let biases = weights.part(start + n_out * n_in..start + n_out * n_in + n_out);
+            let next: ArrayVec<T, MAX_WIDTH> = (0..n_out)
+                .zip(biases.values())
+                .map(|(o, bias)| {
+                    let row = weights.part(start + o * n_in..start + (o + 1) * n_in);
+                    act.apply(row.values().zip(&a).fold(bias, |z, (wi, &xi)| z + wi * xi))
                 })
                 .collect();
             start += n_out * n_in + n_out;

@@ -1,7 +1,7 @@
 //! Slot implementations that keep the model's own equations.
 
 use crate::Scalar;
-use crate::slots::Slot;
+use crate::slots::{Slot, Weights};
 
 /// The original equations of the slot: the reference model.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -33,7 +33,7 @@ impl Slot for Physics {
         true
     }
     #[inline]
-    fn eval<T: Scalar>(&self, _inputs: &[T], _weights: &[T], _outputs: &mut [T]) {}
+    fn eval<T: Scalar, W: Weights<T>>(&self, _inputs: &[T], _weights: W, _outputs: &mut [T]) {}
 }
 
 /// The physics plus a learned correction: `outputs = physics + net(inputs)`,
@@ -55,7 +55,7 @@ impl<N: Slot> Slot for Residual<N> {
         true
     }
     #[inline]
-    fn eval<T: Scalar>(&self, inputs: &[T], weights: &[T], outputs: &mut [T]) {
+    fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
         let mut correction = arrayvec::ArrayVec::<T, { crate::ann::mlp::MAX_WIDTH }>::new();
         correction.extend(std::iter::repeat_n(T::from(0.0), outputs.len()));
         self.0.eval(inputs, weights, &mut correction);

@@ -1,13 +1,16 @@
 use modia_runtime::model;
 
 model! {
-    model Tagged {
-        var x(init = 1.0), a, c;
+    model TaggedConstraint {
+        param L = 1, m = 1, g = 9.81;
+        var x(init = 0.5), y(start = -1), vx(init = 0), vy, F;
         equations {
-            der(x) = c;
-            #[replace_with_ann(s, inputs = [c])]
-            a = 2 * x;
-            c = a + 1;
+            der(x) = vx;
+            der(y) = vy;
+            m * der(vx) = -F * x / L;
+            m * der(vy) = -F * y / L - m * g;
+            #[replace_with_ann(rod)]
+            x * x + y * y = L * L;
         }
     }
 }
