@@ -31,6 +31,9 @@
 //! `DualSVec64<N>` numbers with `N` seeded directions (a parameter seeded as
 //! `T::with_partials(p_i, e_j)`, the others `T::constant`), so a gradient of
 //! `d` directions takes `⌈d / N⌉` passes; one direction runs in `Dual64`.
+//! The passes are independent and run in parallel on rayon's global thread
+//! pool (`RAYON_NUM_THREADS` sets its size), which is why the model and the
+//! slots must be `Sync`.
 //! The initial state is computed by [`Model::initial_state`] in the dual type,
 //! so `init` expressions that depend on seeded parameters carry their
 //! derivatives; a state whose initial value is itself seeded starts at
@@ -60,6 +63,7 @@ use crate::trajectory::{Stats, Trajectory};
 use crate::{Model, Options, SaveAt, Scalar, SimError, Slots, solve};
 use nalgebra::DMatrix;
 use num_dual::{Dual64, DualSVec64};
+use rayon::prelude::*;
 use std::fmt;
 use std::ops::Range;
 
@@ -489,18 +493,28 @@ impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
         Ok(traj)
     }
 
-    /// One forward-mode pass per chunk of `N` directions, `f` applied to
-    /// each pass's trajectory with the chunk's directions and its offset.
+    /// One forward-mode pass per chunk of `N` directions, run in parallel
+    /// on rayon's thread pool; then `f` is applied to each pass's
+    /// trajectory in chunk order, with the chunk's directions and offset.
+    /// The first failing pass in chunk order gives the error.
     fn chunked<const N: usize>(
         &self,
         opts: &Options,
         dirs: &[Direction],
         mut f: impl FnMut(usize, &[Direction], &Trajectory<DualSVec64<N>>),
-    ) -> Result<Vec<Stats>, GradientError> {
+    ) -> Result<Vec<Stats>, GradientError>
+    where
+        M: Sync,
+        S: Sync,
+    {
         assert!(N > 0, "a chunk must hold at least one direction");
-        let mut stats = Vec::new();
-        for (c, chunk) in dirs.chunks(N).enumerate() {
-            let traj = self.pass::<DualSVec64<N>>(opts, chunk)?;
+        let passes: Vec<_> = dirs
+            .par_chunks(N)
+            .map(|chunk| self.pass::<DualSVec64<N>>(opts, chunk))
+            .collect();
+        let mut stats = Vec::with_capacity(passes.len());
+        for (c, (chunk, traj)) in dirs.chunks(N).zip(passes).enumerate() {
+            let traj = traj?;
             f(c * N, chunk, &traj);
             stats.push(traj.stats());
         }
@@ -597,7 +611,7 @@ fn sum_stats(all: &[Stats]) -> Stats {
 /// no direction at all gives the value alone from an `f64` solve. See the
 /// [module docs](self) for why different passes agree only to the tolerance.
 #[allow(clippy::too_many_arguments)]
-pub fn gradient<M: Model, S: Slots, L: Loss>(
+pub fn gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
     model: &M,
     slots: &S,
     p: &[f64],
@@ -623,7 +637,7 @@ pub fn gradient<M: Model, S: Slots, L: Loss>(
 /// [`gradient`] with `N` directions per pass (`DualSVec64<N>`), whatever the
 /// number of directions (one direction is one pass of width `N` too).
 #[allow(clippy::too_many_arguments)]
-pub fn gradient_chunked<M: Model, S: Slots, L: Loss, const N: usize>(
+pub fn gradient_chunked<M: Model + Sync, S: Slots + Sync, L: Loss, const N: usize>(
     model: &M,
     slots: &S,
     p: &[f64],
@@ -669,7 +683,7 @@ pub fn gradient_chunked<M: Model, S: Slots, L: Loss, const N: usize>(
 /// Arguments as for [`gradient`]; the dense output is switched off. Passes of
 /// [`DEFAULT_CHUNK`] directions.
 #[allow(clippy::too_many_arguments)]
-pub fn trajectory_sensitivities<M: Model, S: Slots>(
+pub fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
     model: &M,
     slots: &S,
     p: &[f64],
@@ -686,7 +700,7 @@ pub fn trajectory_sensitivities<M: Model, S: Slots>(
 
 /// [`trajectory_sensitivities`] with `N` directions per pass.
 #[allow(clippy::too_many_arguments)]
-pub fn trajectory_sensitivities_chunked<M: Model, S: Slots, const N: usize>(
+pub fn trajectory_sensitivities_chunked<M: Model + Sync, S: Slots + Sync, const N: usize>(
     model: &M,
     slots: &S,
     p: &[f64],
