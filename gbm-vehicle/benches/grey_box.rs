@@ -147,47 +147,65 @@ fn bench_gradient(c: &mut Criterion) {
                     .unwrap()
                 })
             });
-            group.bench_function(
-                format!("{theta_name} θ, rtol {rtol:e}: gradient N=8"),
-                |b| {
-                    b.iter(|| {
-                        gradient(
-                            &VehicleReference,
-                            sim.slots(),
-                            black_box(&p),
-                            &[None; 8],
-                            0.0,
-                            10.0,
-                            &opts,
-                            &wrt,
-                            &loss,
-                        )
-                        .unwrap()
-                    })
-                },
+            // `gradient` itself picks N = 16 here (`chunk_width`).
+            bench_chunk::<8>(
+                &mut group,
+                &format!("{theta_name} θ, rtol {rtol:e}"),
+                &sim,
+                &p,
+                &opts,
+                &wrt,
+                &loss,
             );
-            group.bench_function(
-                format!("{theta_name} θ, rtol {rtol:e}: gradient N=16"),
-                |b| {
-                    b.iter(|| {
-                        gradient_chunked::<_, _, _, 16>(
-                            &VehicleReference,
-                            sim.slots(),
-                            black_box(&p),
-                            &[None; 8],
-                            0.0,
-                            10.0,
-                            &opts,
-                            &wrt,
-                            &loss,
-                        )
-                        .unwrap()
-                    })
-                },
+            bench_chunk::<16>(
+                &mut group,
+                &format!("{theta_name} θ, rtol {rtol:e}"),
+                &sim,
+                &p,
+                &opts,
+                &wrt,
+                &loss,
+            );
+            bench_chunk::<32>(
+                &mut group,
+                &format!("{theta_name} θ, rtol {rtol:e}"),
+                &sim,
+                &p,
+                &opts,
+                &wrt,
+                &loss,
             );
         }
     }
     group.finish();
+}
+
+/// The gradient with a fixed chunk width `N`.
+fn bench_chunk<const N: usize>(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    case: &str,
+    sim: &modia_runtime::Simulation<VehicleReference, (modia_runtime::ann::Mlp,)>,
+    p: &[f64],
+    opts: &modia_runtime::Options,
+    wrt: &Wrt,
+    loss: &modia_runtime::sensitivity::gradient::CheckpointMse,
+) {
+    group.bench_function(format!("{case}: gradient N={N}"), |b| {
+        b.iter(|| {
+            gradient_chunked::<_, _, _, N>(
+                &VehicleReference,
+                sim.slots(),
+                black_box(p),
+                &[None; 8],
+                0.0,
+                10.0,
+                opts,
+                wrt,
+                loss,
+            )
+            .unwrap()
+        })
+    });
 }
 
 criterion_group!(benches, bench_rhs, bench_gradient);

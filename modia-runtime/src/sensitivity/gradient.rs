@@ -67,20 +67,26 @@ use rayon::prelude::*;
 use std::fmt;
 use std::ops::Range;
 
-/// Default number of directions per forward-mode pass.
+/// The number of directions per forward-mode pass that [`gradient`] and
+/// [`trajectory_sensitivities`] use for `directions` directions: 8 or 16,
+/// whichever the cost model `⌈passes / threads⌉ · (15 + N)` (rayon's
+/// threads, passes in parallel) makes cheaper, 8 on a tie.
 ///
-/// Measured with the `gradient` bench of `gbm-vehicle` (DSL vehicle,
-/// maneuver p1, 15 s, rtol 1e-6, 32-checkpoint MSE; the `f64` solve takes
-/// 0.53 ms and 525 steps). Cost per accepted step: 2.3–2.8 µs at N = 4,
-/// 3.2–4.1 µs at N = 8, 5.8–7.3 µs at N = 16, so wider chunks are cheaper
-/// per direction, but every pass takes the steps its most demanding
-/// direction needs (one wheel inertia alone needs ~1470 steps, most
-/// parameters 600–850), so wide chunks pay those steps for all their lanes.
-/// For 10 parameters: 9.3 ms (N = 4, 3 passes), 8.8 ms (N = 8, 2 passes),
-/// 13.6 ms (N = 16, 1 pass); for all 22 parameters the quick timings were
-/// 14.7 / 16.5 / 19.2 ms, within the noise of a loaded machine between
-/// N = 4 and 8. N = 8 is the best or near it in every case.
-pub const DEFAULT_CHUNK: usize = 8;
+/// The model's constants come from the `grey_box` bench of `gbm-vehicle`
+/// (232 network weights, 2 threads, built for x86-64-v3): 31.8 ms at
+/// N = 8 (29 passes) and 23.0 ms at N = 16 (15 passes) put the cost of a
+/// pass at about `a + b·N` with `a ≈ 15 b`, the part every pass pays
+/// whatever its width (the values, the solver). Wider chunks measured
+/// worse than the model says (N = 24: 24.7 ms, N = 32: 25.6 ms), as the
+/// duals no longer fit the registers. With few directions N = 8 wins
+/// because every pass takes the steps its most demanding direction needs:
+/// for the vehicle's 10 physical parameters, 2 passes of 8 run side by
+/// side in the time of one.
+pub fn chunk_width(directions: usize) -> usize {
+    let threads = rayon::current_num_threads().max(1);
+    let cost = |n: usize| directions.div_ceil(n).div_ceil(threads) * (15 + n);
+    if cost(16) < cost(8) { 16 } else { 8 }
+}
 
 /// A partial `∂x_i/∂θ_j` at a saved point beyond `GROWTH_BOUND · (1 + |x_i|)`
 /// is flagged as [`GradientError::SensitivityGrowth`].
@@ -607,7 +613,7 @@ fn sum_stats(all: &[Stats]) -> Stats {
 ///   `saveat`, and dense output is switched off.
 ///
 /// One direction runs in `Dual64`; more run in chunks of
-/// [`DEFAULT_CHUNK`] directions ([`gradient_chunked`] to choose the width);
+/// [`chunk_width`] directions ([`gradient_chunked`] to choose the width);
 /// no direction at all gives the value alone from an `f64` solve. See the
 /// [module docs](self) for why different passes agree only to the tolerance.
 #[allow(clippy::too_many_arguments)]
@@ -628,9 +634,10 @@ pub fn gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
     match dirs.len() {
         0 => problem.single_pass::<f64, L>(&o, dirs, loss),
         1 => problem.single_pass::<Dual64, L>(&o, dirs, loss),
-        _ => gradient_chunked::<M, S, L, DEFAULT_CHUNK>(
-            model, slots, p, init, t0, t1, opts, wrt, loss,
-        ),
+        d if chunk_width(d) == 16 => {
+            gradient_chunked::<M, S, L, 16>(model, slots, p, init, t0, t1, opts, wrt, loss)
+        }
+        _ => gradient_chunked::<M, S, L, 8>(model, slots, p, init, t0, t1, opts, wrt, loss),
     }
 }
 
@@ -681,7 +688,7 @@ pub fn gradient_chunked<M: Model + Sync, S: Slots + Sync, L: Loss, const N: usiz
 /// the passes take different steps, so "every step" would not line up).
 ///
 /// Arguments as for [`gradient`]; the dense output is switched off. Passes of
-/// [`DEFAULT_CHUNK`] directions.
+/// [`chunk_width`] directions.
 #[allow(clippy::too_many_arguments)]
 pub fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
     model: &M,
@@ -693,9 +700,12 @@ pub fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
     opts: &Options,
     wrt: &Wrt,
 ) -> Result<TrajectorySensitivities, GradientError> {
-    trajectory_sensitivities_chunked::<M, S, DEFAULT_CHUNK>(
-        model, slots, p, init, t0, t1, opts, wrt,
-    )
+    let directions = prepare::<M>(p, wrt)?.len();
+    if chunk_width(directions) == 16 {
+        trajectory_sensitivities_chunked::<M, S, 16>(model, slots, p, init, t0, t1, opts, wrt)
+    } else {
+        trajectory_sensitivities_chunked::<M, S, 8>(model, slots, p, init, t0, t1, opts, wrt)
+    }
 }
 
 /// [`trajectory_sensitivities`] with `N` directions per pass.
@@ -765,6 +775,24 @@ pub fn trajectory_sensitivities_chunked<M: Model + Sync, S: Slots + Sync, const 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chunks_are_wide_only_when_that_saves_rounds_of_passes() {
+        let in_pool = |threads: usize, d: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| chunk_width(d))
+        };
+        // 232 weights: 15 passes of 16 beat 29 passes of 8 on 2 threads ...
+        assert_eq!(in_pool(2, 232), 16);
+        // ... but not when every pass of 8 has a thread of its own.
+        assert_eq!(in_pool(32, 232), 8);
+        // Few directions: one or two passes of 8 side by side.
+        assert_eq!(in_pool(2, 10), 8);
+        assert_eq!(in_pool(1, 8), 8);
+    }
     use crate::Solver;
     use crate::test_models::{Linear, Oscillator, Scaled};
 
