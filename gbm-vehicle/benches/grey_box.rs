@@ -46,29 +46,40 @@ fn bench_rhs(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    type D8 = DualSVec64<8>;
-    // Seeded on 8 weights, as one chunk of a weight gradient.
-    let pd: Vec<D8> = p
+    bench_rhs_seeded::<8>(c, &sim, &p);
+    bench_rhs_seeded::<16>(c, &sim, &p);
+}
+
+/// The grey-box right-hand side in `DualSVec64<N>` as in one pass of a
+/// chunked weight gradient: the first `N` weights seeded, and the states
+/// carrying partials in every lane (their sensitivities).
+fn bench_rhs_seeded<const N: usize>(
+    c: &mut Criterion,
+    sim: &modia_runtime::Simulation<VehicleReference, (modia_runtime::ann::Mlp,)>,
+    p: &[f64],
+) {
+    let pd: Vec<DualSVec64<N>> = p
         .iter()
         .enumerate()
         .map(|(i, &v)| {
             let j = i.wrapping_sub(VehicleReference::PARAMETERS.len());
-            let mut seed = [0.0; 8];
-            if j < 8 {
+            let mut seed = [0.0; N];
+            if j < N {
                 seed[j] = 1.0;
             }
-            D8::with_partials(v, &seed)
+            DualSVec64::<N>::with_partials(v, &seed)
         })
         .collect();
-    let xd = U.map(D8::constant);
-    let mut dd = [D8::constant(0.0); 8];
+    let lanes: [f64; N] = std::array::from_fn(|k| 0.01 * (k + 1) as f64);
+    let xd = U.map(|u| DualSVec64::<N>::with_partials(u, &lanes));
+    let mut dd = [DualSVec64::<N>::constant(0.0); 8];
     c.bench_function(
-        "grey-box rhs: network DualSVec64<8> seeded on weights",
+        &format!("grey-box rhs: network DualSVec64<{N}>, one pass's seeds"),
         |b| {
             b.iter(|| {
                 VehicleReference
                     .derivatives(
-                        D8::constant(1.3),
+                        DualSVec64::<N>::constant(1.3),
                         black_box(&xd),
                         black_box(&pd),
                         sim.slots(),
