@@ -44,6 +44,17 @@ model! {
         }
     }
 
+    /// A state and its negated alias, each with an `init`: the alias's
+    /// init cannot move to the state, which has its own, so it is checked.
+    pub model AliasedInits {
+        param y0 = -1;
+        var x(init = 1), y(init = y0);
+        equations {
+            der(x) = -x;
+            x = -y;
+        }
+    }
+
     /// Inits on both sides of the gear: two become states, the other two
     /// are checked against the constraint at run time.
     pub model GearInitOnBoth {
@@ -406,4 +417,17 @@ fn an_init_on_an_algebraic_variable_of_an_index_one_model_is_checked() {
         "{}",
         InitOnAlgebraic::SOURCE
     );
+}
+
+#[test]
+fn an_alias_keeps_an_init_its_representative_has_already_and_it_is_checked() {
+    let opts = Options::default();
+    let sol = Simulation::new(AliasedInits)
+        .simulate(0.0, 1.0, &opts)
+        .unwrap();
+    assert!((sol.at("y", 1.0).unwrap() + (-1.0f64).exp()).abs() < 1e-6);
+    let mut sim = Simulation::new(AliasedInits);
+    sim.set("y0", 2.0).unwrap();
+    let err = sim.simulate(0.0, 1.0, &opts).unwrap_err();
+    assert_eq!(inconsistent(err), (0.0, "y", 2.0, -1.0));
 }

@@ -1,5 +1,7 @@
 //! The run-time check of the `init` values of variables that did not
-//! become states (`Model::check_initial`): each is computed by `observe`
+//! become states, and of aliases whose `init` stayed with them because
+//! their representative has its own (`Model::check_initial`): each is
+//! computed by `observe`
 //! from the initial state and compared with its `init` expression at the
 //! parameters, so that a consistent `init` is honoured and an inconsistent
 //! one is an error naming the variable, the requested and the computed
@@ -24,6 +26,10 @@ impl Generator<'_> {
                 Signal::Value(v) if !self.causal.is_state[*v] => {
                     let var = &self.model.vars[*v];
                     var.init.as_ref().map(|e| (k, var.name.as_str(), e))
+                }
+                Signal::Alias(a) => {
+                    let alias = &self.model.aliases[*a];
+                    alias.init.as_ref().map(|e| (k, alias.name.as_str(), e))
                 }
                 _ => None,
             })

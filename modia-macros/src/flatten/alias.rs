@@ -95,6 +95,7 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
             continue;
         }
         let var = vars[v].take().expect("visited once");
+        let mut init = var.init.clone();
         if let (sign, Some(root)) = classes.find(v)
             && new_index[root].is_some()
         {
@@ -104,12 +105,13 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
                 target.start = var.start.clone().map(signed);
             }
             if target.init.is_none() {
-                target.init = var.init.clone().map(signed);
+                target.init = init.take().map(signed);
             }
         }
         aliases.push(FlatAlias {
             name: var.name,
             value: subst(&Expr::Var(v), &mut classes),
+            init: init.map(|e| subst(&e, &mut classes)),
         });
     }
     FlatModel {
@@ -506,6 +508,9 @@ mod tests {
             m.vars[m.vars.iter().position(|v| v.name == "w").unwrap()].init,
             Some(Expr::Const(1.0))
         );
+        // `y`'s init cannot move to `w` as well: it stays, to be checked.
+        let inits: Vec<_> = m.aliases.iter().map(|a| a.init.clone()).collect();
+        assert_eq!(inits, [None, Some(Expr::Const(2.0))]);
         let m = reduced("model M { var a, b; equations { a = b; b = a; } }");
         assert_eq!(texts(&m), ["a = a"]);
     }

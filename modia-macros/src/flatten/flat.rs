@@ -35,6 +35,9 @@ pub struct FlatAlias {
     pub name: String,
     /// Its value: `±` a remaining variable, a constant or `±` a parameter.
     pub value: Expr,
+    /// Its `init`, when that could not move to its representative (which
+    /// has one of its own, or is a constant): checked at the start.
+    pub init: Option<Expr>,
 }
 
 /// A parameter with its default expression (over other parameters).
