@@ -20,6 +20,7 @@ pub mod slots;
 pub mod solution;
 pub mod solvers;
 pub mod structure;
+pub mod train;
 pub mod trajectory;
 
 #[cfg(test)]

@@ -281,6 +281,48 @@ impl CheckpointMse {
             targets,
         })
     }
+
+    /// The loss over the first `n` checkpoints only (all of them if `n`
+    /// is larger; at least one), as a growing horizon uses it.
+    pub fn first(&self, n: usize) -> CheckpointMse {
+        let n = n.clamp(1, self.times.len());
+        CheckpointMse {
+            times: self.times[..n].to_vec(),
+            states: self.states.clone(),
+            targets: self.targets[..n].to_vec(),
+        }
+    }
+
+    /// The largest deviation `max |x_s(c) − u_s(c)|` over the checkpoints
+    /// and states (the paper's `d_max`), from the values of `traj`.
+    ///
+    /// # Panics
+    ///
+    /// As [`Loss::eval`].
+    pub fn max_deviation<T: Scalar>(&self, traj: &Trajectory<T>) -> f64 {
+        self.rows(traj)
+            .flat_map(|(x, row)| {
+                self.states
+                    .iter()
+                    .zip(row)
+                    .map(move |(&s, &u)| (x[s].value() - u).abs())
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Each checkpoint's saved state with its row of targets.
+    fn rows<'t, T: Scalar>(
+        &'t self,
+        traj: &'t Trajectory<T>,
+    ) -> impl Iterator<Item = (&'t [T], &'t [f64])> + 't {
+        let ts = traj.times();
+        self.times.iter().zip(&self.targets).map(move |(c, row)| {
+            let k = ts
+                .binary_search_by(|t| t.total_cmp(c))
+                .unwrap_or_else(|_| panic!("checkpoint {c} is not a save time of the trajectory"));
+            (traj.saved(k), row.as_slice())
+        })
+    }
 }
 
 impl Loss for CheckpointMse {
@@ -290,13 +332,8 @@ impl Loss for CheckpointMse {
     /// of range (never when called by [`gradient`], which saves at the
     /// checkpoints).
     fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
-        let ts = traj.times();
         let mut sum = T::zero();
-        for (c, row) in self.times.iter().zip(&self.targets) {
-            let k = ts
-                .binary_search_by(|t| t.total_cmp(c))
-                .unwrap_or_else(|_| panic!("checkpoint {c} is not a save time of the trajectory"));
-            let x = traj.saved(k);
+        for (x, row) in self.rows(traj) {
             for (&s, &u) in self.states.iter().zip(row) {
                 let d = x[s] - u;
                 sum += d * d;

@@ -1,0 +1,142 @@
+//! The paper's training (spec §9.2): the grey-box network fitted to the
+//! reference trajectory of p1 (x and y at 32 checkpoints over 10 s) by a
+//! growing horizon, starting from the first three checkpoints, with Adam.
+//!
+//! What the paper leaves open (spec A9) is chosen here, in
+//! [`TrainingSetup::default`]: the threshold `d_t` = 1.5 m, Adam with step
+//! 0.01, at most 5000 steps per stage, the network seed 0, and the
+//! paper's solver settings (Tsit5, rtol 1e-3, atol 1e-6).
+
+use crate::experiment::options;
+use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
+use crate::{Maneuver, VehicleReference};
+use modia_runtime::sensitivity::gradient::Wrt;
+use modia_runtime::train::{Adam, GrowingHorizon, Iteration, Setup, Training, train};
+use modia_runtime::{Model, Slot};
+
+/// The choices of a training run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainingSetup {
+    /// Seed of the network's Glorot-uniform initial weights.
+    pub seed: u64,
+    /// Adam's step size.
+    pub learning_rate: f64,
+    /// `d_t` in metres.
+    pub threshold: f64,
+    /// Steps after which a stage above `d_t` ends the run unfinished.
+    pub max_stage_iterations: usize,
+    /// How many of the 32 checkpoints of `C_final` to fit (32: to 10 s).
+    pub checkpoints: usize,
+    /// Relative tolerance of the simulations.
+    pub rtol: f64,
+    /// Absolute tolerance of the simulations.
+    pub atol: f64,
+}
+
+impl Default for TrainingSetup {
+    fn default() -> Self {
+        TrainingSetup {
+            seed: 0,
+            learning_rate: 0.01,
+            threshold: 1.5,
+            max_stage_iterations: 5000,
+            checkpoints: 32,
+            rtol: 1e-3,
+            atol: 1e-6,
+        }
+    }
+}
+
+/// A finished (or stopped) run: the trained weights and the stages.
+#[derive(Debug, Clone)]
+pub struct TrainedNetwork {
+    /// The 232 weights reached.
+    pub theta: Vec<f64>,
+    /// What the growing horizon did.
+    pub training: Training,
+}
+
+/// Trains the paper's network on p1; `observe` sees every evaluation.
+pub fn train_paper_network(
+    setup: &TrainingSetup,
+    observe: impl FnMut(&Iteration),
+) -> Result<TrainedNetwork, Box<dyn std::error::Error>> {
+    let maneuver = Maneuver::P1;
+    let sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
+    let mut p = sim.parameters();
+    let weights = sim.slot_weights("fxz")?;
+    let opts = options(&maneuver, setup.rtol, setup.atol, 0.05);
+    let init = vec![None; VehicleReference::STATES.len()];
+    let horizon = GrowingHorizon {
+        data: paper_loss(&maneuver, checkpoints())?.first(setup.checkpoints),
+        initial: 3,
+        threshold: setup.threshold,
+        max_stage_iterations: setup.max_stage_iterations,
+    };
+    let training = train(
+        &Setup {
+            model: sim.model(),
+            slots: sim.slots(),
+            init: &init,
+            t0: 0.0,
+            options: &opts,
+        },
+        &mut p,
+        &Wrt::param_range(weights.clone()),
+        &horizon,
+        &mut Adam::new(setup.learning_rate),
+        observe,
+    )?;
+    Ok(TrainedNetwork {
+        theta: p[weights].to_vec(),
+        training,
+    })
+}
+
+/// How closely the grey-box model with trained weights follows the
+/// reference model on one maneuver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Validation {
+    /// Grey-box `(x, y)` at 10 s.
+    pub at_10: [f64; 2],
+    /// Reference `(x, y)` at 10 s.
+    pub reference_at_10: [f64; 2],
+    /// Largest `|Δx|`, `|Δy|` on the 0.05 s grid up to 10 s (the training horizon).
+    pub d_max_10: f64,
+    /// The same up to 15 s (the paper's simulations).
+    pub d_max_15: f64,
+    /// Largest `|Δψ|` up to 15 s (ψ was not trained on).
+    pub psi_max_15: f64,
+}
+
+/// Simulates `maneuver` over the spec's 15 s with the grey-box model
+/// (weights `theta`, at `rtol`) and the reference model (rtol 1e-8), and
+/// compares x and y on a 0.05 s grid.
+pub fn validate(
+    maneuver: &Maneuver,
+    theta: &[f64],
+    rtol: f64,
+) -> Result<Validation, Box<dyn std::error::Error>> {
+    let (t0, t1) = crate::experiment::SPAN;
+    let grey = simulation(maneuver, theta)?.simulate(
+        t0,
+        t1,
+        &options(maneuver, rtol, rtol * 1e-3, 0.05),
+    )?;
+    let reference = crate::experiment::run(maneuver, 1e-8, 1e-10, 0.05)?;
+    let deviation = |signals: &[&str], until: f64| {
+        (0..grey.t().len())
+            .filter(|&k| grey.t()[k] <= until + 1e-9)
+            .flat_map(|k| signals.iter().map(move |&s| (k, s)))
+            .map(|(k, s)| (grey[s][k] - reference[s][k]).abs())
+            .fold(0.0, f64::max)
+    };
+    let at = |sol: &modia_runtime::Solution, s: &str| sol.at(s, 10.0).unwrap_or(f64::NAN);
+    Ok(Validation {
+        at_10: [at(&grey, "x"), at(&grey, "y")],
+        reference_at_10: [at(&reference, "x"), at(&reference, "y")],
+        d_max_10: deviation(&["x", "y"], 10.0),
+        d_max_15: deviation(&["x", "y"], t1),
+        psi_max_15: deviation(&["psi"], t1),
+    })
+}

@@ -1,0 +1,64 @@
+//! The paper's growing-horizon training on the vehicle, its first stages:
+//! each fitted horizon is below `d_t`, the horizon grows one checkpoint at
+//! a time, and the weights reached fit the trajectory far better than the
+//! seeded ones in an independent, tight simulation.
+
+use gbm_vehicle::Maneuver;
+use gbm_vehicle::experiment::options;
+use gbm_vehicle::grey_box::{checkpoints, paper_loss, paper_network, simulation};
+use gbm_vehicle::training::{TrainingSetup, train_paper_network};
+use modia_runtime::Slot;
+use modia_runtime::sensitivity::gradient::{CheckpointMse, Loss};
+
+/// The loss over `loss`'s checkpoints of the grey box with `theta`,
+/// simulated at rtol 1e-9.
+fn tight_loss(theta: &[f64], loss: &CheckpointMse) -> f64 {
+    let sim = simulation(&Maneuver::P1, theta).unwrap();
+    let t1 = *loss.times.last().unwrap();
+    let opts = options(&Maneuver::P1, 1e-9, 1e-11, 0.05)
+        .dense(false)
+        .saveat(loss.times.clone());
+    let traj = modia_runtime::solve(
+        sim.model(),
+        sim.slots(),
+        &sim.parameters(),
+        &sim.initial_state(),
+        0.0,
+        t1,
+        &opts,
+    )
+    .unwrap();
+    loss.eval(&traj)
+}
+
+#[test]
+fn the_first_stages_fit_their_growing_horizons() {
+    // The horizon up to 3.75 s (12 checkpoints).
+    let setup = TrainingSetup {
+        checkpoints: 12,
+        ..TrainingSetup::default()
+    };
+    let mut evaluations = 0;
+    let trained = train_paper_network(&setup, |it| {
+        evaluations += 1;
+        assert!(it.loss.is_finite() && it.d_max.is_finite());
+    })
+    .unwrap();
+    let t = &trained.training;
+    assert!(t.finished && t.stages.len() == 10, "{:?}", t.stages);
+    for (k, stage) in t.stages.iter().enumerate() {
+        assert_eq!(stage.checkpoints, 3 + k);
+        assert!(stage.d_max < setup.threshold);
+        assert_eq!(stage.horizon, checkpoints()[stage.checkpoints - 1]);
+    }
+    assert_eq!(
+        evaluations,
+        t.iterations + t.stages.len() + usize::from(!t.finished)
+    );
+    // Against the seeded network on the last fitted horizon.
+    let fitted = t.stages.last().unwrap().checkpoints;
+    let loss = paper_loss(&Maneuver::P1, checkpoints()[..fitted].to_vec()).unwrap();
+    let before = tight_loss(&paper_network(setup.seed).initial_weights(), &loss);
+    let after = tight_loss(&trained.theta, &loss);
+    assert!(after < 0.2 * before, "loss {before} -> {after}");
+}

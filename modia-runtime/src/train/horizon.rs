@@ -1,0 +1,244 @@
+//! The growing-horizon scheme (the grey-box paper's Eqs. 15 and 16):
+//! optimise on the first checkpoints until the largest deviation `d_max`
+//! is below a threshold, then add the next checkpoint and go on from the
+//! parameters reached, until the whole trajectory is fitted.
+
+use super::Adam;
+use crate::sensitivity::gradient::{CheckpointMse, Direction, GradientError, Loss, Wrt, gradient};
+use crate::trajectory::Trajectory;
+use crate::{Model, Options, Scalar, SimError, Slots};
+use std::cell::Cell;
+use std::fmt;
+
+/// What is simulated: the model with its slots, the initial values (as for
+/// [`gradient`]: `None` takes the model's `init`), the start time and the
+/// solver options (the training sets the save times).
+#[derive(Debug, Clone, Copy)]
+pub struct Setup<'a, M, S> {
+    /// The model.
+    pub model: &'a M,
+    /// Its slot implementations.
+    pub slots: &'a S,
+    /// One entry per state.
+    pub init: &'a [Option<f64>],
+    /// Start of every simulation.
+    pub t0: f64,
+    /// Solver options.
+    pub options: &'a Options,
+}
+
+/// The data and the stopping rules of a growing-horizon training.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrowingHorizon {
+    /// The whole horizon `C_final` (ascending checkpoints), the compared
+    /// states `S` and the targets.
+    pub data: CheckpointMse,
+    /// `|C_init|`: the checkpoints of the first stage.
+    pub initial: usize,
+    /// `d_t`: a stage is done when `d_max` over its checkpoints is below it.
+    pub threshold: f64,
+    /// A stage still above the threshold after this many steps ends the
+    /// training, unfinished.
+    pub max_stage_iterations: usize,
+}
+
+/// One evaluation of the loss, reported to the observer of [`train`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iteration {
+    /// Optimiser steps taken so far.
+    pub iteration: usize,
+    /// Checkpoints in the current horizon.
+    pub checkpoints: usize,
+    /// The MSE over them.
+    pub loss: f64,
+    /// The largest deviation over them.
+    pub d_max: f64,
+}
+
+/// A stage that reached the threshold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stage {
+    /// Checkpoints in its horizon.
+    pub checkpoints: usize,
+    /// Its last checkpoint (the end of its simulations).
+    pub horizon: f64,
+    /// Optimiser steps it took.
+    pub iterations: usize,
+    /// The MSE when it ended.
+    pub loss: f64,
+    /// `d_max` when it ended, below the threshold.
+    pub d_max: f64,
+}
+
+/// The outcome of [`train`]; the parameters are updated in place.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Training {
+    /// The stages that reached the threshold, in order.
+    pub stages: Vec<Stage>,
+    /// Optimiser steps in all.
+    pub iterations: usize,
+    /// Whether the last stage (the whole horizon) reached the threshold.
+    pub finished: bool,
+    /// The last evaluation.
+    pub last: Iteration,
+}
+
+/// Why a training stopped with an error.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrainError {
+    /// The request cannot be trained (e.g. initial values in `wrt`).
+    Invalid(String),
+    /// A simulation or gradient failed.
+    Failed {
+        /// Optimiser steps taken before.
+        iteration: usize,
+        /// Checkpoints in the horizon then.
+        checkpoints: usize,
+        /// What failed.
+        source: GradientError,
+    },
+}
+
+impl fmt::Display for TrainError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            TrainError::Invalid(m) => f.write_str(m),
+            TrainError::Failed {
+                iteration,
+                checkpoints,
+                source,
+            } => write!(
+                f,
+                "training failed after {iteration} steps, with {checkpoints} checkpoints in the horizon: {source}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for TrainError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            TrainError::Invalid(_) => None,
+            TrainError::Failed { source, .. } => Some(source),
+        }
+    }
+}
+
+/// The checkpoint MSE that also records `d_max` of the first pass that
+/// evaluates it (the pass whose value [`gradient`] reports).
+struct Tracked {
+    mse: CheckpointMse,
+    d_max: Cell<Option<f64>>,
+}
+
+impl Loss for Tracked {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
+        if self.d_max.get().is_none() {
+            self.d_max.set(Some(self.mse.max_deviation(traj)));
+        }
+        self.mse.eval(traj)
+    }
+
+    fn checkpoints(&self) -> Option<Vec<f64>> {
+        self.mse.checkpoints()
+    }
+}
+
+/// Trains the parameters `wrt` of `params` by `adam` on a growing horizon;
+/// `observe` sees every evaluation of the loss.
+///
+/// Each evaluation is one [`gradient`] over the current horizon (the
+/// simulations end at its last checkpoint); `loss` and `d_max` are those
+/// of its first pass. A stage below the threshold adds the next
+/// checkpoint without a step.
+pub fn train<M: Model + Sync, S: Slots + Sync>(
+    setup: &Setup<'_, M, S>,
+    params: &mut [f64],
+    wrt: &Wrt,
+    horizon: &GrowingHorizon,
+    adam: &mut Adam,
+    mut observe: impl FnMut(&Iteration),
+) -> Result<Training, TrainError> {
+    let invalid = |e: SimError| TrainError::Invalid(e.to_string());
+    let indices: Vec<usize> = wrt
+        .resolve::<M>(params.len())
+        .map_err(invalid)?
+        .into_iter()
+        .map(|d| match d {
+            Direction::Param(i) => Ok(i),
+            Direction::Init(i) => Err(TrainError::Invalid(format!(
+                "training adjusts parameters; the initial value of `{}` cannot be trained",
+                M::STATES[i]
+            ))),
+        })
+        .collect::<Result<_, _>>()?;
+    let all = horizon.data.times.len();
+    let mut n = horizon.initial.clamp(1, all);
+    let (mut iteration, mut stage_iterations) = (0, 0);
+    let mut stages = Vec::new();
+    let mut x: Vec<f64> = indices.iter().map(|&i| params[i]).collect();
+    loop {
+        let loss = Tracked {
+            mse: horizon.data.first(n),
+            d_max: Cell::new(None),
+        };
+        let t1 = loss.mse.times[n - 1];
+        let g = gradient(
+            setup.model,
+            setup.slots,
+            params,
+            setup.init,
+            setup.t0,
+            t1,
+            setup.options,
+            wrt,
+            &loss,
+        )
+        .map_err(|source| TrainError::Failed {
+            iteration,
+            checkpoints: n,
+            source,
+        })?;
+        let last = Iteration {
+            iteration,
+            checkpoints: n,
+            loss: g.value,
+            d_max: loss.d_max.get().unwrap_or(f64::INFINITY),
+        };
+        observe(&last);
+        if last.d_max < horizon.threshold {
+            stages.push(Stage {
+                checkpoints: n,
+                horizon: t1,
+                iterations: stage_iterations,
+                loss: last.loss,
+                d_max: last.d_max,
+            });
+            if n == all {
+                return Ok(Training {
+                    stages,
+                    iterations: iteration,
+                    finished: true,
+                    last,
+                });
+            }
+            n += 1;
+            stage_iterations = 0;
+            continue;
+        }
+        if stage_iterations >= horizon.max_stage_iterations {
+            return Ok(Training {
+                stages,
+                iterations: iteration,
+                finished: false,
+                last,
+            });
+        }
+        adam.step(&mut x, &g.gradient);
+        for (&i, &xi) in indices.iter().zip(&x) {
+            params[i] = xi;
+        }
+        iteration += 1;
+        stage_iterations += 1;
+    }
+}

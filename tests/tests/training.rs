@@ -1,0 +1,125 @@
+//! Training an ANN slot on a trajectory by the growing horizon with Adam.
+
+use modia_runtime::ann::{Activation, Mlp};
+use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
+use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::{Options, Simulation, model};
+
+model! {
+    /// First-order decay whose rate law `r = k x` is in question.
+    pub model Decay {
+        param k = 0.8;
+        var x(init = 2.0), r;
+        equations {
+            der(x) = -r;
+            #[replace_with_ann(rate, inputs = [x])]
+            r = k * x;
+        }
+    }
+}
+
+/// The measured trajectory: the physics' analytic solution.
+fn data() -> CheckpointMse {
+    let times: Vec<f64> = (1..=12).map(|k| 0.25 * k as f64).collect();
+    let targets = times.iter().map(|t| vec![2.0 * (-0.8 * t).exp()]).collect();
+    CheckpointMse::new(times, vec![0], targets).unwrap()
+}
+
+fn network() -> Mlp {
+    Mlp::new(&[1, 8, 1], &[Activation::Tanh, Activation::Identity])
+        .unwrap()
+        .with_seed(1)
+}
+
+#[test]
+fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
+    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let mut p = sim.parameters();
+    let opts = Options::default().rtol(1e-8).atol(1e-10);
+    let setup = Setup {
+        model: &Decay,
+        slots: sim.slots(),
+        init: &[None],
+        t0: 0.0,
+        options: &opts,
+    };
+    let horizon = GrowingHorizon {
+        data: data(),
+        initial: 2,
+        threshold: 0.01,
+        max_stage_iterations: 3000,
+    };
+    let mut evaluations = 0;
+    let training = train(
+        &setup,
+        &mut p,
+        &Wrt::param_range(sim.slot_weights("rate").unwrap()),
+        &horizon,
+        &mut Adam::new(0.02),
+        |_| evaluations += 1,
+    )
+    .unwrap();
+    assert!(training.finished, "{training:?}");
+    // One stage per horizon from 2 to 12 checkpoints, in order, each below d_t.
+    let sizes: Vec<usize> = training.stages.iter().map(|s| s.checkpoints).collect();
+    assert_eq!(sizes, (2..=12).collect::<Vec<_>>());
+    assert!(training.stages.iter().all(|s| s.d_max < 0.01));
+    assert_eq!(training.stages[10].horizon, 3.0);
+    assert_eq!(
+        training.iterations,
+        training.stages.iter().map(|s| s.iterations).sum::<usize>()
+    );
+    assert_eq!(evaluations, training.iterations + training.stages.len());
+    assert!(training.iterations > 0);
+    // The physical parameter is untouched; the trained network reproduces
+    // the trajectory in an independent simulation.
+    assert_eq!(p[0], 0.8);
+    let mut trained = Simulation::with_slots(Decay, (network(),)).unwrap();
+    trained.set_weights(&p[1..]).unwrap();
+    let sol = trained
+        .simulate(0.0, 3.0, &opts.clone().saveat(data().times))
+        .unwrap();
+    for (k, row) in data().targets.iter().enumerate() {
+        assert!((sol["x"][k] - row[0]).abs() < 0.011, "{k}: {}", sol["x"][k]);
+    }
+}
+
+#[test]
+fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
+    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let mut p = sim.parameters();
+    let before = p.clone();
+    let opts = Options::default();
+    let setup = Setup {
+        model: &Decay,
+        slots: sim.slots(),
+        init: &[None],
+        t0: 0.0,
+        options: &opts,
+    };
+    let horizon = GrowingHorizon {
+        data: data(),
+        initial: 12,
+        threshold: 1e-9,
+        max_stage_iterations: 5,
+    };
+    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
+    let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.01), |_| {}).unwrap();
+    assert!(!training.finished && training.stages.is_empty());
+    assert_eq!((training.iterations, training.last.checkpoints), (5, 12));
+    assert_ne!(p, before);
+    // Initial values are not parameters.
+    let err = train(
+        &setup,
+        &mut p,
+        &Wrt::init(&["x"]),
+        &horizon,
+        &mut Adam::new(0.01),
+        |_| {},
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, TrainError::Invalid(ref m) if m.contains("`x`")),
+        "{err}"
+    );
+}
