@@ -159,33 +159,10 @@ fn bench_gradient(c: &mut Criterion) {
                 })
             });
             // `gradient` itself picks N = 16 here (`chunk_width`).
-            bench_chunk::<8>(
-                &mut group,
-                &format!("{theta_name} θ, rtol {rtol:e}"),
-                &sim,
-                &p,
-                &opts,
-                &wrt,
-                &loss,
-            );
-            bench_chunk::<16>(
-                &mut group,
-                &format!("{theta_name} θ, rtol {rtol:e}"),
-                &sim,
-                &p,
-                &opts,
-                &wrt,
-                &loss,
-            );
-            bench_chunk::<32>(
-                &mut group,
-                &format!("{theta_name} θ, rtol {rtol:e}"),
-                &sim,
-                &p,
-                &opts,
-                &wrt,
-                &loss,
-            );
+            let case = format!("{theta_name} θ, rtol {rtol:e}");
+            bench_chunk::<8>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
+            bench_chunk::<16>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
+            bench_chunk::<32>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
         }
     }
     group.finish();

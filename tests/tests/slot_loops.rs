@@ -8,23 +8,8 @@ use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
 use modia_runtime::{BlockKind, Model, Options, Simulation, model};
 
 model! {
-    /// The diode circuit with the diode's law in question: its current is
-    /// a slot inside the circuit's nonlinear loop (for a given capacitor
-    /// voltage, vR, vD and i are solved together).
-    pub model DiodeSlot {
-        param A = 5, w = 6.283185307179586, R = 100, C = 0.001, Is = 1e-12, Vt = 0.025;
-        var vS, vR, vD(start = 0.6), i, vC(init = 0);
-        equations {
-            vS = A * sin(w * time);
-            vS = vR + vD + vC;
-            vR = R * i;
-            #[replace_with_ann(diode, inputs = [vD])]
-            i = Is * (exp(vD / Vt) - 1);
-            C * der(vC) = i;
-        }
-    }
-
-    /// The same circuit, untagged.
+    /// A sine source driving a resistor, a diode and a capacitor in series:
+    /// for a given capacitor voltage, vR, vD and i form a nonlinear loop.
     pub model DiodePlain {
         param A = 5, w = 6.283185307179586, R = 100, C = 0.001, Is = 1e-12, Vt = 0.025;
         var vS, vR, vD(start = 0.6), i, vC(init = 0);
@@ -32,32 +17,41 @@ model! {
             vS = A * sin(w * time);
             vS = vR + vD + vC;
             vR = R * i;
+            #[name(diode_law)]
             i = Is * (exp(vD / Vt) - 1);
             C * der(vC) = i;
         }
     }
 
-    /// Two slots reading each other's output: one of their outputs has to
-    /// be a tearing variable, whose slot gives the loop's residual.
-    pub model Coupled {
-        var x(init = 1), a, b;
-        equations {
-            der(x) = -a;
-            #[replace_with_ann(f)]
-            a = 0.5 * sin(b) + x;
-            #[replace_with_ann(g)]
-            b = 0.3 * a;
-        }
+    /// The circuit with the diode's law in question: its current is a slot
+    /// inside the loop.
+    pub model DiodeSlot {
+        extends DiodePlain;
+        #[replace_with_ann(diode, inputs = [vD])]
+        tag diode_law;
     }
 
-    /// The same, untagged.
+    /// `a = 0.5 sin(b) + x` and `b = 0.3 a`: a loop of two equations.
     pub model CoupledPlain {
         var x(init = 1), a, b;
         equations {
             der(x) = -a;
+            #[name(law_a)]
             a = 0.5 * sin(b) + x;
+            #[name(law_b)]
             b = 0.3 * a;
         }
+    }
+
+    /// Each equation a slot, reading the other's output: one of their
+    /// outputs has to be a tearing variable, whose slot gives the loop's
+    /// residual.
+    pub model Coupled {
+        extends CoupledPlain;
+        #[replace_with_ann(f)]
+        tag law_a;
+        #[replace_with_ann(g)]
+        tag law_b;
     }
 
     /// A slot whose given input `c` is computed from its output: with a

@@ -31,18 +31,23 @@ fn network() -> Mlp {
         .with_seed(1)
 }
 
+/// Simulations of `sim`'s model and slots from t = 0 and the model's init.
+fn setup<'a>(sim: &'a Simulation<Decay, (Mlp,)>, options: &'a Options) -> Setup<'a, Decay, (Mlp,)> {
+    Setup {
+        model: &Decay,
+        slots: sim.slots(),
+        init: &[None],
+        t0: 0.0,
+        options,
+    }
+}
+
 #[test]
 fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
     let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
     let mut p = sim.parameters();
     let opts = Options::default().rtol(1e-8).atol(1e-10);
-    let setup = Setup {
-        model: &Decay,
-        slots: sim.slots(),
-        init: &[None],
-        t0: 0.0,
-        options: &opts,
-    };
+    let setup = setup(&sim, &opts);
     let horizon = GrowingHorizon {
         data: data(),
         initial: 2,
@@ -90,13 +95,7 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
     let mut p = sim.parameters();
     let before = p.clone();
     let opts = Options::default();
-    let setup = Setup {
-        model: &Decay,
-        slots: sim.slots(),
-        init: &[None],
-        t0: 0.0,
-        options: &opts,
-    };
+    let setup = setup(&sim, &opts);
     let horizon = GrowingHorizon {
         data: data(),
         initial: 12,

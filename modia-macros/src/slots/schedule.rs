@@ -97,14 +97,7 @@ mod tests {
             !steps.iter().any(|s| matches!(s, Step::Slot(_))),
             "{steps:?}"
         );
-        let torn: Vec<_> = causal
-            .blocks
-            .iter()
-            .filter_map(|b| match b {
-                Block::Torn(t) => Some(t),
-                Block::Explicit { .. } => None,
-            })
-            .collect();
+        let torn = crate::structure::torn_blocks(&causal);
         assert_eq!(torn.len(), 1);
         assert_eq!(torn[0].equations, [1, 2]);
         // The slot is evaluated whole; the other equation is the residual.

@@ -556,6 +556,19 @@ fn overconstrained(
     (pick(seen_eq), pick(seen_var))
 }
 
+/// The torn blocks of `causal`, for tests.
+#[cfg(test)]
+pub fn torn_blocks(causal: &Causal) -> Vec<&Torn> {
+    causal
+        .blocks
+        .iter()
+        .filter_map(|b| match b {
+            Block::Torn(t) => Some(t),
+            Block::Explicit { .. } => None,
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -629,14 +642,7 @@ mod tests {
         let (_, c) =
             causal("model M { var a, b, x; equations { der(x) = a; a = b + x; b = 2*a; } }")
                 .unwrap();
-        let torn: Vec<&Torn> = c
-            .blocks
-            .iter()
-            .filter_map(|b| match b {
-                Block::Torn(t) => Some(t),
-                Block::Explicit { .. } => None,
-            })
-            .collect();
+        let torn = torn_blocks(&c);
         assert_eq!(torn.len(), 1);
         assert_eq!(torn[0].equations, vec![1, 2]);
         assert_eq!(torn[0].tearing.len(), 1);
@@ -665,14 +671,7 @@ mod tests {
         let flat = flatten(&block.models[0]).unwrap();
         let c = causalize(&flat, &[unit(&[3])]).unwrap();
         assert_eq!(flat.vars[c.matched[3]].name, "i");
-        let torn = c
-            .blocks
-            .iter()
-            .find_map(|b| match b {
-                Block::Torn(t) => Some(t),
-                Block::Explicit { .. } => None,
-            })
-            .unwrap();
+        let torn = torn_blocks(&c)[0];
         assert!(
             torn.inner
                 .iter()

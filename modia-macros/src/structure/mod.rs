@@ -11,5 +11,7 @@ mod state_selection;
 mod tearing;
 mod units;
 
+#[cfg(test)]
+pub use causalize::torn_blocks;
 pub use causalize::{Block, Causal, Inner, Torn, causalize};
 pub use units::Unit;
