@@ -75,7 +75,8 @@ mod tests {
         let mut adam = Adam::new(0.1);
         let mut x = [1.0, -2.0, 3.0];
         adam.step(&mut x, &[4.0, -0.5, 0.0]);
-        assert!((x[0] - 0.9).abs() < 1e-9 && (x[1] + 1.9).abs() < 1e-9);
+        assert!((x[0] - (1.0 - 0.1 * 4.0 / (4.0 + 1e-8))).abs() < 1e-15);
+        assert!((x[1] - (-2.0 + 0.1 * 0.5 / (0.5 + 1e-8))).abs() < 1e-15);
         assert_eq!(x[2], 3.0);
         assert_eq!(adam.steps(), 1);
     }
@@ -88,7 +89,7 @@ mod tests {
         adam.step(&mut x, &[3.0]);
         let m = (0.9 * 0.1 * 1.0 + 0.1 * 3.0) / (1.0 - 0.81);
         let v = (0.999 * 0.001 * 1.0 + 0.001 * 9.0) / (1.0 - 0.999f64.powi(2));
-        let expected = -0.01 - 0.01 * m / (v.sqrt() + 1e-8);
+        let expected = -0.01 / (1.0 + 1e-8) - 0.01 * m / (v.sqrt() + 1e-8);
         assert!((x[0] - expected).abs() < 1e-15, "{} vs {expected}", x[0]);
     }
 
