@@ -3,6 +3,7 @@
 //! * [`experiment`]: simulating the maneuvers and the spec's reference figures.
 //! * [`grey_box`]: the paper's network in the normal-load slot.
 //! * [`training`]: the paper's growing-horizon training of that network.
+//! * [`plots`]: the paper's figures (tracks, yaw angle, normal loads).
 //! * [`functions`]: the elementary functions of the model (smooth pole, magic
 //!   formula, zero-slip-safe friction and magnitude, normal loads), generic
 //!   over the scalar so `model!` code can call them.
@@ -19,6 +20,7 @@ pub mod grey_box;
 pub mod hand_written;
 pub mod maneuver;
 pub mod model;
+pub mod plots;
 pub mod reference;
 pub mod training;
 

@@ -1,7 +1,8 @@
 //! Runs the vehicle experiment: simulates the reference model on the
 //! maneuvers p1..p4, trains the grey-box network on p1 by the paper's
 //! growing horizon, and validates the trained model on p1..p4; writes the
-//! trajectories as CSV and the trained weights as JSON.
+//! trajectories as CSV, the trained weights as JSON, and the paper's
+//! figures (Figs. 2-6) as SVG and PNG.
 //!
 //! Usage: `cargo run --release -p gbm-vehicle [-- --help]`.
 
@@ -9,7 +10,9 @@ use clap::Parser;
 use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run, write_csv};
 use gbm_vehicle::grey_box::simulation;
+use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network, validate};
+use modia_runtime::Solution;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -43,7 +46,7 @@ struct Args {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
     std::fs::create_dir_all(&args.out)?;
-    reference(&args.out)?;
+    let references = reference(&args.out)?;
     if !args.no_train {
         let setup = TrainingSetup {
             seed: args.seed,
@@ -54,13 +57,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..TrainingSetup::default()
         };
         let theta = train(&setup, &args.out)?;
-        validation(&theta, &args.out)?;
+        validation(&theta, &references, &args.out)?;
     }
     Ok(())
 }
 
-/// The reference model on p1..p4 against spec §11.
-fn reference(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+/// The reference model on p1..p4 against spec §11; returns the solutions.
+fn reference(out: &Path) -> Result<Vec<Solution>, Box<dyn std::error::Error>> {
+    let mut solutions = Vec::new();
     println!(
         "reference model, Tsit5 at rtol 1e-8, atol 1e-10, saved every 0.05 s; spec §11 in brackets\n"
     );
@@ -88,12 +92,13 @@ fn reference(out: &Path) -> Result<(), Box<dyn std::error::Error>> {
             elapsed
         );
         write_csv(&sol, &mut create(&out.join(format!("{name}.csv")))?)?;
+        solutions.push(sol);
     }
     println!(
         "\ntrajectories written to {}/p1.csv .. p4.csv",
         out.display()
     );
-    Ok(())
+    Ok(solutions)
 }
 
 /// Trains the network on p1; returns the weights, also written to
@@ -148,8 +153,13 @@ fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::err
     Ok(trained.theta)
 }
 
-/// The trained grey-box model against the reference on p1..p4.
-fn validation(theta: &[f64], out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+/// The trained grey-box model against the reference solutions on p1..p4,
+/// and the paper's figures of both.
+fn validation(
+    theta: &[f64],
+    references: &[Solution],
+    out: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     println!(
         "\ntrained grey-box model (Tsit5 rtol 1e-6) against the reference model; largest deviations on the 0.05 s grid\n"
     );
@@ -157,7 +167,8 @@ fn validation(theta: &[f64], out: &Path) -> Result<(), Box<dyn std::error::Error
         "{:<4} {:>22} {:>22} {:>14} {:>14} {:>16}",
         "", "x(10) [m] (ref)", "y(10) [m] (ref)", "d_max 0-10 s", "d_max 0-15 s", "max |Δψ| 0-15 s"
     );
-    for (name, maneuver) in Maneuver::ALL.iter() {
+    let mut grey_boxes = Vec::new();
+    for ((name, maneuver), reference) in Maneuver::ALL.iter().zip(references) {
         let v = validate(maneuver, theta, 1e-6)?;
         println!(
             "{name:<4} {:>22} {:>22} {:>12.3} m {:>12.3} m {:>12.4} rad",
@@ -173,11 +184,37 @@ fn validation(theta: &[f64], out: &Path) -> Result<(), Box<dyn std::error::Error
             &options(maneuver, 1e-6, 1e-9, 0.05),
         )?;
         write_csv(&sol, &mut create(&out.join(format!("gbm-{name}.csv")))?)?;
+        let figure = ManeuverFigure {
+            title: format!("{name}: reference (blue) and grey box (red), crosses at 10 s"),
+            reference,
+            grey_box: &sol,
+            mark: 10.0,
+        };
+        save_figure(&figure, out, &format!("track-{name}"))?;
+        grey_boxes.push(sol);
     }
+    let loads = NormalLoadFigure {
+        title: "p2: normal loads of the grey box, physical and network".into(),
+        grey_box: &grey_boxes[1],
+    };
+    save_figure(&loads, out, "normal-loads-p2")?;
     println!(
-        "\ngrey-box trajectories written to {}/gbm-p1.csv .. gbm-p4.csv",
+        "\ngrey-box trajectories written to {0}/gbm-p1.csv .. gbm-p4.csv; figures (svg, png) to {0}/track-p1 .. track-p4 (paper Figs. 2-5) and {0}/normal-loads-p2 (Fig. 6)",
         out.display()
     );
+    Ok(())
+}
+
+/// Writes `figure` as `<out>/<stem>.svg` and `.png`.
+fn save_figure(
+    figure: &impl Figure,
+    out: &Path,
+    stem: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
+    for ext in ["svg", "png"] {
+        plots::save(figure, &out.join(format!("{stem}.{ext}")))
+            .map_err(|e| -> Box<dyn std::error::Error> { e })?;
+    }
     Ok(())
 }
 
