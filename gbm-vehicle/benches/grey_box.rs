@@ -1,13 +1,14 @@
 //! The grey-box vehicle: the cost of the network in the right-hand side, and
 //! the gradient of the paper's loss (32 checkpoints, x and y, [0, 10] s)
-//! with respect to all 232 weights by chunked forward mode, at the paper's
-//! tolerances (rtol 1e-3, atol 1e-6) and at rtol 1e-6, at the seeded
-//! initial weights and at the fitted ones.
+//! with respect to all 232 weights by chunked forward mode and by the
+//! discrete adjoint, at the paper's tolerances (rtol 1e-3, atol 1e-6) and
+//! at rtol 1e-6, at the seeded initial weights and at the fitted ones.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::num_dual::DualSVec64;
+use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{Wrt, gradient, gradient_chunked};
 use modia_runtime::{Model, Scalar, Slot, solve};
 use std::hint::black_box;
@@ -163,6 +164,37 @@ fn bench_gradient(c: &mut Criterion) {
             bench_chunk::<8>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
             bench_chunk::<16>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
             bench_chunk::<32>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
+            let adjoint = || {
+                adjoint_gradient(
+                    &VehicleReference,
+                    sim.slots(),
+                    black_box(&p),
+                    &[None; 8],
+                    0.0,
+                    10.0,
+                    &opts,
+                    &wrt,
+                    &loss,
+                )
+            };
+            match adjoint() {
+                Ok(a) => println!(
+                    "{case}: adjoint {} steps, {} right-hand sides in all; max |adjoint − forward| / max |forward| = {:.1e}",
+                    a.stats.accepted_steps,
+                    a.stats.derivative_evaluations,
+                    g.as_ref().map_or(f64::NAN, |g| a
+                        .gradient
+                        .iter()
+                        .zip(&g.gradient)
+                        .map(|(x, y)| (x - y).abs())
+                        .fold(0.0, f64::max)
+                        / g.gradient.iter().fold(0.0, |m: f64, y| m.max(y.abs())))
+                ),
+                Err(e) => println!("{case}: adjoint failed: {e}"),
+            }
+            group.bench_function(format!("{case}: adjoint"), |b| {
+                b.iter(|| adjoint().unwrap())
+            });
         }
     }
     group.finish();

@@ -39,6 +39,65 @@ pub trait Slot {
     fn initial_weights(&self) -> Vec<f64> {
         vec![0.0; self.n_weights()]
     }
+    /// Adds `(∂outputs/∂weights)ᵀ · outputs_bar` at `inputs` to
+    /// `weights_bar`: the vector–Jacobian product the adjoint gradient
+    /// ([`crate::sensitivity::adjoint`]) pulls a slot's output adjoints
+    /// back through. The physics a slot may add to does not depend on the
+    /// weights and is left out.
+    ///
+    /// The default runs [`Slot::eval`] in forward mode, eight weights per
+    /// evaluation; a network overrides it with backpropagation.
+    fn weights_vjp(
+        &self,
+        inputs: &[f64],
+        weights: &[f64],
+        outputs_bar: &[f64],
+        weights_bar: &mut [f64],
+    ) {
+        forward_vjp(
+            inputs,
+            weights,
+            outputs_bar,
+            weights_bar,
+            |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(x, w, y),
+        );
+    }
+}
+
+/// The dual number of the forward-mode default of the weight VJPs.
+type Lane = num_dual::DualSVec64<8>;
+
+/// `weights_bar += (∂y/∂w)ᵀ · outputs_bar` for `y = eval(inputs, w)`, by
+/// forward mode in chunks of eight weights.
+pub(crate) fn forward_vjp(
+    inputs: &[f64],
+    weights: &[f64],
+    outputs_bar: &[f64],
+    weights_bar: &mut [f64],
+    eval: impl Fn(&[Lane], &[Lane], &mut [Lane]),
+) {
+    let x: Vec<Lane> = inputs.iter().map(|&v| Lane::constant(v)).collect();
+    let mut w: Vec<Lane> = weights.iter().map(|&v| Lane::constant(v)).collect();
+    let mut y = vec![Lane::constant(0.0); outputs_bar.len()];
+    let mut e = [0.0; 8];
+    for start in (0..weights.len()).step_by(8) {
+        let end = weights.len().min(start + 8);
+        for j in start..end {
+            e[j - start] = 1.0;
+            w[j] = Lane::with_partials(weights[j], &e);
+            e[j - start] = 0.0;
+        }
+        y.iter_mut().for_each(|v| *v = Lane::constant(0.0));
+        eval(&x, &w, &mut y);
+        for j in start..end {
+            weights_bar[j] += y
+                .iter()
+                .zip(outputs_bar)
+                .map(|(v, &b)| v.partial(j - start) * b)
+                .sum::<f64>();
+            w[j] = Lane::constant(weights[j]);
+        }
+    }
 }
 
 /// The slot implementations of a model, indexed like the model's
@@ -70,6 +129,26 @@ pub trait Slots {
     fn weight_names(&self, slot_names: &[&str]) -> Vec<String>;
     /// All initial weights, concatenated.
     fn initial_weights(&self) -> Vec<f64>;
+    /// Adds slot `slot`'s `(∂outputs/∂weights)ᵀ · outputs_bar` at `inputs`
+    /// to `weights_bar`; `weights` and `weights_bar` are the whole weight
+    /// tail, as in [`Slots::eval`]. See [`Slot::weights_vjp`]; the default
+    /// runs [`Slots::eval`] in forward mode over the whole tail.
+    fn weights_vjp(
+        &self,
+        slot: usize,
+        inputs: &[f64],
+        weights: &[f64],
+        outputs_bar: &[f64],
+        weights_bar: &mut [f64],
+    ) {
+        forward_vjp(
+            inputs,
+            weights,
+            outputs_bar,
+            weights_bar,
+            |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(slot, x, w, y),
+        );
+    }
 }
 
 /// How a slot reads its weights, in the scalar type `T` of the evaluation.
@@ -243,6 +322,18 @@ macro_rules! tuple_slots {
                 let mut w = Vec::new();
                 $(w.extend(self.$k.initial_weights());)+
                 w
+            }
+            fn weights_vjp(&self, slot: usize, inputs: &[f64], weights: &[f64], outputs_bar: &[f64], weights_bar: &mut [f64]) {
+                let mut start = 0;
+                $(
+                    let n = self.$k.n_weights();
+                    if slot == $k {
+                        let range = start..start + n;
+                        return self.$k.weights_vjp(inputs, &weights[range.clone()], outputs_bar, &mut weights_bar[range]);
+                    }
+                    start += n;
+                )+
+                let _ = start;
             }
         }
     };

@@ -53,6 +53,17 @@ crate::model! {
         equations { der(x) = if time < 0.5 { 1.0 } else { -1.0 }; }
     }
 
+    /// `x' = −a·x` before `t = 0.5`, `a·x²` up to and at `t = 1`, `−x`
+    /// after: the Jacobian jumps at two time events, one with `<` and one
+    /// with `<=`.
+    pub model Switched {
+        param a = 1.0;
+        var x(init = 1.0);
+        equations {
+            der(x) = if time < 0.5 { -(a * x) } else { if time <= 1.0 { a * x * x } else { -x } };
+        }
+    }
+
     /// [`Kinked`] without the time event: the condition does not compare
     /// `time` itself, so the solver has to find the jump.
     pub model KinkedUnannounced {

@@ -144,6 +144,21 @@ impl<T: Scalar> Trajectory<T> {
         self.stats
     }
 
+    /// The real parts of a trajectory solved in dual numbers: the
+    /// trajectory an `f64` solve on the same steps gives.
+    pub fn values(&self) -> Trajectory<f64> {
+        let real = |v: &[T]| v.iter().map(Scalar::value).collect();
+        Trajectory {
+            n: self.n,
+            t: self.t.clone(),
+            x: real(&self.x),
+            t_final: self.t_final,
+            x_final: real(&self.x_final),
+            stats: self.stats,
+            dense: self.dense.as_ref().map(DenseOutput::values),
+        }
+    }
+
     /// The stored dense output, if the solve kept it ([`crate::Options::dense`]).
     pub fn dense(&self) -> Option<&DenseOutput<T>> {
         self.dense.as_ref()

@@ -246,3 +246,48 @@ fn a_given_input_fed_by_the_output_closes_a_loop_that_newton_solves() {
         assert!((a - out[0]).abs() < 1e-12 && (c - (a + 1.0)).abs() < 1e-9);
     }
 }
+
+#[test]
+fn the_adjoint_runs_through_loops_with_the_physics_and_refuses_a_network_there() {
+    use modia_runtime::ErrorNorm;
+    use modia_runtime::sensitivity::adjoint::adjoint_gradient;
+    let vc = DiodeSlot::STATES.iter().position(|s| *s == "vC").unwrap();
+    let loss = CheckpointMse::new(vec![0.1, 0.3], vec![vc], vec![vec![0.5]; 2]).unwrap();
+    let opts = Options::default()
+        .rtol(1e-6)
+        .error_norm(ErrorNorm::ValuesOnly);
+    let init = vec![None; DiodeSlot::STATES.len()];
+    let physics = Simulation::new(DiodeSlot);
+    let p = physics.parameters();
+    let wrt = Wrt::params(&["R", "C", "Is"]);
+    let adjoint =
+        adjoint_gradient(&DiodeSlot, &(), &p, &init, 0.0, 0.3, &opts, &wrt, &loss).unwrap();
+    let forward = gradient(&DiodeSlot, &(), &p, &init, 0.0, 0.3, &opts, &wrt, &loss).unwrap();
+    for (a, f) in adjoint.gradient.iter().zip(&forward.gradient) {
+        assert!(
+            (a - f).abs() <= 1e-9 * f.abs(),
+            "adjoint {a} vs forward {f}"
+        );
+    }
+
+    let sim = Simulation::with_slots(DiodeSlot, (diode_net(),)).unwrap();
+    let p = sim.parameters();
+    let wrt = Wrt::param_range(sim.slot_weights("diode").unwrap());
+    let err = adjoint_gradient(
+        &DiodeSlot,
+        sim.slots(),
+        &p,
+        &init,
+        0.0,
+        0.3,
+        &opts,
+        &wrt,
+        &loss,
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("slot `diode` of model DiodeSlot lies in an algebraic loop"),
+        "{err}"
+    );
+}

@@ -40,11 +40,32 @@ impl Activation {
             Activation::Identity => x,
         }
     }
+
+    /// The derivative `σ'(z)` at the pre-activation `z`, given `a = σ(z)`
+    /// (what backpropagation needs; 0 for relu at and below zero, as
+    /// [`Activation::apply`] differentiates it).
+    #[inline]
+    pub fn slope(self, z: f64, a: f64) -> f64 {
+        match self {
+            Activation::Relu => {
+                if z > 0.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Activation::Tanh => 1.0 - a * a,
+            Activation::Sigmoid => a * (1.0 - a),
+            Activation::Softplus => Activation::Sigmoid.apply(z),
+            Activation::Identity => 1.0,
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use Activation::{Identity, Relu, Sigmoid, Softplus, Tanh};
     use num_dual::Dual64;
 
     #[test]
@@ -65,6 +86,10 @@ mod tests {
             let t = Activation::Tanh.apply(d);
             assert!((t.eps - (1.0 - x.tanh().powi(2))).abs() < 1e-15);
             assert_eq!(Activation::Identity.apply(d), d);
+            for act in [Relu, Tanh, Sigmoid, Softplus, Identity] {
+                let y = act.apply(d);
+                assert!((act.slope(x, y.re) - y.eps).abs() < 1e-15, "{act:?} at {x}");
+            }
         }
         // No overflow for large arguments.
         assert!((Activation::Softplus.apply(800.0) - 800.0).abs() < 1e-12);

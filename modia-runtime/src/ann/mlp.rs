@@ -203,6 +203,81 @@ impl Slot for Mlp {
         names
     }
 
+    /// Backpropagation: a forward pass that keeps every layer's input and
+    /// pre-activation, then one backward pass (the cost of about two
+    /// evaluations, whatever the number of weights).
+    fn weights_vjp(
+        &self,
+        inputs: &[f64],
+        weights: &[f64],
+        outputs_bar: &[f64],
+        weights_bar: &mut [f64],
+    ) {
+        // Per layer, one after another: its input, its pre-activation `z`
+        // and its output `σ(z)`.
+        let (mut layer_in, mut pre, mut post) = (Vec::new(), Vec::new(), Vec::new());
+        let mut a: ArrayVec<f64, MAX_WIDTH> = match &self.input_scaling {
+            Some(s) => inputs
+                .iter()
+                .zip(s.offset.iter().zip(&s.scale))
+                .map(|(&x, (&o, &c))| (x - o) * c)
+                .collect(),
+            None => inputs.iter().copied().collect(),
+        };
+        let mut start = 0;
+        for (n_in, n_out, act) in self.layers() {
+            layer_in.extend_from_slice(&a);
+            let (w, b) = weights[start..start + n_out * n_in + n_out].split_at(n_out * n_in);
+            let z: ArrayVec<f64, MAX_WIDTH> = (0..n_out)
+                .map(|o| {
+                    w[o * n_in..(o + 1) * n_in]
+                        .iter()
+                        .zip(&a)
+                        .fold(b[o], |z, (wi, xi)| z + wi * xi)
+                })
+                .collect();
+            a = z.iter().map(|&z| act.apply(z)).collect();
+            pre.extend_from_slice(&z);
+            post.extend_from_slice(&a);
+            start += n_out * n_in + n_out;
+        }
+        let mut g: ArrayVec<f64, MAX_WIDTH> = match &self.output_scaling {
+            Some(s) => outputs_bar
+                .iter()
+                .zip(&s.scale)
+                .map(|(b, c)| b / c)
+                .collect(),
+            None => outputs_bar.iter().copied().collect(),
+        };
+        let (mut in_end, mut z_end, mut w_end) = (layer_in.len(), pre.len(), start);
+        let layers: Vec<_> = self.layers().collect();
+        for &(n_in, n_out, act) in layers.iter().rev() {
+            let w0 = w_end - (n_out * n_in + n_out);
+            let a_in = &layer_in[in_end - n_in..in_end];
+            let dz: ArrayVec<f64, MAX_WIDTH> = (0..n_out)
+                .map(|o| g[o] * act.slope(pre[z_end - n_out + o], post[z_end - n_out + o]))
+                .collect();
+            for (o, &d) in dz.iter().enumerate() {
+                for (wb, &x) in weights_bar[w0 + o * n_in..w0 + (o + 1) * n_in]
+                    .iter_mut()
+                    .zip(a_in)
+                {
+                    *wb += d * x;
+                }
+                weights_bar[w0 + n_out * n_in + o] += d;
+            }
+            g = (0..n_in)
+                .map(|i| {
+                    dz.iter()
+                        .enumerate()
+                        .map(|(o, &d)| weights[w0 + o * n_in + i] * d)
+                        .sum()
+                })
+                .collect();
+            (in_end, z_end, w_end) = (in_end - n_in, z_end - n_out, w0);
+        }
+    }
+
     /// Glorot-uniform weights `U(−a, a)`, `a = √(6/(fan_in + fan_out))`, and
     /// zero biases (Flux's defaults), from the network's seed.
     fn initial_weights(&self) -> Vec<f64> {
@@ -294,6 +369,41 @@ mod tests {
             for o in 0..2 {
                 let fd = (p[o] - m[o]) / 2e-6;
                 assert!((y[o].partial(0) - fd).abs() < 1e-8, "w{j} out{o}");
+            }
+        }
+    }
+
+    #[test]
+    fn backpropagation_is_the_forward_mode_vjp() {
+        use Activation::{Sigmoid, Softplus};
+        let net = Mlp::new(&[3, 5, 4, 2], &[Tanh, Sigmoid, Identity])
+            .unwrap()
+            .with_seed(5)
+            .with_input_scaling(Scaling {
+                offset: vec![1.0, -2.0, 0.5],
+                scale: vec![0.5, 2.0, 1.5],
+            })
+            .unwrap()
+            .with_output_scaling(Scaling {
+                offset: vec![10.0, -3.0],
+                scale: vec![0.1, 4.0],
+            })
+            .unwrap();
+        let relu = Mlp::new(&[3, 6, 2], &[Relu, Softplus])
+            .unwrap()
+            .with_seed(9);
+        let (x, y_bar) = ([0.7, -1.3, 2.2], [0.8, -1.9]);
+        for net in [net, relu] {
+            let w = net.initial_weights();
+            let (mut backprop, mut forward) = (vec![0.5; w.len()], vec![0.5; w.len()]);
+            net.weights_vjp(&x, &w, &y_bar, &mut backprop);
+            crate::slots::forward_vjp(&x, &w, &y_bar, &mut forward, |x, w, y| net.eval(x, w, y));
+            assert!(backprop.iter().any(|&b| (b - 0.5).abs() > 1e-3));
+            for (j, (b, f)) in backprop.iter().zip(&forward).enumerate() {
+                assert!(
+                    (b - f).abs() < 1e-13 * (1.0 + f.abs()),
+                    "weight {j}: {b} vs {f}"
+                );
             }
         }
     }

@@ -69,4 +69,14 @@ impl<N: Slot> Slot for Residual<N> {
     fn initial_weights(&self) -> Vec<f64> {
         self.0.initial_weights()
     }
+    fn weights_vjp(
+        &self,
+        inputs: &[f64],
+        weights: &[f64],
+        outputs_bar: &[f64],
+        weights_bar: &mut [f64],
+    ) {
+        self.0
+            .weights_vjp(inputs, weights, outputs_bar, weights_bar);
+    }
 }

@@ -615,7 +615,7 @@ fn check_growth<M: Model, T: Scalar>(
 }
 
 /// Validates the request and resolves the directions.
-fn prepare<M: Model>(p: &[f64], wrt: &Wrt) -> Result<Vec<Direction>, SimError> {
+pub(crate) fn prepare<M: Model>(p: &[f64], wrt: &Wrt) -> Result<Vec<Direction>, SimError> {
     if p.len() < M::PARAMETERS.len() {
         return Err(SimError::InvalidOptions(format!(
             "the parameter vector has {} entries; model {} has {} parameters",
@@ -627,7 +627,7 @@ fn prepare<M: Model>(p: &[f64], wrt: &Wrt) -> Result<Vec<Direction>, SimError> {
     wrt.resolve::<M>(p.len())
 }
 
-fn loss_options<L: Loss>(opts: &Options, loss: &L) -> Options {
+pub(crate) fn loss_options<L: Loss>(opts: &Options, loss: &L) -> Options {
     let mut o = opts.clone().dense(false);
     if let Some(ts) = loss.checkpoints() {
         o = o.saveat(ts);

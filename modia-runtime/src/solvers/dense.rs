@@ -69,6 +69,24 @@ impl<T: Scalar> DenseOutput<T> {
         );
     }
 
+    /// The real parts (see [`crate::Trajectory::values`]).
+    pub(crate) fn values(&self) -> DenseOutput<f64> {
+        let real = |v: &[T]| v.iter().map(Scalar::value).collect();
+        DenseOutput {
+            kind: self.kind,
+            n: self.n,
+            bounds: self.bounds.clone(),
+            data: real(&self.data),
+            y_end: real(&self.y_end),
+        }
+    }
+
+    /// The data of step `k` (layout by [`DenseOutput::kind`]).
+    pub(crate) fn step_data(&self, k: usize) -> &[T] {
+        let stride = self.kind.blocks() * self.n;
+        &self.data[k * stride..(k + 1) * stride]
+    }
+
     /// Where a method appends its step data.
     pub(crate) fn data_mut(&mut self) -> &mut Vec<T> {
         &mut self.data

@@ -80,7 +80,7 @@ pub fn solve<M: Model, S: Slots, T: Scalar>(
 }
 
 /// The largest float below `t`.
-fn below(t: f64) -> f64 {
+pub(crate) fn below(t: f64) -> f64 {
     if t > 0.0 {
         f64::from_bits(t.to_bits() - 1)
     } else if t < 0.0 {
@@ -91,7 +91,7 @@ fn below(t: f64) -> f64 {
 }
 
 /// The smallest float above `t`.
-fn above(t: f64) -> f64 {
+pub(crate) fn above(t: f64) -> f64 {
     -below(-t)
 }
 

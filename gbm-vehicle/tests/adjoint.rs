@@ -1,0 +1,165 @@
+//! The adjoint gradient of the paper's loss on the grey-box vehicle: the
+//! same numbers as forward mode on the same steps, for the network's 232
+//! weights, physical parameters and a user's slot without backpropagation;
+//! at the paper's tolerances close to a tight-tolerance gradient.
+
+use gbm_vehicle::experiment::options;
+use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
+use gbm_vehicle::{Maneuver, VehicleReference};
+use modia_runtime::sensitivity::adjoint::adjoint_gradient;
+use modia_runtime::sensitivity::gradient::{CheckpointMse, Gradient, Wrt, gradient};
+use modia_runtime::{ErrorNorm, Options, Scalar, Simulation, Slot, Slots, Weights};
+
+/// Adjoint and forward-mode gradients of `loss` over [0, 10] s.
+fn both<S: Slots + Sync>(
+    sim: &Simulation<VehicleReference, S>,
+    opts: &Options,
+    wrt: &Wrt,
+    loss: &CheckpointMse,
+) -> (Gradient, Gradient) {
+    let p = sim.parameters();
+    let args = (&p, &[None; 8], 0.0, 10.0, opts, wrt, loss);
+    let adjoint = adjoint_gradient(
+        &VehicleReference,
+        sim.slots(),
+        args.0,
+        args.1,
+        args.2,
+        args.3,
+        args.4,
+        args.5,
+        args.6,
+    )
+    .unwrap();
+    let forward = gradient(
+        &VehicleReference,
+        sim.slots(),
+        args.0,
+        args.1,
+        args.2,
+        args.3,
+        args.4,
+        args.5,
+        args.6,
+    )
+    .unwrap();
+    (adjoint, forward)
+}
+
+/// Largest difference relative to the largest entry.
+fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let scale = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+#[test]
+fn the_weight_and_parameter_gradient_is_forward_modes_on_the_same_steps() {
+    let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
+    for theta in [fitted_theta(), paper_network(0).initial_weights()] {
+        let sim = simulation(&Maneuver::P1, &theta).unwrap();
+        let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap())
+            .and(Wrt::params(&["m", "h", "I_z"]))
+            .and(Wrt::init(&["xdot", "omega_F"]));
+        for rtol in [1e-6, 1e-8] {
+            let opts =
+                options(&Maneuver::P1, rtol, rtol * 1e-3, 0.05).error_norm(ErrorNorm::ValuesOnly);
+            let (a, f) = both(&sim, &opts, &wrt, &loss);
+            assert_eq!(a.gradient.len(), 232 + 3 + 2);
+            assert!((a.value - f.value).abs() <= 1e-12 * f.value);
+            let d = relative_difference(&a.gradient, &f.gradient);
+            assert!(d < 1e-9, "rtol {rtol}: adjoint and forward differ by {d:e}");
+        }
+    }
+}
+
+#[test]
+fn at_the_papers_tolerances_the_adjoint_is_close_to_a_tight_gradient() {
+    let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
+    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
+    let tight = options(&Maneuver::P1, 1e-8, 1e-10, 0.05);
+    let (_, reference) = both(&sim, &tight, &wrt, &loss);
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let error = |norm_kind: ErrorNorm| {
+        let opts = options(&Maneuver::P1, 1e-3, 1e-6, 0.05).error_norm(norm_kind);
+        let p = sim.parameters();
+        let loose = adjoint_gradient(
+            &VehicleReference,
+            sim.slots(),
+            &p,
+            &[None; 8],
+            0.0,
+            10.0,
+            &opts,
+            &wrt,
+            &loss,
+        )
+        .unwrap();
+        let diff: Vec<f64> = loose
+            .gradient
+            .iter()
+            .zip(&reference.gradient)
+            .map(|(a, b)| a - b)
+            .collect();
+        norm(&diff) / norm(&reference.gradient)
+    };
+    // Steps that keep the probe direction accurate (seen: 4.5e-3, 357 steps).
+    let rel = error(ErrorNorm::WithPartials);
+    assert!(rel < 1e-2, "relative gradient error {rel:e}");
+    // Steps chosen for the values alone (257) leave the sensitivities
+    // unstable near 8.4 s: the gradient is useless (seen: 3e10).
+    let values_only = error(ErrorNorm::ValuesOnly);
+    assert!(values_only > 1.0, "relative gradient error {values_only:e}");
+}
+
+/// A slot without backpropagation: the normal loads as an affine map of
+/// the inputs, so the adjoint uses [`Slot::weights_vjp`]'s forward-mode
+/// default.
+struct Affine;
+
+impl Slot for Affine {
+    fn n_inputs(&self) -> usize {
+        9
+    }
+    fn n_outputs(&self) -> usize {
+        2
+    }
+    fn n_weights(&self) -> usize {
+        20
+    }
+    fn needs_physics(&self) -> bool {
+        true
+    }
+    fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
+        for (o, out) in outputs.iter_mut().enumerate() {
+            let row = weights.part(o * 10..o * 10 + 10);
+            *out += inputs
+                .iter()
+                .enumerate()
+                .fold(row.at(9), |s, (i, &x)| s + row.at(i) * x * x);
+        }
+    }
+}
+
+#[test]
+fn a_users_slot_is_differentiated_through_its_forward_mode_default() {
+    let mut sim = Simulation::with_slots(VehicleReference, (Affine,)).unwrap();
+    let w: Vec<f64> = (0..20).map(|k| 0.5 * ((k * 7 % 11) as f64 - 5.0)).collect();
+    sim.set_weights(&w).unwrap();
+    gbm_vehicle::experiment::configure(&mut sim, &Maneuver::P1).unwrap();
+    let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
+    let opts = options(&Maneuver::P1, 1e-6, 1e-9, 0.05).error_norm(ErrorNorm::ValuesOnly);
+    let (a, f) = both(
+        &sim,
+        &opts,
+        &Wrt::param_range(sim.slot_weights("fxz").unwrap()),
+        &loss,
+    );
+    assert!(a.gradient.iter().all(|g| g.abs() > 0.0));
+    let d = relative_difference(&a.gradient, &f.gradient);
+    assert!(d < 1e-9, "adjoint and forward differ by {d:e}");
+}
