@@ -13,6 +13,7 @@ use gbm_vehicle::grey_box::simulation;
 use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network, validate};
 use modia_runtime::Solution;
+use modia_runtime::train::Gradients;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -41,6 +42,9 @@ struct Args {
     /// How many of the 32 checkpoints (every 10/32 s) to fit.
     #[arg(long, default_value_t = TrainingSetup::default().checkpoints)]
     checkpoints: usize,
+    /// Compute the gradients by forward mode instead of the adjoint.
+    #[arg(long)]
+    forward_mode: bool,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -54,6 +58,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             threshold: args.threshold,
             max_stage_iterations: args.max_stage_iterations,
             checkpoints: args.checkpoints,
+            gradients: if args.forward_mode {
+                Gradients::ForwardMode
+            } else {
+                Gradients::Adjoint
+            },
             ..TrainingSetup::default()
         };
         let theta = train(&setup, &args.out)?;
@@ -105,14 +114,15 @@ fn reference(out: &Path) -> Result<Vec<Solution>, Box<dyn std::error::Error>> {
 /// `theta-trained.json` (the layout of `data/gbm-theta-fitted.json`).
 fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::error::Error>> {
     println!(
-        "\ntraining the 9-10-10-2 network on p1 (x, y at {} checkpoints to {} s): growing horizon from 3 checkpoints, d_t = {} m, Adam {}, seed {}, Tsit5 rtol {} atol {}\n",
+        "\ntraining the 9-10-10-2 network on p1 (x, y at {} checkpoints to {} s): growing horizon from 3 checkpoints, d_t = {} m, Adam {}, seed {}, Tsit5 rtol {} atol {}, gradients by {:?}\n",
         setup.checkpoints,
         10.0 / 32.0 * setup.checkpoints as f64,
         setup.threshold,
         setup.learning_rate,
         setup.seed,
         setup.rtol,
-        setup.atol
+        setup.atol,
+        setup.gradients
     );
     let started = Instant::now();
     let mut horizon = 0;

@@ -4,14 +4,15 @@
 //!
 //! What the paper leaves open (spec A9) is chosen here, in
 //! [`TrainingSetup::default`]: the threshold `d_t` = 1.5 m, Adam with step
-//! 0.01, at most 5000 steps per stage, the network seed 0, and the
-//! paper's solver settings (Tsit5, rtol 1e-3, atol 1e-6).
+//! 0.01, at most 5000 steps per stage, the network seed 0, the paper's
+//! solver settings (Tsit5, rtol 1e-3, atol 1e-6), and gradients by the
+//! adjoint (the paper used an adjoint too, DiffEqSensitivity's default).
 
 use crate::experiment::options;
 use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
 use crate::{Maneuver, VehicleReference};
 use modia_runtime::sensitivity::gradient::Wrt;
-use modia_runtime::train::{Adam, GrowingHorizon, Iteration, Setup, Training, train};
+use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Iteration, Setup, Training, train};
 use modia_runtime::{Model, Slot};
 
 /// The choices of a training run.
@@ -31,6 +32,8 @@ pub struct TrainingSetup {
     pub rtol: f64,
     /// Absolute tolerance of the simulations.
     pub atol: f64,
+    /// Forward mode or the adjoint.
+    pub gradients: Gradients,
 }
 
 impl Default for TrainingSetup {
@@ -43,6 +46,7 @@ impl Default for TrainingSetup {
             checkpoints: 32,
             rtol: 1e-3,
             atol: 1e-6,
+            gradients: Gradients::Adjoint,
         }
     }
 }
@@ -80,6 +84,7 @@ pub fn train_paper_network(
             init: &init,
             t0: 0.0,
             options: &opts,
+            gradients: setup.gradients,
         },
         &mut p,
         &Wrt::param_range(weights.clone()),

@@ -39,63 +39,81 @@ pub trait Slot {
     fn initial_weights(&self) -> Vec<f64> {
         vec![0.0; self.n_weights()]
     }
-    /// Adds `(∂outputs/∂weights)ᵀ · outputs_bar` at `inputs` to
-    /// `weights_bar`: the vector–Jacobian product the adjoint gradient
-    /// ([`crate::sensitivity::adjoint`]) pulls a slot's output adjoints
-    /// back through. The physics a slot may add to does not depend on the
-    /// weights and is left out.
+    /// Adds the vector–Jacobian products of the slot's contribution at
+    /// `inputs`: `(∂y/∂inputs)ᵀ · outputs_bar` to `inputs_bar` and
+    /// `(∂y/∂weights)ᵀ · outputs_bar` to `weights_bar`, where `y` is what
+    /// [`Slot::eval`] computes (for a slot that [`Slot::needs_physics`],
+    /// what it adds to the physics, as [`crate::ann::Residual`] does: the
+    /// adjoint gradient assumes that form). The adjoint gradient
+    /// ([`crate::sensitivity::adjoint`]) pulls the slot's output adjoints
+    /// back through it.
     ///
-    /// The default runs [`Slot::eval`] in forward mode, eight weights per
-    /// evaluation; a network overrides it with backpropagation.
-    fn weights_vjp(
+    /// The default runs [`Slot::eval`] in forward mode, eight inputs or
+    /// weights per evaluation; a network overrides it with backpropagation.
+    fn vjp(
         &self,
         inputs: &[f64],
         weights: &[f64],
         outputs_bar: &[f64],
+        inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
         forward_vjp(
-            inputs,
-            weights,
+            (inputs, weights),
             outputs_bar,
-            weights_bar,
+            (inputs_bar, weights_bar),
             |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(x, w, y),
         );
     }
 }
 
-/// The dual number of the forward-mode default of the weight VJPs.
+/// The dual number of the forward-mode default of the VJPs.
 type Lane = num_dual::DualSVec64<8>;
 
-/// `weights_bar += (∂y/∂w)ᵀ · outputs_bar` for `y = eval(inputs, w)`, by
-/// forward mode in chunks of eight weights.
+/// `(x̄, w̄) += (∂y/∂(x, w))ᵀ · outputs_bar` for `y = eval(x, w)` (its
+/// outputs starting from zero), by forward mode in chunks of eight of the
+/// inputs and weights together.
 pub(crate) fn forward_vjp(
-    inputs: &[f64],
-    weights: &[f64],
+    (inputs, weights): (&[f64], &[f64]),
     outputs_bar: &[f64],
-    weights_bar: &mut [f64],
+    (inputs_bar, weights_bar): (&mut [f64], &mut [f64]),
     eval: impl Fn(&[Lane], &[Lane], &mut [Lane]),
 ) {
-    let x: Vec<Lane> = inputs.iter().map(|&v| Lane::constant(v)).collect();
+    let mut x: Vec<Lane> = inputs.iter().map(|&v| Lane::constant(v)).collect();
     let mut w: Vec<Lane> = weights.iter().map(|&v| Lane::constant(v)).collect();
     let mut y = vec![Lane::constant(0.0); outputs_bar.len()];
-    let mut e = [0.0; 8];
-    for start in (0..weights.len()).step_by(8) {
-        let end = weights.len().min(start + 8);
+    let ni = inputs.len();
+    let total = ni + weights.len();
+    // Direction j is input j, or weight j − ni.
+    let entry = |x: &mut Vec<Lane>, w: &mut Vec<Lane>, j: usize, v: Lane| {
+        if j < ni {
+            x[j] = v;
+        } else {
+            w[j - ni] = v;
+        }
+    };
+    let value = |j: usize| if j < ni { inputs[j] } else { weights[j - ni] };
+    for start in (0..total).step_by(8) {
+        let end = total.min(start + 8);
         for j in start..end {
+            let mut e = [0.0; 8];
             e[j - start] = 1.0;
-            w[j] = Lane::with_partials(weights[j], &e);
-            e[j - start] = 0.0;
+            entry(&mut x, &mut w, j, Lane::with_partials(value(j), &e));
         }
         y.iter_mut().for_each(|v| *v = Lane::constant(0.0));
         eval(&x, &w, &mut y);
         for j in start..end {
-            weights_bar[j] += y
+            let d: f64 = y
                 .iter()
                 .zip(outputs_bar)
                 .map(|(v, &b)| v.partial(j - start) * b)
-                .sum::<f64>();
-            w[j] = Lane::constant(weights[j]);
+                .sum();
+            if j < ni {
+                inputs_bar[j] += d;
+            } else {
+                weights_bar[j - ni] += d;
+            }
+            entry(&mut x, &mut w, j, Lane::constant(value(j)));
         }
     }
 }
@@ -129,23 +147,23 @@ pub trait Slots {
     fn weight_names(&self, slot_names: &[&str]) -> Vec<String>;
     /// All initial weights, concatenated.
     fn initial_weights(&self) -> Vec<f64>;
-    /// Adds slot `slot`'s `(∂outputs/∂weights)ᵀ · outputs_bar` at `inputs`
-    /// to `weights_bar`; `weights` and `weights_bar` are the whole weight
-    /// tail, as in [`Slots::eval`]. See [`Slot::weights_vjp`]; the default
-    /// runs [`Slots::eval`] in forward mode over the whole tail.
-    fn weights_vjp(
+    /// Adds slot `slot`'s vector–Jacobian products at `inputs` to
+    /// `inputs_bar` and `weights_bar` (see [`Slot::vjp`]); `weights` and
+    /// `weights_bar` are the whole weight tail, as in [`Slots::eval`]. The
+    /// default runs [`Slots::eval`] in forward mode over the whole tail.
+    fn vjp(
         &self,
         slot: usize,
         inputs: &[f64],
         weights: &[f64],
         outputs_bar: &[f64],
+        inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
         forward_vjp(
-            inputs,
-            weights,
+            (inputs, weights),
             outputs_bar,
-            weights_bar,
+            (inputs_bar, weights_bar),
             |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(slot, x, w, y),
         );
     }
@@ -323,13 +341,13 @@ macro_rules! tuple_slots {
                 $(w.extend(self.$k.initial_weights());)+
                 w
             }
-            fn weights_vjp(&self, slot: usize, inputs: &[f64], weights: &[f64], outputs_bar: &[f64], weights_bar: &mut [f64]) {
+            fn vjp(&self, slot: usize, inputs: &[f64], weights: &[f64], outputs_bar: &[f64], inputs_bar: &mut [f64], weights_bar: &mut [f64]) {
                 let mut start = 0;
                 $(
                     let n = self.$k.n_weights();
                     if slot == $k {
                         let range = start..start + n;
-                        return self.$k.weights_vjp(inputs, &weights[range.clone()], outputs_bar, &mut weights_bar[range]);
+                        return self.$k.vjp(inputs, &weights[range.clone()], outputs_bar, inputs_bar, &mut weights_bar[range]);
                     }
                     start += n;
                 )+

@@ -144,6 +144,11 @@ impl<T: Scalar> Trajectory<T> {
         self.stats
     }
 
+    /// The saved states and the final state, to be changed in place.
+    pub(crate) fn states_mut(&mut self) -> (&mut [T], &mut [T]) {
+        (&mut self.x, &mut self.x_final)
+    }
+
     /// The real parts of a trajectory solved in dual numbers: the
     /// trajectory an `f64` solve on the same steps gives.
     pub fn values(&self) -> Trajectory<f64> {

@@ -2,7 +2,7 @@
 
 use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
-use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
 use modia_runtime::{Options, Simulation, model};
 
 model! {
@@ -32,22 +32,34 @@ fn network() -> Mlp {
 }
 
 /// Simulations of `sim`'s model and slots from t = 0 and the model's init.
-fn setup<'a>(sim: &'a Simulation<Decay, (Mlp,)>, options: &'a Options) -> Setup<'a, Decay, (Mlp,)> {
+fn setup<'a>(
+    sim: &'a Simulation<Decay, (Mlp,)>,
+    options: &'a Options,
+    gradients: Gradients,
+) -> Setup<'a, Decay, (Mlp,)> {
     Setup {
         model: &Decay,
         slots: sim.slots(),
         init: &[None],
         t0: 0.0,
         options,
+        gradients,
     }
 }
 
 #[test]
 fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
+    // With either kind of gradient.
+    for gradients in [Gradients::ForwardMode, Gradients::Adjoint] {
+        fits_stage_by_stage(gradients);
+    }
+}
+
+fn fits_stage_by_stage(gradients: Gradients) {
     let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
     let mut p = sim.parameters();
     let opts = Options::default().rtol(1e-8).atol(1e-10);
-    let setup = setup(&sim, &opts);
+    let setup = setup(&sim, &opts, gradients);
     let horizon = GrowingHorizon {
         data: data(),
         initial: 2,
@@ -64,7 +76,7 @@ fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
         |_| evaluations += 1,
     )
     .unwrap();
-    assert!(training.finished, "{training:?}");
+    assert!(training.finished, "{gradients:?}: {training:?}");
     // One stage per horizon from 2 to 12 checkpoints, in order, each below d_t.
     let sizes: Vec<usize> = training.stages.iter().map(|s| s.checkpoints).collect();
     assert_eq!(sizes, (2..=12).collect::<Vec<_>>());
@@ -95,7 +107,7 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
     let mut p = sim.parameters();
     let before = p.clone();
     let opts = Options::default();
-    let setup = setup(&sim, &opts);
+    let setup = setup(&sim, &opts, Gradients::ForwardMode);
     let horizon = GrowingHorizon {
         data: data(),
         initial: 12,

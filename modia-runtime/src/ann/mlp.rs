@@ -206,11 +206,12 @@ impl Slot for Mlp {
     /// Backpropagation: a forward pass that keeps every layer's input and
     /// pre-activation, then one backward pass (the cost of about two
     /// evaluations, whatever the number of weights).
-    fn weights_vjp(
+    fn vjp(
         &self,
         inputs: &[f64],
         weights: &[f64],
         outputs_bar: &[f64],
+        inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
         // Per layer, one after another: its input, its pre-activation `z`
@@ -275,6 +276,19 @@ impl Slot for Mlp {
                 })
                 .collect();
             (in_end, z_end, w_end) = (in_end - n_in, z_end - n_out, w0);
+        }
+        // `g` is now the adjoint of the (scaled) inputs.
+        match &self.input_scaling {
+            Some(s) => {
+                for ((xb, gi), c) in inputs_bar.iter_mut().zip(&g).zip(&s.scale) {
+                    *xb += gi * c;
+                }
+            }
+            None => {
+                for (xb, gi) in inputs_bar.iter_mut().zip(&g) {
+                    *xb += gi;
+                }
+            }
         }
     }
 
@@ -395,14 +409,26 @@ mod tests {
         let (x, y_bar) = ([0.7, -1.3, 2.2], [0.8, -1.9]);
         for net in [net, relu] {
             let w = net.initial_weights();
+            // Both add to what is there.
             let (mut backprop, mut forward) = (vec![0.5; w.len()], vec![0.5; w.len()]);
-            net.weights_vjp(&x, &w, &y_bar, &mut backprop);
-            crate::slots::forward_vjp(&x, &w, &y_bar, &mut forward, |x, w, y| net.eval(x, w, y));
+            let (mut x_backprop, mut x_forward) = ([0.25; 3], [0.25; 3]);
+            net.vjp(&x, &w, &y_bar, &mut x_backprop, &mut backprop);
+            crate::slots::forward_vjp(
+                (&x, &w),
+                &y_bar,
+                (&mut x_forward, &mut forward),
+                |x, w, y| net.eval(x, w, y),
+            );
             assert!(backprop.iter().any(|&b| (b - 0.5).abs() > 1e-3));
-            for (j, (b, f)) in backprop.iter().zip(&forward).enumerate() {
+            assert!(x_backprop.iter().all(|&b| (b - 0.25).abs() > 1e-6));
+            let pairs = backprop
+                .iter()
+                .zip(&forward)
+                .chain(x_backprop.iter().zip(&x_forward));
+            for (j, (b, f)) in pairs.enumerate() {
                 assert!(
                     (b - f).abs() < 1e-13 * (1.0 + f.abs()),
-                    "weight {j}: {b} vs {f}"
+                    "entry {j}: {b} vs {f}"
                 );
             }
         }

@@ -69,14 +69,15 @@ impl<N: Slot> Slot for Residual<N> {
     fn initial_weights(&self) -> Vec<f64> {
         self.0.initial_weights()
     }
-    fn weights_vjp(
+    fn vjp(
         &self,
         inputs: &[f64],
         weights: &[f64],
         outputs_bar: &[f64],
+        inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
         self.0
-            .weights_vjp(inputs, weights, outputs_bar, weights_bar);
+            .vjp(inputs, weights, outputs_bar, inputs_bar, weights_bar);
     }
 }

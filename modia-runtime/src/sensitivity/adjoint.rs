@@ -35,33 +35,45 @@
 //!
 //! # What is differentiated
 //!
-//! The exact derivative of the `f64` solution with the steps the solve
-//! took (the step sizes are held fixed, as in every discrete adjoint): the
-//! same number forward mode computes when its step-size control measures
-//! values only ([`crate::ErrorNorm::ValuesOnly`]), to rounding. With the
-//! default norm, forward mode takes its own steps and the two agree to the
-//! solver tolerance.
+//! The exact derivative of the solution with the steps the forward solve
+//! took (the step sizes held fixed, as in every discrete adjoint). With
+//! [`crate::ErrorNorm::ValuesOnly`] the steps are chosen for the values,
+//! and the gradient is the one forward mode computes with that norm, to
+//! rounding. With the default [`crate::ErrorNorm::WithPartials`], the
+//! forward solve runs in `Dual64`, seeded along one fixed pseudo-random
+//! combination of the requested directions, and its step-size control
+//! measures that directional derivative too: steps chosen for the values
+//! alone can leave the sensitivities unstable (on the grey-box vehicle at
+//! rtol 1e-3 the gradient is then off by a factor of 10¹⁰), while a random
+//! direction excites every sensitivity the gradient needs. Forward mode's
+//! passes take their own steps, so the two agree to the tolerance.
 //!
 //! # How
 //!
-//! The solve keeps its dense output, which holds every step's start and
-//! its seven stage derivatives `kᵢ = f(tᵢ, Yᵢ)`. The loss is differentiated
-//! with respect to the saved states and the final state (forward mode over
-//! the loss alone), then the sweep runs through the steps backwards:
-//! a save inside a step feeds its adjoint into the step start and the
-//! stages through the interpolant's weights, the step's end feeds the
-//! stages through the Runge–Kutta matrix, and each stage pulls its adjoint
-//! `k̄ᵢ` back through `f`: `Ȳᵢ = (∂f/∂x)ᵀ k̄ᵢ` and `p̄ += (∂f/∂p)ᵀ k̄ᵢ`.
+//! The forward solve keeps its dense output, which holds every step's
+//! start and its seven stage derivatives `kᵢ = f(tᵢ, Yᵢ)`. The loss is
+//! differentiated with respect to the saved states and the final state
+//! (forward mode over the loss alone), then the sweep runs through the
+//! steps backwards: a save inside a step feeds its adjoint into the step
+//! start and the stages through the interpolant's weights, the step's end
+//! feeds the stages through the Runge–Kutta matrix, and each stage pulls
+//! its adjoint `k̄ᵢ` back through `f`: `Ȳᵢ = (∂f/∂x)ᵀ k̄ᵢ` and
+//! `p̄ += (∂f/∂p)ᵀ k̄ᵢ`, with the stage times of the forward solve (just
+//! below a stop for the stages that end on it, just above it for the first
+//! stage after it).
 //!
-//! The vector–Jacobian products of `f` come from one forward-mode
-//! evaluation per eight seeded lanes: the states, the physical parameters
-//! asked for, and each slot's outputs. Slot weights enter `f` only through
-//! their slot's outputs `y = net(v; w)`, so their part is
-//! `w̄ += (∂y/∂w)ᵀ ȳ` with `ȳ = (∂f/∂y)ᵀ k̄` from the seeded outputs, which
-//! the slot computes by [`Slot::weights_vjp`](crate::Slot::weights_vjp)
-//! (backpropagation for [`crate::ann::Mlp`]). This needs each weighted slot
-//! to be evaluated once per right-hand side, so a slot with weights inside
-//! an algebraic loop is refused (use forward mode there).
+//! The vector–Jacobian products of `f` come from forward-mode evaluations
+//! with sixteen seeded lanes: the states, the outputs of the slots with
+//! weights, and the physical parameters asked for. A slot with weights is
+//! evaluated in `f64` there, its outputs `y` seeded and its inputs' partials
+//! `∂v/∂lane` recorded; its own VJP ([`Slot::vjp`](crate::Slot::vjp),
+//! backpropagation for [`crate::ann::Mlp`]) turns `ȳ = (∂f/∂y)ᵀ k̄` into
+//! `w̄` and `v̄`, and `v̄` reaches the states and parameters through the
+//! recorded partials. So the network never runs in dual numbers in the
+//! sweep, and its weights cost one backpropagation per stage whatever
+//! their number. This needs each slot with weights to be evaluated once
+//! per right-hand side, so such a slot inside an algebraic loop is refused
+//! (use forward mode there).
 
 use super::gradient::{Direction, Gradient, GradientError, Loss, Wrt, loss_options, prepare};
 use crate::slots::{SlotShape, Weights};
@@ -71,10 +83,10 @@ use crate::trajectory::Trajectory;
 use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, Solver, solve};
 use num_dual::{Dual64, DualSVec64};
 use rand::{RngExt, SeedableRng};
-use std::cell::RefCell;
+use std::cell::{Cell, RefCell};
 
 /// Directions per forward-mode evaluation in the sweep.
-const LANES: usize = 8;
+const LANES: usize = 16;
 
 /// The dual number of those evaluations.
 type Lane = DualSVec64<LANES>;
@@ -141,37 +153,43 @@ fn state_adjoints<L: Loss>(loss: &L, traj: &Trajectory<f64>) -> (Vec<f64>, Vec<f
     let saved = traj.states();
     let total = saved.len() + n;
     let mut bar = vec![0.0; total];
+    let constant = |v: &[f64]| v.iter().map(|&x| Lane::constant(x)).collect();
+    let mut seeded = Trajectory::new(
+        n,
+        traj.times().to_vec(),
+        constant(saved),
+        traj.final_time(),
+        constant(traj.final_state()),
+        traj.stats(),
+        None,
+    );
     for start in (0..total).step_by(LANES) {
-        let lane = |k: usize, v: f64| {
-            if (start..start + LANES).contains(&k) {
-                Lane::constant(v) + unit(k - start)
-            } else {
-                Lane::constant(v)
-            }
-        };
-        let x: Vec<Lane> = saved.iter().enumerate().map(|(k, &v)| lane(k, v)).collect();
-        let x_final: Vec<Lane> = traj
-            .final_state()
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| lane(saved.len() + i, v))
-            .collect();
-        let seeded = Trajectory::new(
-            n,
-            traj.times().to_vec(),
-            x,
-            traj.final_time(),
-            x_final,
-            traj.stats(),
-            None,
-        );
+        let end = total.min(start + LANES);
+        for k in start..end {
+            entry(&mut seeded, k).eps = unit(k - start).eps;
+        }
         let l = loss.eval(&seeded);
-        for (j, b) in bar[start..total.min(start + LANES)].iter_mut().enumerate() {
+        for (j, b) in bar[start..end].iter_mut().enumerate() {
             *b = l.partial(j);
+        }
+        for k in start..end {
+            let x = entry(&mut seeded, k);
+            *x = Lane::constant(x.re);
         }
     }
     let final_bar = bar.split_off(saved.len());
     (bar, final_bar)
+}
+
+/// Entry `k` of the saved states of `traj`, then of its final state.
+fn entry(traj: &mut Trajectory<Lane>, k: usize) -> &mut Lane {
+    let (saved, last) = traj.states_mut();
+    let len = saved.len();
+    if k < len {
+        &mut saved[k]
+    } else {
+        &mut last[k - len]
+    }
 }
 
 /// What the adjoint of one problem needs besides the trajectory.
@@ -182,8 +200,6 @@ struct Adjoint<'a, M, S> {
     dirs: &'a [Direction],
     /// Shape of each slot of the set, in the model's slot order.
     shapes: Vec<SlotShape>,
-    /// Whether any weight is asked for (then the slot outputs are seeded).
-    weights_wanted: bool,
     /// The physical parameters asked for.
     physical: Vec<usize>,
 }
@@ -230,9 +246,6 @@ impl<'a, M: Model, S: Slots> Adjoint<'a, M, S> {
             slots,
             p,
             dirs,
-            weights_wanted: dirs
-                .iter()
-                .any(|d| matches!(*d, Direction::Param(i) if i >= n_phys)),
             shapes,
             physical,
         })
@@ -328,34 +341,48 @@ impl<'a, M: Model, S: Slots> Adjoint<'a, M, S> {
     }
 
     /// The seeded lanes of every evaluation of the sweep: the states, the
-    /// slot outputs of slots with weights (if weights are asked for), and
-    /// the physical parameters asked for.
+    /// outputs of the slots with weights, and the physical parameters
+    /// asked for.
     fn lanes(&self) -> Vec<Seed> {
         let n = M::STATES.len();
-        let mut lanes: Vec<Seed> = (0..n).map(Seed::State).collect();
-        if self.weights_wanted {
-            for (s, shape) in self.shapes.iter().enumerate() {
-                if shape.weights > 0 {
-                    lanes.extend((0..shape.outputs).map(|k| Seed::Output(s, k)));
-                }
-            }
-        }
-        lanes.extend(self.physical.iter().map(|&i| Seed::Param(i)));
-        lanes
+        let outputs: usize = self.weighted().map(|(_, shape)| shape.outputs).sum();
+        (0..n)
+            .map(Seed::State)
+            .chain((0..outputs).map(Seed::Output))
+            .chain(self.physical.iter().map(|&i| Seed::Param(i)))
+            .collect()
+    }
+
+    /// The slots with weights, with their shapes.
+    fn weighted(&self) -> impl Iterator<Item = (usize, &SlotShape)> {
+        self.shapes
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.weights > 0)
     }
 
     /// A backward sweep with zero parameter adjoints.
     fn sweep(&self) -> Sweep<'_, 'a, M, S> {
         let n = M::STATES.len();
-        let outputs: Vec<usize> = self.shapes.iter().map(|s| s.outputs).collect();
+        let lanes = self.lanes();
+        let seeded = Seeded::new(
+            self.slots,
+            &self.p[M::PARAMETERS.len()..],
+            &self.shapes,
+            n,
+            lanes.len(),
+        );
         Sweep {
             problem: self,
-            lanes: self.lanes(),
-            seeded: Seeded::new(self.slots, &self.shapes),
+            inputs_bar: vec![0.0; seeded.input_count],
+            outputs_bar: Vec::new(),
+            lane_values: vec![0.0; lanes.len()],
+            units: (0..LANES).map(unit).collect(),
+            lanes,
+            seeded,
             p_lanes: self.p.iter().map(|&v| Lane::constant(v)).collect(),
             x: vec![Lane::constant(0.0); n],
             dx: vec![Lane::constant(0.0); n],
-            out_bar: outputs.iter().map(|&m| vec![0.0; m]).collect(),
             p_bar: vec![0.0; self.p.len()],
             evaluations: 0,
         }
@@ -367,8 +394,8 @@ impl<'a, M: Model, S: Slots> Adjoint<'a, M, S> {
 enum Seed {
     /// State `i`.
     State(usize),
-    /// Output `k` of slot `s`.
-    Output(usize, usize),
+    /// Output `k` of the outputs of all slots with weights, slot after slot.
+    Output(usize),
     /// Entry `i` of the parameter vector.
     Param(usize),
 }
@@ -400,8 +427,14 @@ struct Sweep<'b, 'a, M, S> {
     p_lanes: Vec<Lane>,
     x: Vec<Lane>,
     dx: Vec<Lane>,
-    /// `(∂f/∂y)ᵀ k̄` of the current stage, per slot.
-    out_bar: Vec<Vec<f64>>,
+    /// Per lane, `(∂f/∂lane)ᵀ k̄` of the current stage.
+    lane_values: Vec<f64>,
+    /// `0 + ε_lane` for each lane of a chunk.
+    units: Vec<Lane>,
+    /// The adjoints of the inputs of the slots with weights.
+    inputs_bar: Vec<f64>,
+    /// The output adjoints of one slot.
+    outputs_bar: Vec<f64>,
     /// Adjoint of the whole parameter vector (weights and the physical
     /// parameters asked for).
     p_bar: Vec<f64>,
@@ -498,7 +531,13 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
     }
 
     /// `x̄ = (∂f/∂x)ᵀ k̄` at `(t, x)` into `x_bar`; adds `(∂f/∂p)ᵀ k̄` to
-    /// the parameter adjoints (the weights through their slots).
+    /// the parameter adjoints.
+    ///
+    /// A slot with weights is evaluated in `f64` with its outputs seeded
+    /// (`ȳ = (∂f/∂y)ᵀ k̄`) and its inputs' partials recorded (`∂v/∂lane`);
+    /// its own VJP then gives `v̄` and `w̄`, and `v̄` reaches the states
+    /// and parameters through the recorded partials:
+    /// `∂f/∂x = F_x + F_y·N_v·v_x` without running the network in duals.
     fn vjp(
         &mut self,
         t: f64,
@@ -507,21 +546,20 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
         x_bar: &mut [f64],
     ) -> Result<(), GradientError> {
         let problem = self.problem;
-        let n_phys = M::PARAMETERS.len();
-        let mut any_output = false;
-        for chunk in 0..self.lanes.len().div_ceil(LANES) {
-            let lanes = &self.lanes[chunk * LANES..self.lanes.len().min((chunk + 1) * LANES)];
+        let n = x.len();
+        for start in (0..self.lanes.len()).step_by(LANES) {
+            let lanes = &self.lanes[start..self.lanes.len().min(start + LANES)];
             for (xi, &v) in self.x.iter_mut().zip(x) {
                 *xi = Lane::constant(v);
             }
-            self.seeded.clear();
             for (lane, seed) in lanes.iter().enumerate() {
                 match *seed {
-                    Seed::State(i) => self.x[i] += unit(lane),
-                    Seed::Param(i) => self.p_lanes[i] = Lane::constant(problem.p[i]) + unit(lane),
-                    Seed::Output(s, k) => self.seeded.seed(s, k, lane),
+                    Seed::State(i) => self.x[i].eps = self.units[lane].eps,
+                    Seed::Param(i) => self.p_lanes[i].eps = self.units[lane].eps,
+                    Seed::Output(_) => {}
                 }
             }
+            self.seeded.start_chunk(start, lanes.len());
             problem
                 .model
                 .derivatives(
@@ -534,40 +572,77 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
                 .map_err(|source| SimError::Model { t, source })?;
             self.evaluations += 1;
             for (lane, seed) in lanes.iter().enumerate() {
-                let v: f64 = self
+                self.lane_values[start + lane] = self
                     .dx
                     .iter()
                     .zip(k_bar)
                     .map(|(d, &b)| d.partial(lane) * b)
                     .sum();
-                match *seed {
-                    Seed::State(i) => x_bar[i] = v,
-                    Seed::Param(i) => {
-                        self.p_bar[i] += v;
-                        self.p_lanes[i] = Lane::constant(problem.p[i]);
-                    }
-                    Seed::Output(s, k) => {
-                        self.out_bar[s][k] = v;
-                        any_output = true;
-                    }
+                if let Seed::Param(i) = *seed {
+                    self.p_lanes[i] = Lane::constant(problem.p[i]);
                 }
             }
         }
-        if any_output {
-            let inputs = self.seeded.inputs.borrow();
-            for (s, shape) in problem.shapes.iter().enumerate() {
-                if shape.weights > 0 {
-                    problem.slots.weights_vjp(
-                        s,
-                        &inputs[s],
-                        &problem.p[n_phys..],
-                        &self.out_bar[s],
-                        &mut self.p_bar[n_phys..],
-                    );
-                }
+        if self.seeded.input_count > 0 {
+            self.slot_vjps(n);
+        }
+        for (seed, &v) in self.lanes.iter().zip(&self.lane_values) {
+            match *seed {
+                Seed::State(i) => x_bar[i] = v,
+                Seed::Param(i) => self.p_bar[i] += v,
+                Seed::Output(_) => {}
             }
         }
         Ok(())
+    }
+}
+
+impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
+    /// The VJPs of the slots with weights, last evaluated first, and their
+    /// input adjoints added to every lane through the recorded partials.
+    /// A slot's output adjoint includes the paths through the slots
+    /// evaluated after it that read its outputs (their inputs' partials on
+    /// its output lanes).
+    fn slot_vjps(&mut self, n: usize) {
+        let problem = self.problem;
+        let n_phys = M::PARAMETERS.len();
+        let m = self.seeded.input_count;
+        self.inputs_bar.iter_mut().for_each(|v| *v = 0.0);
+        let inputs = self.seeded.inputs.borrow();
+        let partials = self.seeded.partials.borrow();
+        let through = |lane: usize, inputs_bar: &[f64]| -> f64 {
+            partials[lane * m..(lane + 1) * m]
+                .iter()
+                .zip(inputs_bar)
+                .map(|(d, b)| d * b)
+                .sum()
+        };
+        let y_bar = &mut self.outputs_bar;
+        for &s in self.seeded.order.borrow().iter().rev() {
+            let (Some((input, output)), Some(shape)) =
+                (self.seeded.offsets[s], problem.shapes.get(s))
+            else {
+                continue;
+            };
+            y_bar.clear();
+            y_bar.extend((0..shape.outputs).map(|k| {
+                let lane = n + output + k;
+                self.lane_values[lane] + through(lane, &self.inputs_bar)
+            }));
+            problem.slots.vjp(
+                s,
+                &inputs[input..input + shape.inputs],
+                &problem.p[n_phys..],
+                y_bar,
+                &mut self.inputs_bar[input..input + shape.inputs],
+                &mut self.p_bar[n_phys..],
+            );
+        }
+        for (lane, seed) in self.lanes.iter().enumerate() {
+            if !matches!(seed, Seed::Output(_)) {
+                self.lane_values[lane] += through(lane, &self.inputs_bar);
+            }
+        }
     }
 }
 
@@ -587,35 +662,71 @@ fn add(acc: &mut [f64], v: &[f64], c: f64) {
     }
 }
 
-/// A slot set that adds seeded lanes to chosen slot outputs and records
-/// the values of every slot's inputs.
+/// The slot set of the sweep's evaluations: slots without weights as the
+/// user's set computes them; slots with weights in `f64`, their outputs
+/// seeded on their lanes and their inputs recorded, values and partials.
 struct Seeded<'s, S> {
     inner: &'s S,
-    /// Per slot, the lane seeded on each output (if any), for this evaluation.
-    lanes: RefCell<Vec<Vec<Option<usize>>>>,
-    /// Per slot, the input values of its last evaluation.
-    inputs: RefCell<Vec<Vec<f64>>>,
+    /// The weight tail of the parameter vector.
+    weights: &'s [f64],
+    /// Per slot, the offsets of its inputs and outputs among those of the
+    /// slots with weights (`None` for a slot without weights).
+    offsets: Vec<Option<(usize, usize)>>,
+    /// Number of states: the first output lane follows the state lanes.
+    n_states: usize,
+    /// Inputs of all slots with weights.
+    input_count: usize,
+    /// The global lane of the chunk's first lane, and the chunk's width.
+    chunk: Cell<(usize, usize)>,
+    /// Values of the inputs of the slots with weights at the last evaluation.
+    inputs: RefCell<Vec<f64>>,
+    /// `∂input/∂lane`, one row of `input_count` per global lane.
+    partials: RefCell<Vec<f64>>,
+    /// Scratch for a slot's `f64` inputs and outputs.
+    scratch: RefCell<(Vec<f64>, Vec<f64>)>,
+    /// The slots with weights in the order of their evaluation.
+    order: RefCell<Vec<usize>>,
 }
 
 impl<'s, S: Slots> Seeded<'s, S> {
-    fn new(inner: &'s S, shapes: &[SlotShape]) -> Self {
+    fn new(
+        inner: &'s S,
+        weights: &'s [f64],
+        shapes: &[SlotShape],
+        n_states: usize,
+        lanes: usize,
+    ) -> Self {
+        let (mut inputs, mut outputs) = (0, 0);
+        let offsets = shapes
+            .iter()
+            .map(|shape| {
+                (shape.weights > 0).then(|| {
+                    let at = (inputs, outputs);
+                    inputs += shape.inputs;
+                    outputs += shape.outputs;
+                    at
+                })
+            })
+            .collect();
         Seeded {
             inner,
-            lanes: RefCell::new(shapes.iter().map(|s| vec![None; s.outputs]).collect()),
-            inputs: RefCell::new(shapes.iter().map(|s| vec![0.0; s.inputs]).collect()),
+            weights,
+            offsets,
+            n_states,
+            input_count: inputs,
+            chunk: Cell::new((0, 0)),
+            inputs: RefCell::new(vec![0.0; inputs]),
+            partials: RefCell::new(vec![0.0; inputs * lanes]),
+            scratch: RefCell::new((Vec::new(), Vec::new())),
+            order: RefCell::new(Vec::new()),
         }
     }
 
-    /// Seeds no output.
-    fn clear(&self) {
-        for slot in self.lanes.borrow_mut().iter_mut() {
-            slot.iter_mut().for_each(|l| *l = None);
-        }
-    }
-
-    /// Seeds output `k` of slot `s` on `lane`.
-    fn seed(&self, s: usize, k: usize, lane: usize) {
-        self.lanes.borrow_mut()[s][k] = Some(lane);
+    /// Starts an evaluation whose lanes are the global lanes
+    /// `start..start + width`.
+    fn start_chunk(&self, start: usize, width: usize) {
+        self.chunk.set((start, width));
+        self.order.borrow_mut().clear();
     }
 }
 
@@ -636,21 +747,41 @@ impl<S: Slots> Slots for Seeded<'_, S> {
         weights: W,
         outputs: &mut [T],
     ) {
-        self.inner.eval(slot, inputs, weights, outputs);
-        if let Some(recorded) = self.inputs.borrow_mut().get_mut(slot) {
-            for (r, v) in recorded.iter_mut().zip(inputs) {
-                *r = v.value();
-            }
-        }
-        if let Some(lanes) = self.lanes.borrow().get(slot) {
-            let mut e = [0.0; LANES];
-            for (o, lane) in outputs.iter_mut().zip(lanes) {
-                if let Some(l) = *lane {
-                    e[l] = 1.0;
-                    *o += T::with_partials(0.0, &e[..T::PARTIALS.min(LANES)]);
-                    e[l] = 0.0;
+        let Some((input_at, output_at)) = self.offsets.get(slot).copied().flatten() else {
+            return self.inner.eval(slot, inputs, weights, outputs);
+        };
+        let (start, width) = self.chunk.get();
+        let m = self.input_count;
+        self.order.borrow_mut().push(slot);
+        {
+            let mut values = self.inputs.borrow_mut();
+            let mut partials = self.partials.borrow_mut();
+            for (j, v) in inputs.iter().enumerate() {
+                values[input_at + j] = v.value();
+                for lane in 0..width.min(T::PARTIALS) {
+                    partials[(start + lane) * m + input_at + j] = v.partial(lane);
                 }
             }
+        }
+        let mut scratch = self.scratch.borrow_mut();
+        let (x, y) = &mut *scratch;
+        x.clear();
+        x.extend(inputs.iter().map(Scalar::value));
+        y.clear();
+        y.extend(outputs.iter().map(Scalar::value));
+        self.inner.eval(slot, x, self.weights, y);
+        let mut e = [0.0; LANES];
+        for (k, (o, &v)) in outputs.iter_mut().zip(y.iter()).enumerate() {
+            let added = T::constant(v - o.value());
+            let lane = self.n_states + output_at + k;
+            *o += if (start..start + width).contains(&lane) && lane - start < T::PARTIALS {
+                e[lane - start] = 1.0;
+                let seeded = T::with_partials(0.0, &e[..T::PARTIALS.min(LANES)]);
+                e[lane - start] = 0.0;
+                added + seeded
+            } else {
+                added
+            };
         }
     }
     fn weight_count(&self) -> usize {

@@ -4,15 +4,29 @@
 //! parameters reached, until the whole trajectory is fitted.
 
 use super::Adam;
+use crate::sensitivity::adjoint::adjoint_gradient;
 use crate::sensitivity::gradient::{CheckpointMse, Direction, GradientError, Loss, Wrt, gradient};
 use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Slots};
 use std::cell::Cell;
 use std::fmt;
 
+/// How the training computes its gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Gradients {
+    /// Chunked forward mode ([`gradient`]), the passes in parallel.
+    #[default]
+    ForwardMode,
+    /// The discrete adjoint of Tsit5 ([`adjoint_gradient`]): one solve
+    /// and one backward sweep, whatever the number of weights; the
+    /// options must select Tsit5.
+    Adjoint,
+}
+
 /// What is simulated: the model with its slots, the initial values (as for
 /// [`gradient`]: `None` takes the model's `init`), the start time and the
-/// solver options (the training sets the save times).
+/// solver options (the training sets the save times), and how gradients
+/// are computed.
 #[derive(Debug, Clone, Copy)]
 pub struct Setup<'a, M, S> {
     /// The model.
@@ -25,6 +39,8 @@ pub struct Setup<'a, M, S> {
     pub t0: f64,
     /// Solver options.
     pub options: &'a Options,
+    /// Forward mode or the adjoint.
+    pub gradients: Gradients,
 }
 
 /// The data and the stopping rules of a growing-horizon training.
@@ -125,7 +141,8 @@ impl std::error::Error for TrainError {
 }
 
 /// The checkpoint MSE that also records `d_max` of the first pass that
-/// evaluates it (the pass whose value [`gradient`] reports).
+/// evaluates it (the pass whose value [`gradient`] reports; the `f64`
+/// solve of [`adjoint_gradient`]).
 struct Tracked {
     mse: CheckpointMse,
     d_max: Cell<Option<f64>>,
@@ -183,7 +200,10 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             d_max: Cell::new(None),
         };
         let t1 = loss.mse.times[n - 1];
-        let g = gradient(
+        let g = match setup.gradients {
+            Gradients::ForwardMode => gradient,
+            Gradients::Adjoint => adjoint_gradient,
+        }(
             setup.model,
             setup.slots,
             params,

@@ -1,6 +1,8 @@
 //! Training parameters (typically the weights of ANN slots) on
 //! trajectories: the Adam optimiser and the growing-horizon scheme of the
-//! grey-box paper, with gradients from [`crate::sensitivity::gradient`].
+//! grey-box paper, with gradients by forward mode
+//! ([`crate::sensitivity::gradient`]) or by the adjoint
+//! ([`crate::sensitivity::adjoint`]).
 //!
 //! A growing horizon fits the first few checkpoints of a trajectory, then
 //! adds one checkpoint at a time, each stage starting from the parameters
@@ -10,7 +12,7 @@
 //! ```
 //! use modia_runtime::ann::{Activation, Mlp};
 //! use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
-//! use modia_runtime::train::{Adam, GrowingHorizon, Setup, train};
+//! use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, train};
 //! use modia_runtime::{Options, Simulation, model};
 //!
 //! model! {
@@ -30,7 +32,10 @@
 //! let sim = Simulation::with_slots(Decay, (net,))?;
 //! let mut p = sim.parameters();
 //! let opts = Options::default().rtol(1e-8);
-//! let setup = Setup { model: &Decay, slots: sim.slots(), init: &[None], t0: 0.0, options: &opts };
+//! let setup = Setup {
+//!     model: &Decay, slots: sim.slots(), init: &[None], t0: 0.0, options: &opts,
+//!     gradients: Gradients::Adjoint,
+//! };
 //! let horizon = GrowingHorizon { data, initial: 2, threshold: 0.01, max_stage_iterations: 2000 };
 //! let wrt = Wrt::param_range(sim.slot_weights("rate")?);
 //! let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.02), |_| {})?;
@@ -42,4 +47,6 @@ mod adam;
 mod horizon;
 
 pub use adam::Adam;
-pub use horizon::{GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train};
+pub use horizon::{
+    Gradients, GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train,
+};
