@@ -18,32 +18,26 @@ fn both<S: Slots + Sync>(
     loss: &CheckpointMse,
 ) -> (Gradient, Gradient) {
     let p = sim.parameters();
-    let args = (&p, &[None; 8], 0.0, 10.0, opts, wrt, loss);
-    let adjoint = adjoint_gradient(
-        &VehicleReference,
-        sim.slots(),
-        args.0,
-        args.1,
-        args.2,
-        args.3,
-        args.4,
-        args.5,
-        args.6,
-    )
-    .unwrap();
-    let forward = gradient(
-        &VehicleReference,
-        sim.slots(),
-        args.0,
-        args.1,
-        args.2,
-        args.3,
-        args.4,
-        args.5,
-        args.6,
-    )
-    .unwrap();
-    (adjoint, forward)
+    let run = |adjoint: bool| {
+        let method = if adjoint {
+            adjoint_gradient::<_, _, _>
+        } else {
+            gradient::<_, _, _>
+        };
+        method(
+            &VehicleReference,
+            sim.slots(),
+            &p,
+            &[None; 8],
+            0.0,
+            10.0,
+            opts,
+            wrt,
+            loss,
+        )
+        .unwrap()
+    };
+    (run(true), run(false))
 }
 
 /// Largest difference relative to the largest entry.

@@ -109,6 +109,18 @@ impl Mlp {
         &self.sizes
     }
 
+    /// The inputs after the input scaling, as the first layer sees them.
+    fn scaled_inputs<T: Scalar>(&self, inputs: &[T]) -> ArrayVec<T, MAX_WIDTH> {
+        match &self.input_scaling {
+            Some(s) => inputs
+                .iter()
+                .zip(s.offset.iter().zip(&s.scale))
+                .map(|(&x, (&o, &c))| (x - o) * c)
+                .collect(),
+            None => inputs.iter().copied().collect(),
+        }
+    }
+
     /// `(inputs, outputs)` of each layer.
     fn layers(&self) -> impl Iterator<Item = (usize, usize, Activation)> + '_ {
         self.sizes
@@ -153,14 +165,7 @@ impl Slot for Mlp {
 
     #[inline]
     fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
-        let mut a: ArrayVec<T, MAX_WIDTH> = match &self.input_scaling {
-            Some(s) => inputs
-                .iter()
-                .zip(s.offset.iter().zip(&s.scale))
-                .map(|(&x, (&o, &c))| (x - o) * c)
-                .collect(),
-            None => inputs.iter().copied().collect(),
-        };
+        let mut a = self.scaled_inputs(inputs);
         let mut start = 0;
         for (n_in, n_out, act) in self.layers() {
             let biases = weights.part(start + n_out * n_in..start + n_out * n_in + n_out);
@@ -217,14 +222,7 @@ impl Slot for Mlp {
         // Per layer, one after another: its input, its pre-activation `z`
         // and its output `σ(z)`.
         let (mut layer_in, mut pre, mut post) = (Vec::new(), Vec::new(), Vec::new());
-        let mut a: ArrayVec<f64, MAX_WIDTH> = match &self.input_scaling {
-            Some(s) => inputs
-                .iter()
-                .zip(s.offset.iter().zip(&s.scale))
-                .map(|(&x, (&o, &c))| (x - o) * c)
-                .collect(),
-            None => inputs.iter().copied().collect(),
-        };
+        let mut a = self.scaled_inputs(inputs);
         let mut start = 0;
         for (n_in, n_out, act) in self.layers() {
             layer_in.extend_from_slice(&a);

@@ -75,7 +75,9 @@
 //! per right-hand side, so such a slot inside an algebraic loop is refused
 //! (use forward mode there).
 
-use super::gradient::{Direction, Gradient, GradientError, Loss, Wrt, loss_options, prepare};
+use super::gradient::{
+    Direction, Gradient, GradientError, Loss, Wrt, check_init, loss_options, prepare,
+};
 use crate::slots::{SlotShape, Weights};
 use crate::solvers::integrate::{above, below};
 use crate::solvers::tsit5::{A, C, STAGES, dense_weights};
@@ -266,14 +268,7 @@ impl<'a, M: Model, S: Slots> Adjoint<'a, M, S> {
         opts: &Options,
     ) -> Result<Trajectory<f64>, GradientError> {
         let n = M::STATES.len();
-        if init.len() != n {
-            return Err(SimError::InvalidOptions(format!(
-                "{} initial values given; model {} has {n} states (use None for the model's init)",
-                init.len(),
-                M::NAME
-            ))
-            .into());
-        }
+        check_init::<M>(init)?;
         let probe = match opts.error_norm {
             ErrorNorm::ValuesOnly => vec![0.0; self.dirs.len()],
             ErrorNorm::WithPartials => probe_direction(self.dirs.len()),

@@ -495,14 +495,7 @@ impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
             t1,
         } = *self;
         let n = M::STATES.len();
-        if init.len() != n {
-            return Err(SimError::InvalidOptions(format!(
-                "{} initial values given; model {} has {n} states (use None for the model's init)",
-                init.len(),
-                M::NAME
-            ))
-            .into());
-        }
+        check_init::<M>(init)?;
         let mut seed = vec![0.0; dirs.len()];
         let mut seeded = |j: usize, v: f64| {
             seed.iter_mut().for_each(|s| *s = 0.0);
@@ -612,6 +605,20 @@ fn check_growth<M: Model, T: Scalar>(
         }
     }
     Ok(())
+}
+
+/// Checks that `init` has one entry per state.
+pub(crate) fn check_init<M: Model>(init: &[Option<f64>]) -> Result<(), SimError> {
+    let n = M::STATES.len();
+    if init.len() == n {
+        Ok(())
+    } else {
+        Err(SimError::InvalidOptions(format!(
+            "{} initial values given; model {} has {n} states (use None for the model's init)",
+            init.len(),
+            M::NAME
+        )))
+    }
 }
 
 /// Validates the request and resolves the directions.
