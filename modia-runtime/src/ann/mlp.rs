@@ -10,6 +10,12 @@ use rand::{RngExt, SeedableRng};
 /// The widest layer an [`Mlp`] supports; layers live on the stack.
 pub const MAX_WIDTH: usize = 64;
 
+/// The most layers an [`Mlp`] has (backpropagation keeps them all on the stack).
+pub const MAX_LAYERS: usize = 16;
+
+/// One value per unit of every layer, on the stack.
+type Units = ArrayVec<f64, { MAX_WIDTH * MAX_LAYERS }>;
+
 /// A fixed affine map `y = (x − offset) · scale` applied to inputs (or, as
 /// `y = x / scale + offset`, to outputs), so that raw physical quantities
 /// reach the network at a sensible size. Not trained.
@@ -64,6 +70,12 @@ impl Mlp {
                 sizes.len() - 1,
                 sizes.len() - 1,
                 activations.len()
+            )));
+        }
+        if sizes.len() > MAX_LAYERS + 1 {
+            return Err(MlpError(format!(
+                "{} layers are more than the {MAX_LAYERS} supported",
+                sizes.len() - 1
             )));
         }
         if let Some(&w) = sizes.iter().find(|&&w| w == 0 || w > MAX_WIDTH) {
@@ -221,11 +233,11 @@ impl Slot for Mlp {
     ) {
         // Per layer, one after another: its input, its pre-activation `z`
         // and its output `σ(z)`.
-        let (mut layer_in, mut pre, mut post) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut layer_in, mut pre, mut post) = (Units::new(), Units::new(), Units::new());
         let mut a = self.scaled_inputs(inputs);
         let mut start = 0;
         for (n_in, n_out, act) in self.layers() {
-            layer_in.extend_from_slice(&a);
+            layer_in.extend(a.iter().copied());
             let (w, b) = weights[start..start + n_out * n_in + n_out].split_at(n_out * n_in);
             let z: ArrayVec<f64, MAX_WIDTH> = (0..n_out)
                 .map(|o| {
@@ -236,8 +248,8 @@ impl Slot for Mlp {
                 })
                 .collect();
             a = z.iter().map(|&z| act.apply(z)).collect();
-            pre.extend_from_slice(&z);
-            post.extend_from_slice(&a);
+            pre.extend(z.iter().copied());
+            post.extend(a.iter().copied());
             start += n_out * n_in + n_out;
         }
         let mut g: ArrayVec<f64, MAX_WIDTH> = match &self.output_scaling {
@@ -249,7 +261,7 @@ impl Slot for Mlp {
             None => outputs_bar.iter().copied().collect(),
         };
         let (mut in_end, mut z_end, mut w_end) = (layer_in.len(), pre.len(), start);
-        let layers: Vec<_> = self.layers().collect();
+        let layers: ArrayVec<_, MAX_LAYERS> = self.layers().collect();
         for &(n_in, n_out, act) in layers.iter().rev() {
             let w0 = w_end - (n_out * n_in + n_out);
             let a_in = &layer_in[in_end - n_in..in_end];
@@ -460,6 +472,8 @@ mod tests {
                 .is_err()
         );
         assert!(Mlp::new(&[9, 100, 2], &[Relu, Identity]).is_err());
+        assert!(Mlp::new(&[2; 18], &[Tanh; 17]).is_err());
+        assert!(Mlp::new(&[2; 17], &[Tanh; 16]).is_ok());
         assert!(Mlp::new(&[9, 10, 2], &[Relu]).is_err());
     }
 }

@@ -461,13 +461,15 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
         let mut k_bar = vec![0.0; STAGES * n];
         let mut stage_bar = vec![0.0; n];
         let mut arg = vec![0.0; n];
+        // The adjoint of the current step's start.
+        let mut y0_bar = vec![0.0; n];
         for step in (0..bounds.len() - 1).rev() {
             let (t, t_new) = (bounds[step], bounds[step + 1]);
             let h = t_new - t;
             let data = dense.step_data(step);
             let (y0, k) = data.split_at(n);
             k_bar.iter_mut().for_each(|v| *v = 0.0);
-            let mut y0_bar = vec![0.0; n];
+            y0_bar.iter_mut().for_each(|v| *v = 0.0);
             while next_save > 0 && times[next_save - 1] > t {
                 next_save -= 1;
                 let s_bar = &saved_bar[next_save * n..(next_save + 1) * n];
@@ -482,7 +484,7 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
                 }
             }
             if y_bar.iter().all(|&v| v == 0.0) && k_bar.iter().all(|&v| v == 0.0) {
-                y_bar = y0_bar;
+                std::mem::swap(&mut y_bar, &mut y0_bar);
                 continue;
             }
             let t_end = if is_stop(t_new) { below(t_new) } else { t_new };
@@ -511,7 +513,7 @@ impl<M: Model, S: Slots> Sweep<'_, '_, M, S> {
             }
             self.vjp(t_first, y0, &k_bar[..n], &mut stage_bar)?;
             add(&mut y0_bar, &stage_bar, 1.0);
-            y_bar = y0_bar;
+            std::mem::swap(&mut y_bar, &mut y0_bar);
         }
         // Save points at the start.
         while next_save > 0 {
