@@ -1,12 +1,14 @@
 //! Gradient of a 32-checkpoint MSE (x, y at 10/32·k s against the reference
 //! shifted by +0.5 m) of the DSL vehicle on maneuver p1 at rtol 1e-6, with
-//! respect to 10 physical parameters, by chunked forward mode; against the
-//! `f64` solve of the same problem. Chunk widths 4, 8 and 16 are compared,
-//! for these 10 directions and for all 22 parameters.
+//! respect to 10 physical parameters, by chunked forward mode and by the
+//! adjoint; against the `f64` solve of the same problem. Chunk widths 4, 8
+//! and 16 and the adjoint are compared, for these 10 directions and for all
+//! 22 parameters.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::experiment::{SPAN, options, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
+use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{
     CheckpointMse, Gradient, Wrt, gradient, gradient_chunked,
 };
@@ -40,6 +42,22 @@ fn setup() -> (Vec<f64>, Vec<f64>, Options, CheckpointMse) {
 
 fn run<const N: usize>(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
     let g = gradient_chunked::<_, _, _, N>(
+        &VehicleReference,
+        &(),
+        black_box(p),
+        &[None; 8],
+        SPAN.0,
+        SPAN.1,
+        opts,
+        wrt,
+        loss,
+    )
+    .expect("the gradient exists");
+    black_box(g)
+}
+
+fn adjoint(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
+    let g = adjoint_gradient(
         &VehicleReference,
         &(),
         black_box(p),
@@ -145,6 +163,25 @@ fn bench_gradient(c: &mut Criterion) {
                 g.value_spread
             );
         }
+        let t = time(&|| drop(adjoint(&p, &opts, &loss, wrt)));
+        let (g, forward) = (
+            adjoint(&p, &opts, &loss, wrt),
+            run::<8>(&p, &opts, &loss, wrt),
+        );
+        let scale = forward.gradient.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let diff = g
+            .gradient
+            .iter()
+            .zip(&forward.gradient)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "{label}, adjoint: {:.3} ms per gradient = {:.1} × the f64 solve; {} steps; max |adjoint − forward| / max |forward| = {:.1e}",
+            t * 1e3,
+            t / f64_time,
+            g.stats.accepted_steps,
+            diff / scale
+        );
     }
     c.bench_function("p1 rtol 1e-6: f64 solve at 32 checkpoints", |b| {
         b.iter(|| {
@@ -168,6 +205,10 @@ fn bench_gradient(c: &mut Criterion) {
     c.bench_function(
         "p1 rtol 1e-6: gradient of the MSE, 10 params, N = 16",
         |b| b.iter(|| run::<16>(&p, &opts, &loss, &ten)),
+    );
+    c.bench_function(
+        "p1 rtol 1e-6: gradient of the MSE, 10 params, adjoint",
+        |b| b.iter(|| adjoint(&p, &opts, &loss, &ten)),
     );
 }
 
