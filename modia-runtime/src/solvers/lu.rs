@@ -13,7 +13,7 @@
 //! [`Lu`] keeps its storage on the heap, for a dimension known at run time;
 //! [`LuArray`] is the same factorisation for a dimension `N` known at
 //! compile time, in arrays, without any allocation. Both run the one
-//! elimination below ([`factor_rows`], [`solve_rows`]).
+//! elimination below (`factor_rows`, `solve_rows`).
 
 use crate::Scalar;
 use std::fmt;
