@@ -157,3 +157,41 @@ fn a_users_slot_is_differentiated_through_its_forward_mode_default() {
     let d = relative_difference(&a.gradient, &f.gradient);
     assert!(d < 1e-9, "adjoint and forward differ by {d:e}");
 }
+
+#[test]
+fn the_adjoint_converges_as_the_tolerance_tightens() {
+    // Forward mode stops with a step-size underflow at rtol 1e-9 here (a
+    // ReLU unit switching near 1.0065 s, see grey_box.rs); the adjoint's
+    // single probe direction does not, and its gradient settles.
+    let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
+    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let p = sim.parameters();
+    let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
+    let at = |rtol: f64| {
+        let opts = options(&Maneuver::P1, rtol, rtol * 1e-2, 0.05);
+        adjoint_gradient(
+            &VehicleReference,
+            sim.slots(),
+            &p,
+            &[None; 8],
+            0.0,
+            10.0,
+            &opts,
+            &wrt,
+            &loss,
+        )
+        .unwrap()
+        .gradient
+    };
+    let (g8, g9, g10) = (at(1e-8), at(1e-9), at(1e-10));
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let distance = |a: &[f64], b: &[f64]| {
+        norm(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>()) / norm(b)
+    };
+    // Seen: 9.0e-8 at rtol 1e-8, 1.5e-9 at 1e-9 (relative to rtol 1e-10).
+    let (coarse, fine) = (distance(&g8, &g10), distance(&g9, &g10));
+    assert!(
+        fine < 1e-7 && fine < coarse,
+        "1e-8: {coarse:e}, 1e-9: {fine:e}"
+    );
+}
