@@ -10,7 +10,7 @@ use gbm_vehicle::experiment::{SPAN, options, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{
-    CheckpointMse, Gradient, Wrt, gradient, gradient_chunked,
+    CheckpointMse, Gradient, GradientError, Wrt, gradient, gradient_chunked,
 };
 use modia_runtime::{Model, Options, solve};
 use std::hint::black_box;
@@ -40,8 +40,22 @@ fn setup() -> (Vec<f64>, Vec<f64>, Options, CheckpointMse) {
     (p, x0, opts, loss)
 }
 
-fn run<const N: usize>(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
-    let g = gradient_chunked::<_, _, _, N>(
+/// A gradient function of the runtime (forward mode of some width, or the adjoint).
+type Method = fn(
+    &VehicleReference,
+    &(),
+    &[f64],
+    &[Option<f64>],
+    f64,
+    f64,
+    &Options,
+    &Wrt,
+    &CheckpointMse,
+) -> Result<Gradient, GradientError>;
+
+/// The gradient by `method` over the maneuver's span from the model's init.
+fn call(method: Method, p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
+    let g = method(
         &VehicleReference,
         &(),
         black_box(p),
@@ -56,20 +70,12 @@ fn run<const N: usize>(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wr
     black_box(g)
 }
 
+fn run<const N: usize>(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
+    call(gradient_chunked::<_, _, _, N>, p, opts, loss, wrt)
+}
+
 fn adjoint(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
-    let g = adjoint_gradient(
-        &VehicleReference,
-        &(),
-        black_box(p),
-        &[None; 8],
-        SPAN.0,
-        SPAN.1,
-        opts,
-        wrt,
-        loss,
-    )
-    .expect("the gradient exists");
-    black_box(g)
+    call(adjoint_gradient, p, opts, loss, wrt)
 }
 
 fn bench_gradient(c: &mut Criterion) {

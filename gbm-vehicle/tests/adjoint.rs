@@ -3,12 +3,43 @@
 //! weights, physical parameters and a user's slot without backpropagation;
 //! at the paper's tolerances close to a tight-tolerance gradient.
 
+mod common;
+
+use common::relative_distance;
 use gbm_vehicle::experiment::options;
 use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Gradient, Wrt, gradient};
 use modia_runtime::{ErrorNorm, Options, Scalar, Simulation, Slot, Slots, Weights};
+
+/// The adjoint or the forward-mode gradient of `loss` over [0, 10] s.
+fn gradient_of<S: Slots + Sync>(
+    adjoint: bool,
+    sim: &Simulation<VehicleReference, S>,
+    opts: &Options,
+    wrt: &Wrt,
+    loss: &CheckpointMse,
+) -> Gradient {
+    let method = if adjoint {
+        adjoint_gradient::<_, _, _>
+    } else {
+        gradient::<_, _, _>
+    };
+    let p = sim.parameters();
+    method(
+        &VehicleReference,
+        sim.slots(),
+        &p,
+        &[None; 8],
+        0.0,
+        10.0,
+        opts,
+        wrt,
+        loss,
+    )
+    .unwrap()
+}
 
 /// Adjoint and forward-mode gradients of `loss` over [0, 10] s.
 fn both<S: Slots + Sync>(
@@ -17,27 +48,10 @@ fn both<S: Slots + Sync>(
     wrt: &Wrt,
     loss: &CheckpointMse,
 ) -> (Gradient, Gradient) {
-    let p = sim.parameters();
-    let run = |adjoint: bool| {
-        let method = if adjoint {
-            adjoint_gradient::<_, _, _>
-        } else {
-            gradient::<_, _, _>
-        };
-        method(
-            &VehicleReference,
-            sim.slots(),
-            &p,
-            &[None; 8],
-            0.0,
-            10.0,
-            opts,
-            wrt,
-            loss,
-        )
-        .unwrap()
-    };
-    (run(true), run(false))
+    (
+        gradient_of(true, sim, opts, wrt, loss),
+        gradient_of(false, sim, opts, wrt, loss),
+    )
 }
 
 /// Largest difference relative to the largest entry.
@@ -77,29 +91,10 @@ fn at_the_papers_tolerances_the_adjoint_is_close_to_a_tight_gradient() {
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let tight = options(&Maneuver::P1, 1e-8, 1e-10, 0.05);
     let (_, reference) = both(&sim, &tight, &wrt, &loss);
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let error = |norm_kind: ErrorNorm| {
         let opts = options(&Maneuver::P1, 1e-3, 1e-6, 0.05).error_norm(norm_kind);
-        let p = sim.parameters();
-        let loose = adjoint_gradient(
-            &VehicleReference,
-            sim.slots(),
-            &p,
-            &[None; 8],
-            0.0,
-            10.0,
-            &opts,
-            &wrt,
-            &loss,
-        )
-        .unwrap();
-        let diff: Vec<f64> = loose
-            .gradient
-            .iter()
-            .zip(&reference.gradient)
-            .map(|(a, b)| a - b)
-            .collect();
-        norm(&diff) / norm(&reference.gradient)
+        let loose = gradient_of(true, &sim, &opts, &wrt, &loss);
+        relative_distance(&loose.gradient, &reference.gradient)
     };
     // Steps that keep the probe direction accurate (seen: 4.5e-3, 357 steps).
     let rel = error(ErrorNorm::WithPartials);
@@ -111,7 +106,7 @@ fn at_the_papers_tolerances_the_adjoint_is_close_to_a_tight_gradient() {
 }
 
 /// A slot without backpropagation: the normal loads as an affine map of
-/// the inputs, so the adjoint uses [`Slot::weights_vjp`]'s forward-mode
+/// the inputs, so the adjoint uses [`Slot::vjp`]'s forward-mode
 /// default.
 struct Affine;
 
@@ -165,31 +160,14 @@ fn the_adjoint_converges_as_the_tolerance_tightens() {
     // single probe direction does not, and its gradient settles.
     let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
     let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
-    let p = sim.parameters();
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let at = |rtol: f64| {
         let opts = options(&Maneuver::P1, rtol, rtol * 1e-2, 0.05);
-        adjoint_gradient(
-            &VehicleReference,
-            sim.slots(),
-            &p,
-            &[None; 8],
-            0.0,
-            10.0,
-            &opts,
-            &wrt,
-            &loss,
-        )
-        .unwrap()
-        .gradient
+        gradient_of(true, &sim, &opts, &wrt, &loss).gradient
     };
     let (g8, g9, g10) = (at(1e-8), at(1e-9), at(1e-10));
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let distance = |a: &[f64], b: &[f64]| {
-        norm(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>()) / norm(b)
-    };
     // Seen: 9.0e-8 at rtol 1e-8, 1.5e-9 at 1e-9 (relative to rtol 1e-10).
-    let (coarse, fine) = (distance(&g8, &g10), distance(&g9, &g10));
+    let (coarse, fine) = (relative_distance(&g8, &g10), relative_distance(&g9, &g10));
     assert!(
         fine < 1e-7 && fine < coarse,
         "1e-8: {coarse:e}, 1e-9: {fine:e}"

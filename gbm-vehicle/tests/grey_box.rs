@@ -2,6 +2,8 @@
 //! physics in the slot as the reference, the paper's network in it, weight
 //! gradients, and saving and loading the parameter vector.
 
+mod common;
+
 use gbm_vehicle::experiment::{SPAN, options, run};
 use gbm_vehicle::grey_box::{fitted_theta, paper_network, simulation};
 use gbm_vehicle::{HandWrittenVehicle, Maneuver, VehicleReference};
@@ -296,11 +298,9 @@ fn paper_tolerance_weight_gradient_agrees_with_the_tight_one() {
         .gradient
     };
     let tight = grad(options(&maneuver, TIGHT_RTOL, TIGHT_RTOL * 1e-2, 0.05));
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     for solver in [Solver::Tsit5, Solver::Rodas4] {
         let loose = grad(options(&maneuver, 1e-3, 1e-6, 0.05).solver(solver));
-        let diff: Vec<f64> = loose.iter().zip(&tight).map(|(a, b)| a - b).collect();
-        let rel = norm(&diff) / norm(&tight);
+        let rel = common::relative_distance(&loose, &tight);
         assert!(rel < 1e-2, "{solver:?}: relative gradient error {rel:e}");
     }
 }

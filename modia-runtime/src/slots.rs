@@ -79,41 +79,35 @@ pub(crate) fn forward_vjp(
     (inputs_bar, weights_bar): (&mut [f64], &mut [f64]),
     eval: impl Fn(&[Lane], &[Lane], &mut [Lane]),
 ) {
-    let mut x: Vec<Lane> = inputs.iter().map(|&v| Lane::constant(v)).collect();
-    let mut w: Vec<Lane> = weights.iter().map(|&v| Lane::constant(v)).collect();
-    let mut y = vec![Lane::constant(0.0); outputs_bar.len()];
     let ni = inputs.len();
-    let total = ni + weights.len();
-    // Direction j is input j, or weight j − ni.
-    let entry = |x: &mut Vec<Lane>, w: &mut Vec<Lane>, j: usize, v: Lane| {
-        if j < ni {
-            x[j] = v;
-        } else {
-            w[j - ni] = v;
-        }
-    };
-    let value = |j: usize| if j < ni { inputs[j] } else { weights[j - ni] };
-    for start in (0..total).step_by(8) {
-        let end = total.min(start + 8);
-        for j in start..end {
+    // The inputs, then the weights: direction j is entry j.
+    let mut xw: Vec<Lane> = inputs
+        .iter()
+        .chain(weights)
+        .map(|&v| Lane::constant(v))
+        .collect();
+    let mut y = vec![Lane::constant(0.0); outputs_bar.len()];
+    for start in (0..xw.len()).step_by(8) {
+        let end = xw.len().min(start + 8);
+        for (lane, v) in xw[start..end].iter_mut().enumerate() {
             let mut e = [0.0; 8];
-            e[j - start] = 1.0;
-            entry(&mut x, &mut w, j, Lane::with_partials(value(j), &e));
+            e[lane] = 1.0;
+            *v = Lane::with_partials(v.re, &e);
         }
         y.iter_mut().for_each(|v| *v = Lane::constant(0.0));
-        eval(&x, &w, &mut y);
+        eval(&xw[..ni], &xw[ni..], &mut y);
         for j in start..end {
             let d: f64 = y
                 .iter()
                 .zip(outputs_bar)
                 .map(|(v, &b)| v.partial(j - start) * b)
                 .sum();
-            if j < ni {
-                inputs_bar[j] += d;
+            *(if j < ni {
+                &mut inputs_bar[j]
             } else {
-                weights_bar[j - ni] += d;
-            }
-            entry(&mut x, &mut w, j, Lane::constant(value(j)));
+                &mut weights_bar[j - ni]
+            }) += d;
+            xw[j] = Lane::constant(xw[j].re);
         }
     }
 }

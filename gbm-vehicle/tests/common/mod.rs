@@ -56,3 +56,9 @@ pub fn assert_close(what: &str, case: &str, actual: &[f64], expected: &[f64]) {
         );
     }
 }
+
+/// `‖a − b‖₂ / ‖b‖₂`: how far a gradient is from a reference one.
+pub fn relative_distance(a: &[f64], b: &[f64]) -> f64 {
+    let norm = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
+    norm(&mut a.iter().zip(b).map(|(x, y)| x - y)) / norm(&mut b.iter().copied())
+}
