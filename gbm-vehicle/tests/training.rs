@@ -28,7 +28,7 @@ fn tight_loss(theta: &[f64], loss: &CheckpointMse) -> f64 {
         &opts,
     )
     .unwrap();
-    loss.eval(&traj)
+    loss.eval(&traj).unwrap()
 }
 
 #[test]

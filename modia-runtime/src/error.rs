@@ -8,6 +8,40 @@
 use crate::ModelError;
 use std::fmt;
 
+/// A number as every message of the runtime prints it: plainly when its
+/// magnitude is between `1e-4` and `1e6` (or zero), in scientific notation
+/// (`1e-295`, `2.5e300`) otherwise, so that no time or value is spelled
+/// with hundreds of digits.
+pub fn num(x: f64) -> Num {
+    Num(x)
+}
+
+/// A number to display (see [`num`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e6).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
+/// Why a non-finite number is not finite, for a message: NaN comes from an
+/// operation outside its domain, an infinity from a division by zero or an
+/// overflow.
+pub fn non_finite_cause(value: f64) -> &'static str {
+    if value.is_nan() {
+        "NaN: an operation outside its domain, such as sqrt or log of a negative number, 0/0 or inf - inf"
+    } else {
+        "infinite: a division by zero or an overflow"
+    }
+}
+
 /// Why a simulation (or a look-up in its result) failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimError {
@@ -35,6 +69,33 @@ pub enum SimError {
         t: f64,
         /// Steps attempted (accepted and rejected).
         steps: usize,
+        /// Whether the explicit method's steps were mostly limited by its
+        /// stability rather than by its accuracy (Hairer's test
+        /// `h·‖k₇ − k₆‖ / ‖Y₇ − Y₆‖` beyond Tsit5's stability boundary on
+        /// more than half of the accepted steps): the problem is stiff, and
+        /// [`crate::Solver::Rodas4`] takes far fewer steps. Always `false`
+        /// for Rodas4 and fixed-step runs.
+        stiff: bool,
+    },
+    /// A variable that is not a state (an algebraic variable the solver
+    /// never needed) became NaN or infinite at a save point or at a time
+    /// asked of a solution, while the states stayed finite.
+    NonFiniteVariable {
+        /// Time of the observation.
+        t: f64,
+        /// The variable (from [`crate::Model::VARIABLES`]).
+        variable: &'static str,
+        /// Its value there.
+        value: f64,
+    },
+    /// An initial value or a parameter given to a solve is NaN or infinite.
+    NonFiniteInput {
+        /// `"initial value of state"` or `"parameter"`.
+        kind: &'static str,
+        /// The state or parameter (`parameter entry 12` for a slot weight).
+        name: String,
+        /// The value given.
+        value: f64,
     },
     /// The options (or the span, or the initial state) are inconsistent; the
     /// message names the problem.
@@ -78,21 +139,42 @@ impl fmt::Display for SimError {
             SimError::NonFinite { t, variable } => {
                 write!(
                     f,
-                    "the derivative of state `{variable}` is not finite (NaN or infinite) at t = {t}"
+                    "the derivative of state `{variable}` is not finite (NaN or infinite) at t = {}",
+                    num(*t)
                 )
             }
             SimError::StepSizeUnderflow { t, h } => {
                 write!(
                     f,
-                    "step size underflow at t = {t}: h = {h:e} is too small to advance time"
+                    "step size underflow at t = {}: h = {h:e} is too small to advance time",
+                    num(*t)
                 )
             }
-            SimError::MaxSteps { t, steps } => {
+            SimError::MaxSteps { t, steps, stiff } => {
                 write!(
                     f,
-                    "gave up after {steps} steps at t = {t} (raise Options::max_steps)"
-                )
+                    "gave up after {steps} steps at t = {} (raise Options::max_steps)",
+                    num(*t)
+                )?;
+                if *stiff {
+                    f.write_str(
+                        "; the problem is stiff (most steps were limited by the stability of the \
+                         explicit method, not by its accuracy): try Solver::Rodas4",
+                    )?;
+                }
+                Ok(())
             }
+            SimError::NonFiniteVariable { t, variable, value } => write!(
+                f,
+                "variable `{variable}` is {} at t = {} (the states are finite there; \
+                 check the equation that gives `{variable}`)",
+                non_finite_cause(*value),
+                num(*t)
+            ),
+            SimError::NonFiniteInput { kind, name, value } => write!(
+                f,
+                "the {kind} `{name}` is {value}; it must be finite"
+            ),
             SimError::InvalidOptions(message) => write!(f, "invalid options: {message}"),
             SimError::Mismatch(message) => f.write_str(message),
             SimError::UnknownName { kind, name, valid } => {
@@ -103,11 +185,15 @@ impl fmt::Display for SimError {
                     f.write_str(&valid.join(", "))
                 }
             }
-            SimError::OutOfSpan { t, t0, t1 } => {
-                write!(f, "time {t} is outside the solved span [{t0}, {t1}]")
-            }
+            SimError::OutOfSpan { t, t0, t1 } => write!(
+                f,
+                "time {} is outside the solved span [{}, {}]",
+                num(*t),
+                num(*t0),
+                num(*t1)
+            ),
             SimError::Model { t, source } => {
-                write!(f, "model evaluation failed at t = {t}: {source}")
+                write!(f, "model evaluation failed at t = {}: {source}", num(*t))
             }
         }
     }

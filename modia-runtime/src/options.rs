@@ -17,6 +17,7 @@
 //! naming it, never a panic halfway through a run.
 
 use crate::SimError;
+use crate::error::num;
 
 /// Default relative tolerance.
 ///
@@ -274,17 +275,19 @@ impl Options {
     ) -> Result<Plan, SimError> {
         let bad = |m: String| Err(SimError::InvalidOptions(m));
         if !t0.is_finite() || !t1.is_finite() {
-            return bad(format!("the span [{t0}, {t1}] must be finite"));
+            return bad(format!("the span [{}, {}] must be finite", num(t0), num(t1)));
         }
         if t1 <= t0 {
             return bad(format!(
-                "the span must have t1 > t0, got t0 = {t0}, t1 = {t1}"
+                "the span must have t1 > t0, got t0 = {}, t1 = {}",
+                num(t0),
+                num(t1)
             ));
         }
         if !(self.rtol.is_finite() && self.rtol > 0.0) {
             return bad(format!(
                 "rtol must be positive and finite, got {}",
-                self.rtol
+                num(self.rtol)
             ));
         }
         let atol = match &self.atol {
@@ -305,7 +308,8 @@ impl Options {
             .find(|(_, a)| !(a.is_finite() && **a > 0.0))
         {
             return bad(format!(
-                "atol must be positive and finite, got {a} (state {i})"
+                "atol must be positive and finite, got {} (state {i})",
+                num(*a)
             ));
         }
         if self.max_steps == 0 {
@@ -313,7 +317,8 @@ impl Options {
         }
         let positive = |name: &str, h: Option<f64>| match h {
             Some(h) if !(h.is_finite() && h > 0.0) => Err(SimError::InvalidOptions(format!(
-                "{name} must be positive and finite, got {h}"
+                "{name} must be positive and finite, got {}",
+                num(h)
             ))),
             _ => Ok(()),
         };
@@ -341,7 +346,10 @@ impl Options {
                 )))
             } else if t < t0 || t > t1 {
                 Err(SimError::InvalidOptions(format!(
-                    "{name} time {t} is outside the span [{t0}, {t1}]"
+                    "{name} time {} is outside the span [{}, {}]",
+                    num(t),
+                    num(t0),
+                    num(t1)
                 )))
             } else {
                 Ok(())
@@ -362,7 +370,11 @@ impl Options {
                 positive("saveat_every", Some(*dt))?;
                 let n = ((t1 - t0) / dt * (1.0 + 1e-12)).floor();
                 if n > 1e8 {
-                    return bad(format!("saveat_every({dt}) asks for {n} save points"));
+                    return bad(format!(
+                        "saveat_every({}) asks for {} save points",
+                        num(*dt),
+                        num(n)
+                    ));
                 }
                 let mut ts: Vec<f64> = (0..=n as usize).map(|k| t0 + k as f64 * dt).collect();
                 if let Some(last) = ts.last_mut().filter(|l| **l > t1 || t1 - **l <= 1e-9 * dt) {

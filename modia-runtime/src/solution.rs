@@ -46,6 +46,30 @@ impl<M: Model + Send + Sync, S: Slots + Send + Sync> Observer for Bound<M, S> {
     }
 }
 
+/// Observes every variable at `(t, x)` into `out`; a model error, or a
+/// variable among `checked` (indices into `names`) that is not finite, is
+/// the error, with the time.
+fn observe_finite(
+    observer: &dyn Observer,
+    names: &[&'static str],
+    checked: std::ops::Range<usize>,
+    t: f64,
+    x: &[f64],
+    out: &mut [f64],
+) -> Result<(), SimError> {
+    observer
+        .observe(t, x, out)
+        .map_err(|source| SimError::Model { t, source })?;
+    match checked.into_iter().find(|&j| !out[j].is_finite()) {
+        Some(j) => Err(SimError::NonFiniteVariable {
+            t,
+            variable: names[j],
+            value: out[j],
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Where a named signal comes from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Source {
@@ -67,7 +91,8 @@ pub struct Solution {
     index: HashMap<&'static str, usize>,
     /// Variable-major: variable `v` at `columns[v·len..(v+1)·len]`.
     columns: Vec<f64>,
-    n_variables: usize,
+    /// [`Model::VARIABLES`]: what the observer writes.
+    variables: &'static [&'static str],
     parameters: Vec<f64>,
     trajectory: Trajectory<f64>,
     observer: Arc<dyn Observer>,
@@ -115,9 +140,7 @@ impl Solution {
         let mut out = vec![0.0; M::VARIABLES.len()];
         for (k, &t) in trajectory.times().iter().enumerate() {
             let x = trajectory.saved(k);
-            observer
-                .observe(t, x, &mut out)
-                .map_err(|source| SimError::Model { t, source })?;
+            observe_finite(&*observer, M::VARIABLES, 0..out.len(), t, x, &mut out)?;
             for (v, src) in sources.iter().enumerate() {
                 columns[v * len + k] = match (src.state, src.variable) {
                     (Some(i), _) => x[i],
@@ -132,7 +155,7 @@ impl Solution {
             sources,
             index,
             columns,
-            n_variables: M::VARIABLES.len(),
+            variables: M::VARIABLES,
             parameters,
             trajectory,
             observer,
@@ -170,6 +193,9 @@ impl Solution {
 
     /// A variable at any time `t` of the span: states from the dense output,
     /// other variables observed at the interpolated state.
+    ///
+    /// Fails with [`SimError::NonFiniteVariable`] if the variable is NaN or
+    /// infinite there.
     pub fn at(&self, name: &str, t: f64) -> Result<f64, SimError> {
         let &v = self.index.get(name).ok_or_else(|| self.unknown(name))?;
         let mut x = vec![0.0; self.trajectory.n_states()];
@@ -178,11 +204,10 @@ impl Solution {
         if let Some(i) = src.state {
             return Ok(x[i]);
         }
-        let mut out = vec![0.0; self.n_variables];
-        self.observer
-            .observe(t, &x, &mut out)
-            .map_err(|source| SimError::Model { t, source })?;
-        Ok(out[src.variable.unwrap_or(0)])
+        let j = src.variable.unwrap_or(0);
+        let mut out = vec![0.0; self.variables.len()];
+        observe_finite(&*self.observer, self.variables, j..j + 1, t, &x, &mut out)?;
+        Ok(out[j])
     }
 
     /// The state at the end of the span, ordered as the model's states.

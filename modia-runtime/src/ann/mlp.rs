@@ -150,9 +150,16 @@ fn check_scaling(s: &Scaling, n: usize, what: &str) -> Result<(), MlpError> {
             s.scale.len()
         )));
     }
-    if s.scale.iter().any(|&c| c == 0.0 || !c.is_finite()) {
+    if let Some(k) = s.offset.iter().position(|o| !o.is_finite()) {
         return Err(MlpError(format!(
-            "the {what} scales must be finite and non-zero"
+            "the {what} scaling's offset {k} is {}; offsets must be finite",
+            s.offset[k]
+        )));
+    }
+    if let Some(k) = s.scale.iter().position(|&c| c == 0.0 || !c.is_finite()) {
+        return Err(MlpError(format!(
+            "the {what} scaling's scale {k} is {}; scales must be finite and non-zero",
+            s.scale[k]
         )));
     }
     Ok(())

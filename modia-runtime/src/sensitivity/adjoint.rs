@@ -76,7 +76,7 @@
 //! (use forward mode there).
 
 use super::gradient::{
-    Direction, Gradient, GradientError, Loss, Wrt, check_init, loss_options, prepare,
+    Direction, Gradient, GradientError, Loss, Wrt, check_init, finished, loss_options, prepare,
 };
 use crate::slots::{SlotShape, Weights};
 use crate::solvers::integrate::{above, below};
@@ -123,10 +123,10 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
         .into());
     }
     let problem = Adjoint::new(model, slots, p, &dirs)?;
-    let o = loss_options(opts, loss).dense(true);
+    let o = loss_options::<M, L>(opts, loss, t0, t1)?.dense(true);
     let traj = problem.forward(t0, t1, init, &o)?;
-    let value = loss.eval(&traj);
-    let (saved_bar, final_bar) = state_adjoints(loss, &traj);
+    let value = loss.eval(&traj)?;
+    let (saved_bar, final_bar) = state_adjoints(loss, &traj)?;
     let plan = o.plan(t0, t1, traj.n_states(), &model.time_events(p))?;
     let mut sweep = problem.sweep();
     let x0_bar = sweep.run(&traj, &plan.stops, &saved_bar, &final_bar)?;
@@ -138,7 +138,7 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
     }
     let mut stats = traj.stats();
     stats.derivative_evaluations += sweep.evaluations;
-    Ok(Gradient {
+    finished::<M>(Gradient {
         value,
         gradient: grad,
         directions: dirs,
@@ -150,7 +150,10 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
 }
 
 /// `∂loss/∂x` at every saved point (`len·n` entries) and at the final state.
-fn state_adjoints<L: Loss>(loss: &L, traj: &Trajectory<f64>) -> (Vec<f64>, Vec<f64>) {
+fn state_adjoints<L: Loss>(
+    loss: &L,
+    traj: &Trajectory<f64>,
+) -> Result<(Vec<f64>, Vec<f64>), SimError> {
     let n = traj.n_states();
     let saved = traj.states();
     let total = saved.len() + n;
@@ -170,7 +173,7 @@ fn state_adjoints<L: Loss>(loss: &L, traj: &Trajectory<f64>) -> (Vec<f64>, Vec<f
         for k in start..end {
             entry(&mut seeded, k).eps = unit(k - start).eps;
         }
-        let l = loss.eval(&seeded);
+        let l = loss.eval(&seeded)?;
         for (j, b) in bar[start..end].iter_mut().enumerate() {
             *b = l.partial(j);
         }
@@ -180,7 +183,7 @@ fn state_adjoints<L: Loss>(loss: &L, traj: &Trajectory<f64>) -> (Vec<f64>, Vec<f
         }
     }
     let final_bar = bar.split_off(saved.len());
-    (bar, final_bar)
+    Ok((bar, final_bar))
 }
 
 /// Entry `k` of the saved states of `traj`, then of its final state.
@@ -804,14 +807,14 @@ mod tests {
     struct Everything(Vec<f64>);
 
     impl Loss for Everything {
-        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
+        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
             let mut sum = T::zero();
             for k in 0..traj.len() {
                 for (i, &x) in traj.saved(k).iter().enumerate() {
                     sum += x.sin() * ((k + 1) as f64) + x * x * (0.1 * i as f64);
                 }
             }
-            traj.final_state().iter().fold(sum, |s, &x| s + x * x * x)
+            Ok(traj.final_state().iter().fold(sum, |s, &x| s + x * x * x))
         }
         fn checkpoints(&self) -> Option<Vec<f64>> {
             Some(self.0.clone())

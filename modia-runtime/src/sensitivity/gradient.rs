@@ -59,6 +59,7 @@
 //! direction, since such a sensitivity is almost always an unstable
 //! discretisation of the sensitivity equations rather than a real one.
 
+use crate::error::{non_finite_cause, num};
 use crate::trajectory::{Stats, Trajectory};
 use crate::{Model, Options, SaveAt, Scalar, SimError, Slots, solve};
 use nalgebra::DMatrix;
@@ -217,14 +218,24 @@ impl Wrt {
 /// A closure cannot be generic over the scalar, hence a trait: the same
 /// `eval` runs in `f64` (values) and in dual numbers (gradients).
 pub trait Loss {
-    /// The loss of `traj` (saved at [`Loss::checkpoints`] if it gives them).
-    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T;
+    /// The loss of `traj` (saved at [`Loss::checkpoints`] if it gives them),
+    /// or why it cannot be computed from `traj` (a checkpoint that is not a
+    /// save time, a state it does not have), as an error rather than a panic.
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError>;
 
     /// The times the loss reads. When `Some`, they replace the `saveat` of
     /// the options (so the trajectory holds exactly these points, from the
     /// dense interpolant); when `None`, the options' `saveat` is used.
     fn checkpoints(&self) -> Option<Vec<f64>> {
         None
+    }
+
+    /// Checks the loss against the model's `states` and the span `[t0, t1]`
+    /// before any solve, so that a loss that cannot be evaluated fails at
+    /// once, with the model's names. Accepts everything by default.
+    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+        let _ = (model, states, t0, t1);
+        Ok(())
     }
 }
 
@@ -243,43 +254,67 @@ pub struct CheckpointMse {
 }
 
 impl CheckpointMse {
-    /// Checks the shapes (one row of `states.len()` finite targets per
-    /// finite checkpoint, at least one of each).
+    /// Checks the shapes ([`CheckpointMse::validate`]).
     pub fn new(
         times: Vec<f64>,
         states: Vec<usize>,
         targets: Vec<Vec<f64>>,
     ) -> Result<Self, SimError> {
-        let bad = |m: String| Err(SimError::InvalidOptions(m));
-        if times.is_empty() || states.is_empty() {
-            return bad("CheckpointMse needs at least one checkpoint and one state".into());
+        let loss = CheckpointMse {
+            times,
+            states,
+            targets,
+        };
+        loss.validate()?;
+        Ok(loss)
+    }
+
+    /// Checks what can be checked without the model: at least one
+    /// checkpoint and one state, finite and increasing checkpoint times,
+    /// one row of `states.len()` finite targets per checkpoint. The fields
+    /// are public, so [`gradient`] checks again (with the model's states and
+    /// the span, [`Loss::check`]).
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |m: String| Err(SimError::InvalidOptions(format!("CheckpointMse {m}")));
+        let (times, targets) = (&self.times, &self.targets);
+        if times.is_empty() || self.states.is_empty() {
+            return bad("needs at least one checkpoint and one state".into());
         }
         if targets.len() != times.len() {
             return bad(format!(
-                "CheckpointMse has {} rows of targets for {} checkpoints",
+                "has {} rows of targets for {} checkpoints",
                 targets.len(),
                 times.len()
             ));
         }
-        if let Some(k) = targets.iter().position(|r| r.len() != states.len()) {
+        if let Some(k) = targets.iter().position(|r| r.len() != self.states.len()) {
             return bad(format!(
-                "CheckpointMse target row {k} has {} entries for {} states",
+                "target row {k} has {} entries for {} states",
                 targets[k].len(),
-                states.len()
+                self.states.len()
             ));
         }
-        if times
-            .iter()
-            .chain(targets.iter().flatten())
-            .any(|v| !v.is_finite())
-        {
-            return bad("CheckpointMse times and targets must be finite".into());
+        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+            return bad(format!("checkpoint time {k} is {}", times[k]));
         }
-        Ok(CheckpointMse {
-            times,
-            states,
-            targets,
-        })
+        if let Some(k) = (1..times.len()).find(|&k| times[k] <= times[k - 1]) {
+            return bad(format!(
+                "checkpoint times must increase: time {k} is {}, after {}",
+                num(times[k]),
+                num(times[k - 1])
+            ));
+        }
+        for (k, row) in targets.iter().enumerate() {
+            if let Some(j) = row.iter().position(|u| !u.is_finite()) {
+                return bad(format!(
+                    "target of state index {} at checkpoint {k} (t = {}) is {}",
+                    self.states[j],
+                    num(times[k]),
+                    row[j]
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The loss over the first `n` checkpoints only (all of them if `n`
@@ -294,56 +329,79 @@ impl CheckpointMse {
     }
 
     /// The largest deviation `max |x_s(c) − u_s(c)|` over the checkpoints
-    /// and states (the paper's `d_max`), from the values of `traj`.
-    ///
-    /// # Panics
-    ///
-    /// As [`Loss::eval`].
-    pub fn max_deviation<T: Scalar>(&self, traj: &Trajectory<T>) -> f64 {
-        self.rows(traj)
-            .flat_map(|(x, row)| {
-                self.states
-                    .iter()
-                    .zip(row)
-                    .map(move |(&s, &u)| (x[s].value() - u).abs())
-            })
-            .fold(0.0, f64::max)
+    /// and states (the paper's `d_max`), from the values of `traj`; fails
+    /// as [`Loss::eval`].
+    pub fn max_deviation<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<f64, SimError> {
+        let mut d_max = 0.0f64;
+        self.for_each_difference(traj, |d| d_max = d_max.max(d.value().abs()))?;
+        Ok(d_max)
     }
 
-    /// Each checkpoint's saved state with its row of targets.
-    fn rows<'t, T: Scalar>(
-        &'t self,
-        traj: &'t Trajectory<T>,
-    ) -> impl Iterator<Item = (&'t [T], &'t [f64])> + 't {
+    /// Calls `f` with `x_s(c) − u_s(c)` for every checkpoint and state, or
+    /// fails if a checkpoint is not a save time of `traj` or a state index is
+    /// beyond its states.
+    fn for_each_difference<T: Scalar>(
+        &self,
+        traj: &Trajectory<T>,
+        mut f: impl FnMut(T),
+    ) -> Result<(), SimError> {
+        self.validate()?;
+        let n = traj.n_states();
+        if let Some(&s) = self.states.iter().find(|&&s| s >= n) {
+            return Err(SimError::Mismatch(format!(
+                "CheckpointMse compares state index {s}, but the trajectory has {n} states"
+            )));
+        }
         let ts = traj.times();
-        self.times.iter().zip(&self.targets).map(move |(c, row)| {
-            let k = ts
-                .binary_search_by(|t| t.total_cmp(c))
-                .unwrap_or_else(|_| panic!("checkpoint {c} is not a save time of the trajectory"));
-            (traj.saved(k), row.as_slice())
-        })
+        for (c, row) in self.times.iter().zip(&self.targets) {
+            let k = ts.binary_search_by(|t| t.total_cmp(c)).map_err(|_| {
+                SimError::Mismatch(format!(
+                    "CheckpointMse checkpoint t = {} is not a save time of the trajectory \
+                     (solve with saveat at the checkpoints)",
+                    num(*c)
+                ))
+            })?;
+            let x = traj.saved(k);
+            for (&s, &u) in self.states.iter().zip(row) {
+                f(x[s] - u);
+            }
+        }
+        Ok(())
     }
 }
 
 impl Loss for CheckpointMse {
-    /// # Panics
-    ///
-    /// If a checkpoint is not a save time of `traj`, or a state index is out
-    /// of range (never when called by [`gradient`], which saves at the
-    /// checkpoints).
-    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
         let mut sum = T::zero();
-        for (x, row) in self.rows(traj) {
-            for (&s, &u) in self.states.iter().zip(row) {
-                let d = x[s] - u;
-                sum += d * d;
-            }
-        }
-        sum / (self.times.len() * self.states.len()) as f64
+        self.for_each_difference(traj, |d| sum += d * d)?;
+        Ok(sum / (self.times.len() * self.states.len()) as f64)
     }
 
     fn checkpoints(&self) -> Option<Vec<f64>> {
         Some(self.times.clone())
+    }
+
+    /// The shapes ([`CheckpointMse::validate`]), the state indices against
+    /// the model's states and the checkpoints against the span.
+    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+        self.validate()?;
+        let n = states.len();
+        if let Some(&s) = self.states.iter().find(|&&s| s >= n) {
+            return Err(SimError::InvalidOptions(format!(
+                "CheckpointMse compares state index {s}, but model {model} has {n} state{} ({})",
+                if n == 1 { "" } else { "s" },
+                states.join(", ")
+            )));
+        }
+        if let Some(k) = self.times.iter().position(|&c| c < t0 || c > t1) {
+            return Err(SimError::InvalidOptions(format!(
+                "CheckpointMse checkpoint {k} (t = {}) is outside the span [{}, {}]",
+                num(self.times[k]),
+                num(t0),
+                num(t1)
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -365,6 +423,14 @@ pub enum GradientError {
         /// The value of the state.
         value: f64,
     },
+    /// The loss, or its derivative along a direction, is NaN or infinite
+    /// although the trajectory is finite (e.g. `sqrt` of a loss that is 0).
+    NonFiniteGradient {
+        /// `the loss` or the direction, e.g. `parameter `m``.
+        what: String,
+        /// The value.
+        value: f64,
+    },
 }
 
 impl fmt::Display for GradientError {
@@ -379,9 +445,16 @@ impl fmt::Display for GradientError {
                 value,
             } => write!(
                 f,
-                "the sensitivity of state `{state}` to {direction} grew to {partial:e} at t = {t} \
+                "the sensitivity of state `{state}` to {direction} grew to {partial:e} at t = {} \
                  (state value {value:e}); the sensitivity equations are probably integrated \
-                 unstably (tighten the tolerances or use a stiff solver)"
+                 unstably (tighten the tolerances or use a stiff solver)",
+                num(*t)
+            ),
+            GradientError::NonFiniteGradient { what, value } => write!(
+                f,
+                "the derivative of the loss with respect to {what} is {} (the trajectory is finite; \
+                 check the loss where it is evaluated)",
+                non_finite_cause(*value)
             ),
         }
     }
@@ -391,7 +464,9 @@ impl std::error::Error for GradientError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             GradientError::Sim(e) => Some(e),
-            GradientError::SensitivityGrowth { .. } => None,
+            GradientError::SensitivityGrowth { .. } | GradientError::NonFiniteGradient { .. } => {
+                None
+            }
         }
     }
 }
@@ -565,8 +640,8 @@ impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
         loss: &L,
     ) -> Result<Gradient, GradientError> {
         let traj = self.pass::<T>(opts, &dirs)?;
-        let l = loss.eval(&traj);
-        Ok(Gradient {
+        let l = loss.eval(&traj)?;
+        finished::<M>(Gradient {
             value: l.value(),
             gradient: (0..dirs.len()).map(|j| l.partial(j)).collect(),
             directions: dirs,
@@ -607,6 +682,23 @@ fn check_growth<M: Model, T: Scalar>(
     Ok(())
 }
 
+/// `g`, unless its value or an entry of its gradient is not finite.
+pub(crate) fn finished<M: Model>(g: Gradient) -> Result<Gradient, GradientError> {
+    if !g.value.is_finite() {
+        return Err(GradientError::NonFiniteGradient {
+            what: "itself (the loss value)".into(),
+            value: g.value,
+        });
+    }
+    match g.gradient.iter().position(|v| !v.is_finite()) {
+        Some(j) => Err(GradientError::NonFiniteGradient {
+            what: describe::<M>(g.directions[j]),
+            value: g.gradient[j],
+        }),
+        None => Ok(g),
+    }
+}
+
 /// Checks that `init` has one entry per state.
 pub(crate) fn check_init<M: Model>(init: &[Option<f64>]) -> Result<(), SimError> {
     let n = M::STATES.len();
@@ -634,12 +726,20 @@ pub(crate) fn prepare<M: Model>(p: &[f64], wrt: &Wrt) -> Result<Vec<Direction>, 
     wrt.resolve::<M>(p.len())
 }
 
-pub(crate) fn loss_options<L: Loss>(opts: &Options, loss: &L) -> Options {
+/// The options of the solves of a loss over `[t0, t1]`, once the loss is
+/// checked against the model and the span ([`Loss::check`]).
+pub(crate) fn loss_options<M: Model, L: Loss>(
+    opts: &Options,
+    loss: &L,
+    t0: f64,
+    t1: f64,
+) -> Result<Options, SimError> {
+    loss.check(M::NAME, M::STATES, t0, t1)?;
     let mut o = opts.clone().dense(false);
     if let Some(ts) = loss.checkpoints() {
         o = o.saveat(ts);
     }
-    o
+    Ok(o)
 }
 
 fn sum_stats(all: &[Stats]) -> Stats {
@@ -673,7 +773,7 @@ pub fn gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
     loss: &L,
 ) -> Result<Gradient, GradientError> {
     let dirs = prepare::<M>(p, wrt)?;
-    let o = loss_options(opts, loss);
+    let o = loss_options::<M, L>(opts, loss, t0, t1)?;
     let problem = Problem::new(model, slots, p, init, t0, t1);
     match dirs.len() {
         0 => problem.single_pass::<f64, L>(&o, dirs, loss),
@@ -700,23 +800,31 @@ pub fn gradient_chunked<M: Model + Sync, S: Slots + Sync, L: Loss, const N: usiz
     loss: &L,
 ) -> Result<Gradient, GradientError> {
     let dirs = prepare::<M>(p, wrt)?;
-    let o = loss_options(opts, loss);
+    let o = loss_options::<M, L>(opts, loss, t0, t1)?;
     let mut values = Vec::new();
     let mut grad = vec![0.0; dirs.len()];
     let problem = Problem::new(model, slots, p, init, t0, t1);
-    let pass_stats = problem.chunked::<N>(&o, &dirs, |off, ch, tr| {
-        let l = loss.eval(tr);
-        values.push(l.value());
-        for j in 0..ch.len() {
-            grad[off + j] = l.partial(j);
+    let mut failed = None;
+    let pass_stats = problem.chunked::<N>(&o, &dirs, |off, ch, tr| match loss.eval(tr) {
+        Ok(l) => {
+            values.push(l.value());
+            for j in 0..ch.len() {
+                grad[off + j] = l.partial(j);
+            }
+        }
+        Err(e) => {
+            failed.get_or_insert(e);
         }
     })?;
+    if let Some(e) = failed {
+        return Err(e.into());
+    }
     if pass_stats.is_empty() {
         // No direction: the value alone.
         return gradient(model, slots, p, init, t0, t1, opts, &Wrt::default(), loss);
     }
     let value = values[0];
-    Ok(Gradient {
+    finished::<M>(Gradient {
         value,
         gradient: grad,
         directions: dirs,
@@ -843,8 +951,8 @@ mod tests {
     /// `x(1)`: the final state of the first state.
     struct Final;
     impl Loss for Final {
-        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
-            traj.final_state()[0]
+        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+            Ok(traj.final_state()[0])
         }
     }
 
@@ -961,9 +1069,9 @@ mod tests {
 
     struct Mse2;
     impl Loss for Mse2 {
-        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
+        fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
             let x = traj.final_state();
-            x[0] * x[0] + x[1] * 0.5
+            Ok(x[0] * x[0] + x[1] * 0.5)
         }
     }
 

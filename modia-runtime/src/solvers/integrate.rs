@@ -14,7 +14,7 @@ use super::initial_step::initial_step;
 use super::method::Method;
 use super::norm::error_norm;
 use super::record::Recorder;
-use super::rhs::{Failure, Rhs};
+use super::rhs::{Failure, Rhs, is_finite};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
@@ -60,6 +60,22 @@ pub fn solve<M: Model, S: Slots, T: Scalar>(
             M::PARAMETERS.len()
         )));
     }
+    if let Some(i) = x0.iter().position(|x| !is_finite(x)) {
+        return Err(SimError::NonFiniteInput {
+            kind: "initial value of state",
+            name: M::STATES[i].to_string(),
+            value: x0[i].value(),
+        });
+    }
+    if let Some(i) = p.iter().position(|x| !is_finite(x)) {
+        return Err(SimError::NonFiniteInput {
+            kind: "parameter",
+            name: M::PARAMETERS
+                .get(i)
+                .map_or_else(|| format!("entry {i}"), |n| n.to_string()),
+            value: p[i].value(),
+        });
+    }
     let p_values: Vec<f64> = p.iter().map(|v| v.value()).collect();
     let plan = opts.plan(t0, t1, n, &model.time_events(&p_values))?;
     let mut rhs = Rhs::new(model, slots, p);
@@ -95,9 +111,12 @@ pub(crate) fn above(t: f64) -> f64 {
     -below(-t)
 }
 
-/// Smallest step the adaptive loop accepts to take at time `t`.
+/// Smallest step the adaptive loop accepts to take at time `t`: 16 units
+/// in the last place of `t`, but at least of `min(span, 1)` (so that near
+/// `t = 0` a collapsing step is caught before it reaches the subnormals,
+/// while a huge span does not demand huge steps from its start).
 fn min_step(t: f64, span: f64) -> f64 {
-    16.0 * f64::EPSILON * t.abs().max(span)
+    16.0 * f64::EPSILON * t.abs().max(span.min(1.0))
 }
 
 /// Adaptive loop (Tsit5, Rodas4): PI control, FSAL, stops, rejection of
@@ -143,10 +162,16 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
     let mut failure: Option<Failure> = None;
     // The time of the first derivative at a new step start, until prepared.
     let mut fresh = Some(t0);
+    // Accepted steps that the method's stability limited.
+    let mut stability_limited = 0usize;
     while t < t1 {
         let steps = stats.accepted_steps + stats.rejected_steps;
         if steps >= plan.max_steps {
-            return Err(SimError::MaxSteps { t, steps });
+            return Err(SimError::MaxSteps {
+                t,
+                steps,
+                stiff: 2 * stability_limited > stats.accepted_steps,
+            });
         }
         if let Some(tf) = fresh.take() {
             method
@@ -179,6 +204,9 @@ fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
         let h_next = ctrl.next_step(h_step, e, accepted);
         if accepted {
             stats.accepted_steps += 1;
+            if method.stability_limited(h_step, &y_new) {
+                stability_limited += 1;
+            }
             rec.step(&method, t, h_step, t_new, &y, &y_new);
             std::mem::swap(&mut y, &mut y_new);
             t = t_new;
@@ -238,6 +266,7 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
             return Err(SimError::MaxSteps {
                 t,
                 steps: stats.accepted_steps,
+                stiff: false,
             });
         }
         let next_stop = plan.stops[stop];
@@ -533,8 +562,8 @@ mod tests {
             100.0,
             &opts,
         ) {
-            Err(SimError::MaxSteps { t, steps }) => {
-                assert_eq!(steps, 10);
+            Err(SimError::MaxSteps { t, steps, stiff }) => {
+                assert_eq!((steps, stiff), (10, false));
                 assert!(t > 0.0 && t < 100.0);
             }
             other => panic!("expected MaxSteps, got {other:?}"),

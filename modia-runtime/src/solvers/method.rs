@@ -70,6 +70,17 @@ pub trait Method<T: Scalar> {
         (0, 0)
     }
 
+    /// Whether the step just taken (of size `h`, ending at `y_new`) was
+    /// limited by the method's stability rather than by its accuracy
+    /// (Hairer & Wanner II, IV.2, "stiffness detection"): an explicit
+    /// method estimates `h·|λ|` of the dominant eigenvalue from two stages
+    /// at the same time and compares it with its stability boundary. The
+    /// loop counts such steps to tell a stiff problem that ran out of steps.
+    /// `false` by default (an L-stable method is never limited so).
+    fn stability_limited(&self, _h: f64, _y_new: &[T]) -> bool {
+        false
+    }
+
     /// After an accepted step that did not end on a stop: the derivative at
     /// the end of the step becomes the first one of the next (FSAL).
     fn reuse_last(&mut self);

@@ -149,6 +149,13 @@ fn combine<T: Scalar>(out: &mut [T], base: Option<&[T]>, k: &[T], w: &[f64]) {
     }
 }
 
+/// `h·|λ|` beyond which a step counts as limited by stability in
+/// [`Method::stability_limited`]: Tsit5's stability region reaches `−3.51`
+/// on the negative real axis; as Hairer's DOPRI5 (boundary 3.3, test 3.25)
+/// the test sits a little inside it, since the controller keeps such steps
+/// just below the boundary.
+pub const STIFFNESS_BOUND: f64 = 3.25;
+
 /// Tsit5 with its stage buffers for one solve.
 #[derive(Debug, Clone)]
 pub struct Tsit5<T> {
@@ -201,6 +208,21 @@ impl<T: Scalar> Method<T> for Tsit5<T> {
             combine(err, None, &self.k, &E.map(|e| e * h));
         }
         Ok(())
+    }
+
+    /// `h·‖k₇ − k₆‖ / ‖Y₇ − Y₆‖` (stages 6 and 7 are both at `t + h`)
+    /// beyond [`STIFFNESS_BOUND`], on the real parts.
+    fn stability_limited(&self, h: f64, y_new: &[T]) -> bool {
+        let n = self.n;
+        let (k6, k7) = self.k[(STAGES - 2) * n..].split_at(n);
+        let squares = |a: &[T], b: &[T]| -> f64 {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x.value() - y.value()).powi(2))
+                .sum()
+        };
+        let (dk, dy) = (squares(k7, k6), squares(y_new, &self.ytmp));
+        dy > 0.0 && h * h * dk > STIFFNESS_BOUND * STIFFNESS_BOUND * dy
     }
 
     fn reuse_last(&mut self) {

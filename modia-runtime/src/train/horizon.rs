@@ -3,10 +3,11 @@
 //! is below a threshold, then add the next checkpoint and go on from the
 //! parameters reached, until the whole trajectory is fitted.
 
-use super::Adam;
+use super::{Adam, AdamError};
 use crate::sensitivity::adjoint::adjoint_gradient;
 use crate::sensitivity::gradient::{CheckpointMse, Direction, GradientError, Loss, Wrt, gradient};
 use crate::trajectory::Trajectory;
+use crate::error::num;
 use crate::{Model, Options, Scalar, SimError, Slots};
 use std::cell::Cell;
 use std::fmt;
@@ -113,6 +114,15 @@ pub enum TrainError {
         /// What failed.
         source: GradientError,
     },
+    /// The optimiser refused a step.
+    Step {
+        /// Optimiser steps taken before.
+        iteration: usize,
+        /// Checkpoints in the horizon then.
+        checkpoints: usize,
+        /// Why.
+        source: AdamError,
+    },
 }
 
 impl fmt::Display for TrainError {
@@ -127,6 +137,14 @@ impl fmt::Display for TrainError {
                 f,
                 "training failed after {iteration} steps, with {checkpoints} checkpoints in the horizon: {source}"
             ),
+            TrainError::Step {
+                iteration,
+                checkpoints,
+                source,
+            } => write!(
+                f,
+                "training stopped after {iteration} steps, with {checkpoints} checkpoints in the horizon: {source}"
+            ),
         }
     }
 }
@@ -136,6 +154,7 @@ impl std::error::Error for TrainError {
         match self {
             TrainError::Invalid(_) => None,
             TrainError::Failed { source, .. } => Some(source),
+            TrainError::Step { source, .. } => Some(source),
         }
     }
 }
@@ -149,9 +168,9 @@ struct Tracked {
 }
 
 impl Loss for Tracked {
-    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> T {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
         if self.d_max.get().is_none() {
-            self.d_max.set(Some(self.mse.max_deviation(traj)));
+            self.d_max.set(Some(self.mse.max_deviation(traj)?));
         }
         self.mse.eval(traj)
     }
@@ -159,6 +178,40 @@ impl Loss for Tracked {
     fn checkpoints(&self) -> Option<Vec<f64>> {
         self.mse.checkpoints()
     }
+
+    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+        self.mse.check(model, states, t0, t1)
+    }
+}
+
+/// Checks the settings of a training before its first simulation: the
+/// data, the threshold, the start time and the optimiser.
+fn check_settings(
+    setup_t0: f64,
+    horizon: &GrowingHorizon,
+    adam: &Adam,
+) -> Result<(), TrainError> {
+    let invalid = |m: String| Err(TrainError::Invalid(m));
+    horizon
+        .data
+        .validate()
+        .map_err(|e| TrainError::Invalid(e.to_string()))?;
+    let d_t = horizon.threshold;
+    if !(d_t.is_finite() && d_t > 0.0) {
+        return invalid(format!(
+            "the threshold d_t is {}; it must be positive and finite",
+            num(d_t)
+        ));
+    }
+    let first = horizon.data.times[0];
+    if !setup_t0.is_finite() || setup_t0 >= first {
+        return invalid(format!(
+            "the start time t0 = {} must be finite and before the first checkpoint ({})",
+            num(setup_t0),
+            num(first)
+        ));
+    }
+    adam.check_settings().map_err(TrainError::Invalid)
 }
 
 /// Trains the parameters `wrt` of `params` by `adam` on a growing horizon;
@@ -168,6 +221,11 @@ impl Loss for Tracked {
 /// simulations end at its last checkpoint); `loss` and `d_max` are those
 /// of its first pass. A stage below the threshold adds the next
 /// checkpoint without a step.
+///
+/// Invalid settings (a threshold that is not positive and finite, data
+/// that [`CheckpointMse::validate`] refuses, a start time not before the
+/// first checkpoint, an optimiser setting out of range) are refused before
+/// the first simulation, as [`TrainError::Invalid`].
 pub fn train<M: Model + Sync, S: Slots + Sync>(
     setup: &Setup<'_, M, S>,
     params: &mut [f64],
@@ -176,6 +234,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
     adam: &mut Adam,
     mut observe: impl FnMut(&Iteration),
 ) -> Result<Training, TrainError> {
+    check_settings(setup.t0, horizon, adam)?;
     let invalid = |e: SimError| TrainError::Invalid(e.to_string());
     let indices: Vec<usize> = wrt
         .resolve::<M>(params.len())
@@ -254,7 +313,12 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
                 last,
             });
         }
-        adam.step(&mut x, &g.gradient);
+        adam.step(&mut x, &g.gradient)
+            .map_err(|source| TrainError::Step {
+                iteration,
+                checkpoints: n,
+                source,
+            })?;
         for (&i, &xi) in indices.iter().zip(&x) {
             params[i] = xi;
         }

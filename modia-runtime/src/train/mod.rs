@@ -46,7 +46,7 @@
 mod adam;
 mod horizon;
 
-pub use adam::Adam;
+pub use adam::{Adam, AdamError};
 pub use horizon::{
     Gradients, GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train,
 };

@@ -1,0 +1,278 @@
+//! Bad runtime calls and failing runs come back as errors that name the
+//! time, the variable and the cause: never `Ok` with NaN inside, never a
+//! panic (issue 10, defects 7, 12 and 13).
+
+use modia_runtime::ann::{Activation, Mlp, Scaling};
+use modia_runtime::sensitivity::adjoint::adjoint_gradient;
+use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
+use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::{Options, SimError, Simulation, Solver, model};
+
+model! {
+    /// `x = t`; `root = sqrt(2 − x)` is NaN after t = 2 and `pole = 1/(t − 1)`
+    /// infinite at t = 1, while the state stays finite.
+    pub model Domain {
+        var x(init = 0.0), root, pole;
+        equations {
+            der(x) = 1;
+            root = sqrt(2 - x);
+            pole = 1 / (time - 1);
+        }
+    }
+
+    /// `x' = −k (x − cos t)` with `k = 10⁶`: stiff, `x ≈ cos t` after a
+    /// transient of 1e-6.
+    pub model Stiff {
+        param k = 1e6;
+        var x(init = 0.0);
+        equations { der(x) = -(k * (x - cos(time))); }
+    }
+
+    /// `x' = 1`: exact for every method, whatever the step.
+    pub model Ramp {
+        var x(init = 0.0);
+        equations { der(x) = 1; }
+    }
+
+    /// `x' = −p x`, with an ANN slot for the rate.
+    pub model Rate {
+        param p = 1.0;
+        var x(init = 1.0), r;
+        equations {
+            der(x) = -r;
+            #[replace_with_ann(rate, inputs = [x])]
+            r = p * x;
+        }
+    }
+}
+
+#[test]
+fn a_nan_algebraic_variable_at_a_save_point_is_an_error_naming_it() {
+    let opts = Options::default().saveat_every(0.75);
+    let err = Simulation::new(Domain)
+        .simulate(0.0, 3.0, &opts)
+        .unwrap_err();
+    let text = err.to_string();
+    assert!(
+        text.starts_with("variable `root` is NaN: an operation outside its domain"),
+        "{text}"
+    );
+    assert!(text.contains("at t = 2.25 "), "{text}");
+}
+
+#[test]
+fn an_infinite_algebraic_variable_between_save_points_is_an_error_naming_it() {
+    // Up to t = 1.5 `root` is finite; `pole` is finite at the save points.
+    let opts = Options::default().saveat(vec![0.0, 0.75, 1.5]);
+    let sol = Simulation::new(Domain).simulate(0.0, 1.5, &opts).unwrap();
+    assert!((sol["pole"][1] + 4.0).abs() < 1e-9, "1/(0.75 − 1) = −4");
+    assert!((sol.at("pole", 0.5).unwrap() + 2.0).abs() < 1e-9);
+    let text = sol.at("pole", 1.0).unwrap_err().to_string();
+    assert!(
+        text.starts_with("variable `pole` is infinite: a division by zero"),
+        "{text}"
+    );
+    assert!(text.contains("at t = 1 "), "{text}");
+}
+
+#[test]
+fn a_nan_input_scaling_offset_is_refused() {
+    let net = Mlp::new(&[2, 3, 1], &[Activation::Tanh, Activation::Identity]).unwrap();
+    let err = net
+        .clone()
+        .with_input_scaling(Scaling {
+            offset: vec![0.0, f64::NAN],
+            scale: vec![1.0, 1.0],
+        })
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "the input scaling's offset 1 is NaN; offsets must be finite"
+    );
+    let err = net
+        .with_output_scaling(Scaling {
+            offset: vec![0.0],
+            scale: vec![f64::INFINITY],
+        })
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "the output scaling's scale 0 is inf; scales must be finite and non-zero"
+    );
+}
+
+#[test]
+fn adam_refuses_a_nan_gradient_and_keeps_the_weights() {
+    let mut adam = Adam::new(0.1);
+    let mut x = [1.0, 2.0];
+    adam.step(&mut x, &[0.5, -0.5]).unwrap();
+    let before = x;
+    let err = adam.step(&mut x, &[0.5, f64::NAN]).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "Adam step 2: gradient entry 1 is NaN; the weights were not changed"
+    );
+    assert_eq!(x, before);
+    assert_eq!(adam.steps(), 1, "the refused step does not count");
+    let err = adam.step(&mut x, &[0.5]).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "Adam step 2: 1 gradient entries for 2 parameters"
+    );
+    let err = Adam::new(f64::NAN).step(&mut x, &[0.5, 0.5]).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "Adam step 1: the learning rate is NaN; it must be positive and finite"
+    );
+}
+
+fn decay_data() -> CheckpointMse {
+    let times: Vec<f64> = (1..=4).map(|k| 0.25 * k as f64).collect();
+    let targets = times.iter().map(|t| vec![(-t as f64).exp()]).collect();
+    CheckpointMse::new(times, vec![0], targets).unwrap()
+}
+
+/// Trains the `rate` network of [`Rate`] on [`decay_data`].
+fn train_rate(threshold: f64, adam: &mut Adam) -> Result<usize, TrainError> {
+    let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity])
+        .unwrap()
+        .with_seed(3);
+    let sim = Simulation::with_slots(Rate, (net,)).unwrap();
+    let mut p = sim.parameters();
+    let opts = Options::default();
+    let setup = Setup {
+        model: &Rate,
+        slots: sim.slots(),
+        init: &[None],
+        t0: 0.0,
+        options: &opts,
+        gradients: Gradients::ForwardMode,
+    };
+    let horizon = GrowingHorizon {
+        data: decay_data(),
+        initial: 2,
+        threshold,
+        max_stage_iterations: 50,
+    };
+    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
+    train(&setup, &mut p, &wrt, &horizon, adam, |_| {}).map(|t| t.iterations)
+}
+
+#[test]
+fn training_refuses_invalid_settings_before_any_step() {
+    let err = train_rate(f64::NAN, &mut Adam::new(0.01)).unwrap_err();
+    assert_eq!(
+        err,
+        TrainError::Invalid("the threshold d_t is NaN; it must be positive and finite".into())
+    );
+    let err = train_rate(-1.0, &mut Adam::new(0.01)).unwrap_err();
+    assert!(err.to_string().contains("threshold d_t is -1"), "{err}");
+    let err = train_rate(0.01, &mut Adam::new(f64::INFINITY)).unwrap_err();
+    assert_eq!(
+        err,
+        TrainError::Invalid("the learning rate is inf; it must be positive and finite".into())
+    );
+}
+
+#[test]
+fn a_checkpoint_state_out_of_range_is_an_error_not_a_panic() {
+    let loss = CheckpointMse::new(vec![0.5, 1.0], vec![3], vec![vec![1.0], vec![0.5]]).unwrap();
+    let expected = "CheckpointMse compares state index 3, but model Rate has 1 state (x)";
+    let wrt = Wrt::params(&["p"]);
+    let opts = Options::default();
+    let f = gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &loss).unwrap_err();
+    assert_eq!(f.to_string(), format!("invalid options: {expected}"));
+    let a =
+        adjoint_gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &loss).unwrap_err();
+    assert_eq!(a.to_string(), f.to_string());
+    // The public fields bypass `new`: checked at the gradient call as well.
+    let ragged = CheckpointMse {
+        times: vec![0.5, 1.0],
+        states: vec![0],
+        targets: vec![vec![1.0]],
+    };
+    let e = gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &ragged).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid options: CheckpointMse has 1 rows of targets for 2 checkpoints"
+    );
+}
+
+#[test]
+fn checkpoint_times_must_increase_and_lie_in_the_span() {
+    let err = CheckpointMse::new(vec![1.0, 0.5], vec![0], vec![vec![1.0], vec![0.5]]).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
+    );
+    let loss = CheckpointMse::new(vec![0.5, 2.0], vec![0], vec![vec![1.0], vec![0.5]]).unwrap();
+    let e = gradient(
+        &Rate,
+        &(),
+        &[1.0],
+        &[None],
+        0.0,
+        1.0,
+        &Options::default(),
+        &Wrt::params(&["p"]),
+        &loss,
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid options: CheckpointMse checkpoint 1 (t = 2) is outside the span [0, 1]"
+    );
+}
+
+#[test]
+fn a_stiff_problem_out_of_steps_with_tsit5_suggests_rodas4() {
+    let sim = Simulation::new(Stiff);
+    let tsit5 = Options::default().max_steps(3000);
+    let err = sim.simulate(0.0, 10.0, &tsit5).unwrap_err();
+    assert!(matches!(err, SimError::MaxSteps { steps: 3000, .. }), "{err:?}");
+    let text = err.to_string();
+    assert!(text.starts_with("gave up after 3000 steps at t = "), "{text}");
+    assert!(text.ends_with("the problem is stiff (most steps were limited by the stability of the explicit method, not by its accuracy): try Solver::Rodas4"), "{text}");
+    // Rodas4 does it in a few steps.
+    let sol = sim
+        .simulate(0.0, 10.0, &tsit5.clone().solver(Solver::Rodas4))
+        .unwrap();
+    assert!(sol.stats().accepted_steps < 300, "{:?}", sol.stats());
+    assert!((sol.final_state()[0] - 10f64.cos()).abs() < 1e-5);
+    // A non-stiff problem out of steps gets no such hint.
+    let text = Simulation::new(Domain)
+        .simulate(0.0, 1.5, &Options::default().max_steps(2).initial_step(1e-3))
+        .unwrap_err()
+        .to_string();
+    assert_eq!(text, "gave up after 2 steps at t = 0.011 (raise Options::max_steps)");
+}
+
+#[test]
+fn a_huge_span_is_integrated() {
+    let sol = Simulation::new(Ramp)
+        .simulate(0.0, 1e300, &Options::default())
+        .unwrap();
+    let x = sol.final_state()[0];
+    assert!((x - 1e300).abs() <= 1e-10 * 1e300, "x = {x:e}");
+    assert_eq!(sol.final_time(), 1e300);
+}
+
+#[test]
+fn tiny_and_huge_times_print_in_scientific_notation() {
+    let err = Simulation::new(Ramp)
+        .simulate(0.0, 1e-295, &Options::default().saveat(vec![2e-295]))
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "invalid options: saveat time 2e-295 is outside the span [0, 1e-295]"
+    );
+    let sol = Simulation::new(Ramp)
+        .simulate(0.0, 1e-295, &Options::default())
+        .unwrap();
+    assert!((sol.final_state()[0] - 1e-295).abs() < 1e-305);
+    let err = sol.at("x", 3e300).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "time 3e300 is outside the solved span [0, 1e-295]"
+    );
+}
