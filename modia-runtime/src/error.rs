@@ -171,10 +171,9 @@ impl fmt::Display for SimError {
                 non_finite_cause(*value),
                 num(*t)
             ),
-            SimError::NonFiniteInput { kind, name, value } => write!(
-                f,
-                "the {kind} `{name}` is {value}; it must be finite"
-            ),
+            SimError::NonFiniteInput { kind, name, value } => {
+                write!(f, "the {kind} `{name}` is {value}; it must be finite")
+            }
             SimError::InvalidOptions(message) => write!(f, "invalid options: {message}"),
             SimError::Mismatch(message) => f.write_str(message),
             SimError::UnknownName { kind, name, valid } => {

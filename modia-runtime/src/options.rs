@@ -275,7 +275,11 @@ impl Options {
     ) -> Result<Plan, SimError> {
         let bad = |m: String| Err(SimError::InvalidOptions(m));
         if !t0.is_finite() || !t1.is_finite() {
-            return bad(format!("the span [{}, {}] must be finite", num(t0), num(t1)));
+            return bad(format!(
+                "the span [{}, {}] must be finite",
+                num(t0),
+                num(t1)
+            ));
         }
         if t1 <= t0 {
             return bad(format!(

@@ -5,8 +5,10 @@
 use modia_runtime::ann::{Activation, Mlp, Scaling};
 use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
+use modia_runtime::sensitivity::gradient::{GradientError, Loss};
 use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
-use modia_runtime::{Options, SimError, Simulation, Solver, model};
+use modia_runtime::trajectory::Trajectory;
+use modia_runtime::{Options, Scalar, SimError, Simulation, Solver, model};
 
 model! {
     /// `x = t`; `root = sqrt(2 − x)` is NaN after t = 2 and `pole = 1/(t − 1)`
@@ -229,9 +231,15 @@ fn a_stiff_problem_out_of_steps_with_tsit5_suggests_rodas4() {
     let sim = Simulation::new(Stiff);
     let tsit5 = Options::default().max_steps(3000);
     let err = sim.simulate(0.0, 10.0, &tsit5).unwrap_err();
-    assert!(matches!(err, SimError::MaxSteps { steps: 3000, .. }), "{err:?}");
+    assert!(
+        matches!(err, SimError::MaxSteps { steps: 3000, .. }),
+        "{err:?}"
+    );
     let text = err.to_string();
-    assert!(text.starts_with("gave up after 3000 steps at t = "), "{text}");
+    assert!(
+        text.starts_with("gave up after 3000 steps at t = "),
+        "{text}"
+    );
     assert!(text.ends_with("the problem is stiff (most steps were limited by the stability of the explicit method, not by its accuracy): try Solver::Rodas4"), "{text}");
     // Rodas4 does it in a few steps.
     let sol = sim
@@ -241,10 +249,17 @@ fn a_stiff_problem_out_of_steps_with_tsit5_suggests_rodas4() {
     assert!((sol.final_state()[0] - 10f64.cos()).abs() < 1e-5);
     // A non-stiff problem out of steps gets no such hint.
     let text = Simulation::new(Domain)
-        .simulate(0.0, 1.5, &Options::default().max_steps(2).initial_step(1e-3))
+        .simulate(
+            0.0,
+            1.5,
+            &Options::default().max_steps(2).initial_step(1e-3),
+        )
         .unwrap_err()
         .to_string();
-    assert_eq!(text, "gave up after 2 steps at t = 0.011 (raise Options::max_steps)");
+    assert_eq!(
+        text,
+        "gave up after 2 steps at t = 0.011 (raise Options::max_steps)"
+    );
 }
 
 #[test]
@@ -255,6 +270,20 @@ fn a_huge_span_is_integrated() {
     let x = sol.final_state()[0];
     assert!((x - 1e300).abs() <= 1e-10 * 1e300, "x = {x:e}");
     assert_eq!(sol.final_time(), 1e300);
+    // A decay over that span runs out of steps at Tsit5's stability limit
+    // (h |λ| ≈ 3.5), which is what it is told.
+    let err = Simulation::new(Rate)
+        .simulate(0.0, 1e300, &Options::default())
+        .unwrap_err();
+    let text = err.to_string();
+    match err {
+        SimError::MaxSteps { t, steps, .. } => {
+            assert_eq!(steps, 100_000);
+            assert!(t > 1e5 && t < 1e6, "t = {t}");
+        }
+        other => panic!("expected MaxSteps, got {other:?}"),
+    }
+    assert!(text.ends_with("try Solver::Rodas4"), "{text}");
 }
 
 #[test]
@@ -275,4 +304,56 @@ fn tiny_and_huge_times_print_in_scientific_notation() {
         err.to_string(),
         "time 3e300 is outside the solved span [0, 1e-295]"
     );
+}
+
+/// `sqrt(0 · x(t1))`: 0, but its derivative is 0/0.
+struct SqrtOfZero;
+
+impl Loss for SqrtOfZero {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+        Ok((traj.final_state()[0] * 0.0).sqrt())
+    }
+}
+
+#[test]
+fn a_nan_gradient_entry_is_an_error_naming_its_direction() {
+    let opts = Options::default();
+    let wrt = Wrt::params(&["p"]);
+    let forward = gradient(
+        &Rate,
+        &(),
+        &[1.0],
+        &[None],
+        0.0,
+        1.0,
+        &opts,
+        &wrt,
+        &SqrtOfZero,
+    );
+    let adjoint = adjoint_gradient(
+        &Rate,
+        &(),
+        &[1.0],
+        &[None],
+        0.0,
+        1.0,
+        &opts,
+        &wrt,
+        &SqrtOfZero,
+    );
+    for e in [forward.unwrap_err(), adjoint.unwrap_err()] {
+        match &e {
+            GradientError::NonFiniteGradient { what, value } => {
+                assert_eq!(what, "parameter `p`");
+                assert!(value.is_nan());
+            }
+            other => panic!("expected NonFiniteGradient, got {other:?}"),
+        }
+        assert!(
+            e.to_string().starts_with(
+                "the derivative of the loss with respect to parameter `p` is NaN: an operation outside its domain"
+            ),
+            "{e}"
+        );
+    }
 }

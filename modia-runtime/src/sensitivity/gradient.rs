@@ -233,7 +233,13 @@ pub trait Loss {
     /// Checks the loss against the model's `states` and the span `[t0, t1]`
     /// before any solve, so that a loss that cannot be evaluated fails at
     /// once, with the model's names. Accepts everything by default.
-    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+    fn check(
+        &self,
+        model: &'static str,
+        states: &[&str],
+        t0: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
         let _ = (model, states, t0, t1);
         Ok(())
     }
@@ -383,7 +389,13 @@ impl Loss for CheckpointMse {
 
     /// The shapes ([`CheckpointMse::validate`]), the state indices against
     /// the model's states and the checkpoints against the span.
-    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+    fn check(
+        &self,
+        model: &'static str,
+        states: &[&str],
+        t0: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
         self.validate()?;
         let n = states.len();
         if let Some(&s) = self.states.iter().find(|&&s| s >= n) {

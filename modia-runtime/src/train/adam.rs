@@ -102,7 +102,10 @@ impl Adam {
     /// Checks the settings: a positive, finite learning rate and ε, and
     /// β₁, β₂ in `[0, 1)`; the message names the setting and its value.
     pub fn check_settings(&self) -> Result<(), String> {
-        let positive = [("learning rate", self.learning_rate), ("epsilon", self.epsilon)];
+        let positive = [
+            ("learning rate", self.learning_rate),
+            ("epsilon", self.epsilon),
+        ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("the {name} is {v}; it must be positive and finite"));
@@ -125,7 +128,11 @@ impl Adam {
         let step = self.steps + 1;
         self.check_settings()
             .map_err(|message| AdamError::Settings { step, message })?;
-        let parameters = if self.steps == 0 { x.len() } else { self.first.len() };
+        let parameters = if self.steps == 0 {
+            x.len()
+        } else {
+            self.first.len()
+        };
         if x.len() != parameters || gradient.len() != parameters {
             return Err(AdamError::Lengths {
                 step,

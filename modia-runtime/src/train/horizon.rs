@@ -4,10 +4,10 @@
 //! parameters reached, until the whole trajectory is fitted.
 
 use super::{Adam, AdamError};
+use crate::error::num;
 use crate::sensitivity::adjoint::adjoint_gradient;
 use crate::sensitivity::gradient::{CheckpointMse, Direction, GradientError, Loss, Wrt, gradient};
 use crate::trajectory::Trajectory;
-use crate::error::num;
 use crate::{Model, Options, Scalar, SimError, Slots};
 use std::cell::Cell;
 use std::fmt;
@@ -179,18 +179,20 @@ impl Loss for Tracked {
         self.mse.checkpoints()
     }
 
-    fn check(&self, model: &'static str, states: &[&str], t0: f64, t1: f64) -> Result<(), SimError> {
+    fn check(
+        &self,
+        model: &'static str,
+        states: &[&str],
+        t0: f64,
+        t1: f64,
+    ) -> Result<(), SimError> {
         self.mse.check(model, states, t0, t1)
     }
 }
 
 /// Checks the settings of a training before its first simulation: the
 /// data, the threshold, the start time and the optimiser.
-fn check_settings(
-    setup_t0: f64,
-    horizon: &GrowingHorizon,
-    adam: &Adam,
-) -> Result<(), TrainError> {
+fn check_settings(setup_t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Result<(), TrainError> {
     let invalid = |m: String| Err(TrainError::Invalid(m));
     horizon
         .data
