@@ -130,7 +130,7 @@ fn adam_refuses_a_nan_gradient_and_keeps_the_weights() {
 
 fn decay_data() -> CheckpointMse {
     let times: Vec<f64> = (1..=4).map(|k| 0.25 * k as f64).collect();
-    let targets = times.iter().map(|t| vec![(-t as f64).exp()]).collect();
+    let targets = times.iter().map(|t| vec![(-t).exp()]).collect();
     CheckpointMse::new(times, vec![0], targets).unwrap()
 }
 

@@ -43,6 +43,25 @@ impl Failure {
     }
 }
 
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::NonFinite { t, state } => write!(
+                f,
+                "the derivative of state {state} (its index) is not finite (NaN or infinite) at t = {}",
+                crate::error::num(*t)
+            ),
+            Failure::Model { t, source } => write!(
+                f,
+                "model evaluation failed at t = {}: {source}",
+                crate::error::num(*t)
+            ),
+        }
+    }
+}
+
+impl std::error::Error for Failure {}
+
 /// Whether a number is finite in its value and in every derivative part.
 #[inline]
 pub fn is_finite<T: Scalar>(x: &T) -> bool {
