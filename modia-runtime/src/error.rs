@@ -212,6 +212,28 @@ mod tests {
     use super::*;
 
     #[test]
+    fn numbers_print_plainly_unless_tiny_or_huge() {
+        let shown = |x: f64| num(x).to_string();
+        assert_eq!(shown(0.0), "0");
+        assert_eq!(shown(2.25), "2.25");
+        assert_eq!(shown(-1e-4), "-0.0001");
+        assert_eq!(shown(123456.5), "123456.5");
+        assert_eq!(shown(1e6), "1e6");
+        assert_eq!(shown(1e-295), "1e-295");
+        assert_eq!(shown(-2.5e300), "-2.5e300");
+        assert_eq!(shown(f64::NAN), "NaN");
+        let e = SimError::MaxSteps {
+            t: 1e-295,
+            steps: 7,
+            stiff: false,
+        };
+        assert_eq!(
+            e.to_string(),
+            "gave up after 7 steps at t = 1e-295 (raise Options::max_steps)"
+        );
+    }
+
+    #[test]
     fn display_names_the_problem() {
         let e = SimError::UnknownName {
             kind: "parameter",

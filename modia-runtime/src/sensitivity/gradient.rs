@@ -1314,6 +1314,30 @@ mod tests {
     }
 
     #[test]
+    fn a_checkpoint_loss_on_the_wrong_trajectory_is_an_error() {
+        let opts = Options::default().saveat(vec![0.5, 1.0]);
+        let traj = solve(&Linear, &(), &[-1.0], &[0.0], 0.0, 1.0, &opts).unwrap();
+        let off_grid = CheckpointMse::new(vec![0.75], vec![0], vec![vec![0.0]]).unwrap();
+        assert_eq!(
+            off_grid.eval(&traj).unwrap_err(),
+            SimError::Mismatch(
+                "CheckpointMse checkpoint t = 0.75 is not a save time of the trajectory \
+                 (solve with saveat at the checkpoints)"
+                    .into()
+            )
+        );
+        let beyond = CheckpointMse::new(vec![1.0], vec![1], vec![vec![0.0]]).unwrap();
+        assert_eq!(
+            beyond.max_deviation(&traj).unwrap_err().to_string(),
+            "CheckpointMse compares state index 1, but the trajectory has 1 states"
+        );
+        let fits = CheckpointMse::new(vec![1.0], vec![0], vec![vec![0.0]]).unwrap();
+        let x1 = 1.0 - (-1.0f64).exp();
+        assert!((fits.eval(&traj).unwrap() - x1 * x1).abs() < 1e-6);
+        assert!((fits.max_deviation(&traj).unwrap() - x1).abs() < 1e-6);
+    }
+
+    #[test]
     fn bad_requests_are_errors() {
         let e = gradient(
             &Linear,

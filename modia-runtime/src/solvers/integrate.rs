@@ -287,6 +287,10 @@ fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
         method
             .step(rhs, t, h, t_end, &y, &mut y_new, None)
             .map_err(Failure::into_error::<M>)?;
+        // Without error control nothing else sees a state that overflows.
+        if let Some(state) = y_new.iter().position(|v| !is_finite(v)) {
+            return Err(Failure::NonFinite { t: t_new, state }.into_error::<M>());
+        }
         stats.accepted_steps += 1;
         rec.step(&method, t, h, t_new, &y, &y_new);
         std::mem::swap(&mut y, &mut y_new);
@@ -534,6 +538,36 @@ mod tests {
             }
             other => panic!("expected NonFinite, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn a_non_finite_initial_value_or_parameter_is_refused_by_name() {
+        // x' = ±1 never reads x: a NaN start would run to the end.
+        let e = solve(
+            &Kinked,
+            &(),
+            &[],
+            &[f64::NAN],
+            0.0,
+            1.0,
+            &Options::default(),
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "the initial value of state `x` is NaN; it must be finite"
+        );
+        let e = solve(
+            &Linear,
+            &(),
+            &[f64::INFINITY],
+            &[0.0],
+            0.0,
+            1.0,
+            &Options::default(),
+        )
+        .unwrap_err();
+        assert_eq!(e.to_string(), "the parameter `p` is inf; it must be finite");
     }
 
     #[test]
