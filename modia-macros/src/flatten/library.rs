@@ -53,6 +53,7 @@ impl<'a> Library<'a> {
                 );
                 continue;
             }
+            crate::syntax::check(def, &mut errors);
             let key = local_key(def, site);
             local_names.insert(name, entries.len());
             by_key.insert(key.clone(), entries.len());

@@ -328,11 +328,12 @@ impl<'a> Scope<'a> {
                         ));
                     }
                 };
-                Ok(Expr::Bin(
-                    op,
-                    Box::new(self.lower(&b.left)?),
-                    Box::new(self.lower(&b.right)?),
-                ))
+                let left = self.lower(&b.left)?;
+                let right = self.lower(&b.right)?;
+                if op == BinOp::Div {
+                    check_divisor(&b.right, &right)?;
+                }
+                Ok(Expr::Bin(op, Box::new(left), Box::new(right)))
             }
             syn::Expr::Call(call) => self.call(call),
             syn::Expr::If(i) => self.if_expr(i),
@@ -458,6 +459,8 @@ impl<'a> Scope<'a> {
                     "`der({shown})`: `{shown}` is a parameter, which is constant in time; only variables can be differentiated"
                 ),
             )),
+            // `time` is the independent variable: its derivative is 1.
+            None if dotted_name(arg).as_deref() == Some("time") => Ok(Expr::Const(1.0)),
             None if dotted_name(arg).is_some() => self.name(arg),
             None => Err(syn::Error::new_spanned(
                 arg,
@@ -547,12 +550,47 @@ fn single_expr(block: &syn::Block) -> syn::Result<&syn::Expr> {
     }
 }
 
+/// A numeric literal as a finite `f64`; a type suffix (`1u8`, `2.0f32`)
+/// is an error, since every number of a model is a scalar.
 fn number(lit: &syn::Lit) -> syn::Result<Expr> {
-    match lit {
-        syn::Lit::Float(f) => Ok(Expr::Const(f.base10_parse()?)),
-        syn::Lit::Int(i) => Ok(Expr::Const(i.base10_parse::<f64>()?)),
-        other => Err(syn::Error::new_spanned(other, "expected a number")),
+    let (value, suffix) = match lit {
+        syn::Lit::Float(f) => (f.base10_parse::<f64>()?, f.suffix()),
+        syn::Lit::Int(i) => (i.base10_parse::<f64>()?, i.suffix()),
+        other => return Err(syn::Error::new_spanned(other, "expected a number")),
+    };
+    let shown = lit.to_token_stream().to_string();
+    if !suffix.is_empty() {
+        let bare = shown.strip_suffix(suffix).unwrap_or(&shown);
+        return Err(syn::Error::new_spanned(
+            lit,
+            format!(
+                "`{shown}`: numbers in models take no type suffix (`{suffix}`); every value is a scalar of the model's number type, so write `{bare}`"
+            ),
+        ));
     }
+    if !value.is_finite() {
+        return Err(syn::Error::new_spanned(
+            lit,
+            format!("`{shown}` is not a finite number: it is beyond the range of `f64` (about ±1.8e308)"),
+        ));
+    }
+    Ok(Expr::Const(value))
+}
+
+/// A divisor that is zero by constant folding (`x / 0`, `x / (1 - 1)`) is
+/// an error at the divisor.
+fn check_divisor(written: &syn::Expr, divisor: &Expr) -> syn::Result<()> {
+    if divisor.constant_value() != Some(0.0) {
+        return Ok(());
+    }
+    let message = match written {
+        syn::Expr::Lit(_) => "division by zero".to_owned(),
+        other => format!(
+            "division by zero: the divisor `{}` is 0",
+            other.to_token_stream()
+        ),
+    };
+    Err(syn::Error::new_spanned(written, message))
 }
 
 /// The integer literal (possibly negated) of `powi`'s exponent.

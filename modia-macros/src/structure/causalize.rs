@@ -2,7 +2,9 @@
 //! explicit solution of every scalar block.
 
 use super::blt::strongly_connected_components;
+use super::cancel::cancel;
 use super::index_reduction::reduce_index;
+use super::linear_rank::{constant_matrix, rank};
 use super::matching::maximum_matching;
 use super::tearing::{LoopUnit, Step, is_linear, tear};
 use super::units::{OrderError, Unit, internal_order, link_units};
@@ -126,7 +128,27 @@ impl Causal {
 /// the matching's errors of the original system are reported. Each of
 /// `units` ends up in one block: as explicit blocks of its own, or whole
 /// inside a torn loop.
+///
+/// Unknowns that cancel symbolically out of an equation do not count as
+/// incident ([`super::cancel`]); the rewritten equations are then part of
+/// [`Causal::reduced`].
 pub fn causalize(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal> {
+    let tagged: Vec<usize> = units.iter().flat_map(|u| u.equations.clone()).collect();
+    let cancellation = cancel(model, &tagged);
+    cancellation.check(model)?;
+    let simplified = cancellation.model(model);
+    match causalize_reduced(simplified, units) {
+        Ok(causal) if causal.reduced.is_none() => Ok(Causal {
+            reduced: cancellation.model.clone(),
+            ..causal
+        }),
+        Ok(causal) => Ok(causal),
+        Err(err) => Err(cancellation.explain(model, err)),
+    }
+}
+
+/// Causalizes `model`, reducing its index where needed.
+fn causalize_reduced(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal> {
     match causalize_index_one(model, units) {
         Err(err) if model.equations.len() == model.vars.len() => {
             let Some(reduced) = reduce_index(model)? else {
@@ -274,6 +296,7 @@ fn causalize_index_one(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal>
         match explicit {
             Some(explicit) => blocks.extend(explicit),
             None => {
+                check_linear_rank(model, &causal, units, &component, &mut errors);
                 let torn = torn_block(model, &causal, units, &component, blocks.len(), &mut errors);
                 blocks.push(Block::Torn(torn));
             }
@@ -482,6 +505,58 @@ fn torn_block(
         inner,
         linear,
     }
+}
+
+/// A loop (`component`, without slot equations) that is linear with
+/// numeric coefficients and whose coefficient matrix is singular is an
+/// error naming its equations and unknowns.
+fn check_linear_rank(
+    model: &FlatModel,
+    causal: &Causal,
+    units: &[Unit],
+    component: &[usize],
+    errors: &mut Errors,
+) {
+    if units
+        .iter()
+        .any(|u| u.equations.iter().any(|e| component.contains(e)))
+    {
+        return;
+    }
+    let equations: Vec<(&Expr, &Expr)> = component
+        .iter()
+        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
+        .collect();
+    let unknowns: Vec<Expr> = component
+        .iter()
+        .map(|&e| causal.unknown(causal.matched[e]))
+        .collect();
+    let Some(matrix) = constant_matrix(&equations, &unknowns) else {
+        return;
+    };
+    let r = rank(matrix);
+    if r == component.len() {
+        return;
+    }
+    let eq_list: Vec<String> = component
+        .iter()
+        .map(|&e| format!("`{}`", model.equations[e].text))
+        .collect();
+    let var_list: Vec<String> = unknowns
+        .iter()
+        .map(|u| format!("`{}`", model.print(u)))
+        .collect();
+    errors.spanned(
+        &model.equations[component[0]].tokens,
+        format!(
+            "model `{}` is singular: the {} equations {} are linear in {} with constant coefficients, and their matrix has rank {r}, not {}, so they have no unique solution (they restate or contradict each other); replace one of them by an equation that fixes a value",
+            model.name,
+            component.len(),
+            eq_list.join(", "),
+            var_list.join(", "),
+            component.len()
+        ),
+    );
 }
 
 /// `n thing` or `n things`.

@@ -3,8 +3,10 @@
 //! examples.
 
 mod blt;
+mod cancel;
 mod causalize;
 mod index_reduction;
+mod linear_rank;
 mod matching;
 mod pantelides;
 mod state_selection;

@@ -173,6 +173,43 @@ impl Expr {
         }
     }
 
+    /// The value of an expression of constants and `+ - * /` only (folded
+    /// in `f64`), `None` if it refers to anything else. Iterative, so a
+    /// long sum does not exhaust the stack.
+    pub fn constant_value(&self) -> Option<f64> {
+        enum Task<'a> {
+            Visit(&'a Expr),
+            Neg,
+            Bin(BinOp),
+        }
+        let mut tasks = vec![Task::Visit(self)];
+        let mut values: Vec<f64> = Vec::new();
+        while let Some(task) = tasks.pop() {
+            match task {
+                Task::Visit(Expr::Const(c)) => values.push(*c),
+                Task::Visit(Expr::Neg(a)) => tasks.extend([Task::Neg, Task::Visit(a)]),
+                Task::Visit(Expr::Bin(op, a, b)) => {
+                    tasks.extend([Task::Bin(*op), Task::Visit(b), Task::Visit(a)]);
+                }
+                Task::Visit(_) => return None,
+                Task::Neg => {
+                    let a = values.pop()?;
+                    values.push(-a);
+                }
+                Task::Bin(op) => {
+                    let (b, a) = (values.pop()?, values.pop()?);
+                    values.push(match op {
+                        BinOp::Add => a + b,
+                        BinOp::Sub => a - b,
+                        BinOp::Mul => a * b,
+                        BinOp::Div => a / b,
+                    });
+                }
+            }
+        }
+        values.pop()
+    }
+
     /// Calls `f` on this expression and every sub-expression, conditions included.
     pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
         f(self);

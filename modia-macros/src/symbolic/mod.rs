@@ -1,5 +1,6 @@
 //! Expression trees of the flat model and the algebra on them.
 
+pub mod collect;
 pub mod cse;
 mod differentiate;
 mod expr;

@@ -4,8 +4,10 @@
 //! checked and resolved by [`crate::flatten`].
 
 mod ast;
+mod check;
 mod parse;
 
+pub use check::check;
 pub use ast::{
     Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
     ParamDecl, Tag, VarDecl, VarKind,
