@@ -123,6 +123,54 @@ pub fn value<T: Scalar>(x: T) -> f64 {
     x.value()
 }
 
+/// A user's function called in an equation, with its arguments as a
+/// tuple: generated code calls user functions through [`user_fn`], so that
+/// a function that is not generic over the scalar is reported at the call
+/// in the equation, with what to write instead.
+#[doc(hidden)]
+#[diagnostic::on_unimplemented(
+    message = "`{Self}` cannot be called in a model's equations: it is not generic over the scalar type",
+    label = "called in an equation here",
+    note = "equations run in `f64` and in dual numbers (for sensitivities), so a user function must be generic: `fn f<T: Scalar>(x: T, ..) -> T`, with `use modia_runtime::Scalar;`"
+)]
+pub trait UserFn<T, Args> {
+    /// Calls the function.
+    fn call_with(&self, args: Args) -> T;
+}
+
+macro_rules! user_fn_arities {
+    ($(($($a:ident),+))*) => {$(
+        impl<T, F: Fn($(user_fn_arities!(@t $a)),+) -> T> UserFn<T, ($(user_fn_arities!(@t $a),)+)> for F {
+            #[inline(always)]
+            fn call_with(&self, ($($a,)+): ($(user_fn_arities!(@t $a),)+)) -> T {
+                self($($a),+)
+            }
+        }
+    )*};
+    (@t $a:ident) => { T };
+}
+
+user_fn_arities! {
+    (a)
+    (a, b)
+    (a, b, c)
+    (a, b, c, d)
+    (a, b, c, d, e)
+    (a, b, c, d, e, f)
+    (a, b, c, d, e, f, g)
+    (a, b, c, d, e, f, g, h)
+}
+
+/// Calls the user function `f` with `args`, a tuple of one to eight
+/// scalars (generated code calls functions of other arities directly).
+/// Generated code names the scalar type `T` (`user_fn::<T, _, _>`), so
+/// that a function of another type fails the bound rather than fixing `T`.
+#[doc(hidden)]
+#[inline(always)]
+pub fn user_fn<T, A, F: UserFn<T, A>>(f: F, args: A) -> T {
+    f.call_with(args)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -71,6 +71,16 @@ impl Emitter<'_> {
                 let a = self.scalar(a);
                 scalar(quote!(::modia_runtime::math::powi(#a, #n)))
             }
+            // Through `math::user_fn` (for one to eight arguments, as it
+            // takes them), so that a function that is not generic over the
+            // scalar is an error at the call in the equation.
+            Expr::User(path, args) if (1..=8).contains(&args.len()) => {
+                let args = args.iter().map(|a| self.scalar(a));
+                let ty = &self.ty;
+                // rustc reports the unmet bound at the inferred function type.
+                let f = syn::Token![_](syn::spanned::Spanned::span(path));
+                scalar(quote!(::modia_runtime::math::user_fn::<#ty, _, #f>(#path, (#(#args,)*))))
+            }
             Expr::User(path, args) => {
                 let args = args.iter().map(|a| self.scalar(a));
                 scalar(quote!(#path(#(#args),*)))

@@ -630,7 +630,7 @@ mod tests {
         };
         // The model's own `sin_x` keeps its name; the shared sine gets another.
         let pair = find("let (sin_x_, cos_x) = ::modia_runtime::math::sin_cos(x);");
-        let g = find("let g_y = g(y);");
+        let g = find("let g_y = ::modia_runtime::math::user_fn::<T, _, _>(g, (y,));");
         let e = find("let shared_1 = ::modia_runtime::math::exp(x * l);");
         let first = find("let sin_x = (sin_x_ * g_y) + shared_1;");
         assert!(pair < first && g < first && e < first, "{src}");
@@ -660,6 +660,9 @@ mod tests {
             src.contains("let sin_x_ = ::modia_runtime::math::sin(x);"),
             "{src}"
         );
-        assert!(src.contains("sin_x(sin_x_)"), "{src}");
+        assert!(
+            src.contains("user_fn::<T, _, _>(sin_x, (sin_x_,))"),
+            "{src}"
+        );
     }
 }

@@ -43,11 +43,23 @@ pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<Connec
     let mut sets = Sets::default();
     for (site, connect, tokens) in &inst.connects {
         let mut first: Option<(Element, &[Ident])> = None;
+        let mut seen: Vec<Element> = Vec::new();
         for end in &connect.ends {
             let Some(element) = locate(inst, &by_name, &site.prefix, &site.model, end, errors)
             else {
                 continue;
             };
+            if seen.contains(&element) {
+                errors.spanned(
+                    *tokens,
+                    format!(
+                        "`{}` is connected to itself; `connect` joins different connectors",
+                        dotted(end)
+                    ),
+                );
+                continue;
+            }
+            seen.push(element);
             match first {
                 None => {
                     sets.add(element, tokens);

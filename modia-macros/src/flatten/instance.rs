@@ -98,6 +98,9 @@ pub struct Instances<'a> {
     pub connectors: Vec<ConnectorInst<'a>>,
     /// `connect` statements with the instance they are written in.
     pub connects: Vec<(Rc<Site>, &'a Connect, &'a TokenStream)>,
+    /// Every instance below the model itself (components, their ports and
+    /// sub-components), for messages about their members.
+    pub components: Vec<Rc<Site>>,
 }
 
 /// A modification on its way down the tree: `path[depth..]` is what it
@@ -163,6 +166,9 @@ impl<'a> Walker<'_, 'a, '_> {
             prefix: prefix.clone(),
             model: merged.name.to_string(),
         });
+        if !prefix.is_empty() {
+            self.out.components.push(site.clone());
+        }
         let mut pending: Vec<Pending<'a>> = merged
             .mods
             .iter()

@@ -54,6 +54,7 @@ impl<'a> Library<'a> {
                 continue;
             }
             crate::syntax::check(def, &mut errors);
+            check_primitive_types(def, &mut errors);
             let key = local_key(def, site);
             local_names.insert(name, entries.len());
             by_key.insert(key.clone(), entries.len());
@@ -88,7 +89,7 @@ impl<'a> Library<'a> {
             .collect();
         let mut unresolved: Unresolved<'a> = Vec::new();
         for entry in entries.iter_mut().filter(|e| e.local) {
-            for path in references(entry.def) {
+            for path in references(entry.def).filter(|p| !is_primitive(p)) {
                 let local = path
                     .get_ident()
                     .and_then(|i| local_names.get(&i.to_string()).copied());
@@ -226,6 +227,41 @@ fn references(def: &ModelDef) -> impl Iterator<Item = &Path> {
         .iter()
         .map(|e| &e.base)
         .chain(def.components.iter().map(|c| &c.ty))
+}
+
+/// Rust's primitive types, which a model may not use as a component or base.
+const PRIMITIVE_TYPES: [&str; 18] = [
+    "f32", "f64", "i8", "i16", "i32", "i64", "i128", "isize", "u8", "u16", "u32", "u64", "u128",
+    "usize", "bool", "char", "str", "String",
+];
+
+fn is_primitive(path: &Path) -> bool {
+    path.get_ident()
+        .is_some_and(|i| PRIMITIVE_TYPES.contains(&i.to_string().as_str()))
+}
+
+/// A primitive type as a component's type or a base is an error that says
+/// what a component and a variable are.
+fn check_primitive_types(def: &ModelDef, errors: &mut Errors) {
+    for c in def.components.iter().filter(|c| is_primitive(&c.ty)) {
+        errors.spanned(
+            &c.ty,
+            format!(
+                "`{}` is not a model: a component's type is a model or connector (`R: Resistor;`); a variable is declared with `var {};` and is a scalar of the model's number type",
+                path_key(&c.ty),
+                c.name
+            ),
+        );
+    }
+    for e in def.extends.iter().filter(|e| is_primitive(&e.base)) {
+        errors.spanned(
+            &e.base,
+            format!(
+                "`{}` is not a model: `extends` takes a model whose declarations and equations this model inherits",
+                path_key(&e.base)
+            ),
+        );
+    }
 }
 
 /// A path as text, to compare references: `a :: b :: C`.

@@ -25,15 +25,15 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
     let def = lib.entries[k].def;
     let mut errors = Errors::default();
     let inst = instantiate(lib, k, &mut errors);
-    let names = declare(&inst, &mut errors);
-    let names = &names;
+    let (names, components) = declare(&inst, &mut errors);
+    let (names, components) = (&names, &components);
     let params = inst
         .params
         .iter()
         .map(|p| FlatParam {
             name: p.name.clone(),
             span: p.span,
-            default: Scope::new(names, Context::Parameter, &p.value.site)
+            default: Scope::new(names, components, Context::Parameter, &p.value.site)
                 .expr(p.value.expr, &mut errors),
         })
         .collect();
@@ -43,7 +43,8 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .map(|v| {
             let mut attr = |value: &Option<Value>| {
                 value.as_ref().map(|a| {
-                    Scope::new(names, Context::Attribute, &a.site).expr(a.expr, &mut errors)
+                    Scope::new(names, components, Context::Attribute, &a.site)
+                        .expr(a.expr, &mut errors)
                 })
             };
             FlatVar {
@@ -61,7 +62,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .equations
         .iter()
         .map(|e| {
-            let s = Scope::new(names, Context::Equation, &e.site);
+            let s = Scope::new(names, components, Context::Equation, &e.site);
             FlatEquation {
                 lhs: s.expr(&e.eq.lhs, &mut errors),
                 rhs: s.expr(&e.eq.rhs, &mut errors),
@@ -168,6 +169,7 @@ pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<De
         let model = format!("the derivative rule of `{shown}`");
         let scope = Scope {
             names: &names,
+            components: &HashMap::new(),
             kind: Context::Rule,
             prefix: "",
             model: &model,
@@ -220,9 +222,14 @@ enum Name {
 }
 
 /// Builds the table of hierarchical names, reporting duplicates and
-/// reserved names.
-fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
+/// reserved names, and the components (`R`, `R.p`) that own them, each
+/// with its model's name, for messages.
+fn declare(
+    inst: &Instances,
+    errors: &mut Errors,
+) -> (HashMap<String, Name>, HashMap<String, String>) {
     let mut names = HashMap::new();
+    let mut components = HashMap::new();
     let declared = inst
         .params
         .iter()
@@ -234,6 +241,11 @@ fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
                 .enumerate()
                 .map(|(i, v)| (&v.name, v.span, &v.owner, Name::Var(i))),
         );
+    for site in &inst.components {
+        if let Some(component) = site.prefix.strip_suffix('.') {
+            components.insert(component.to_owned(), site.model.clone());
+        }
+    }
     for (text, span, owner, name) in declared {
         let local = &text[owner.prefix.len()..];
         if local == "time" || local == "der" {
@@ -248,7 +260,7 @@ fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
             );
         }
     }
-    names
+    (names, components)
 }
 
 /// Where an expression stands, which decides what it may refer to.
@@ -268,6 +280,8 @@ enum Context {
 /// What the names of one expression may refer to.
 struct Scope<'a> {
     names: &'a HashMap<String, Name>,
+    /// The model of each component instance (`R` → `Resistor`), by full name.
+    components: &'a HashMap<String, String>,
     kind: Context,
     /// The instance's prefix, put before every name looked up.
     prefix: &'a str,
@@ -278,9 +292,15 @@ struct Scope<'a> {
 }
 
 impl<'a> Scope<'a> {
-    fn new(names: &'a HashMap<String, Name>, kind: Context, site: &'a Site) -> Scope<'a> {
+    fn new(
+        names: &'a HashMap<String, Name>,
+        components: &'a HashMap<String, String>,
+        kind: Context,
+        site: &'a Site,
+    ) -> Scope<'a> {
         Scope {
             names,
+            components,
             kind,
             prefix: &site.prefix,
             model: &site.model,
@@ -380,14 +400,70 @@ impl<'a> Scope<'a> {
                     "`{text}` is a variable; parameter defaults and `init`/`start` values may only use parameters"
                 ),
             )),
-            None => Err(syn::Error::new_spanned(
-                e,
-                format!(
-                    "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
-                    self.model
-                ),
-            )),
+            None => Err(syn::Error::new_spanned(e, self.unknown(&text))),
         }
+    }
+
+    /// Why `text` names nothing: a missing member of a component, a
+    /// component used as a value, or an undeclared name.
+    fn unknown(&self, text: &str) -> String {
+        let segments: Vec<&str> = text.split('.').collect();
+        for k in (1..=segments.len()).rev() {
+            let component = format!("{}{}", self.prefix, segments[..k].join("."));
+            let Some(model) = self.components.get(&component) else {
+                continue;
+            };
+            let shown = segments[..k].join(".");
+            let members = self.members(&component, false);
+            return match segments.get(k) {
+                Some(member) => format!(
+                    "`{shown}` (a `{model}`) has no member `{member}`; its members are {members}"
+                ),
+                None => format!(
+                    "`{shown}` is a component (a `{model}`), not a variable or parameter; use one of its members: {members}"
+                ),
+            };
+        }
+        if segments.len() > 1 {
+            return format!(
+                "unknown identifier `{text}`: model `{}` has no component `{}`; its components are {}",
+                self.model,
+                segments[0],
+                self.members(self.prefix.strip_suffix('.').unwrap_or(""), true)
+            );
+        }
+        format!(
+            "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
+            self.model
+        )
+    }
+
+    /// The names one level below `owner` (`""` for the model itself):
+    /// the members of a component, or only its components.
+    fn members(&self, owner: &str, only_components: bool) -> String {
+        let start = if owner.is_empty() {
+            String::new()
+        } else {
+            format!("{owner}.")
+        };
+        let below = |n: &String| {
+            n.strip_prefix(start.as_str())
+                .map(|rest| rest.split('.').next().unwrap_or(rest).to_owned())
+        };
+        let mut found: Vec<String> = self
+            .names
+            .keys()
+            .chain(self.components.keys())
+            .filter_map(below)
+            .filter(|m| !only_components || self.components.contains_key(&format!("{start}{m}")))
+            .collect();
+        found.sort_unstable();
+        found.dedup();
+        if found.is_empty() {
+            return "none".to_owned();
+        }
+        let list: Vec<String> = found.iter().map(|m| format!("`{m}`")).collect();
+        list.join(", ")
     }
 
     fn call(&self, call: &syn::ExprCall) -> syn::Result<Expr> {
@@ -571,7 +647,9 @@ fn number(lit: &syn::Lit) -> syn::Result<Expr> {
     if !value.is_finite() {
         return Err(syn::Error::new_spanned(
             lit,
-            format!("`{shown}` is not a finite number: it is beyond the range of `f64` (about ±1.8e308)"),
+            format!(
+                "`{shown}` is not a finite number: it is beyond the range of `f64` (about ±1.8e308)"
+            ),
         ));
     }
     Ok(Expr::Const(value))

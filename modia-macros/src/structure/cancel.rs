@@ -93,7 +93,8 @@ impl Cancellation {
                     written.text,
                     Self::shown(original, &self.lost[e])
                 )
-            } else if written.lhs.any(&|s| *s == Expr::Time) || written.rhs.any(&|s| *s == Expr::Time)
+            } else if written.lhs.any(&|s| *s == Expr::Time)
+                || written.rhs.any(&|s| *s == Expr::Time)
             {
                 format!(
                     "equation `{}` has no unknown: `time` is the independent variable, which an equation cannot assign; an equation must involve a variable",
@@ -196,10 +197,15 @@ mod tests {
         );
         assert_eq!(msgs.len(), 4, "{msgs:?}");
         assert!(
-            msgs[0].starts_with("equation `0 = 1` has no unknown: it involves only constants and parameters"),
+            msgs[0].starts_with(
+                "equation `0 = 1` has no unknown: it involves only constants and parameters"
+            ),
             "{msgs:?}"
         );
-        assert!(msgs[1].starts_with("equation `p = 2` has no unknown"), "{msgs:?}");
+        assert!(
+            msgs[1].starts_with("equation `p = 2` has no unknown"),
+            "{msgs:?}"
+        );
         assert!(
             msgs[2].contains("`time` is the independent variable, which an equation cannot assign"),
             "{msgs:?}"

@@ -372,20 +372,30 @@ fn explicit_blocks(
     }
 }
 
+/// The sides of `equations` and the unknowns they are matched to.
+fn matched_equations<'m>(
+    model: &'m FlatModel,
+    causal: &Causal,
+    equations: &[usize],
+) -> (Vec<(&'m Expr, &'m Expr)>, Vec<Expr>) {
+    let pairs = equations
+        .iter()
+        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
+        .collect();
+    let unknowns = equations
+        .iter()
+        .map(|&e| causal.unknown(causal.matched[e]))
+        .collect();
+    (pairs, unknowns)
+}
+
 /// `equations` solved one after another for their matched unknowns.
 fn unit_physics(
     model: &FlatModel,
     causal: &Causal,
     equations: &[usize],
 ) -> Result<Vec<(usize, usize, Expr)>, OrderError> {
-    let pairs: Vec<(&Expr, &Expr)> = equations
-        .iter()
-        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
-        .collect();
-    let unknowns: Vec<Expr> = equations
-        .iter()
-        .map(|&e| causal.unknown(causal.matched[e]))
-        .collect();
+    let (pairs, unknowns) = matched_equations(model, causal, equations);
     let order = internal_order(&pairs, &unknowns)?;
     Ok(order
         .into_iter()
@@ -523,14 +533,7 @@ fn check_linear_rank(
     {
         return;
     }
-    let equations: Vec<(&Expr, &Expr)> = component
-        .iter()
-        .map(|&e| (&model.equations[e].lhs, &model.equations[e].rhs))
-        .collect();
-    let unknowns: Vec<Expr> = component
-        .iter()
-        .map(|&e| causal.unknown(causal.matched[e]))
-        .collect();
+    let (equations, unknowns) = matched_equations(model, causal, component);
     let Some(matrix) = constant_matrix(&equations, &unknowns) else {
         return;
     };

@@ -26,8 +26,7 @@ pub fn constant_matrix(equations: &[(&Expr, &Expr)], unknowns: &[Expr]) -> Optio
             match unknown {
                 Some(u) => row[u] += term.coeff,
                 None => {
-                    let involves =
-                        |f: &Expr| f.any(&|s| unknowns.contains(s));
+                    let involves = |f: &Expr| f.any(&|s| unknowns.contains(s));
                     if term.factors.iter().any(|(f, _)| involves(f)) {
                         return None;
                     }
@@ -58,11 +57,13 @@ pub fn rank(mut rows: Vec<Vec<f64>>) -> usize {
             continue;
         };
         rows.swap(rank, pivot);
-        for r in rank + 1..rows.len() {
-            let factor = rows[r][col] / rows[rank][col];
+        let (done, rest) = rows.split_at_mut(rank + 1);
+        let pivot_row = &done[rank];
+        for row in rest {
+            let factor = row[col] / pivot_row[col];
             if factor != 0.0 {
-                for c in col..columns {
-                    rows[r][c] -= factor * rows[rank][c];
+                for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                    *x -= factor * p;
                 }
             }
         }
@@ -85,7 +86,11 @@ mod tests {
         let eqs = [
             (v(0), v(1)),
             (
-                Expr::bin(BinOp::Sub, Expr::bin(BinOp::Mul, Expr::Const(2.0), v(1)), Expr::Const(3.0)),
+                Expr::bin(
+                    BinOp::Sub,
+                    Expr::bin(BinOp::Mul, Expr::Const(2.0), v(1)),
+                    Expr::Const(3.0),
+                ),
                 Expr::bin(BinOp::Add, v(0), v(2)),
             ),
             (v(2), Expr::bin(BinOp::Mul, Expr::Const(0.5), v(0))),

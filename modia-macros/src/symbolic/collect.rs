@@ -231,7 +231,12 @@ fn write_key(e: &Expr, out: &mut String) {
                 write!(out, "-(")
             }
             Expr::Bin(op, a, b) => {
-                stack.extend([Item::Text(")"), Item::Expr(b), Item::Text(","), Item::Expr(a)]);
+                stack.extend([
+                    Item::Text(")"),
+                    Item::Expr(b),
+                    Item::Text(","),
+                    Item::Expr(a),
+                ]);
                 write!(out, "{op:?}(")
             }
             Expr::Powi(a, n) => {
@@ -250,7 +255,12 @@ fn write_key(e: &Expr, out: &mut String) {
                 }
             }
             Expr::If(c, a, b) => {
-                stack.extend([Item::Text(")"), Item::Expr(b), Item::Text(","), Item::Expr(a)]);
+                stack.extend([
+                    Item::Text(")"),
+                    Item::Expr(b),
+                    Item::Text(","),
+                    Item::Expr(a),
+                ]);
                 write!(out, "if({c:?},")
             }
         };
@@ -277,10 +287,7 @@ mod tests {
         // y - y, 0 * der(x), der(x) - der(x), 2*x*y - y*x*2
         assert_eq!(simplify(&b(BinOp::Sub, v(0), v(0))), c(0.0));
         assert_eq!(simplify(&b(BinOp::Mul, c(0.0), Expr::Der(1))), c(0.0));
-        assert_eq!(
-            simplify(&b(BinOp::Sub, Expr::Der(1), Expr::Der(1))),
-            c(0.0)
-        );
+        assert_eq!(simplify(&b(BinOp::Sub, Expr::Der(1), Expr::Der(1))), c(0.0));
         let xy2 = b(BinOp::Mul, b(BinOp::Mul, c(2.0), v(0)), v(1));
         let yx2 = b(BinOp::Mul, b(BinOp::Mul, v(1), v(0)), c(2.0));
         assert_eq!(simplify(&b(BinOp::Sub, xy2, yx2)), c(0.0));
@@ -292,7 +299,11 @@ mod tests {
         );
         let tenths = b(
             BinOp::Sub,
-            b(BinOp::Add, b(BinOp::Mul, c(0.1), v(0)), b(BinOp::Mul, c(0.2), v(0))),
+            b(
+                BinOp::Add,
+                b(BinOp::Mul, c(0.1), v(0)),
+                b(BinOp::Mul, c(0.2), v(0)),
+            ),
             b(BinOp::Mul, c(0.3), v(0)),
         );
         assert_eq!(simplify(&tenths), c(0.0));

@@ -3,7 +3,7 @@
 //! given once and in its one form, so that none is silently dropped or
 //! overridden by a later one.
 
-use super::ast::{Equation, Modification, ModelDef, Tag};
+use super::ast::{Equation, ModelDef, Modification, Tag};
 use crate::diag::Errors;
 use quote::ToTokens;
 use syn::Ident;
@@ -53,8 +53,8 @@ fn check_equation_attributes(eq: &Equation, errors: &mut Errors) {
         let attrs: Vec<&syn::Attribute> =
             eq.attrs.iter().filter(|a| a.path().is_ident(key)).collect();
         for attr in &attrs {
-            let single = matches!(attr.meta, syn::Meta::List(_))
-                && attr.parse_args::<Ident>().is_ok();
+            let single =
+                matches!(attr.meta, syn::Meta::List(_)) && attr.parse_args::<Ident>().is_ok();
             if !single {
                 errors.spanned(
                     attr,
@@ -136,7 +136,10 @@ mod tests {
                 "an equation takes one `#[replaces(..)]`; this is its second",
             ]
         );
-        assert!(messages("model M { var a; equations { #[name(a)] #[replaces(b)] a = 1; } }").is_empty());
+        assert!(
+            messages("model M { var a; equations { #[name(a)] #[replaces(b)] a = 1; } }")
+                .is_empty()
+        );
     }
 
     #[test]

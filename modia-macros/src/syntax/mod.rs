@@ -7,8 +7,8 @@ mod ast;
 mod check;
 mod parse;
 
-pub use check::check;
 pub use ast::{
     Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
     ParamDecl, Tag, VarDecl, VarKind,
 };
+pub use check::check;
