@@ -415,12 +415,17 @@ impl<'a> Scope<'a> {
             };
             let shown = segments[..k].join(".");
             let members = self.members(&component, false);
+            let article = if model.starts_with(['A', 'E', 'I', 'O', 'U']) {
+                "an"
+            } else {
+                "a"
+            };
             return match segments.get(k) {
                 Some(member) => format!(
-                    "`{shown}` (a `{model}`) has no member `{member}`; its members are {members}"
+                    "`{shown}` ({article} `{model}`) has no member `{member}`; its members are {members}"
                 ),
                 None => format!(
-                    "`{shown}` is a component (a `{model}`), not a variable or parameter; use one of its members: {members}"
+                    "`{shown}` is a component ({article} `{model}`), not a variable or parameter; use one of its members: {members}"
                 ),
             };
         }
@@ -762,6 +767,58 @@ mod tests {
             messages("model M { param a = x; var x(init = time); equations { der(x) = a; } }");
         assert!(msgs[0].contains("`x` is a variable"), "{msgs:?}");
         assert!(msgs[1].contains("`time` cannot be used"), "{msgs:?}");
+    }
+
+    #[test]
+    fn literals_and_zero_divisors_are_checked() {
+        let msgs = messages(
+            "model M { var a, b, c, d, x; equations { a = 1.0f32 * x; b = x / (2 - 2 * 1); c = 1e400; d = x / 0.5; der(x) = der(time); } }",
+        );
+        assert_eq!(msgs.len(), 3, "{msgs:?}");
+        assert!(
+            msgs[0].starts_with("`1.0f32`: numbers in models take no type suffix (`f32`)"),
+            "{msgs:?}"
+        );
+        assert!(msgs[0].ends_with("so write `1.0`"), "{msgs:?}");
+        assert_eq!(msgs[1], "division by zero: the divisor `(2 - 2 * 1)` is 0");
+        assert!(
+            msgs[2].starts_with("`1e400` is not a finite number"),
+            "{msgs:?}"
+        );
+        let m = flat("model M { var x; equations { der(x) = 2 * der(time); } }").unwrap();
+        assert_eq!(
+            m.equations[0].rhs,
+            Expr::Bin(
+                BinOp::Mul,
+                Box::new(Expr::Const(2.0)),
+                Box::new(Expr::Const(1.0))
+            )
+        );
+    }
+
+    #[test]
+    fn unknown_members_of_components_are_listed() {
+        let block: ModelBlock = syn::parse_str(
+            "connector Pin { potential v; flow i; }
+             model Inductor { p: Pin; param k = 1; var u; }
+             model Top { r: Inductor; var a, b, c; equations { a = r.zz; b = r.p.w; c = s.v; r.u = r; } }",
+        )
+        .unwrap();
+        let (lib, _) = Library::build(&block, "s").unwrap();
+        let msgs: Vec<String> = flatten_entry(&lib, 2)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect();
+        assert_eq!(
+            msgs,
+            [
+                "`r` (an `Inductor`) has no member `zz`; its members are `k`, `p`, `u`",
+                "`r.p` (a `Pin`) has no member `w`; its members are `i`, `v`",
+                "unknown identifier `s.v`: model `Top` has no component `s`; its components are `r`",
+                "`r` is a component (an `Inductor`), not a variable or parameter; use one of its members: `k`, `p`, `u`",
+            ]
+        );
     }
 
     #[test]
