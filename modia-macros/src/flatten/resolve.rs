@@ -25,15 +25,15 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
     let def = lib.entries[k].def;
     let mut errors = Errors::default();
     let inst = instantiate(lib, k, &mut errors);
-    let names = declare(&inst, &mut errors);
-    let names = &names;
+    let (names, components) = declare(&inst, &mut errors);
+    let (names, components) = (&names, &components);
     let params = inst
         .params
         .iter()
         .map(|p| FlatParam {
             name: p.name.clone(),
             span: p.span,
-            default: Scope::new(names, Context::Parameter, &p.value.site)
+            default: Scope::new(names, components, Context::Parameter, &p.value.site)
                 .expr(p.value.expr, &mut errors),
         })
         .collect();
@@ -43,7 +43,8 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .map(|v| {
             let mut attr = |value: &Option<Value>| {
                 value.as_ref().map(|a| {
-                    Scope::new(names, Context::Attribute, &a.site).expr(a.expr, &mut errors)
+                    Scope::new(names, components, Context::Attribute, &a.site)
+                        .expr(a.expr, &mut errors)
                 })
             };
             FlatVar {
@@ -61,7 +62,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .equations
         .iter()
         .map(|e| {
-            let s = Scope::new(names, Context::Equation, &e.site);
+            let s = Scope::new(names, components, Context::Equation, &e.site);
             FlatEquation {
                 lhs: s.expr(&e.eq.lhs, &mut errors),
                 rhs: s.expr(&e.eq.rhs, &mut errors),
@@ -168,6 +169,7 @@ pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<De
         let model = format!("the derivative rule of `{shown}`");
         let scope = Scope {
             names: &names,
+            components: &HashMap::new(),
             kind: Context::Rule,
             prefix: "",
             model: &model,
@@ -220,9 +222,14 @@ enum Name {
 }
 
 /// Builds the table of hierarchical names, reporting duplicates and
-/// reserved names.
-fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
+/// reserved names, and the components (`R`, `R.p`) that own them, each
+/// with its model's name, for messages.
+fn declare(
+    inst: &Instances,
+    errors: &mut Errors,
+) -> (HashMap<String, Name>, HashMap<String, String>) {
     let mut names = HashMap::new();
+    let mut components = HashMap::new();
     let declared = inst
         .params
         .iter()
@@ -234,6 +241,11 @@ fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
                 .enumerate()
                 .map(|(i, v)| (&v.name, v.span, &v.owner, Name::Var(i))),
         );
+    for site in &inst.components {
+        if let Some(component) = site.prefix.strip_suffix('.') {
+            components.insert(component.to_owned(), site.model.clone());
+        }
+    }
     for (text, span, owner, name) in declared {
         let local = &text[owner.prefix.len()..];
         if local == "time" || local == "der" {
@@ -248,7 +260,7 @@ fn declare(inst: &Instances, errors: &mut Errors) -> HashMap<String, Name> {
             );
         }
     }
-    names
+    (names, components)
 }
 
 /// Where an expression stands, which decides what it may refer to.
@@ -268,6 +280,8 @@ enum Context {
 /// What the names of one expression may refer to.
 struct Scope<'a> {
     names: &'a HashMap<String, Name>,
+    /// The model of each component instance (`R` → `Resistor`), by full name.
+    components: &'a HashMap<String, String>,
     kind: Context,
     /// The instance's prefix, put before every name looked up.
     prefix: &'a str,
@@ -278,9 +292,15 @@ struct Scope<'a> {
 }
 
 impl<'a> Scope<'a> {
-    fn new(names: &'a HashMap<String, Name>, kind: Context, site: &'a Site) -> Scope<'a> {
+    fn new(
+        names: &'a HashMap<String, Name>,
+        components: &'a HashMap<String, String>,
+        kind: Context,
+        site: &'a Site,
+    ) -> Scope<'a> {
         Scope {
             names,
+            components,
             kind,
             prefix: &site.prefix,
             model: &site.model,
@@ -328,11 +348,12 @@ impl<'a> Scope<'a> {
                         ));
                     }
                 };
-                Ok(Expr::Bin(
-                    op,
-                    Box::new(self.lower(&b.left)?),
-                    Box::new(self.lower(&b.right)?),
-                ))
+                let left = self.lower(&b.left)?;
+                let right = self.lower(&b.right)?;
+                if op == BinOp::Div {
+                    check_divisor(&b.right, &right)?;
+                }
+                Ok(Expr::Bin(op, Box::new(left), Box::new(right)))
             }
             syn::Expr::Call(call) => self.call(call),
             syn::Expr::If(i) => self.if_expr(i),
@@ -379,14 +400,75 @@ impl<'a> Scope<'a> {
                     "`{text}` is a variable; parameter defaults and `init`/`start` values may only use parameters"
                 ),
             )),
-            None => Err(syn::Error::new_spanned(
-                e,
-                format!(
-                    "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
-                    self.model
-                ),
-            )),
+            None => Err(syn::Error::new_spanned(e, self.unknown(&text))),
         }
+    }
+
+    /// Why `text` names nothing: a missing member of a component, a
+    /// component used as a value, or an undeclared name.
+    fn unknown(&self, text: &str) -> String {
+        let segments: Vec<&str> = text.split('.').collect();
+        for k in (1..=segments.len()).rev() {
+            let component = format!("{}{}", self.prefix, segments[..k].join("."));
+            let Some(model) = self.components.get(&component) else {
+                continue;
+            };
+            let shown = segments[..k].join(".");
+            let members = self.members(&component, false);
+            let article = if model.starts_with(['A', 'E', 'I', 'O', 'U']) {
+                "an"
+            } else {
+                "a"
+            };
+            return match segments.get(k) {
+                Some(member) => format!(
+                    "`{shown}` ({article} `{model}`) has no member `{member}`; its members are {members}"
+                ),
+                None => format!(
+                    "`{shown}` is a component ({article} `{model}`), not a variable or parameter; use one of its members: {members}"
+                ),
+            };
+        }
+        if segments.len() > 1 {
+            return format!(
+                "unknown identifier `{text}`: model `{}` has no component `{}`; its components are {}",
+                self.model,
+                segments[0],
+                self.members(self.prefix.strip_suffix('.').unwrap_or(""), true)
+            );
+        }
+        format!(
+            "unknown identifier `{text}`: it is neither a variable nor a parameter of model `{}` (declare it with `var {text};` or `param {text} = ...;`)",
+            self.model
+        )
+    }
+
+    /// The names one level below `owner` (`""` for the model itself):
+    /// the members of a component, or only its components.
+    fn members(&self, owner: &str, only_components: bool) -> String {
+        let start = if owner.is_empty() {
+            String::new()
+        } else {
+            format!("{owner}.")
+        };
+        let below = |n: &String| {
+            n.strip_prefix(start.as_str())
+                .map(|rest| rest.split('.').next().unwrap_or(rest).to_owned())
+        };
+        let mut found: Vec<String> = self
+            .names
+            .keys()
+            .chain(self.components.keys())
+            .filter_map(below)
+            .filter(|m| !only_components || self.components.contains_key(&format!("{start}{m}")))
+            .collect();
+        found.sort_unstable();
+        found.dedup();
+        if found.is_empty() {
+            return "none".to_owned();
+        }
+        let list: Vec<String> = found.iter().map(|m| format!("`{m}`")).collect();
+        list.join(", ")
     }
 
     fn call(&self, call: &syn::ExprCall) -> syn::Result<Expr> {
@@ -458,6 +540,8 @@ impl<'a> Scope<'a> {
                     "`der({shown})`: `{shown}` is a parameter, which is constant in time; only variables can be differentiated"
                 ),
             )),
+            // `time` is the independent variable: its derivative is 1.
+            None if dotted_name(arg).as_deref() == Some("time") => Ok(Expr::Const(1.0)),
             None if dotted_name(arg).is_some() => self.name(arg),
             None => Err(syn::Error::new_spanned(
                 arg,
@@ -547,12 +631,49 @@ fn single_expr(block: &syn::Block) -> syn::Result<&syn::Expr> {
     }
 }
 
+/// A numeric literal as a finite `f64`; a type suffix (`1u8`, `2.0f32`)
+/// is an error, since every number of a model is a scalar.
 fn number(lit: &syn::Lit) -> syn::Result<Expr> {
-    match lit {
-        syn::Lit::Float(f) => Ok(Expr::Const(f.base10_parse()?)),
-        syn::Lit::Int(i) => Ok(Expr::Const(i.base10_parse::<f64>()?)),
-        other => Err(syn::Error::new_spanned(other, "expected a number")),
+    let (value, suffix) = match lit {
+        syn::Lit::Float(f) => (f.base10_parse::<f64>()?, f.suffix()),
+        syn::Lit::Int(i) => (i.base10_parse::<f64>()?, i.suffix()),
+        other => return Err(syn::Error::new_spanned(other, "expected a number")),
+    };
+    let shown = lit.to_token_stream().to_string();
+    if !suffix.is_empty() {
+        let bare = shown.strip_suffix(suffix).unwrap_or(&shown);
+        return Err(syn::Error::new_spanned(
+            lit,
+            format!(
+                "`{shown}`: numbers in models take no type suffix (`{suffix}`); every value is a scalar of the model's number type, so write `{bare}`"
+            ),
+        ));
     }
+    if !value.is_finite() {
+        return Err(syn::Error::new_spanned(
+            lit,
+            format!(
+                "`{shown}` is not a finite number: it is beyond the range of `f64` (about ±1.8e308)"
+            ),
+        ));
+    }
+    Ok(Expr::Const(value))
+}
+
+/// A divisor that is zero by constant folding (`x / 0`, `x / (1 - 1)`) is
+/// an error at the divisor.
+fn check_divisor(written: &syn::Expr, divisor: &Expr) -> syn::Result<()> {
+    if divisor.constant_value() != Some(0.0) {
+        return Ok(());
+    }
+    let message = match written {
+        syn::Expr::Lit(_) => "division by zero".to_owned(),
+        other => format!(
+            "division by zero: the divisor `{}` is 0",
+            other.to_token_stream()
+        ),
+    };
+    Err(syn::Error::new_spanned(written, message))
 }
 
 /// The integer literal (possibly negated) of `powi`'s exponent.
@@ -646,6 +767,58 @@ mod tests {
             messages("model M { param a = x; var x(init = time); equations { der(x) = a; } }");
         assert!(msgs[0].contains("`x` is a variable"), "{msgs:?}");
         assert!(msgs[1].contains("`time` cannot be used"), "{msgs:?}");
+    }
+
+    #[test]
+    fn literals_and_zero_divisors_are_checked() {
+        let msgs = messages(
+            "model M { var a, b, c, d, x; equations { a = 1.0f32 * x; b = x / (2 - 2 * 1); c = 1e400; d = x / 0.5; der(x) = der(time); } }",
+        );
+        assert_eq!(msgs.len(), 3, "{msgs:?}");
+        assert!(
+            msgs[0].starts_with("`1.0f32`: numbers in models take no type suffix (`f32`)"),
+            "{msgs:?}"
+        );
+        assert!(msgs[0].ends_with("so write `1.0`"), "{msgs:?}");
+        assert_eq!(msgs[1], "division by zero: the divisor `(2 - 2 * 1)` is 0");
+        assert!(
+            msgs[2].starts_with("`1e400` is not a finite number"),
+            "{msgs:?}"
+        );
+        let m = flat("model M { var x; equations { der(x) = 2 * der(time); } }").unwrap();
+        assert_eq!(
+            m.equations[0].rhs,
+            Expr::Bin(
+                BinOp::Mul,
+                Box::new(Expr::Const(2.0)),
+                Box::new(Expr::Const(1.0))
+            )
+        );
+    }
+
+    #[test]
+    fn unknown_members_of_components_are_listed() {
+        let block: ModelBlock = syn::parse_str(
+            "connector Pin { potential v; flow i; }
+             model Inductor { p: Pin; param k = 1; var u; }
+             model Top { r: Inductor; var a, b, c; equations { a = r.zz; b = r.p.w; c = s.v; r.u = r; } }",
+        )
+        .unwrap();
+        let (lib, _) = Library::build(&block, "s").unwrap();
+        let msgs: Vec<String> = flatten_entry(&lib, 2)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect();
+        assert_eq!(
+            msgs,
+            [
+                "`r` (an `Inductor`) has no member `zz`; its members are `k`, `p`, `u`",
+                "`r.p` (a `Pin`) has no member `w`; its members are `i`, `v`",
+                "unknown identifier `s.v`: model `Top` has no component `s`; its components are `r`",
+                "`r` is a component (an `Inductor`), not a variable or parameter; use one of its members: `k`, `p`, `u`",
+            ]
+        );
     }
 
     #[test]

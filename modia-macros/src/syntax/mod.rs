@@ -4,9 +4,11 @@
 //! checked and resolved by [`crate::flatten`].
 
 mod ast;
+mod check;
 mod parse;
 
 pub use ast::{
     Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
     ParamDecl, Tag, VarDecl, VarKind,
 };
+pub use check::check;
