@@ -8,20 +8,26 @@
 
 use clap::Parser;
 use gbm_vehicle::Maneuver;
-use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run, write_csv};
-use gbm_vehicle::grey_box::simulation;
+use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate, write_csv};
+use gbm_vehicle::grey_box::{checkpoints, simulation};
+use gbm_vehicle::interrupt::{Interrupt, Interrupted};
 use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
-use gbm_vehicle::training::{TrainingSetup, train_paper_network, validate};
+use gbm_vehicle::training::{TrainingSetup, save_weights, train_paper_network, validate};
 use modia_runtime::Solution;
+use modia_runtime::files::{FileError, check_writable};
 use modia_runtime::train::Gradients;
+use std::error::Error;
+use std::io::{self, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::Instant;
 
 /// The paper's vehicle experiment.
 #[derive(Parser, Debug)]
-#[command(version, about)]
+#[command(version, about, allow_negative_numbers = true)]
 struct Args {
-    /// Directory for the CSV files and the trained weights.
+    /// Directory for the CSV files, the trained weights and the figures.
     #[arg(long, default_value = "out")]
     out: PathBuf,
     /// Only simulate the reference model; do not train.
@@ -30,27 +36,97 @@ struct Args {
     /// Seed of the network's initial weights.
     #[arg(long, default_value_t = TrainingSetup::default().seed)]
     seed: u64,
-    /// Adam's step size.
-    #[arg(long, default_value_t = TrainingSetup::default().learning_rate)]
+    /// Adam's step size (a finite number > 0).
+    #[arg(long, default_value_t = TrainingSetup::default().learning_rate, value_parser = positive)]
     learning_rate: f64,
-    /// The growing horizon's threshold d_t in metres.
-    #[arg(long, default_value_t = TrainingSetup::default().threshold)]
+    /// The growing horizon's threshold d_t in metres (a finite number > 0).
+    #[arg(long, default_value_t = TrainingSetup::default().threshold, value_parser = positive)]
     threshold: f64,
-    /// Steps after which a stage above d_t stops the training.
-    #[arg(long, default_value_t = TrainingSetup::default().max_stage_iterations)]
+    /// Steps after which a stage above d_t stops the training (at least 1).
+    #[arg(long, default_value_t = TrainingSetup::default().max_stage_iterations, value_parser = stage_limit)]
     max_stage_iterations: usize,
-    /// How many of the 32 checkpoints (every 10/32 s) to fit.
-    #[arg(long, default_value_t = TrainingSetup::default().checkpoints)]
+    /// How many of the 32 checkpoints (every 10/32 s) to fit (1 to 32).
+    #[arg(long, default_value_t = TrainingSetup::default().checkpoints, value_parser = checkpoint_count)]
     checkpoints: usize,
     /// Compute the gradients by forward mode instead of the adjoint.
     #[arg(long)]
     forward_mode: bool,
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// A finite number greater than 0 (d_t, Adam's step size).
+fn positive(text: &str) -> Result<f64, String> {
+    let allowed = "it must be a finite number greater than 0";
+    match text.parse::<f64>() {
+        Ok(value) if value.is_finite() && value > 0.0 => Ok(value),
+        Ok(_) => Err(allowed.into()),
+        Err(_) => Err(format!("it is not a number ({allowed})")),
+    }
+}
+
+/// A number of checkpoints: 1 to as many as the training data has.
+fn checkpoint_count(text: &str) -> Result<usize, String> {
+    let all = checkpoints().len();
+    whole_number(text, 1..=all, &format!("from 1 to {all}"))
+}
+
+/// A stage's step limit: at least 1.
+fn stage_limit(text: &str) -> Result<usize, String> {
+    whole_number(text, 1..=usize::MAX, "of at least 1")
+}
+
+/// A whole number in `range`, or the message that it must be one `allowed`.
+fn whole_number(
+    text: &str,
+    range: std::ops::RangeInclusive<usize>,
+    allowed: &str,
+) -> Result<usize, String> {
+    text.parse()
+        .ok()
+        .filter(|n| range.contains(n))
+        .ok_or_else(|| format!("it must be a whole number {allowed}"))
+}
+
+fn main() -> ExitCode {
     let args = Args::parse();
-    std::fs::create_dir_all(&args.out)?;
-    let references = reference(&args.out)?;
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => fail(&*e),
+    }
+}
+
+/// Reports why the run ended early, and its exit code: 128 + the signal
+/// for an interrupt, 141 (as a process ended by SIGPIPE) without a word
+/// when standard output was closed (`gbm-vehicle | head -1`), else 1.
+fn fail(e: &(dyn Error + 'static)) -> ExitCode {
+    if e.downcast_ref::<io::Error>()
+        .is_some_and(|e| e.kind() == io::ErrorKind::BrokenPipe)
+    {
+        return ExitCode::from(141);
+    }
+    let (code, hint) = match e.downcast_ref::<Interrupted>() {
+        Some(interrupted) => (
+            interrupted.exit_code(),
+            "; every file written so far is complete; run the same command again to redo the run",
+        ),
+        None => (1, ""),
+    };
+    // If standard error is closed too, there is nowhere left to report to.
+    let _ = writeln!(io::stderr(), "gbm-vehicle: {e}{hint}");
+    ExitCode::from(code)
+}
+
+/// The whole experiment: the out folder, the reference, and unless
+/// `--no-train` the training and the validation.
+fn run(args: &Args) -> Result<(), Box<dyn Error>> {
+    let interrupt =
+        Interrupt::watch().map_err(|e| format!("cannot watch for SIGINT and SIGTERM: {e}"))?;
+    std::fs::create_dir_all(&args.out).map_err(|source| FileError {
+        path: args.out.clone(),
+        source,
+    })?;
+    check_writable(&args.out)?;
+    let mut out = Console(io::stdout().lock());
+    let references = reference(&args.out, &interrupt, &mut out)?;
     if !args.no_train {
         let setup = TrainingSetup {
             seed: args.seed,
@@ -65,25 +141,57 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
             ..TrainingSetup::default()
         };
-        let theta = train(&setup, &args.out)?;
-        validation(&theta, &references, &args.out)?;
+        let theta = train(&setup, &args.out, &interrupt, &mut out)?;
+        validation(&theta, &references, &args.out, &interrupt, &mut out)?;
     }
     Ok(())
 }
 
-/// The reference model on p1..p4 against spec §11; returns the solutions.
-fn reference(out: &Path) -> Result<Vec<Solution>, Box<dyn std::error::Error>> {
+/// Standard output, whose errors say so; a closed pipe stays a
+/// [`io::ErrorKind::BrokenPipe`], which ends the run quietly.
+struct Console<W>(W);
+
+impl<W: Write> Write for Console<W> {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.0.write(buf).map_err(Self::named)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.0.flush().map_err(Self::named)
+    }
+}
+
+impl<W> Console<W> {
+    /// `e`, saying that it is standard output that failed.
+    fn named(e: io::Error) -> io::Error {
+        match e.kind() {
+            io::ErrorKind::BrokenPipe => e,
+            kind => io::Error::new(kind, format!("cannot write to standard output: {e}")),
+        }
+    }
+}
+
+/// The reference model on p1..p4 against spec §11, each written to
+/// `<out>/<name>.csv`; returns the solutions.
+fn reference(
+    out: &Path,
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<Vec<Solution>, Box<dyn Error>> {
     let mut solutions = Vec::new();
-    println!(
+    writeln!(
+        console,
         "reference model, Tsit5 at rtol 1e-8, atol 1e-10, saved every 0.05 s; spec §11 in brackets\n"
-    );
-    println!(
+    )?;
+    writeln!(
+        console,
         "{:<4} {:>22} {:>22} {:>22} {:>8} {:>10}",
         "", "x(10) [m]", "y(10) [m]", "psi(10) [rad]", "steps", "time"
-    );
+    )?;
     for ((name, maneuver), (_, reference)) in Maneuver::ALL.iter().zip(REFERENCE) {
+        interrupt.check()?;
         let started = Instant::now();
-        let sol = run(maneuver, 1e-8, 1e-10, 0.05)?;
+        let sol = simulate(maneuver, 1e-8, 1e-10, 0.05)?;
         let elapsed = started.elapsed();
         let cell = |signal: &str, k: usize| {
             format!(
@@ -92,28 +200,39 @@ fn reference(out: &Path) -> Result<Vec<Solution>, Box<dyn std::error::Error>> {
                 reference.at_10[k]
             )
         };
-        println!(
+        write_csv(&sol, &out.join(format!("{name}.csv")))?;
+        writeln!(
+            console,
             "{name:<4} {:>22} {:>22} {:>22} {:>8} {:>8.2?}",
             cell("x", 0),
             cell("y", 1),
             cell("psi", 2),
             sol.stats().accepted_steps,
             elapsed
-        );
-        write_csv(&sol, &mut create(&out.join(format!("{name}.csv")))?)?;
+        )?;
         solutions.push(sol);
     }
-    println!(
+    writeln!(
+        console,
         "\ntrajectories written to {}/p1.csv .. p4.csv",
         out.display()
-    );
+    )?;
     Ok(solutions)
 }
 
 /// Trains the network on p1; returns the weights, also written to
-/// `theta-trained.json` (the layout of `data/gbm-theta-fitted.json`).
-fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::error::Error>> {
-    println!(
+/// `<out>/theta-trained.json` in the library's parameter format. A signal
+/// stops the training at its next step; the weights reached are then
+/// written to `<out>/theta-checkpoint.json` and the run ends
+/// [`Interrupted`].
+fn train(
+    setup: &TrainingSetup,
+    out: &Path,
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<Vec<f64>, Box<dyn Error>> {
+    writeln!(
+        console,
         "\ntraining the 9-10-10-2 network on p1 (x, y at {} checkpoints to {} s): growing horizon from 3 checkpoints, d_t = {} m, Adam {}, seed {}, Tsit5 rtol {} atol {}, gradients by {:?}\n",
         setup.checkpoints,
         10.0 / 32.0 * setup.checkpoints as f64,
@@ -123,13 +242,15 @@ fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::err
         setup.rtol,
         setup.atol,
         setup.gradients
-    );
+    )?;
     let started = Instant::now();
     let mut horizon = 0;
+    let mut failed = None;
     let trained = train_paper_network(setup, |it| {
         if it.checkpoints != horizon || it.iteration % 500 == 0 && it.iteration > 0 {
             horizon = it.checkpoints;
-            println!(
+            let printed = writeln!(
+                console,
                 "  step {:>6}  horizon {:>2} checkpoints (to {:>6.3} s)  loss {:>10.4e} m²  d_max {:>8.4} m  {:>7.1?}",
                 it.iteration,
                 it.checkpoints,
@@ -138,10 +259,36 @@ fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::err
                 it.d_max,
                 started.elapsed()
             );
+            if let Err(e) = printed {
+                failed = Some(e);
+                return ControlFlow::Break(());
+            }
+        }
+        match interrupt.check() {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(_) => ControlFlow::Break(()),
         }
     })?;
+    if let Some(e) = failed {
+        return Err(e.into());
+    }
     let t = &trained.training;
-    println!(
+    if let Err(interrupted) = interrupt.check() {
+        let path = out.join("theta-checkpoint.json");
+        save_weights(&trained.theta, &path)?;
+        writeln!(
+            console,
+            "\ntraining interrupted after {} steps ({} checkpoints in the horizon, loss {:.4e} m², d_max {:.4} m); the weights reached are in {}",
+            t.iterations,
+            t.last.checkpoints,
+            t.last.loss,
+            t.last.d_max,
+            path.display()
+        )?;
+        return Err(interrupted.into());
+    }
+    writeln!(
+        console,
         "\n{} after {} steps in {:.1?}: {} of 32 checkpoints fitted, last loss {:.4e} m², d_max {:.4} m",
         if t.finished {
             "finished"
@@ -153,13 +300,10 @@ fn train(setup: &TrainingSetup, out: &Path) -> Result<Vec<f64>, Box<dyn std::err
         t.stages.last().map_or(0, |s| s.checkpoints),
         t.last.loss,
         t.last.d_max
-    );
-    let path = out.join("theta-trained.json");
-    serde_json::to_writer(
-        create(&path)?,
-        &serde_json::json!({ "theta": trained.theta }),
     )?;
-    println!("weights written to {}", path.display());
+    let path = out.join("theta-trained.json");
+    save_weights(&trained.theta, &path)?;
+    writeln!(console, "weights written to {}", path.display())?;
     Ok(trained.theta)
 }
 
@@ -169,65 +313,70 @@ fn validation(
     theta: &[f64],
     references: &[Solution],
     out: &Path,
-) -> Result<(), Box<dyn std::error::Error>> {
-    println!(
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    writeln!(
+        console,
         "\ntrained grey-box model (Tsit5 rtol 1e-6) against the reference model; largest deviations on the 0.05 s grid\n"
-    );
-    println!(
+    )?;
+    writeln!(
+        console,
         "{:<4} {:>22} {:>22} {:>14} {:>14} {:>16}",
         "", "x(10) [m] (ref)", "y(10) [m] (ref)", "d_max 0-10 s", "d_max 0-15 s", "max |Δψ| 0-15 s"
-    );
+    )?;
     let mut grey_boxes = Vec::new();
     for ((name, maneuver), reference) in Maneuver::ALL.iter().zip(references) {
+        interrupt.check()?;
         let v = validate(maneuver, theta, 1e-6)?;
-        println!(
+        writeln!(
+            console,
             "{name:<4} {:>22} {:>22} {:>12.3} m {:>12.3} m {:>12.4} rad",
             format!("{:.3} ({:.3})", v.at_10[0], v.reference_at_10[0]),
             format!("{:.3} ({:.3})", v.at_10[1], v.reference_at_10[1]),
             v.d_max_10,
             v.d_max_15,
             v.psi_max_15
-        );
+        )?;
         let sol = simulation(maneuver, theta)?.simulate(
             SPAN.0,
             SPAN.1,
             &options(maneuver, 1e-6, 1e-9, 0.05),
         )?;
-        write_csv(&sol, &mut create(&out.join(format!("gbm-{name}.csv")))?)?;
+        write_csv(&sol, &out.join(format!("gbm-{name}.csv")))?;
         let figure = ManeuverFigure {
             title: format!("{name}: reference (blue) and grey box (red), crosses at 10 s"),
             reference,
             grey_box: &sol,
             mark: 10.0,
         };
-        save_figure(&figure, out, &format!("track-{name}"))?;
+        save_figure(&figure, out, &format!("track-{name}"), interrupt)?;
         grey_boxes.push(sol);
     }
     let loads = NormalLoadFigure {
         title: "p2: normal loads of the grey box, physical and network".into(),
         grey_box: &grey_boxes[1],
     };
-    save_figure(&loads, out, "normal-loads-p2")?;
-    println!(
+    save_figure(&loads, out, "normal-loads-p2", interrupt)?;
+    writeln!(
+        console,
         "\ngrey-box trajectories written to {0}/gbm-p1.csv .. gbm-p4.csv; figures (svg, png) to {0}/track-p1 .. track-p4 (paper Figs. 2-5) and {0}/normal-loads-p2 (Fig. 6)",
         out.display()
-    );
+    )?;
     Ok(())
 }
 
-/// Writes `figure` as `<out>/<stem>.svg` and `.png`.
+/// Writes `figure` as `<out>/<stem>.svg` and `.png`, unless interrupted.
 fn save_figure(
     figure: &impl Figure,
     out: &Path,
     stem: &str,
-) -> Result<(), Box<dyn std::error::Error>> {
+    interrupt: &Interrupt,
+) -> Result<(), Box<dyn Error>> {
     for ext in ["svg", "png"] {
+        interrupt.check()?;
         plots::save(figure, &out.join(format!("{stem}.{ext}")))
-            .map_err(|e| -> Box<dyn std::error::Error> { e })?;
+            .map_err(|e| -> Box<dyn Error> { e })?;
     }
     Ok(())
-}
-
-fn create(path: &Path) -> std::io::Result<std::io::BufWriter<std::fs::File>> {
-    Ok(std::io::BufWriter::new(std::fs::File::create(path)?))
 }

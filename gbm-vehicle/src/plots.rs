@@ -5,14 +5,17 @@
 //! grey-box trajectory (Fig. 6).
 //!
 //! A figure is a [`Figure`]: it draws itself on any plotters backend, so
-//! [`save`] writes it as SVG or PNG and [`svg`] renders it to a string.
-//! PNG text is rendered with the bundled DejaVu Sans (no system fonts).
+//! [`svg`] renders it to a string, [`png`] to PNG bytes, and [`save`]
+//! writes either to a file. PNG text is rendered with the bundled DejaVu
+//! Sans (no system fonts).
 
 use crate::VehicleReference;
 use crate::functions::normal_loads;
+use modia_runtime::files::write_atomic;
 use modia_runtime::{Model, Solution};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use std::io::Write;
 use std::path::Path;
 use std::sync::Once;
 
@@ -30,19 +33,38 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Writes `figure` to `path`, as SVG if the extension is `svg`, else as PNG.
+/// Writes `figure` to the file `path`, as SVG if the extension is `svg`,
+/// else as PNG. The figure is drawn in memory first and then written
+/// atomically ([`write_atomic`]): a failed write leaves no partial file,
+/// and the error names `path`.
 pub fn save(figure: &impl Figure, path: &Path) -> Result<(), PlotError> {
-    register_font();
-    if path.extension().is_some_and(|e| e == "svg") {
-        let root = SVGBackend::new(path, SIZE).into_drawing_area();
-        figure.draw(&root)?;
-        root.present()?;
+    let bytes = if path.extension().is_some_and(|e| e == "svg") {
+        svg(figure)?.into_bytes()
     } else {
-        let root = BitMapBackend::new(path, SIZE).into_drawing_area();
+        png(figure)?
+    };
+    write_atomic(path, |w| w.write_all(&bytes))?;
+    Ok(())
+}
+
+/// Renders `figure` as a PNG image (8-bit RGB).
+pub fn png(figure: &impl Figure) -> Result<Vec<u8>, PlotError> {
+    register_font();
+    let (width, height) = SIZE;
+    let mut pixels = vec![0; 3 * width as usize * height as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, SIZE).into_drawing_area();
         figure.draw(&root)?;
         root.present()?;
     }
-    Ok(())
+    let mut bytes = Vec::new();
+    let mut encoder = ::png::Encoder::new(&mut bytes, width, height);
+    encoder.set_color(::png::ColorType::Rgb);
+    encoder.set_depth(::png::BitDepth::Eight);
+    let mut writer = encoder.write_header()?;
+    writer.write_image_data(&pixels)?;
+    writer.finish()?;
+    Ok(bytes)
 }
 
 /// Renders `figure` as an SVG document.

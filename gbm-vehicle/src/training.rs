@@ -12,8 +12,12 @@ use crate::experiment::options;
 use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
 use crate::{Maneuver, VehicleReference};
 use modia_runtime::sensitivity::gradient::Wrt;
-use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Iteration, Setup, Training, train};
+use modia_runtime::train::{
+    Adam, Gradients, GrowingHorizon, Iteration, Setup, Training, train_interruptible,
+};
 use modia_runtime::{Model, Slot};
+use std::ops::ControlFlow;
+use std::path::Path;
 
 /// The choices of a training run.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,10 +64,12 @@ pub struct TrainedNetwork {
     pub training: Training,
 }
 
-/// Trains the paper's network on p1; `observe` sees every evaluation.
+/// Trains the paper's network on p1; `observe` sees every evaluation and
+/// can stop the training there ([`ControlFlow::Break`]), which then
+/// returns the weights reached, unfinished.
 pub fn train_paper_network(
     setup: &TrainingSetup,
-    observe: impl FnMut(&Iteration),
+    observe: impl FnMut(&Iteration) -> ControlFlow<()>,
 ) -> Result<TrainedNetwork, Box<dyn std::error::Error>> {
     let maneuver = Maneuver::P1;
     let sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
@@ -77,7 +83,7 @@ pub fn train_paper_network(
         threshold: setup.threshold,
         max_stage_iterations: setup.max_stage_iterations,
     };
-    let training = train(
+    let training = train_interruptible(
         &Setup {
             model: sim.model(),
             slots: sim.slots(),
@@ -96,6 +102,15 @@ pub fn train_paper_network(
         theta: p[weights].to_vec(),
         training,
     })
+}
+
+/// Writes the network's weights `theta` to the file `path` in the library's
+/// parameter format ([`modia_runtime::SavedParameters`], atomically): the
+/// parameters of the grey-box simulation of p1, the training maneuver, so
+/// that `load_parameters_json` loads them back into a grey-box simulation.
+pub fn save_weights(theta: &[f64], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    simulation(&Maneuver::P1, theta)?.save_parameters_file(path)?;
+    Ok(())
 }
 
 /// How closely the grey-box model with trained weights follows the

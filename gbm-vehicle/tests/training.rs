@@ -9,6 +9,7 @@ use gbm_vehicle::grey_box::{checkpoints, paper_loss, paper_network, simulation};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network};
 use modia_runtime::Slot;
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Loss};
+use std::ops::ControlFlow;
 
 /// The loss over `loss`'s checkpoints of the grey box with `theta`,
 /// simulated at rtol 1e-9.
@@ -42,6 +43,7 @@ fn the_first_stages_fit_their_growing_horizons() {
     let trained = train_paper_network(&setup, |it| {
         evaluations += 1;
         assert!(it.loss.is_finite() && it.d_max.is_finite());
+        ControlFlow::Continue(())
     })
     .unwrap();
     let t = &trained.training;

@@ -7,6 +7,7 @@ extern crate self as modia_runtime;
 
 pub mod ann;
 pub mod error;
+pub mod files;
 pub mod library;
 pub mod math;
 pub mod model;

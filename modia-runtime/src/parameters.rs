@@ -3,8 +3,11 @@
 //! fingerprint of the model's structure, so that a file is only ever loaded
 //! into the model and slot shapes it was saved from.
 
+use crate::files::{FileError, write_atomic};
 use crate::{Model, SimError, Simulation, Slots, Structure};
 use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
 
 /// A saved parameter vector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -56,6 +59,14 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     /// The current parameter vector as pretty JSON.
     pub fn save_parameters_json(&self) -> String {
         serde_json::to_string_pretty(&self.save_parameters()).expect("parameters serialize")
+    }
+
+    /// Writes [`Simulation::save_parameters_json`] to the file `path`,
+    /// atomically ([`write_atomic`]): if the write fails, no partial file
+    /// is left and the error names `path`.
+    pub fn save_parameters_file(&self, path: &Path) -> Result<(), FileError> {
+        let json = self.save_parameters_json();
+        write_atomic(path, |w| w.write_all(json.as_bytes()))
     }
 
     /// Sets every physical parameter and slot weight from `saved`, which must

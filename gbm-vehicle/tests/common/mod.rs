@@ -1,7 +1,10 @@
 //! Shared helpers of the integration tests: the spec's right-hand-side test
-//! vectors (`data/vehicle-rhs-vectors.json`) and tolerance checks.
+//! vectors (`data/vehicle-rhs-vectors.json`), tolerance checks, and
+//! running the experiment binary ([`binary`]).
 
 #![allow(dead_code)]
+
+pub mod binary;
 
 use serde::Deserialize;
 

@@ -10,6 +10,7 @@ use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Slots};
 use std::cell::Cell;
 use std::fmt;
+use std::ops::ControlFlow;
 
 /// How the training computes its gradients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -176,6 +177,24 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
     adam: &mut Adam,
     mut observe: impl FnMut(&Iteration),
 ) -> Result<Training, TrainError> {
+    train_interruptible(setup, params, wrt, horizon, adam, |it| {
+        observe(it);
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`train`] with an observer that can stop it: when `observe` returns
+/// [`ControlFlow::Break`], the training returns at once, unfinished, with
+/// `params` holding the parameters of that evaluation (e.g. to save them
+/// when the user interrupts a long run).
+pub fn train_interruptible<M: Model + Sync, S: Slots + Sync>(
+    setup: &Setup<'_, M, S>,
+    params: &mut [f64],
+    wrt: &Wrt,
+    horizon: &GrowingHorizon,
+    adam: &mut Adam,
+    mut observe: impl FnMut(&Iteration) -> ControlFlow<()>,
+) -> Result<Training, TrainError> {
     let invalid = |e: SimError| TrainError::Invalid(e.to_string());
     let indices: Vec<usize> = wrt
         .resolve::<M>(params.len())
@@ -225,8 +244,8 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             loss: g.value,
             d_max: loss.d_max.get().unwrap_or(f64::INFINITY),
         };
-        observe(&last);
-        if last.d_max < horizon.threshold {
+        let stopped = observe(&last).is_break();
+        if !stopped && last.d_max < horizon.threshold {
             stages.push(Stage {
                 checkpoints: n,
                 horizon: t1,
@@ -246,7 +265,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             stage_iterations = 0;
             continue;
         }
-        if stage_iterations >= horizon.max_stage_iterations {
+        if stopped || stage_iterations >= horizon.max_stage_iterations {
             return Ok(Training {
                 stages,
                 iterations: iteration,

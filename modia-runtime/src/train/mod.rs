@@ -49,4 +49,5 @@ mod horizon;
 pub use adam::Adam;
 pub use horizon::{
     Gradients, GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train,
+    train_interruptible,
 };

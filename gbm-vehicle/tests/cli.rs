@@ -1,0 +1,195 @@
+//! The experiment binary's command line and files: arguments out of range
+//! are refused before any work with what is allowed, every I/O error names
+//! its file, a full disk leaves no partial file, a closed standard output
+//! ends the run quietly, and the trained weights load back.
+
+mod common;
+
+use common::binary::{assert_complete, gbm_vehicle, names, scratch};
+use gbm_vehicle::Maneuver;
+use gbm_vehicle::grey_box::{paper_network, simulation};
+use gbm_vehicle::training::{TrainingSetup, train_paper_network};
+use modia_runtime::Slot;
+use std::ops::ControlFlow;
+use std::process::{Command, Output, Stdio};
+
+/// Runs the binary with `args` and the out folder `out`.
+fn run(out: &std::path::Path, args: &[&str]) -> Output {
+    gbm_vehicle()
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+#[test]
+fn arguments_out_of_range_are_refused_before_any_work() {
+    let dir = scratch("ranges");
+    let out = dir.join("out");
+    let positive = "must be a finite number greater than 0";
+    let cases = [
+        ("--threshold", "-1", positive),
+        ("--threshold", "0", positive),
+        ("--threshold", "NaN", positive),
+        ("--threshold", "inf", positive),
+        ("--threshold", "1.5m", "is not a number"),
+        ("--learning-rate", "-0.01", positive),
+        ("--learning-rate", "nan", positive),
+        ("--checkpoints", "0", "must be a whole number from 1 to 32"),
+        ("--checkpoints", "33", "must be a whole number from 1 to 32"),
+        ("--checkpoints", "-3", "must be a whole number from 1 to 32"),
+        (
+            "--max-stage-iterations",
+            "0",
+            "must be a whole number of at least 1",
+        ),
+        (
+            "--max-stage-iterations",
+            "-5",
+            "must be a whole number of at least 1",
+        ),
+    ];
+    for (flag, value, allowed) in cases {
+        // `--no-train` too: the checks do not depend on what is run.
+        let output = run(&out, &["--no-train", flag, value]);
+        let message = stderr(&output);
+        assert_eq!(output.status.code(), Some(2), "{flag} {value}: {message}");
+        let expected = format!("invalid value '{value}' for '{flag} <");
+        assert!(
+            message.contains(&expected) && message.contains(allowed),
+            "{flag} {value}: {message}"
+        );
+        assert!(output.stdout.is_empty(), "{flag} {value}: work was done");
+        assert!(!out.exists(), "{flag} {value}: the out folder was made");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn an_out_folder_that_cannot_be_made_is_refused_before_any_work() {
+    let dir = scratch("out-is-a-file");
+    let out = dir.join("out");
+    std::fs::write(&out, "not a folder").unwrap();
+    let output = run(&out, &["--no-train"]);
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{message}");
+    assert_eq!(
+        message,
+        format!(
+            "gbm-vehicle: cannot write {}: File exists (os error 17)\n",
+            out.display()
+        )
+    );
+    assert!(output.stdout.is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_file_that_cannot_be_written_is_named_in_the_error() {
+    let dir = scratch("csv-is-a-folder");
+    std::fs::create_dir(dir.join("p2.csv")).unwrap();
+    let output = run(&dir, &["--no-train"]);
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{message}");
+    assert_eq!(
+        message,
+        format!(
+            "gbm-vehicle: cannot write {}: Is a directory (os error 21)\n",
+            dir.join("p2.csv").display()
+        )
+    );
+    // p1.csv was written before, whole; p2.csv is still the folder.
+    assert!(dir.join("p2.csv").is_dir());
+    std::fs::remove_dir(dir.join("p2.csv")).unwrap();
+    assert_eq!(names(&dir), ["p1.csv"]);
+    assert!(assert_complete(&dir).is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_partial_file() {
+    // Files may not grow beyond 100 blocks (a few 10 kB; a CSV is 240 kB),
+    // and writing further fails with EFBIG instead of killing the process:
+    // a disk that fills up during the write.
+    let dir = scratch("full-disk");
+    let output = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -f 100 && trap '' XFSZ && exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_gbm-vehicle"))
+        .args(["--no-train", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{message}");
+    assert_eq!(
+        message,
+        format!(
+            "gbm-vehicle: cannot write {}: File too large (os error 27)\n",
+            dir.join("p1.csv").display()
+        )
+    );
+    assert!(names(&dir).is_empty(), "{:?}", names(&dir));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_closed_standard_output_ends_the_run_quietly() {
+    // As in `gbm-vehicle | head -1`: the reader is gone before the first line.
+    let dir = scratch("closed-stdout");
+    let mut child = gbm_vehicle()
+        .arg("--no-train")
+        .arg("--out")
+        .arg(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let output = child.wait_with_output().unwrap();
+    let message = stderr(&output);
+    // The code of a process ended by SIGPIPE, without a word.
+    assert_eq!(output.status.code(), Some(141), "{message}");
+    assert_eq!(message, "");
+    assert!(assert_complete(&dir).is_empty());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_trained_weights_load_back_bitwise() {
+    // A short run: 3 checkpoints, d_t = 0.5 m, stopped after 4 Adam steps.
+    let dir = scratch("weights");
+    let output = run(
+        &dir,
+        &[
+            "--checkpoints",
+            "3",
+            "--threshold",
+            "0.5",
+            "--max-stage-iterations",
+            "4",
+        ],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(assert_complete(&dir).is_empty());
+    let setup = TrainingSetup {
+        checkpoints: 3,
+        threshold: 0.5,
+        max_stage_iterations: 4,
+        ..TrainingSetup::default()
+    };
+    let trained = train_paper_network(&setup, |_| ControlFlow::Continue(())).unwrap();
+    assert_eq!(trained.training.iterations, 4);
+    let json = std::fs::read_to_string(dir.join("theta-trained.json")).unwrap();
+    let mut sim = simulation(&Maneuver::P1, &paper_network(9).initial_weights()).unwrap();
+    sim.load_parameters_json(&json).unwrap();
+    let loaded = sim.parameters()[sim.slot_weights("fxz").unwrap()].to_vec();
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&loaded), bits(&trained.theta));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
