@@ -117,3 +117,42 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         self.load_parameters(&saved)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::Simulation;
+    use crate::test_models::Robertson;
+
+    #[test]
+    fn a_saved_parameter_file_loads_back_bitwise() {
+        let mut sim = Simulation::new(Robertson);
+        // Values that serde_json's default (not correctly rounded) float
+        // parser reads back one unit in the last place off.
+        let values = [
+            4595885324218749260,
+            4581718800676612000,
+            4592692879465440663,
+        ]
+        .map(f64::from_bits);
+        for (name, value) in ["k1", "k2", "k3"].iter().zip(values) {
+            sim.set(name, value).unwrap();
+        }
+        let dir = std::env::temp_dir().join(format!("modia-parameters-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("robertson.json");
+        sim.save_parameters_file(&path).unwrap();
+        let mut other = Simulation::new(Robertson);
+        other
+            .load_parameters_json(&std::fs::read_to_string(&path).unwrap())
+            .unwrap();
+        let bits = |s: &Simulation<Robertson>| -> Vec<u64> {
+            s.parameters().iter().map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(&other), bits(&sim));
+        // A folder that does not exist: the error names the file.
+        let missing = dir.join("no-such-folder").join("p.json");
+        let err = sim.save_parameters_file(&missing).unwrap_err();
+        assert_eq!(err.path, missing);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

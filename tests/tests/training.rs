@@ -2,8 +2,11 @@
 
 use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
-use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::train::{
+    Adam, Gradients, GrowingHorizon, Setup, TrainError, train, train_interruptible,
+};
 use modia_runtime::{Options, Simulation, model};
+use std::ops::ControlFlow;
 
 model! {
     /// First-order decay whose rate law `r = k x` is in question.
@@ -133,4 +136,58 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
         matches!(err, TrainError::Invalid(ref m) if m.contains("`x`")),
         "{err}"
     );
+}
+
+#[test]
+fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
+    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let opts = Options::default();
+    let setup = setup(&sim, &opts, Gradients::Adjoint);
+    let horizon = GrowingHorizon {
+        data: data(),
+        initial: 12,
+        threshold: 1e-9,
+        max_stage_iterations: 100,
+    };
+    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
+    // Stopped at the third evaluation, after two steps...
+    let mut stopped = sim.parameters();
+    let mut seen = Vec::new();
+    let training = train_interruptible(
+        &setup,
+        &mut stopped,
+        &wrt,
+        &horizon,
+        &mut Adam::new(0.01),
+        |it| {
+            seen.push(it.iteration);
+            if it.iteration == 2 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        },
+    )
+    .unwrap();
+    assert_eq!(seen, [0, 1, 2]);
+    assert!(!training.finished && training.stages.is_empty());
+    assert_eq!((training.iterations, training.last.iteration), (2, 2));
+    // ... it holds the parameters of that evaluation: those a run limited
+    // to two steps per stage ends with.
+    let mut limited = sim.parameters();
+    let two_steps = GrowingHorizon {
+        max_stage_iterations: 2,
+        ..horizon
+    };
+    let reference = train(
+        &setup,
+        &mut limited,
+        &wrt,
+        &two_steps,
+        &mut Adam::new(0.01),
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(reference.last, training.last);
+    assert_eq!(limited, stopped);
 }
