@@ -5,6 +5,12 @@
 //! figures (Figs. 2-6) as SVG and PNG.
 //!
 //! Usage: `cargo run --release -p gbm-vehicle [-- --help]`.
+//!
+//! Every file is written atomically (no partial file under a final name);
+//! SIGINT and SIGTERM stop the run at its next step, saving the weights a
+//! training reached. Exit codes: 0 done, 1 failed (the message says why,
+//! naming the file for I/O), 2 bad arguments, 128 + the signal when
+//! interrupted, 141 when standard output was closed.
 
 use clap::Parser;
 use gbm_vehicle::Maneuver;

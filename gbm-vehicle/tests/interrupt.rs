@@ -99,7 +99,7 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
     assert_eq!(output.status.code(), Some(130), "{message}");
     let checkpoint = dir.join("theta-checkpoint.json");
     assert!(
-        rest.contains(&format!("training interrupted after "))
+        rest.contains("training interrupted after ")
             && rest.contains(&checkpoint.display().to_string()),
         "{rest}"
     );
