@@ -5,13 +5,13 @@
 
 mod common;
 
-use common::binary::{assert_complete, gbm_vehicle, names, scratch};
+use common::binary::{SHORT_RUN, assert_complete, gbm_vehicle, names, scratch, spawn};
 use gbm_vehicle::Maneuver;
 use gbm_vehicle::grey_box::{paper_network, simulation};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network};
 use modia_runtime::Slot;
 use std::ops::ControlFlow;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 
 /// Runs the binary with `args` and the out folder `out`.
 fn run(out: &std::path::Path, args: &[&str]) -> Output {
@@ -25,6 +25,17 @@ fn run(out: &std::path::Path, args: &[&str]) -> Output {
 
 fn stderr(output: &Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// Asserts that the run failed (code 1) with the message that `path`
+/// cannot be written, for `reason`.
+fn assert_cannot_write(output: &Output, path: &std::path::Path, reason: &str) {
+    let message = stderr(output);
+    assert_eq!(output.status.code(), Some(1), "{message}");
+    assert_eq!(
+        message,
+        format!("gbm-vehicle: cannot write {}: {reason}\n", path.display())
+    );
 }
 
 #[test]
@@ -76,15 +87,7 @@ fn an_out_folder_that_cannot_be_made_is_refused_before_any_work() {
     let out = dir.join("out");
     std::fs::write(&out, "not a folder").unwrap();
     let output = run(&out, &["--no-train"]);
-    let message = stderr(&output);
-    assert_eq!(output.status.code(), Some(1), "{message}");
-    assert_eq!(
-        message,
-        format!(
-            "gbm-vehicle: cannot write {}: File exists (os error 17)\n",
-            out.display()
-        )
-    );
+    assert_cannot_write(&output, &out, "File exists (os error 17)");
     assert!(output.stdout.is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -94,15 +97,7 @@ fn a_file_that_cannot_be_written_is_named_in_the_error() {
     let dir = scratch("csv-is-a-folder");
     std::fs::create_dir(dir.join("p2.csv")).unwrap();
     let output = run(&dir, &["--no-train"]);
-    let message = stderr(&output);
-    assert_eq!(output.status.code(), Some(1), "{message}");
-    assert_eq!(
-        message,
-        format!(
-            "gbm-vehicle: cannot write {}: Is a directory (os error 21)\n",
-            dir.join("p2.csv").display()
-        )
-    );
+    assert_cannot_write(&output, &dir.join("p2.csv"), "Is a directory (os error 21)");
     // p1.csv was written before, whole; p2.csv is still the folder.
     assert!(dir.join("p2.csv").is_dir());
     std::fs::remove_dir(dir.join("p2.csv")).unwrap();
@@ -125,15 +120,7 @@ fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_partial_file() {
         .arg(&dir)
         .output()
         .unwrap();
-    let message = stderr(&output);
-    assert_eq!(output.status.code(), Some(1), "{message}");
-    assert_eq!(
-        message,
-        format!(
-            "gbm-vehicle: cannot write {}: File too large (os error 27)\n",
-            dir.join("p1.csv").display()
-        )
-    );
+    assert_cannot_write(&output, &dir.join("p1.csv"), "File too large (os error 27)");
     assert!(names(&dir).is_empty(), "{:?}", names(&dir));
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -142,14 +129,7 @@ fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_partial_file() {
 fn a_closed_standard_output_ends_the_run_quietly() {
     // As in `gbm-vehicle | head -1`: the reader is gone before the first line.
     let dir = scratch("closed-stdout");
-    let mut child = gbm_vehicle()
-        .arg("--no-train")
-        .arg("--out")
-        .arg(&dir)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(&dir, &["--no-train"]);
     drop(child.stdout.take());
     let output = child.wait_with_output().unwrap();
     let message = stderr(&output);
@@ -162,19 +142,8 @@ fn a_closed_standard_output_ends_the_run_quietly() {
 
 #[test]
 fn the_trained_weights_load_back_bitwise() {
-    // A short run: 3 checkpoints, d_t = 0.5 m, stopped after 4 Adam steps.
     let dir = scratch("weights");
-    let output = run(
-        &dir,
-        &[
-            "--checkpoints",
-            "3",
-            "--threshold",
-            "0.5",
-            "--max-stage-iterations",
-            "4",
-        ],
-    );
+    let output = run(&dir, &SHORT_RUN);
     assert!(output.status.success(), "{}", stderr(&output));
     assert!(assert_complete(&dir).is_empty());
     let setup = TrainingSetup {

@@ -5,9 +5,9 @@
 
 mod common;
 
-use common::binary::{assert_complete, gbm_vehicle, scratch};
+use common::binary::{SHORT_RUN, assert_complete, names, scratch, spawn};
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command};
 use std::time::Duration;
 
 /// Sends `signal` (`TERM`, `INT`, `KILL`) to `child`.
@@ -21,27 +21,12 @@ fn send(child: &Child, signal: &str) {
 
 #[test]
 fn a_signal_at_any_moment_leaves_only_complete_files() {
-    // The whole short run (reference, 4 training steps, validation and
-    // figures) takes a few 100 ms; the signals fall all over it.
+    // The signals fall all over a short run (a few 100 ms).
     let signals = ["TERM", "INT", "KILL"];
     let cases = (0..18).map(|k| (signals[k % 3], 25 * k as u64));
     for (k, (signal, delay)) in cases.into_iter().enumerate() {
         let dir = scratch(&format!("signal-{k}"));
-        let child = gbm_vehicle()
-            .arg("--out")
-            .arg(&dir)
-            .args([
-                "--checkpoints",
-                "3",
-                "--threshold",
-                "0.5",
-                "--max-stage-iterations",
-                "4",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+        let child = spawn(&dir, &SHORT_RUN);
         std::thread::sleep(Duration::from_millis(delay));
         send(&child, signal);
         let output = child.wait_with_output().unwrap();
@@ -58,7 +43,7 @@ fn a_signal_at_any_moment_leaves_only_complete_files() {
             // temporary file stays (under its own name).
             None if signal == "KILL" => {}
             // Killed before the handlers were installed: before any work.
-            None => assert!(common::binary::names(&dir).is_empty(), "{case}"),
+            None => assert!(names(&dir).is_empty(), "{case}"),
             code => {
                 let number = if signal == "INT" { 2 } else { 15 };
                 assert_eq!(code, Some(128 + number), "{case}");
@@ -77,14 +62,10 @@ fn a_signal_at_any_moment_leaves_only_complete_files() {
 fn an_interrupted_training_saves_the_weights_it_reached() {
     // A training that would go on for a long time: d_t = 1 mm.
     let dir = scratch("interrupted-training");
-    let mut child = gbm_vehicle()
-        .arg("--out")
-        .arg(&dir)
-        .args(["--threshold", "0.001", "--max-stage-iterations", "100000"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(
+        &dir,
+        &["--threshold", "0.001", "--max-stage-iterations", "100000"],
+    );
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
     while !line.trim_start().starts_with("step") {
@@ -112,7 +93,7 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
     let temporary = assert_complete(&dir);
     assert!(temporary.is_empty());
     assert_eq!(
-        common::binary::names(&dir),
+        names(&dir),
         [
             "p1.csv",
             "p2.csv",

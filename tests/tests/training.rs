@@ -50,6 +50,17 @@ fn setup<'a>(
     }
 }
 
+/// One stage over the whole trajectory with a threshold it never reaches:
+/// it ends after `max_stage_iterations` steps.
+fn unreachable(max_stage_iterations: usize) -> GrowingHorizon {
+    GrowingHorizon {
+        data: data(),
+        initial: 12,
+        threshold: 1e-9,
+        max_stage_iterations,
+    }
+}
+
 #[test]
 fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
     // With either kind of gradient.
@@ -111,12 +122,7 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
     let before = p.clone();
     let opts = Options::default();
     let setup = setup(&sim, &opts, Gradients::ForwardMode);
-    let horizon = GrowingHorizon {
-        data: data(),
-        initial: 12,
-        threshold: 1e-9,
-        max_stage_iterations: 5,
-    };
+    let horizon = unreachable(5);
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
     let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.01), |_| {}).unwrap();
     assert!(!training.finished && training.stages.is_empty());
@@ -143,12 +149,7 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
     let opts = Options::default();
     let setup = setup(&sim, &opts, Gradients::Adjoint);
-    let horizon = GrowingHorizon {
-        data: data(),
-        initial: 12,
-        threshold: 1e-9,
-        max_stage_iterations: 100,
-    };
+    let horizon = unreachable(100);
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
     // Stopped at the third evaluation, after two steps...
     let mut stopped = sim.parameters();
@@ -175,10 +176,7 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     // ... it holds the parameters of that evaluation: those a run limited
     // to two steps per stage ends with.
     let mut limited = sim.parameters();
-    let two_steps = GrowingHorizon {
-        max_stage_iterations: 2,
-        ..horizon
-    };
+    let two_steps = unreachable(2);
     let reference = train(
         &setup,
         &mut limited,

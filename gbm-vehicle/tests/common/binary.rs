@@ -5,11 +5,36 @@ use gbm_vehicle::Maneuver;
 use gbm_vehicle::grey_box::{paper_network, simulation};
 use modia_runtime::Slot;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, Command, Stdio};
 
 /// The `gbm-vehicle` binary, to be given arguments.
 pub fn gbm_vehicle() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gbm-vehicle"))
+}
+
+/// The arguments of a short whole run: training on 3 checkpoints with
+/// d_t = 0.5 m, which stops after 4 Adam steps, then the validation and
+/// the figures; a few 100 ms.
+pub const SHORT_RUN: [&str; 6] = [
+    "--checkpoints",
+    "3",
+    "--threshold",
+    "0.5",
+    "--max-stage-iterations",
+    "4",
+];
+
+/// Starts the binary with the out folder `out` and `args`, its standard
+/// output and error piped.
+pub fn spawn(out: &Path, args: &[&str]) -> Child {
+    gbm_vehicle()
+        .arg("--out")
+        .arg(out)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
 }
 
 /// A fresh, empty folder for the test `name` (removed first if a run
