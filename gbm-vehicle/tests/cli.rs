@@ -162,3 +162,30 @@ fn the_trained_weights_load_back_bitwise() {
     assert_eq!(bits(&loaded), bits(&trained.theta));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_failed_training_is_reported_with_its_message() {
+    // Adam's step 1e200 sends the weights to infinity at the first step.
+    let dir = scratch("failed-training");
+    let output = run(
+        &dir,
+        &[
+            "--learning-rate",
+            "1e200",
+            "--threshold",
+            "0.01",
+            "--checkpoints",
+            "3",
+        ],
+    );
+    let message = stderr(&output);
+    assert_eq!(output.status.code(), Some(1), "{message}");
+    assert!(
+        message.starts_with(
+            "gbm-vehicle: training failed after 1 steps, with 3 checkpoints in the horizon: "
+        ),
+        "{message}"
+    );
+    assert_eq!(names(&dir), ["p1.csv", "p2.csv", "p3.csv", "p4.csv"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
