@@ -5,7 +5,7 @@
 //! grey-box trajectory (Fig. 6).
 //!
 //! A figure is a [`Figure`]: it draws itself on any plotters backend, so
-//! [`svg`] renders it to a string, [`png`] to PNG bytes, and [`save`]
+//! [`svg`] renders it to a string, [`png()`] to PNG bytes, and [`save`]
 //! writes either to a file. PNG text is rendered with the bundled DejaVu
 //! Sans (no system fonts).
 
