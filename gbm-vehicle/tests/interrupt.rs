@@ -10,10 +10,12 @@ use std::io::{BufRead, BufReader};
 use std::process::{Child, Command};
 use std::time::Duration;
 
-/// Sends `signal` (`TERM`, `INT`, `KILL`) to `child`.
+/// Sends `signal` (`TERM`, `INT`, `KILL`) to `child`, by the shell's
+/// built-in `kill`.
 fn send(child: &Child, signal: &str) {
-    let status = Command::new("kill")
-        .args(["-s", signal, &child.id().to_string()])
+    let status = Command::new("sh")
+        .arg("-c")
+        .arg(format!("kill -s {signal} {}", child.id()))
         .status()
         .unwrap();
     assert!(status.success());
