@@ -3,8 +3,11 @@
 //! fingerprint of the model's structure, so that a file is only ever loaded
 //! into the model and slot shapes it was saved from.
 
+use crate::files::{FileError, write_atomic};
 use crate::{Model, SimError, Simulation, Slots, Structure};
 use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::Path;
 
 /// A saved parameter vector.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,6 +61,14 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         serde_json::to_string_pretty(&self.save_parameters()).expect("parameters serialize")
     }
 
+    /// Writes [`Simulation::save_parameters_json`] to the file `path`,
+    /// atomically ([`write_atomic`]): if the write fails, no partial file
+    /// is left and the error names `path`.
+    pub fn save_parameters_file(&self, path: &Path) -> Result<(), FileError> {
+        let json = self.save_parameters_json();
+        write_atomic(path, |w| w.write_all(json.as_bytes()))
+    }
+
     /// Sets every physical parameter and slot weight from `saved`, which must
     /// come from the same model with the same slot shapes; otherwise the
     /// error says what differs.
@@ -104,5 +115,44 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         let saved: SavedParameters = serde_json::from_str(json)
             .map_err(|e| SimError::Mismatch(format!("not a saved parameter file: {e}")))?;
         self.load_parameters(&saved)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Simulation;
+    use crate::test_models::Robertson;
+
+    #[test]
+    fn a_saved_parameter_file_loads_back_bitwise() {
+        let mut sim = Simulation::new(Robertson);
+        // Values that serde_json's default (not correctly rounded) float
+        // parser reads back one unit in the last place off.
+        let values = [
+            4595885324218749260,
+            4581718800676612000,
+            4592692879465440663,
+        ]
+        .map(f64::from_bits);
+        for (name, value) in ["k1", "k2", "k3"].iter().zip(values) {
+            sim.set(name, value).unwrap();
+        }
+        let dir = std::env::temp_dir().join(format!("modia-parameters-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("robertson.json");
+        sim.save_parameters_file(&path).unwrap();
+        let mut other = Simulation::new(Robertson);
+        other
+            .load_parameters_json(&std::fs::read_to_string(&path).unwrap())
+            .unwrap();
+        let bits = |s: &Simulation<Robertson>| -> Vec<u64> {
+            s.parameters().iter().map(|v| v.to_bits()).collect()
+        };
+        assert_eq!(bits(&other), bits(&sim));
+        // A folder that does not exist: the error names the file.
+        let missing = dir.join("no-such-folder").join("p.json");
+        let err = sim.save_parameters_file(&missing).unwrap_err();
+        assert_eq!(err.path, missing);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -9,6 +9,7 @@ use modia_runtime::sensitivity::gradient::{GradientError, Loss};
 use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
 use modia_runtime::trajectory::Trajectory;
 use modia_runtime::{Options, Scalar, SimError, Simulation, Solver, model};
+use std::ops::ControlFlow;
 
 model! {
     /// `x = t`; `root = sqrt(2 − x)` is NaN after t = 2 and `pole = 1/(t − 1)`
@@ -157,7 +158,10 @@ fn train_rate(threshold: f64, adam: &mut Adam) -> Result<usize, TrainError> {
         max_stage_iterations: 50,
     };
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
-    train(&setup, &mut p, &wrt, &horizon, adam, |_| {}).map(|t| t.iterations)
+    train(&setup, &mut p, &wrt, &horizon, adam, |_| {
+        ControlFlow::Continue(())
+    })
+    .map(|t| t.iterations)
 }
 
 #[test]

@@ -4,6 +4,7 @@ use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
 use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
 use modia_runtime::{Options, Simulation, model};
+use std::ops::ControlFlow;
 
 model! {
     /// First-order decay whose rate law `r = k x` is in question.
@@ -47,6 +48,17 @@ fn setup<'a>(
     }
 }
 
+/// One stage over the whole trajectory with a threshold it never reaches:
+/// it ends after `max_stage_iterations` steps.
+fn unreachable(max_stage_iterations: usize) -> GrowingHorizon {
+    GrowingHorizon {
+        data: data(),
+        initial: 12,
+        threshold: 1e-9,
+        max_stage_iterations,
+    }
+}
+
 #[test]
 fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
     // With either kind of gradient.
@@ -73,7 +85,10 @@ fn fits_stage_by_stage(gradients: Gradients) {
         &Wrt::param_range(sim.slot_weights("rate").unwrap()),
         &horizon,
         &mut Adam::new(0.02),
-        |_| evaluations += 1,
+        |_| {
+            evaluations += 1;
+            ControlFlow::Continue(())
+        },
     )
     .unwrap();
     assert!(training.finished, "{gradients:?}: {training:?}");
@@ -108,14 +123,12 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
     let before = p.clone();
     let opts = Options::default();
     let setup = setup(&sim, &opts, Gradients::ForwardMode);
-    let horizon = GrowingHorizon {
-        data: data(),
-        initial: 12,
-        threshold: 1e-9,
-        max_stage_iterations: 5,
-    };
+    let horizon = unreachable(5);
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
-    let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.01), |_| {}).unwrap();
+    let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.01), |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(!training.finished && training.stages.is_empty());
     assert_eq!((training.iterations, training.last.checkpoints), (5, 12));
     assert_ne!(p, before);
@@ -126,11 +139,57 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
         &Wrt::init(&["x"]),
         &horizon,
         &mut Adam::new(0.01),
-        |_| {},
+        |_| ControlFlow::Continue(()),
     )
     .unwrap_err();
     assert!(
         matches!(err, TrainError::Invalid(ref m) if m.contains("`x`")),
         "{err}"
     );
+}
+
+#[test]
+fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
+    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let opts = Options::default();
+    let setup = setup(&sim, &opts, Gradients::Adjoint);
+    let horizon = unreachable(100);
+    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
+    // Stopped at the third evaluation, after two steps...
+    let mut stopped = sim.parameters();
+    let mut seen = Vec::new();
+    let training = train(
+        &setup,
+        &mut stopped,
+        &wrt,
+        &horizon,
+        &mut Adam::new(0.01),
+        |it| {
+            seen.push(it.iteration);
+            if it.iteration == 2 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        },
+    )
+    .unwrap();
+    assert_eq!(seen, [0, 1, 2]);
+    assert!(!training.finished && training.stages.is_empty());
+    assert_eq!((training.iterations, training.last.iteration), (2, 2));
+    // ... it holds the parameters of that evaluation: those a run limited
+    // to two steps per stage ends with.
+    let mut limited = sim.parameters();
+    let two_steps = unreachable(2);
+    let reference = train(
+        &setup,
+        &mut limited,
+        &wrt,
+        &two_steps,
+        &mut Adam::new(0.01),
+        |_| ControlFlow::Continue(()),
+    )
+    .unwrap();
+    assert_eq!(reference.last, training.last);
+    assert_eq!(limited, stopped);
 }

@@ -11,6 +11,7 @@ use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Slots};
 use std::cell::Cell;
 use std::fmt;
+use std::ops::ControlFlow;
 
 /// How the training computes its gradients.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -217,7 +218,10 @@ fn check_settings(setup_t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Resul
 }
 
 /// Trains the parameters `wrt` of `params` by `adam` on a growing horizon;
-/// `observe` sees every evaluation of the loss.
+/// `observe` sees every evaluation of the loss and may stop the training:
+/// when it returns [`ControlFlow::Break`], `train` returns at once,
+/// unfinished, with `params` holding the parameters of that evaluation
+/// (e.g. to save them when the user interrupts a long run).
 ///
 /// Each evaluation is one [`gradient`] over the current horizon (the
 /// simulations end at its last checkpoint); `loss` and `d_max` are those
@@ -234,7 +238,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
     wrt: &Wrt,
     horizon: &GrowingHorizon,
     adam: &mut Adam,
-    mut observe: impl FnMut(&Iteration),
+    mut observe: impl FnMut(&Iteration) -> ControlFlow<()>,
 ) -> Result<Training, TrainError> {
     check_settings(setup.t0, horizon, adam)?;
     let invalid = |e: SimError| TrainError::Invalid(e.to_string());
@@ -286,8 +290,8 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             loss: g.value,
             d_max: loss.d_max.get().unwrap_or(f64::INFINITY),
         };
-        observe(&last);
-        if last.d_max < horizon.threshold {
+        let stopped = observe(&last).is_break();
+        if !stopped && last.d_max < horizon.threshold {
             stages.push(Stage {
                 checkpoints: n,
                 horizon: t1,
@@ -307,7 +311,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             stage_iterations = 0;
             continue;
         }
-        if stage_iterations >= horizon.max_stage_iterations {
+        if stopped || stage_iterations >= horizon.max_stage_iterations {
             return Ok(Training {
                 stages,
                 iterations: iteration,

@@ -38,7 +38,8 @@
 //! };
 //! let horizon = GrowingHorizon { data, initial: 2, threshold: 0.01, max_stage_iterations: 2000 };
 //! let wrt = Wrt::param_range(sim.slot_weights("rate")?);
-//! let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.02), |_| {})?;
+//! # use std::ops::ControlFlow;
+//! let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.02), |_| ControlFlow::Continue(()))?;
 //! assert!(training.finished && training.last.d_max < 0.01);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
