@@ -52,7 +52,7 @@ impl<M: Model + Send + Sync, S: Slots + Send + Sync> Observer for Bound<M, S> {
 fn observe_finite(
     observer: &dyn Observer,
     names: &[&'static str],
-    checked: std::ops::Range<usize>,
+    checked: impl IntoIterator<Item = usize>,
     t: f64,
     x: &[f64],
     out: &mut [f64],
@@ -68,6 +68,23 @@ fn observe_finite(
         }),
         None => Ok(()),
     }
+}
+
+/// Whether each of [`Model::VARIABLES`] is computed by this run: all are,
+/// but the internals of a slot that a network replaces (no physics), which
+/// are NaN by design (see [`crate::structure::SlotInfo::internals`]).
+fn computed<M: Model, S: Slots>(model: &M, slots: &S) -> Vec<bool> {
+    let mut computed = vec![true; M::VARIABLES.len()];
+    for (k, slot) in model.structure().slots.iter().enumerate() {
+        if !slots.needs_physics(k) {
+            for name in slot.internals {
+                if let Some(j) = M::VARIABLES.iter().position(|v| v == name) {
+                    computed[j] = false;
+                }
+            }
+        }
+    }
+    computed
 }
 
 /// Where a named signal comes from.
@@ -93,6 +110,9 @@ pub struct Solution {
     columns: Vec<f64>,
     /// [`Model::VARIABLES`]: what the observer writes.
     variables: &'static [&'static str],
+    /// Per variable of `variables`: whether the run computes it (see
+    /// [`computed`]), and so whether it must be finite.
+    computed: Vec<bool>,
     parameters: Vec<f64>,
     trajectory: Trajectory<f64>,
     observer: Arc<dyn Observer>,
@@ -130,6 +150,8 @@ impl Solution {
             .enumerate()
             .map(|(k, &name)| (name, k))
             .collect();
+        let computed = computed(&model, &slots);
+        let checked: Vec<usize> = (0..computed.len()).filter(|&j| computed[j]).collect();
         let observer: Arc<dyn Observer> = Arc::new(Bound {
             model,
             slots,
@@ -140,7 +162,14 @@ impl Solution {
         let mut out = vec![0.0; M::VARIABLES.len()];
         for (k, &t) in trajectory.times().iter().enumerate() {
             let x = trajectory.saved(k);
-            observe_finite(&*observer, M::VARIABLES, 0..out.len(), t, x, &mut out)?;
+            observe_finite(
+                &*observer,
+                M::VARIABLES,
+                checked.iter().copied(),
+                t,
+                x,
+                &mut out,
+            )?;
             for (v, src) in sources.iter().enumerate() {
                 columns[v * len + k] = match (src.state, src.variable) {
                     (Some(i), _) => x[i],
@@ -156,6 +185,7 @@ impl Solution {
             index,
             columns,
             variables: M::VARIABLES,
+            computed,
             parameters,
             trajectory,
             observer,
@@ -195,7 +225,8 @@ impl Solution {
     /// other variables observed at the interpolated state.
     ///
     /// Fails with [`SimError::NonFiniteVariable`] if the variable is NaN or
-    /// infinite there.
+    /// infinite there (but for the internals of a slot that a network
+    /// replaces, which are NaN by design).
     pub fn at(&self, name: &str, t: f64) -> Result<f64, SimError> {
         let &v = self.index.get(name).ok_or_else(|| self.unknown(name))?;
         let mut x = vec![0.0; self.trajectory.n_states()];
@@ -206,7 +237,8 @@ impl Solution {
         }
         let j = src.variable.unwrap_or(0);
         let mut out = vec![0.0; self.variables.len()];
-        observe_finite(&*self.observer, self.variables, j..j + 1, t, &x, &mut out)?;
+        let checked = Some(j).filter(|&j| self.computed[j]);
+        observe_finite(&*self.observer, self.variables, checked, t, &x, &mut out)?;
         Ok(out[j])
     }
 
