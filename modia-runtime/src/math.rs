@@ -4,6 +4,21 @@
 //! needs no trait imports in the user's scope. Branching functions (`abs`,
 //! `sign`, `min`, `max`) decide on real parts and pass derivative parts
 //! through the chosen branch.
+//!
+//! Every function is finite wherever its true value and slope are finite,
+//! for every [`Scalar`]: where num-dual's rule overflows in an intermediate
+//! (`tanh` as `sinh / cosh`, `powf` and `powi` through `x^(n-3)`, `atan2`
+//! through `y / x`), the function computes its value and slope in `f64` and
+//! applies the chain rule itself ([`with_slope`]). Where the true value
+//! overflows (`exp`, `sinh`, `cosh` beyond about 710) the result is an
+//! infinity, which the solvers report by name, with infinite partials in
+//! the directions the argument moves in and zero ones elsewhere (num-dual:
+//! `0 · inf`, NaN). At a vertical tangent
+//! (`sqrt(0)`, `powf(0, 0.5)`) the slope is infinite, as it is
+//! mathematically: a direction in which the argument moves gets an infinite
+//! derivative, one in which it does not a zero one. Outside a function's
+//! domain (`sqrt(-1)`, `ln(-1)`, `asin(2)`, `pow(-2, n)` with `n` an
+//! expression that has derivative parts) the result is NaN.
 
 use crate::Scalar;
 
@@ -30,18 +45,75 @@ unary! {
     acos => acos;
     /// Arctangent.
     atan => atan;
-    /// Hyperbolic sine.
-    sinh => sinh;
-    /// Hyperbolic cosine.
-    cosh => cosh;
-    /// Hyperbolic tangent.
-    tanh => tanh;
-    /// Exponential.
-    exp => exp;
     /// Natural logarithm.
     ln => ln;
-    /// Square root.
-    sqrt => sqrt;
+}
+
+/// `f(x)` for a first-order `x`, from the value `f(x.value())` and the slope
+/// `f'(x.value())` computed in `f64`: the value exactly as given, each
+/// derivative part of `x` times the slope (a zero part stays zero, also for
+/// an infinite slope).
+///
+/// The functions below use it where num-dual's own rule would overflow in
+/// an intermediate although value and slope are finite.
+#[inline(always)]
+pub(crate) fn with_slope<T: Scalar>(x: T, value: f64, slope: f64) -> T {
+    if T::PARTIALS == 0 {
+        T::from(value)
+    } else if slope.is_finite() {
+        // `x - x.value()` carries the derivative parts with a zero value.
+        T::from(value) + (x - T::from(x.value())) * slope
+    } else {
+        // Rare (a vertical tangent or an overflowing slope): part by part,
+        // so that the value stays exact and `0 · inf` does not become NaN.
+        let partials: Vec<f64> = (0..T::PARTIALS)
+            .map(|i| {
+                let d = x.partial(i);
+                if d == 0.0 { 0.0 } else { d * slope }
+            })
+            .collect();
+        T::with_partials(value, &partials)
+    }
+}
+
+/// Hyperbolic sine (±inf with an infinite slope beyond about 710, where
+/// the true value overflows).
+#[inline(always)]
+pub fn sinh<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    with_slope(x, v.sinh(), v.cosh())
+}
+
+/// Hyperbolic cosine (inf with an infinite slope beyond about 710).
+#[inline(always)]
+pub fn cosh<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    with_slope(x, v.cosh(), v.sinh())
+}
+
+/// Exponential (inf with an infinite slope beyond about 709.8, 0 with a
+/// zero slope below about -745).
+#[inline(always)]
+pub fn exp<T: Scalar>(x: T) -> T {
+    let e = x.value().exp();
+    with_slope(x, e, e)
+}
+
+/// Hyperbolic tangent, with slope `1 / cosh²(x)`: ±1 with a zero slope at
+/// large `|x|` (num-dual's `sinh / cosh` is NaN beyond about 355).
+#[inline(always)]
+pub fn tanh<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    let c = v.cosh();
+    with_slope(x, v.tanh(), (c * c).recip())
+}
+
+/// Square root, with slope `1 / (2 sqrt(x))`: infinite at 0 (a vertical
+/// tangent, see the module documentation), NaN below.
+#[inline(always)]
+pub fn sqrt<T: Scalar>(x: T) -> T {
+    let s = x.value().sqrt();
+    with_slope(x, s, 0.5 / s)
 }
 
 /// Sine and cosine of the same argument, `(sin(x), cos(x))`, computed
@@ -55,10 +127,19 @@ pub fn sin_cos<T: Scalar>(x: T) -> (T, T) {
     x.sin_cos()
 }
 
-/// Four-quadrant arctangent of `y / x`.
+/// Four-quadrant arctangent of `y / x`, with the partials
+/// `(x dy - y dx) / (x² + y²)` (finite on the axes, where num-dual's
+/// `atan(y / x)` divides by zero; NaN only at the origin, where the angle
+/// has no derivative).
 #[inline(always)]
 pub fn atan2<T: Scalar>(y: T, x: T) -> T {
-    y.atan2(x)
+    let (yv, xv) = (y.value(), x.value());
+    let r = yv.hypot(xv);
+    if T::PARTIALS == 0 || r == 0.0 {
+        return y.atan2(x);
+    }
+    let (dy, dx) = ((xv / r) / r, (yv / r) / r);
+    T::from(yv.atan2(xv)) + (y - T::from(yv)) * dy - (x - T::from(xv)) * dx
 }
 
 /// Absolute value; at zero the derivative parts pass unchanged.
@@ -92,29 +173,41 @@ pub fn max<T: Scalar>(a: T, b: T) -> T {
     if b.value() > a.value() { b } else { a }
 }
 
-/// `x` to a constant real power.
+/// `x` to a constant real power, with slope `n x^(n-1)` (num-dual's
+/// `x^(n-3) x³` overflows for `x` below about 1e-120 or above 1e120 with
+/// small `n`); `x^0` is 1 with zero slope.
 #[inline(always)]
 pub fn powf<T: Scalar>(x: T, n: f64) -> T {
-    x.powf(n)
+    if n == 0.0 {
+        return T::from(1.0);
+    }
+    let v = x.value();
+    with_slope(x, v.powf(n), n * v.powf(n - 1.0))
 }
 
 /// `x` to a power that is itself an expression of the model.
 #[inline(always)]
 pub fn pow<T: Scalar>(x: T, n: T) -> T {
     // A constant exponent avoids `ln(x)`, so negative bases with integral
-    // exponents stay finite.
+    // exponents stay finite. At `x = 0` (with `n > 0`) the partial in `n`,
+    // `ln(x) x^n`, tends to 0, and `ln(0)` would make it NaN.
     let constant = (0..T::PARTIALS).all(|i| n.partial(i) == 0.0);
-    if constant {
-        x.powf(n.value())
+    if constant || (x.value() == 0.0 && n.value() > 0.0) {
+        powf(x, n.value())
     } else {
         x.powd(n)
     }
 }
 
-/// `x` to an integer power.
+/// `x` to an integer power, with slope `n x^(n-1)` (num-dual's
+/// `x^(n-3) x³` overflows for negative `n` and small `x`).
 #[inline(always)]
 pub fn powi<T: Scalar>(x: T, n: i32) -> T {
-    x.powi(n)
+    if n == 0 {
+        return T::from(1.0);
+    }
+    let v = x.value();
+    with_slope(x, v.powi(n), f64::from(n) * v.powi(n - 1))
 }
 
 /// The real part, used for conditions of `if` expressions.
@@ -126,7 +219,225 @@ pub fn value<T: Scalar>(x: T) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::Dual64;
+    use num_dual::{Dual64, DualNum, DualSVec64};
+
+    /// A three-direction dual and the seeds of its argument: a zero seed
+    /// must give a zero partial, also where the slope is infinite.
+    type V = DualSVec64<3>;
+    const SEEDS: [f64; 3] = [1.0, 0.0, -2.0];
+
+    /// `got` equals `want` to `tol` relative (exactly for zero and the
+    /// infinities; NaN for NaN).
+    fn close(what: &str, got: f64, want: f64, tol: f64) {
+        let ok = if want.is_finite() {
+            (got - want).abs() <= tol * want.abs()
+        } else {
+            got == want || (got.is_nan() && want.is_nan())
+        };
+        assert!(ok, "{what}: {got:e}, expected {want:e}");
+    }
+
+    /// Checks `$f($x $(, $arg)*)` in `f64`, `Dual64` (seed 1) and
+    /// `DualSVec64<3>` (seeds [`SEEDS`]): the value against `$value`, each
+    /// partial against `$slope` times its seed, to `$tol` relative.
+    macro_rules! check {
+        ($f:ident($x:expr $(, $arg:expr)*) = ($value:expr, $slope:expr), $tol:expr) => {{
+            let (x, value, slope, tol): (f64, f64, f64, f64) = ($x, $value, $slope, $tol);
+            let what = format!("{}({x:e})", stringify!($f));
+            close(&what, $f(x $(, $arg)*), value, tol);
+            let d = $f(Dual64::new(x, 1.0) $(, $arg)*);
+            close(&format!("{what} in Dual64"), d.re, value, tol);
+            close(&format!("∂{what} in Dual64"), d.eps, slope, tol);
+            let v = $f(V::with_partials(x, &SEEDS) $(, $arg)*);
+            close(&format!("{what} in DualSVec64"), v.value(), value, tol);
+            for (i, s) in SEEDS.iter().enumerate() {
+                let want = if *s == 0.0 { 0.0 } else { slope * s };
+                close(&format!("∂{what}[{i}] in DualSVec64"), v.partial(i), want, tol);
+            }
+        }};
+    }
+
+    /// `$f($x)` is NaN in every scalar type.
+    macro_rules! outside_domain {
+        ($f:ident($x:expr)) => {{
+            let x: f64 = $x;
+            assert!($f(x).is_nan(), "{}({x})", stringify!($f));
+            assert!($f(Dual64::new(x, 1.0)).re.is_nan());
+            assert!($f(V::with_partials(x, &SEEDS)).value().is_nan());
+        }};
+    }
+
+    const TOL: f64 = 1e-15;
+
+    #[test]
+    fn tanh_tends_to_one_with_a_zero_slope() {
+        // num-dual's sinh / cosh is inf / inf = NaN beyond |x| ≈ 355.
+        for x in [400.0, 1e4, 710.0, 1e300] {
+            check!(tanh(x) = (1.0, 0.0), 0.0);
+            check!(tanh(-x) = (-1.0, 0.0), 0.0);
+        }
+        // Where the slope is tiny but representable it is 4 e^(-2|x|), not 0.
+        check!(tanh(20.0) = (1.0, 4.0 * (-40f64).exp()), 1e-14);
+    }
+
+    #[test]
+    fn builtins_at_large_arguments_have_their_limits() {
+        for x in [400.0, -400.0, 1e4, -1e4] {
+            check!(sin(x) = (x.sin(), x.cos()), TOL);
+            check!(cos(x) = (x.cos(), -x.sin()), TOL);
+            check!(atan(x) = (x.atan(), 1.0 / (1.0 + x * x)), TOL);
+            check!(abs(x) = (x.abs(), x.signum()), 0.0);
+            outside_domain!(asin(x));
+            outside_domain!(acos(x));
+            check!(powi(x, 3) = (x * x * x, 3.0 * x * x), TOL);
+            check!(powi(x, -2) = (1.0 / (x * x), -2.0 / (x * x * x)), TOL);
+            check!(powf(x, 2.0) = (x * x, 2.0 * x), TOL);
+        }
+        for x in [400.0, 1e4] {
+            check!(sqrt(x) = (x.sqrt(), 0.5 / x.sqrt()), TOL);
+            check!(ln(x) = (x.ln(), 1.0 / x), TOL);
+            check!(powf(x, 2.5) = (x.powf(2.5), 2.5 * x.powf(1.5)), TOL);
+            outside_domain!(sqrt(-x));
+            outside_domain!(ln(-x));
+        }
+        // Where the true value overflows, the result is infinite (and the
+        // solver names the variable); where it underflows, zero.
+        check!(exp(400.0) = (400f64.exp(), 400f64.exp()), TOL);
+        check!(exp(-400.0) = ((-400f64).exp(), (-400f64).exp()), TOL);
+        check!(exp(1e4) = (f64::INFINITY, f64::INFINITY), 0.0);
+        check!(exp(-1e4) = (0.0, 0.0), 0.0);
+        check!(sinh(400.0) = (400f64.sinh(), 400f64.cosh()), TOL);
+        check!(sinh(-1e4) = (f64::NEG_INFINITY, f64::INFINITY), 0.0);
+        check!(cosh(-400.0) = (400f64.cosh(), -(400f64.sinh())), TOL);
+        check!(cosh(1e4) = (f64::INFINITY, f64::INFINITY), 0.0);
+    }
+
+    #[test]
+    fn powers_and_roots_do_not_overflow_in_intermediates() {
+        // num-dual computes x^n as x^(n-3) x³: inf or 0 here.
+        check!(powf(1e200, 0.5) = (1e100, 0.5e-100), TOL);
+        check!(powf(1e-200, 0.5) = (1e-100, 0.5e100), TOL);
+        check!(powi(1e-100, -2) = (1e200, -2e300), TOL);
+        check!(powi(1e100, -2) = (1e-200, -2e-300), TOL);
+        // 1/x overflows for a subnormal x, the slope 1 / (2 sqrt(x)) does not.
+        let tiny = 1e-320;
+        check!(sqrt(tiny) = (tiny.sqrt(), 0.5 / tiny.sqrt()), TOL);
+        // Vertical tangents: an infinite slope where the argument moves,
+        // zero where it does not (num-dual: NaN).
+        check!(sqrt(0.0) = (0.0, f64::INFINITY), 0.0);
+        check!(powf(0.0, 0.5) = (0.0, f64::INFINITY), 0.0);
+        check!(powf(0.0, 2.5) = (0.0, 0.0), 0.0);
+        check!(powi(0.0, 2) = (0.0, 0.0), 0.0);
+        // x^n with a varying exponent at x = 0: both partials tend to 0.
+        let y = pow(Dual64::new(0.0, 1.0), Dual64::new(2.5, 1.0));
+        assert_eq!((y.re, y.eps), (0.0, 0.0));
+        let z = pow(
+            V::with_partials(0.0, &[1.0, 0.0, 0.0]),
+            V::with_partials(2.5, &[0.0, 1.0, 0.0]),
+        );
+        assert_eq!([z.value(), z.partial(0), z.partial(1)], [0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn atan2_is_differentiable_on_the_axes_and_at_large_radii() {
+        // ∂atan2(y, x) = (x dy - y dx) / (x² + y²), for y seeded on
+        // direction 0 and x on direction 1.
+        for (y, x) in [
+            (1.0f64, 0.0f64),
+            (-3.0, 0.0),
+            (0.0, -2.0),
+            (1e300, 1e300),
+            (400.0, -1e4),
+            (1e-300, 1e-300),
+        ] {
+            let r2 = |a: f64| a / y.hypot(x) / y.hypot(x);
+            let v = atan2(
+                V::with_partials(y, &[1.0, 0.0]),
+                V::with_partials(x, &[0.0, 1.0]),
+            );
+            let what = format!("atan2({y:e}, {x:e})");
+            close(&what, v.value(), y.atan2(x), 0.0);
+            close(&format!("∂y {what}"), v.partial(0), r2(x), TOL);
+            close(&format!("∂x {what}"), v.partial(1), -r2(y), TOL);
+            close(&format!("∂z {what}"), v.partial(2), 0.0, 0.0);
+            let d = atan2(Dual64::new(y, 1.0), Dual64::new(x, 0.0));
+            close(&format!("∂y {what} in Dual64"), d.eps, r2(x), TOL);
+            assert_eq!(atan2(y, x), y.atan2(x));
+        }
+    }
+
+    #[test]
+    fn tanh_slope_is_accurate_at_moderate_arguments() {
+        // 1 / cosh²(x) to 30 digits (mpmath): num-dual's sinh / cosh is off
+        // by 2.8e-14 relative at 3 and 7e-12 at 6, the slope here by none.
+        for (x, sech2) in [
+            (3.0, 9.866_037_165_440_191e-3),
+            (6.0, 2.457_654_740_533_27e-5),
+        ] {
+            check!(tanh(x) = (x.tanh(), sech2), TOL);
+            check!(tanh(-x) = (-x.tanh(), sech2), TOL);
+        }
+    }
+
+    #[test]
+    fn moderate_arguments_are_unchanged() {
+        // Against num-dual's own rules, where they do not overflow.
+        fn same(what: &str, new: V, old: V) {
+            close(what, new.value(), old.value(), TOL);
+            for i in 0..3 {
+                close(
+                    &format!("∂{what}[{i}]"),
+                    new.partial(i),
+                    old.partial(i),
+                    TOL,
+                );
+            }
+        }
+        for x in [-3.0, -1.1, -0.4, -0.05, 0.0, 1e-3, 0.3, 0.9, 2.2, 3.7] {
+            let v = V::with_partials(x, &SEEDS);
+            if x.abs() <= 1.0 {
+                // Beyond, sinh / cosh loses digits to cosh² - sinh² (see below).
+                same(&format!("tanh({x})"), tanh(v), v.sinh() / v.cosh());
+            }
+            same(&format!("sinh({x})"), sinh(v), DualNum::sinh(&v));
+            same(&format!("cosh({x})"), cosh(v), DualNum::cosh(&v));
+            same(&format!("exp({x})"), exp(v), DualNum::exp(&v));
+            same(&format!("powi({x}, 3)"), powi(v, 3), DualNum::powi(&v, 3));
+            if x != 0.0 {
+                // At 0 num-dual gives NaN, here (inf, inf).
+                same(
+                    &format!("powi({x}, -3)"),
+                    powi(v, -3),
+                    DualNum::powi(&v, -3),
+                );
+            }
+            same(
+                &format!("powf({x}, 3.0)"),
+                powf(v, 3.0),
+                DualNum::powf(&v, 3.0),
+            );
+            let w = V::with_partials(0.7 - x, &[0.5, 1.0, 0.0]);
+            same(
+                &format!("atan2({x}, ..)"),
+                atan2(v, w),
+                DualNum::atan2(&v, w),
+            );
+            if x > 0.0 {
+                same(&format!("sqrt({x})"), sqrt(v), DualNum::sqrt(&v));
+                same(
+                    &format!("powf({x}, 2.5)"),
+                    powf(v, 2.5),
+                    DualNum::powf(&v, 2.5),
+                );
+                same(
+                    &format!("powf({x}, -0.5)"),
+                    powf(v, -0.5),
+                    DualNum::powf(&v, -0.5),
+                );
+                same(&format!("pow({x}, w)"), pow(v, w), v.powd(w));
+            }
+        }
+    }
 
     fn d(x: f64) -> Dual64 {
         Dual64::new(x, 1.0)
