@@ -528,7 +528,8 @@ pub struct TrajectorySensitivities {
     pub stats: Stats,
 }
 
-fn describe<M: Model>(d: Direction) -> String {
+/// A direction for a message: "parameter `m`" or "the initial value of `x`".
+pub(crate) fn describe<M: Model>(d: Direction) -> String {
     match d {
         Direction::Param(i) => match M::PARAMETERS.get(i) {
             Some(n) => format!("parameter `{n}`"),

@@ -7,7 +7,12 @@
 //! that repeated evaluations (one per step of a Rosenbrock method) do not
 //! allocate; the free functions [`state_jacobian`], [`parameter_jacobian`]
 //! and [`time_derivative`] build a workspace for a single call.
+//!
+//! An entry that comes out NaN or infinite is an error naming the state
+//! derivative and the variable it is differentiated by, never an `Ok`.
 
+use super::gradient::{Direction, describe};
+use crate::error::{non_finite_cause, num};
 use crate::{Model, ModelError, Scalar, Slots};
 use num_dual::{Dual64, DualSVec64};
 
@@ -69,6 +74,34 @@ fn scatter(dx: &[D], out: &mut [f64], cols: usize, c0: usize, c1: usize) {
     }
 }
 
+/// Refuses the first non-finite entry of the row-major `entries` (`cols`
+/// columns, one row per state derivative) of `matrix`, naming the entry, the
+/// state derivative of its row and `column(c)`, what its column
+/// differentiates by.
+fn finite<M: Model>(
+    entries: &[f64],
+    cols: usize,
+    t: f64,
+    matrix: &str,
+    column: impl Fn(usize) -> String,
+) -> Result<(), ModelError> {
+    match entries.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(e) => {
+            let (i, c) = (e / cols, e % cols);
+            Err(ModelError::Evaluation {
+                message: format!(
+                    "{matrix} entry [{i}][{c}], ∂der(`{}`)/∂({}) at t = {}, is {}",
+                    M::STATES[i],
+                    column(c),
+                    num(t),
+                    non_finite_cause(entries[e])
+                ),
+            })
+        }
+    }
+}
+
 impl JacobianWorkspace {
     /// An empty workspace; buffers grow to the model's size on first use.
     pub fn new() -> Self {
@@ -111,7 +144,9 @@ impl JacobianWorkspace {
             r?;
             scatter(&self.dx, out, n, j0, j1);
         }
-        Ok(())
+        finite::<M>(out, n, t, "the state Jacobian", |c| {
+            format!("state `{}`", M::STATES[c])
+        })
     }
 
     /// `out[i·m + k] = ∂f_i/∂p_{params[k]}` at `(t, x, p)`, row-major `n×m`
@@ -169,7 +204,9 @@ impl JacobianWorkspace {
             r?;
             scatter(&self.dx, out, m, k0, k1);
         }
-        Ok(())
+        finite::<M>(out, m, t, "the parameter Jacobian", |c| {
+            describe::<M>(Direction::Param(params[c]))
+        })
     }
 
     /// `dfdt[i] = ∂f_i/∂t` at `(t, x, p)` (zero for an autonomous model),
@@ -214,7 +251,7 @@ impl JacobianWorkspace {
                 *o = v.re;
             }
         }
-        Ok(())
+        finite::<M>(dfdt, 1, t, "the time derivative", |_| "time".into())
     }
 }
 
@@ -260,7 +297,7 @@ pub fn time_derivative<M: Model, S: Slots>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::test_models::{Chain, Forced, Oscillator};
+    use crate::test_models::{Blowup, Chain, Forced, Oscillator, VanDerPol};
 
     const NS: usize = 11;
 
@@ -399,5 +436,55 @@ mod tests {
             ),
             Err(ModelError::Evaluation { .. })
         ));
+    }
+
+    fn message(r: Result<(), ModelError>) -> String {
+        match r {
+            Err(ModelError::Evaluation { message }) => message,
+            other => panic!("expected an evaluation error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn non_finite_entries_are_errors_naming_the_entry() {
+        // der(v) = mu (1 - x²) v - x at a finite x = 1e200, v = 0: x² is
+        // inf, and inf · 0 makes ∂der(v)/∂x and ∂der(v)/∂mu NaN.
+        let (x, p) = ([1e200, 0.0], [1000.0]);
+        let nan = "NaN: an operation outside its domain, such as sqrt or log of a negative number, \
+                   0/0 or inf - inf";
+        let mut j = [0.0; 4];
+        assert_eq!(
+            message(state_jacobian(&VanDerPol, &(), 0.5, &x, &p, &mut j)),
+            format!("the state Jacobian entry [1][0], ∂der(`v`)/∂(state `x`) at t = 0.5, is {nan}")
+        );
+        let mut jp = [0.0; 2];
+        assert_eq!(
+            message(parameter_jacobian(
+                &VanDerPol,
+                &(),
+                0.0,
+                &x,
+                &p,
+                &[0],
+                &mut jp
+            )),
+            format!(
+                "the parameter Jacobian entry [1][0], ∂der(`v`)/∂(parameter `mu`) at t = 0, is {nan}"
+            )
+        );
+        // der(b) = sqrt(0.5 - time): a vertical tangent at t = 0.5.
+        let mut dt = [0.0; 2];
+        assert_eq!(
+            message(time_derivative(
+                &Blowup,
+                &(),
+                0.5,
+                &[1.0, 0.0],
+                &[],
+                &mut dt
+            )),
+            "the time derivative entry [1][0], ∂der(`b`)/∂(time) at t = 0.5, is infinite: \
+             a division by zero or an overflow"
+        );
     }
 }
