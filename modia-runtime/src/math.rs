@@ -371,7 +371,7 @@ mod tests {
         // 1 / cosh²(x) to 30 digits (mpmath): num-dual's sinh / cosh is off
         // by 2.8e-14 relative at 3 and 7e-12 at 6, the slope here by none.
         for (x, sech2) in [
-            (3.0, 9.866_037_165_440_191e-3),
+            (3.0, 9.866_037_165_440_19e-3),
             (6.0, 2.457_654_740_533_27e-5),
         ] {
             check!(tanh(x) = (x.tanh(), sech2), TOL);
