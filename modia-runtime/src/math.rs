@@ -14,7 +14,7 @@
 //! infinity, which the solvers report by name, with infinite partials in
 //! the directions the argument moves in and zero ones elsewhere (num-dual:
 //! `0 · inf`, NaN). At a vertical tangent
-//! (`sqrt(0)`, `powf(0, 0.5)`) the slope is infinite, as it is
+//! (`sqrt(0)`, `powf(0, 0.5)`, `asin(1)`, `ln(0)`) the slope is infinite, as it is
 //! mathematically: a direction in which the argument moves gets an infinite
 //! derivative, one in which it does not a zero one. Outside a function's
 //! domain (`sqrt(-1)`, `ln(-1)`, `asin(2)`, `pow(-2, n)` with `n` an
@@ -39,14 +39,8 @@ unary! {
     cos => cos;
     /// Tangent.
     tan => tan;
-    /// Arcsine.
-    asin => asin;
-    /// Arccosine.
-    acos => acos;
     /// Arctangent.
     atan => atan;
-    /// Natural logarithm.
-    ln => ln;
 }
 
 /// `f(x)` for a first-order `x`, from the value `f(x.value())` and the slope
@@ -114,6 +108,28 @@ pub fn tanh<T: Scalar>(x: T) -> T {
 pub fn sqrt<T: Scalar>(x: T) -> T {
     let s = x.value().sqrt();
     with_slope(x, s, 0.5 / s)
+}
+
+/// Natural logarithm, with slope `1 / x` (−inf with an infinite slope at
+/// 0, NaN below).
+#[inline(always)]
+pub fn ln<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    with_slope(x, v.ln(), v.recip())
+}
+
+/// Arcsine, with slope `1 / sqrt(1 - x²)` (infinite at ±1, NaN outside).
+#[inline(always)]
+pub fn asin<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    with_slope(x, v.asin(), (1.0 - v * v).recip().sqrt())
+}
+
+/// Arccosine, with slope `-1 / sqrt(1 - x²)` (infinite at ±1, NaN outside).
+#[inline(always)]
+pub fn acos<T: Scalar>(x: T) -> T {
+    let v = x.value();
+    with_slope(x, v.acos(), -(1.0 - v * v).recip().sqrt())
 }
 
 /// Sine and cosine of the same argument, `(sin(x), cos(x))`, computed
@@ -328,6 +344,9 @@ mod tests {
         check!(powf(0.0, 0.5) = (0.0, f64::INFINITY), 0.0);
         check!(powf(0.0, 2.5) = (0.0, 0.0), 0.0);
         check!(powi(0.0, 2) = (0.0, 0.0), 0.0);
+        check!(ln(0.0) = (f64::NEG_INFINITY, f64::INFINITY), 0.0);
+        check!(asin(1.0) = (1f64.asin(), f64::INFINITY), 0.0);
+        check!(acos(-1.0) = ((-1f64).acos(), f64::NEG_INFINITY), 0.0);
         // x^n with a varying exponent at x = 0: both partials tend to 0.
         let y = pow(Dual64::new(0.0, 1.0), Dual64::new(2.5, 1.0));
         assert_eq!((y.re, y.eps), (0.0, 0.0));
@@ -402,6 +421,9 @@ mod tests {
             same(&format!("sinh({x})"), sinh(v), DualNum::sinh(&v));
             same(&format!("cosh({x})"), cosh(v), DualNum::cosh(&v));
             same(&format!("exp({x})"), exp(v), DualNum::exp(&v));
+            let u = V::with_partials(x / 4.0, &SEEDS);
+            same(&format!("asin({x} / 4)"), asin(u), DualNum::asin(&u));
+            same(&format!("acos({x} / 4)"), acos(u), DualNum::acos(&u));
             same(&format!("powi({x}, 3)"), powi(v, 3), DualNum::powi(&v, 3));
             if x != 0.0 {
                 // At 0 num-dual gives NaN, here (inf, inf).
@@ -424,6 +446,7 @@ mod tests {
             );
             if x > 0.0 {
                 same(&format!("sqrt({x})"), sqrt(v), DualNum::sqrt(&v));
+                same(&format!("ln({x})"), ln(v), DualNum::ln(&v));
                 same(
                     &format!("powf({x}, 2.5)"),
                     powf(v, 2.5),
