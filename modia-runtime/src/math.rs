@@ -44,17 +44,20 @@ unary! {
 }
 
 /// `f(x)` for a first-order `x`, from the value `f(x.value())` and the slope
-/// `f'(x.value())` computed in `f64`: the value exactly as given, each
+/// `f'(x.value())` computed in `f64` (only where `x` has derivative parts,
+/// so plain `f64` code pays for the value alone): the value exactly as given, each
 /// derivative part of `x` times the slope (a zero part stays zero, also for
 /// an infinite slope).
 ///
 /// The functions below use it where num-dual's own rule would overflow in
 /// an intermediate although value and slope are finite.
 #[inline(always)]
-pub(crate) fn with_slope<T: Scalar>(x: T, value: f64, slope: f64) -> T {
+pub(crate) fn with_slope<T: Scalar>(x: T, value: f64, slope: impl FnOnce() -> f64) -> T {
     if T::PARTIALS == 0 {
-        T::from(value)
-    } else if slope.is_finite() {
+        return T::from(value);
+    }
+    let slope = slope();
+    if slope.is_finite() {
         // `x - x.value()` carries the derivative parts with a zero value.
         T::from(value) + (x - T::from(x.value())) * slope
     } else {
@@ -75,14 +78,14 @@ pub(crate) fn with_slope<T: Scalar>(x: T, value: f64, slope: f64) -> T {
 #[inline(always)]
 pub fn sinh<T: Scalar>(x: T) -> T {
     let v = x.value();
-    with_slope(x, v.sinh(), v.cosh())
+    with_slope(x, v.sinh(), || v.cosh())
 }
 
 /// Hyperbolic cosine (inf with an infinite slope beyond about 710).
 #[inline(always)]
 pub fn cosh<T: Scalar>(x: T) -> T {
     let v = x.value();
-    with_slope(x, v.cosh(), v.sinh())
+    with_slope(x, v.cosh(), || v.sinh())
 }
 
 /// Exponential (inf with an infinite slope beyond about 709.8, 0 with a
@@ -90,7 +93,7 @@ pub fn cosh<T: Scalar>(x: T) -> T {
 #[inline(always)]
 pub fn exp<T: Scalar>(x: T) -> T {
     let e = x.value().exp();
-    with_slope(x, e, e)
+    with_slope(x, e, || e)
 }
 
 /// Hyperbolic tangent, with slope `1 / cosh²(x)`: ±1 with a zero slope at
@@ -98,8 +101,7 @@ pub fn exp<T: Scalar>(x: T) -> T {
 #[inline(always)]
 pub fn tanh<T: Scalar>(x: T) -> T {
     let v = x.value();
-    let c = v.cosh();
-    with_slope(x, v.tanh(), (c * c).recip())
+    with_slope(x, v.tanh(), || v.cosh().powi(2).recip())
 }
 
 /// Square root, with slope `1 / (2 sqrt(x))`: infinite at 0 (a vertical
@@ -107,7 +109,7 @@ pub fn tanh<T: Scalar>(x: T) -> T {
 #[inline(always)]
 pub fn sqrt<T: Scalar>(x: T) -> T {
     let s = x.value().sqrt();
-    with_slope(x, s, 0.5 / s)
+    with_slope(x, s, || 0.5 / s)
 }
 
 /// Natural logarithm, with slope `1 / x` (−inf with an infinite slope at
@@ -115,21 +117,21 @@ pub fn sqrt<T: Scalar>(x: T) -> T {
 #[inline(always)]
 pub fn ln<T: Scalar>(x: T) -> T {
     let v = x.value();
-    with_slope(x, v.ln(), v.recip())
+    with_slope(x, v.ln(), || v.recip())
 }
 
 /// Arcsine, with slope `1 / sqrt(1 - x²)` (infinite at ±1, NaN outside).
 #[inline(always)]
 pub fn asin<T: Scalar>(x: T) -> T {
     let v = x.value();
-    with_slope(x, v.asin(), (1.0 - v * v).recip().sqrt())
+    with_slope(x, v.asin(), || (1.0 - v * v).recip().sqrt())
 }
 
 /// Arccosine, with slope `-1 / sqrt(1 - x²)` (infinite at ±1, NaN outside).
 #[inline(always)]
 pub fn acos<T: Scalar>(x: T) -> T {
     let v = x.value();
-    with_slope(x, v.acos(), -(1.0 - v * v).recip().sqrt())
+    with_slope(x, v.acos(), || -(1.0 - v * v).recip().sqrt())
 }
 
 /// Sine and cosine of the same argument, `(sin(x), cos(x))`, computed
@@ -198,7 +200,7 @@ pub fn powf<T: Scalar>(x: T, n: f64) -> T {
         return T::from(1.0);
     }
     let v = x.value();
-    with_slope(x, v.powf(n), n * v.powf(n - 1.0))
+    with_slope(x, v.powf(n), || n * v.powf(n - 1.0))
 }
 
 /// `x` to a power that is itself an expression of the model.
@@ -223,7 +225,7 @@ pub fn powi<T: Scalar>(x: T, n: i32) -> T {
         return T::from(1.0);
     }
     let v = x.value();
-    with_slope(x, v.powi(n), f64::from(n) * v.powi(n - 1))
+    with_slope(x, v.powi(n), || f64::from(n) * v.powi(n - 1))
 }
 
 /// The real part, used for conditions of `if` expressions.

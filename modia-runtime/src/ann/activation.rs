@@ -40,7 +40,7 @@ impl Activation {
                 } else {
                     e / (1.0 + e)
                 };
-                math::with_slope(x, s, e / ((1.0 + e) * (1.0 + e)))
+                math::with_slope(x, s, || e / ((1.0 + e) * (1.0 + e)))
             }
             Activation::Softplus => {
                 // ln(1 + e^x) = max(x, 0) + ln(1 + e^-|x|)
