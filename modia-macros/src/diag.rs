@@ -33,6 +33,17 @@ impl Errors {
         std::mem::take(self).finish(())
     }
 
+    /// The errors recorded, in order.
+    #[cfg(test)]
+    pub fn iter(&self) -> impl Iterator<Item = &syn::Error> {
+        self.list.iter()
+    }
+
+    /// The `compile_error!` invocations that report every error at its span.
+    pub fn to_compile_error(&self) -> proc_macro2::TokenStream {
+        self.list.iter().map(syn::Error::to_compile_error).collect()
+    }
+
     /// All errors combined into one, or `Ok(value)` if there are none.
     pub fn finish<T>(self, value: T) -> syn::Result<T> {
         let mut iter = self.list.into_iter();
@@ -42,6 +53,15 @@ impl Errors {
                 first.extend(iter);
                 Err(first)
             }
+        }
+    }
+}
+
+impl From<syn::Error> for Errors {
+    /// The errors combined in `error`, each on its own.
+    fn from(error: syn::Error) -> Errors {
+        Errors {
+            list: error.into_iter().collect(),
         }
     }
 }

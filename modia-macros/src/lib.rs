@@ -14,10 +14,15 @@
 
 use proc_macro::TokenStream;
 
+#[cfg(test)]
+mod budget;
 mod codegen;
 mod diag;
 mod flatten;
+#[cfg(test)]
+mod fuzz;
 mod slots;
+mod stack;
 mod structure;
 mod symbolic;
 mod syntax;
@@ -107,13 +112,37 @@ mod syntax;
 /// by a model that other crates reuse should be written by absolute path.
 #[proc_macro]
 pub fn model(input: TokenStream) -> TokenStream {
-    let input = proc_macro2::TokenStream::from(input);
-    match syn::parse2::<syntax::ModelBlock>(input.clone())
-        .and_then(|block| compile(&block, &input, &call_site()))
-    {
+    match compile(input.into(), &call_site()) {
         Ok(tokens) => tokens.into(),
-        Err(err) => err.to_compile_error().into(),
+        Err(errors) => errors.to_compile_error().into(),
     }
+}
+
+/// The whole compiler as a plain function of the block's tokens, which
+/// tests call without the macro: the generated items, or every error found,
+/// each at its span. `site` makes the keys of the block's definitions
+/// unique across crates (the macro passes where it is invoked).
+pub(crate) fn compile(
+    input: proc_macro2::TokenStream,
+    site: &str,
+) -> Result<proc_macro2::TokenStream, diag::Errors> {
+    // The block's trees are parsed, compiled and dropped on this stack.
+    stack::entry(|| {
+        syn::parse2::<syntax::ModelBlock>(input.clone())
+            .and_then(|block| compile_block(&block, &input, site))
+            .map_err(diag::Errors::from)
+    })
+}
+
+/// Whether `path` can name the callback macro of a definition in another
+/// block: plain segments, and no `Self`, nor `self`, `super` or `crate` at
+/// its end.
+fn names_a_macro(path: &syn::Path) -> bool {
+    let n = path.segments.len();
+    path.segments.iter().enumerate().all(|(k, s)| {
+        let keyword = ["self", "super", "crate"].iter().any(|w| s.ident == w);
+        s.arguments.is_none() && s.ident != "Self" && !(keyword && k + 1 == n)
+    })
 }
 
 /// Where this invocation stands, which makes the keys of its definitions
@@ -189,16 +218,26 @@ fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro
 /// Compiles every definition of a block, or first asks the callback of a
 /// model of another block for its definition; the errors of all models are
 /// reported together, each once.
-fn compile(
+fn compile_block(
     block: &syntax::ModelBlock,
     input: &proc_macro2::TokenStream,
     site: &str,
 ) -> syn::Result<proc_macro2::TokenStream> {
     let (library, unresolved) = flatten::Library::build(block, site)?;
+    let mut errors = diag::Errors::default();
+    for path in unresolved.iter().filter(|p| !names_a_macro(p)) {
+        let shown = quote::ToTokens::to_token_stream(path)
+            .to_string()
+            .replace(' ', "");
+        errors.spanned(
+            path,
+            format!("`{shown}` does not name a model or connector: use its name or its path"),
+        );
+    }
+    errors.take()?;
     if let Some(path) = unresolved.first() {
         return Ok(flatten::callback_call(path, input.clone()));
     }
-    let mut errors = diag::Errors::default();
     let mut seen = std::collections::HashSet::new();
     let mut out = proc_macro2::TokenStream::new();
     for k in (0..library.entries.len()).filter(|&k| library.entries[k].local) {

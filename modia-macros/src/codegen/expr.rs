@@ -43,6 +43,10 @@ impl Emitter<'_> {
     }
 
     fn emit(&self, e: &Expr) -> Code {
+        crate::stack::deep(|| self.emit_one(e))
+    }
+
+    fn emit_one(&self, e: &Expr) -> Code {
         let scalar = |tokens| Code {
             tokens,
             constant: false,
@@ -138,6 +142,10 @@ impl Emitter<'_> {
     }
 
     fn cond(&self, c: &Cond) -> TokenStream {
+        crate::stack::deep(|| self.cond_one(c))
+    }
+
+    fn cond_one(&self, c: &Cond) -> TokenStream {
         match c {
             Cond::Cmp(op, a, b) => {
                 let side = |e: &Expr| {

@@ -6,6 +6,7 @@ mod expr;
 mod initial;
 mod loops;
 mod names;
+mod pretty;
 mod report;
 mod slot;
 mod split;
@@ -32,9 +33,9 @@ pub fn generate(
     let vis = &model.vis;
     let docs = &model.docs;
     let items = generator.items()?;
-    let source = pretty(&quote! {
+    let source = pretty::pretty(&quote! {
         impl ::modia_runtime::Model for #name { #(#items)* }
-    })?;
+    });
     Ok(quote! {
         #(#docs)*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -57,12 +58,6 @@ fn index(k: usize) -> proc_macro2::Literal {
 fn bare(i: &Ident) -> String {
     let s = i.to_string();
     s.strip_prefix("r#").map_or(s.clone(), str::to_owned)
-}
-
-/// The generated code as formatted Rust source.
-fn pretty(tokens: &TokenStream) -> syn::Result<String> {
-    let file: syn::File = syn::parse2(tokens.clone())?;
-    Ok(prettyplease::unparse(&file))
 }
 
 struct Generator<'a> {
@@ -604,7 +599,7 @@ mod tests {
         let causal = crate::structure::causalize(&flat, &[]).unwrap();
         let steps: Vec<Step> = (0..causal.blocks.len()).map(Step::Block).collect();
         let item = Generator::new(&flat, &causal, &[], &steps).derivatives();
-        pretty(&quote!(impl M for N { #item })).unwrap()
+        pretty::pretty(&quote!(impl M for N { #item }))
     }
 
     #[test]
@@ -636,9 +631,10 @@ mod tests {
         assert!(pair < first && g < first && e < first, "{src}");
         find("let z = ((cos_x / g_y) - shared_1) + sin_x;");
         // Nothing is hoisted out of a branch.
-        let branch = find("::modia_runtime::math::exp(x * l)");
-        assert!(lines[branch - 1].starts_with("* (if"), "{src}");
-        find("let der_y = (-g_y)");
+        let der_y = find(
+            "let der_y = (-g_y) * (if ::modia_runtime::math::value(time) < 1.0 { ::modia_runtime::math::exp(x * l) } else { <T>::from(0.0) });",
+        );
+        assert!(first < der_y, "{src}");
         assert_eq!(src.matches("math::sin_cos").count(), 1, "{src}");
         // The equation's text heads the code that evaluates it.
         let doc = find("/// sin_x = sin(x) * g(y) + exp(x * l)");

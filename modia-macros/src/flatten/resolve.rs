@@ -303,6 +303,10 @@ impl<'a> Scope<'a> {
     }
 
     fn lower(&self, e: &syn::Expr) -> syn::Result<Expr> {
+        crate::stack::deep(|| self.lower_one(e))
+    }
+
+    fn lower_one(&self, e: &syn::Expr) -> syn::Result<Expr> {
         match e {
             syn::Expr::Lit(lit) => number(&lit.lit),
             syn::Expr::Paren(p) => self.lower(&p.expr),
@@ -315,25 +319,7 @@ impl<'a> Scope<'a> {
                     "only unary minus is allowed in an arithmetic expression",
                 )),
             },
-            syn::Expr::Binary(b) => {
-                let op = match b.op {
-                    syn::BinOp::Add(_) => BinOp::Add,
-                    syn::BinOp::Sub(_) => BinOp::Sub,
-                    syn::BinOp::Mul(_) => BinOp::Mul,
-                    syn::BinOp::Div(_) => BinOp::Div,
-                    _ => {
-                        return Err(syn::Error::new_spanned(
-                            b.op,
-                            "expected one of `+ - * /` here; comparisons and `&& ||` belong in an `if` condition",
-                        ));
-                    }
-                };
-                Ok(Expr::Bin(
-                    op,
-                    Box::new(self.lower(&b.left)?),
-                    Box::new(self.lower(&b.right)?),
-                ))
-            }
+            syn::Expr::Binary(b) => self.binary(b),
             syn::Expr::Call(call) => self.call(call),
             syn::Expr::If(i) => self.if_expr(i),
             syn::Expr::Block(b) if b.block.stmts.len() == 1 => self.lower(single_expr(&b.block)?),
@@ -342,6 +328,46 @@ impl<'a> Scope<'a> {
                 "unsupported expression: models use numbers, names, `+ - * /`, function calls, `der(x)` and `if c { a } else { b }`",
             )),
         }
+    }
+
+    /// A chain `a op b op c …` of operators of one precedence, gathered
+    /// along its left spine without recursion: syn nests a 10⁵-term sum
+    /// 10⁵ deep on the left.
+    fn binary(&self, b: &syn::ExprBinary) -> syn::Result<Expr> {
+        let arithmetic = |op: &syn::BinOp| match op {
+            syn::BinOp::Add(_) => Some((BinOp::Add, 0)),
+            syn::BinOp::Sub(_) => Some((BinOp::Sub, 0)),
+            syn::BinOp::Mul(_) => Some((BinOp::Mul, 1)),
+            syn::BinOp::Div(_) => Some((BinOp::Div, 1)),
+            _ => None,
+        };
+        let Some((_, level)) = arithmetic(&b.op) else {
+            return Err(syn::Error::new_spanned(
+                b.op,
+                "expected one of `+ - * /` here; comparisons and `&& ||` belong in an `if` condition",
+            ));
+        };
+        let mut rights = Vec::new();
+        let mut node = b;
+        loop {
+            let (op, _) = arithmetic(&node.op).expect("an operator of the chain");
+            rights.push((op, &*node.right));
+            match &*node.left {
+                syn::Expr::Binary(left)
+                    if arithmetic(&left.op).is_some_and(|(_, l)| l == level) =>
+                {
+                    node = left;
+                }
+                _ => break,
+            }
+        }
+        let first = self.lower(&node.left)?;
+        let rest = rights
+            .into_iter()
+            .rev()
+            .map(|(op, right)| Ok((op, self.lower(right)?)))
+            .collect::<syn::Result<Vec<_>>>()?;
+        Ok(Expr::chain(first, rest))
     }
 
     /// A (possibly dotted) name: `time`, a parameter or a variable.
@@ -485,6 +511,10 @@ impl<'a> Scope<'a> {
     }
 
     fn cond(&self, e: &syn::Expr) -> syn::Result<Cond> {
+        crate::stack::deep(|| self.cond_one(e))
+    }
+
+    fn cond_one(&self, e: &syn::Expr) -> syn::Result<Cond> {
         match e {
             syn::Expr::Paren(p) => self.cond(&p.expr),
             syn::Expr::Group(g) => self.cond(&g.expr),

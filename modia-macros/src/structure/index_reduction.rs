@@ -4,6 +4,7 @@
 //! model (of index 1) whose `der(x)` are exactly the chosen states'
 //! derivatives; the dummy derivatives are ordinary variables `der(y)`.
 
+use super::matching::maximum_matching;
 use super::pantelides::pantelides;
 use super::state_selection::dummy_derivatives;
 use crate::flatten::FlatModel;
@@ -30,6 +31,9 @@ pub struct IndexReduced {
 /// selection would make a derivative itself a state.
 pub fn reduce_index(model: &FlatModel) -> syn::Result<Option<IndexReduced>> {
     let n = model.vars.len();
+    if structurally_singular(model) {
+        return Ok(None);
+    }
     // Augmented variables: the model's, then one per `der(v)` used.
     let mut a: Vec<Option<usize>> = vec![None; n];
     let is_state = model.state_flags();
@@ -186,10 +190,32 @@ pub fn reduce_index(model: &FlatModel) -> syn::Result<Option<IndexReduced>> {
     }))
 }
 
+/// Whether no differentiation can make `model` solvable: Pantelides'
+/// algorithm terminates if and only if the equations can be matched to
+/// the variables with a variable and its derivatives counted as one
+/// (Pantelides 1988); otherwise it would differentiate for ever.
+fn structurally_singular(model: &FlatModel) -> bool {
+    let merged: Vec<Vec<usize>> = model
+        .equations
+        .iter()
+        .map(|eq| {
+            let base = |e: &Expr| {
+                map_leaves(e, &|leaf| match leaf {
+                    Expr::Der(v) => Expr::Var(*v),
+                    other => other.clone(),
+                })
+            };
+            vars_of(&[&base(&eq.lhs), &base(&eq.rhs)])
+        })
+        .collect();
+    let matching = maximum_matching(&merged, model.vars.len());
+    matching.equation_to_unknown.iter().any(Option::is_none)
+}
+
 /// `e` with every variable and derivative leaf replaced by `f(leaf)`.
 fn map_leaves(e: &Expr, f: &impl Fn(&Expr) -> Expr) -> Expr {
     let r = |e: &Expr| Box::new(map_leaves(e, f));
-    match e {
+    crate::stack::deep(|| match e {
         Expr::Var(_) | Expr::Der(_) => f(e),
         Expr::Const(_) | Expr::Time | Expr::Param(_) | Expr::Shared(_) => e.clone(),
         Expr::Neg(a) => Expr::Neg(r(a)),
@@ -200,7 +226,7 @@ fn map_leaves(e: &Expr, f: &impl Fn(&Expr) -> Expr) -> Expr {
             Expr::User(p.clone(), args.iter().map(|a| map_leaves(a, f)).collect())
         }
         Expr::If(c, a, b) => Expr::If(Box::new(map_cond(c, f)), r(a), r(b)),
-    }
+    })
 }
 
 fn map_cond(c: &crate::symbolic::Cond, f: &impl Fn(&Expr) -> Expr) -> crate::symbolic::Cond {
@@ -282,6 +308,16 @@ mod tests {
         let err = reduce("model M { var x(init = 1), y; equations { der(x) = y; f(x) = 1; } }")
             .unwrap_err();
         assert!(err.to_string().contains("user function `f`"), "{err}");
+    }
+
+    #[test]
+    fn a_structurally_singular_model_is_not_differentiated() {
+        // `a = 1` and `2 * a = 3` overdetermine `a`, `b` is free: Pantelides
+        // would differentiate the two for ever.
+        let r = reduce(
+            "model M { var a, b, x(init = 0.0), y0; equations { der(x) = b; a = 1; 2 * a = 3; y0 = x; } }",
+        );
+        assert!(r.unwrap().is_none());
     }
 
     #[test]

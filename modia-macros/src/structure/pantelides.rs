@@ -24,7 +24,9 @@ pub struct Reduced {
 
 /// Runs Pantelides' algorithm on `incidence` with derivative vector `a`.
 /// `None` if the system stays singular after `max_equations` equations in
-/// total (a structurally singular system is differentiated for ever).
+/// total, or once an equation would be differentiated more often than
+/// there are equations (a structurally singular system is differentiated
+/// for ever; the caller checks for one first, this only bounds the work).
 pub fn pantelides(
     incidence: &[Vec<usize>],
     a: &[Option<usize>],
@@ -34,6 +36,8 @@ pub fn pantelides(
     let mut a = a.to_vec();
     let mut assign: Vec<Option<usize>> = vec![None; a.len()];
     let mut b: Vec<Option<usize>> = vec![None; g.len()];
+    // How often each equation's original has been differentiated to get it.
+    let mut order = vec![0; g.len()];
     for k in 0..incidence.len() {
         let mut i = k;
         loop {
@@ -52,14 +56,22 @@ pub fn pantelides(
             }
             for l in 0..e_colour.len() {
                 if e_colour[l] {
+                    // The derivative involves the variables and their derivatives, each once.
                     let mut row = g[l].clone();
-                    row.extend(g[l].iter().filter_map(|&j| a[j]));
+                    for &j in &g[l] {
+                        if let Some(d) = a[j]
+                            && !row.contains(&d)
+                        {
+                            row.push(d);
+                        }
+                    }
                     b[l] = Some(g.len());
                     g.push(row);
                     b.push(None);
+                    order.push(order[l] + 1);
                 }
             }
-            if g.len() > max_equations {
+            if g.len() > max_equations || order.last().is_some_and(|&o| o > incidence.len()) {
                 return None;
             }
             for j in 0..v_colour.len() {
@@ -169,5 +181,34 @@ pub(crate) mod tests {
     fn a_singular_system_is_given_up() {
         // Two equations in the same single variable.
         assert_eq!(pantelides(&[vec![0], vec![0]], &[None], 50), None);
+    }
+
+    #[test]
+    fn a_singular_system_is_given_up_after_as_many_differentiations_as_equations() {
+        // der(x) = b; a = 1; 2 a = 3; y0 = x over a, b, x, y0, der(x):
+        // `a = 1` and `2 a = 3` would be differentiated for ever, and with
+        // no bound on the total their rows doubled each time.
+        let g = vec![vec![4, 1], vec![0], vec![0], vec![3, 2]];
+        let a = [None, None, Some(4), None, None];
+        assert_eq!(pantelides(&g, &a, usize::MAX), None);
+    }
+
+    #[test]
+    fn a_derivative_row_has_each_variable_once() {
+        // der(x) + x = v; der(v) = F; x = 0 over x, v, F, der(x), der(v):
+        // the constraint makes der(x) a dummy, so the first equation, which
+        // has x and der(x), is differentiated: to x, der(x), v, der(der(x))
+        // and der(v), with der(x) once.
+        let g = vec![vec![3, 0, 1], vec![4, 2], vec![0]];
+        let a = [Some(3), Some(4), None, None, None];
+        let r = pantelides(&g, &a, 100).unwrap();
+        let derivative = r.b[0].expect("the first equation is differentiated");
+        assert_eq!(r.incidence[derivative], vec![3, 0, 1, 5, 4]);
+        for row in &r.incidence {
+            let mut unique = row.clone();
+            unique.sort_unstable();
+            unique.dedup();
+            assert_eq!(unique.len(), row.len(), "{:?}", r.incidence);
+        }
     }
 }

@@ -117,6 +117,10 @@ struct Dag<'a> {
 impl<'a> Dag<'a> {
     /// The id of `e`, interning it and its sub-expressions.
     fn intern(&mut self, e: &'a Expr) -> Id {
+        crate::stack::deep(|| self.intern_one(e))
+    }
+
+    fn intern_one(&mut self, e: &'a Expr) -> Id {
         let (key, children) = match e {
             Expr::Const(c) => (Key::Const(c.to_bits()), vec![]),
             Expr::Time => (Key::Time, vec![]),
@@ -261,6 +265,10 @@ impl Rewriter<'_, '_> {
     /// Node `id` as an expression, pushing to `defs` the definitions of the
     /// shared locals it is the first to use.
     fn rewrite(&mut self, id: Id, defs: &mut Vec<Def>) -> Expr {
+        crate::stack::deep(|| self.rewrite_one(id, defs))
+    }
+
+    fn rewrite_one(&mut self, id: Id, defs: &mut Vec<Def>) -> Expr {
         if let Some(k) = self.local[id] {
             return Expr::Shared(k);
         }

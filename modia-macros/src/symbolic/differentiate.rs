@@ -42,6 +42,14 @@ pub fn time_derivative(
     leaf: &impl Fn(&Expr) -> Expr,
     rules: &[DerivativeRule],
 ) -> Result<Expr, syn::Path> {
+    crate::stack::deep(|| derivative_of(e, leaf, rules))
+}
+
+fn derivative_of(
+    e: &Expr,
+    leaf: &impl Fn(&Expr) -> Expr,
+    rules: &[DerivativeRule],
+) -> Result<Expr, syn::Path> {
     let d = |e: &Expr| time_derivative(e, leaf, rules);
     let c = Expr::Const;
     Ok(match e {

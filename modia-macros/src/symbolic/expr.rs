@@ -142,7 +142,39 @@ impl Func {
     }
 }
 
+/// Chains of more terms than this are built as balanced trees.
+const BALANCE_ABOVE: usize = 32;
+
+impl BinOp {
+    /// The operator that undoes this one (`+` ↔ `-`, `*` ↔ `/`).
+    fn inverse(self) -> BinOp {
+        match self {
+            BinOp::Add => BinOp::Sub,
+            BinOp::Sub => BinOp::Add,
+            BinOp::Mul => BinOp::Div,
+            BinOp::Div => BinOp::Mul,
+        }
+    }
+}
+
 impl Expr {
+    /// `first op₁ t₁ op₂ t₂ …` as written, with operators of one precedence
+    /// (`+ -` or `* /`). Up to [`BALANCE_ABOVE`] terms it is the left-deep
+    /// tree of the source; a longer chain becomes a balanced tree of the
+    /// same value (`a - b - c - d` as `(a - b) - (c + d)`), so that a
+    /// 10⁵-term sum is 17 levels deep for every later pass and for rustc.
+    pub fn chain(first: Expr, rest: Vec<(BinOp, Expr)>) -> Expr {
+        if rest.len() <= BALANCE_ABOVE {
+            return rest.into_iter().fold(first, |acc, (op, t)| {
+                Expr::Bin(op, Box::new(acc), Box::new(t))
+            });
+        }
+        let (ops, rest): (Vec<BinOp>, Vec<Expr>) = rest.into_iter().unzip();
+        let mut terms: Vec<Option<Expr>> = std::iter::once(first).chain(rest).map(Some).collect();
+        let n = terms.len();
+        balanced(&mut terms, &ops, 0, n, false)
+    }
+
     /// `a op b`, folding constants.
     pub fn bin(op: BinOp, a: Expr, b: Expr) -> Expr {
         match (op, &a, &b) {
@@ -176,7 +208,7 @@ impl Expr {
     /// Calls `f` on this expression and every sub-expression, conditions included.
     pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
         f(self);
-        match self {
+        crate::stack::deep(|| match self {
             Expr::Const(_)
             | Expr::Time
             | Expr::Param(_)
@@ -194,7 +226,7 @@ impl Expr {
                 a.visit(f);
                 b.visit(f);
             }
-        }
+        })
     }
 
     /// Whether `pred` holds for this expression or any sub-expression.
@@ -203,6 +235,30 @@ impl Expr {
         self.visit(&mut |e| found |= pred(e));
         found
     }
+}
+
+/// Terms `lo..hi` of a chain as a balanced tree; `ops[i - 1]` stands before
+/// term `i`, inverted where `flip` (the range is subtracted or divided by).
+fn balanced(terms: &mut [Option<Expr>], ops: &[BinOp], lo: usize, hi: usize, flip: bool) -> Expr {
+    if hi - lo == 1 {
+        return terms[lo].take().expect("each term is used once");
+    }
+    let mid = lo + (hi - lo) / 2;
+    let left = balanced(terms, ops, lo, mid, flip);
+    let op = if flip {
+        ops[mid - 1].inverse()
+    } else {
+        ops[mid - 1]
+    };
+    // a − (b + c) = a − b − c: the right half's own operators invert.
+    let right = balanced(
+        terms,
+        ops,
+        mid,
+        hi,
+        flip ^ matches!(op, BinOp::Sub | BinOp::Div),
+    );
+    Expr::Bin(op, Box::new(left), Box::new(right))
 }
 
 impl Cond {
@@ -252,6 +308,69 @@ mod tests {
         assert!(e.any(&|e| *e == Expr::Param(1)));
         assert!(e.any(&|e| *e == Expr::Var(2)));
         assert!(!e.any(&|e| matches!(e, Expr::Der(_))));
+    }
+
+    fn eval(e: &Expr) -> f64 {
+        match e {
+            Expr::Const(c) => *c,
+            Expr::Bin(op, a, b) => {
+                let (a, b) = (eval(a), eval(b));
+                match op {
+                    BinOp::Add => a + b,
+                    BinOp::Sub => a - b,
+                    BinOp::Mul => a * b,
+                    BinOp::Div => a / b,
+                }
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    fn depth(e: &Expr) -> usize {
+        match e {
+            Expr::Bin(_, a, b) => 1 + depth(a).max(depth(b)),
+            _ => 0,
+        }
+    }
+
+    #[test]
+    fn long_chains_are_balanced_trees_of_the_same_value() {
+        // Integers and powers of two: every order of evaluation is exact.
+        let sums = |n: usize| -> Vec<(BinOp, Expr)> {
+            (1..n)
+                .map(|i| {
+                    let op = if i % 3 == 1 { BinOp::Sub } else { BinOp::Add };
+                    (op, Expr::Const(i as f64))
+                })
+                .collect()
+        };
+        let products = |n: usize| -> Vec<(BinOp, Expr)> {
+            (1..n)
+                .map(|i| {
+                    let op = if i % 3 == 0 { BinOp::Mul } else { BinOp::Div };
+                    (op, Expr::Const(if i % 2 == 0 { 2.0 } else { 0.5 }))
+                })
+                .collect()
+        };
+        for n in [1, 2, 33, 34, 100, 1000, 100_000] {
+            for rest in [sums(n), products(n)] {
+                let expected = rest.iter().fold(7.0, |acc, (op, t)| {
+                    eval(&Expr::Bin(
+                        *op,
+                        Box::new(Expr::Const(acc)),
+                        Box::new(t.clone()),
+                    ))
+                });
+                let e = Expr::chain(Expr::Const(7.0), rest);
+                assert_eq!(eval(&e), expected, "{n} terms");
+                let bound = if n <= 33 {
+                    n - 1
+                } else {
+                    n.ilog2() as usize + 1
+                };
+                assert!(depth(&e) <= bound, "{n} terms: depth {}", depth(&e));
+            }
+        }
     }
 
     #[test]

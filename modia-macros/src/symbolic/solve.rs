@@ -33,6 +33,10 @@ pub fn solve_for(lhs: &Expr, rhs: &Expr, unknown: &Expr) -> Result<Expr, SolveEr
 
 /// Solves `side = other` for `unknown`, where `unknown` occurs in `side` only.
 fn isolate(side: &Expr, other: Expr, unknown: &Expr) -> Result<Expr, SolveError> {
+    crate::stack::deep(|| isolate_one(side, other, unknown))
+}
+
+fn isolate_one(side: &Expr, other: Expr, unknown: &Expr) -> Result<Expr, SolveError> {
     if side == unknown {
         return Ok(other);
     }
@@ -81,6 +85,10 @@ fn isolate(side: &Expr, other: Expr, unknown: &Expr) -> Result<Expr, SolveError>
 /// Splits `e` into `coeff * unknown + rest` with neither part containing
 /// `unknown`, if `e` is linear in it.
 fn linear(e: &Expr, unknown: &Expr) -> Option<(Expr, Expr)> {
+    crate::stack::deep(|| linear_one(e, unknown))
+}
+
+fn linear_one(e: &Expr, unknown: &Expr) -> Option<(Expr, Expr)> {
     if e == unknown {
         return Some((Expr::Const(1.0), Expr::Const(0.0)));
     }

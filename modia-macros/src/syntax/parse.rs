@@ -5,7 +5,6 @@ use super::ast::{
     ModelDef, Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind,
 };
 use proc_macro2::TokenStream;
-use quote::ToTokens;
 use syn::ext::IdentExt;
 use syn::parse::{Parse, ParseStream};
 use syn::punctuated::Punctuated;
@@ -446,9 +445,11 @@ impl Parse for Equation {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         // Attributes belong to the equation, not to its left-hand side.
         let attrs = input.call(Attribute::parse_outer)?;
+        let begin = input.cursor();
         let expr: Expr = input.parse()?;
+        // As written, without walking the tree (which nests as deep as a sum is long).
+        let tokens = tokens_between(begin, input);
         input.parse::<Token![;]>()?;
-        let tokens = expr.to_token_stream();
         match expr {
             Expr::Assign(assign) => Ok(Equation {
                 attrs,
@@ -479,6 +480,7 @@ fn parse_value(input: ParseStream) -> syn::Result<Expr> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use quote::ToTokens;
 
     fn parse(src: &str) -> syn::Result<ModelBlock> {
         syn::parse_str(src)
