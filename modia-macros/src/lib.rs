@@ -21,6 +21,8 @@ mod diag;
 mod flatten;
 #[cfg(test)]
 mod fuzz;
+#[cfg(test)]
+mod limits;
 mod slots;
 mod stack;
 mod structure;

@@ -61,14 +61,24 @@ fn check(source: &str) -> Result<Verdict, String> {
     }
 }
 
-/// Runs [`check`] within the deadline and the ceiling.
-fn run_case(source: String) -> Result<Verdict, String> {
+/// Runs [`check`] within the deadline and the ceiling; also returns the
+/// time and the heap it took.
+fn run_case(source: String) -> (Result<Verdict, String>, Duration, usize) {
     let outcome = budget::run(DEADLINE, CEILING, move || check(&source));
-    match outcome.result {
+    let result = match outcome.result {
         Ok(result) => result,
         Err(Failure::Panicked(message)) => Err(format!("the compiler panicked: {message}")),
         Err(Failure::TimedOut) => Err(format!("no result within {DEADLINE:?}")),
         Err(Failure::OutOfMemory) => Err(format!("more than {CEILING} bytes of heap")),
+    };
+    (result, outcome.time, outcome.peak)
+}
+
+/// `source`, shortened to a readable length for a report.
+fn excerpt(source: &str) -> String {
+    match source.char_indices().nth(4000) {
+        Some((end, _)) => format!("{} …", &source[..end]),
+        None => source.to_owned(),
     }
 }
 
@@ -180,7 +190,8 @@ fn every_seed_compiles_or_fails_at_a_span() {
     for (name, nodes) in &seeds {
         let source = text(nodes);
         let verdict = run_case(source.clone())
-            .unwrap_or_else(|problem| panic!("seed {name}: {problem}\n{source}"));
+            .0
+            .unwrap_or_else(|problem| panic!("seed {name}: {problem}\n{}", excerpt(&source)));
         // The ui tests' models and the corpus's cases are wrong on purpose
         // (or ask another block for a definition, which compiles); every
         // other model compiles.
@@ -198,17 +209,21 @@ fn mutated_models_compile_or_fail_at_a_span() {
     let run = env_number("MODIA_FUZZ_SEED", 0);
     let seeds = seeds();
     let (mut compiled, mut rejected, mut failures) = (0, 0, Vec::new());
+    let (mut slowest, mut largest) = (Duration::ZERO, 0);
     for case in 0..cases {
         let mut rng = Rng::new(run, case);
         let (name, seed) = &seeds[rng.below(seeds.len())];
         let mut mutant = seed.clone();
         mutate(&mut mutant, &mut rng);
         let source = text(&mutant);
-        match run_case(source.clone()) {
+        let (result, time, peak) = run_case(source.clone());
+        (slowest, largest) = (slowest.max(time), largest.max(peak));
+        match result {
             Ok(Verdict::Compiled) => compiled += 1,
             Ok(Verdict::Rejected) => rejected += 1,
             Err(problem) => {
                 let hung = problem.starts_with("no result") || problem.starts_with("more than");
+                let source = excerpt(&source);
                 failures.push(format!(
                     "case {case} of run {run}, from {name}: {problem}\n{source}"
                 ));
@@ -218,7 +233,10 @@ fn mutated_models_compile_or_fail_at_a_span() {
             }
         }
     }
-    eprintln!("fuzz: {cases} cases of run {run}: {compiled} compiled, {rejected} rejected");
+    eprintln!(
+        "fuzz: {cases} cases of run {run}: {compiled} compiled, {rejected} rejected; the slowest took {slowest:?}, the largest {} kB",
+        largest >> 10
+    );
     assert!(
         failures.is_empty(),
         "{} failing cases:\n\n{}",

@@ -1,0 +1,87 @@
+//! The sizes the compiler is held to, each compiled through [`crate::compile`]
+//! in a measured thread ([`crate::budget`]): a sum of 10⁵ terms, nesting
+//! 10³ deep, and a structurally singular model with many equations. The
+//! heap bounds are asserted; the deadlines only catch a hang (the times
+//! measured on the development machine are in each test's comment).
+
+use crate::budget::{self, Outcome};
+use std::str::FromStr;
+use std::time::Duration;
+
+/// Compiles `source`: `Ok` with the length of the output, which must
+/// parse as a Rust file, or the error messages.
+fn compile(source: String, ceiling: usize) -> Outcome<Result<usize, Vec<String>>> {
+    budget::run(Duration::from_secs(120), ceiling, move || {
+        let tokens = proc_macro2::TokenStream::from_str(&source).expect("tokens");
+        match crate::compile(tokens, "limits") {
+            Ok(out) => {
+                let text = out.to_string();
+                crate::stack::entry(|| syn::parse_str::<syn::File>(&text))
+                    .unwrap_or_else(|e| panic!("the output does not parse: {e}"));
+                Ok(text.len())
+            }
+            Err(errors) => Err(errors.iter().map(|e| e.to_string()).collect()),
+        }
+    })
+}
+
+fn model(equations: &str) -> String {
+    format!("model Big {{ var x(init = 1.0), y; equations {{ der(x) = -x; {equations} }} }}")
+}
+
+#[test]
+fn a_sum_of_100000_terms_compiles() {
+    // 1 s and 190 MB of heap for distinct terms `k * x`.
+    let terms: Vec<String> = (1..=100_000).map(|k| format!("{k} * x")).collect();
+    let distinct = compile(model(&format!("y = {};", terms.join(" + "))), 1 << 30);
+    let length = distinct.result.expect("no panic").expect("it compiles");
+    assert!(length > 1_000_000, "{length}");
+    assert!(distinct.peak < 400 << 20, "{} bytes", distinct.peak);
+    // `x + x + … + x`, the sum that overflowed rustc's stack at 1250 terms.
+    let same = compile(model(&format!("y = {};", vec!["x"; 100_000].join(" + "))), 1 << 30);
+    same.result.expect("no panic").expect("it compiles");
+    assert!(same.peak < 400 << 20, "{} bytes", same.peak);
+    eprintln!(
+        "10^5 terms: {:?} and {} MB, the same term: {:?} and {} MB",
+        distinct.time,
+        distinct.peak >> 20,
+        same.time,
+        same.peak >> 20
+    );
+}
+
+#[test]
+fn nesting_1000_deep_compiles() {
+    let n = 1000;
+    for nested in [
+        format!("{}x{}", "(".repeat(n), ")".repeat(n)),
+        format!("{}x{}", "sin(".repeat(n), ")".repeat(n)),
+        format!("{}x{}", "-(".repeat(n), ")".repeat(n)),
+        format!("{}x{}", "if time < 1 { ".repeat(n), " } else { 0 }".repeat(n)),
+    ] {
+        let outcome = compile(model(&format!("y = {nested};")), 1 << 30);
+        outcome.result.expect("no panic").expect("it compiles");
+        assert!(outcome.peak < 64 << 20, "{} bytes", outcome.peak);
+        eprintln!("{}…: {:?} and {} MB", &nested[..8], outcome.time, outcome.peak >> 20);
+    }
+}
+
+#[test]
+fn a_structurally_singular_model_with_many_equations_is_an_error_at_once() {
+    // `a = 1` and `2 * a = 3` overdetermine `a`, nothing determines `b`;
+    // index reduction used to differentiate the two until rustc ran out of
+    // memory. 10 more equations: a few ms and well under 1 MB.
+    let extra: String = (1..=10).map(|k| format!("y{k} = {k} * x + y0; ")).collect();
+    let vars: String = (1..=10).map(|k| format!(", y{k}")).collect();
+    let source = format!(
+        "model Singular {{ var a, b, x(init = 0.0), y0{vars}; equations {{ der(x) = b; a = 1; 2 * a = 3; y0 = x; {extra}}} }}"
+    );
+    let outcome = compile(source, 64 << 20);
+    let errors = outcome.result.expect("no panic").unwrap_err();
+    assert_eq!(
+        errors,
+        ["model `Singular` is structurally singular: the 2 equations `a = 1`, `2 * a = 3` involve only 1 unknown [`a`], while no equation is left to determine `b`"]
+    );
+    assert!(outcome.peak < 1 << 20, "{} bytes", outcome.peak);
+    eprintln!("singular: {:?} and {} kB", outcome.time, outcome.peak >> 10);
+}
