@@ -197,11 +197,31 @@ impl PassTimer {
     }
 }
 
+/// Rejects equations whose generated code would nest deeper than rustc's
+/// stack allows (rustc would crash on it).
+fn check_nesting(flat: &flatten::FlatModel) -> syn::Result<()> {
+    let mut errors = diag::Errors::default();
+    for eq in &flat.equations {
+        let nesting = symbolic::rustc_nesting(&eq.lhs).max(symbolic::rustc_nesting(&eq.rhs));
+        if nesting > symbolic::RUSTC_NESTING {
+            errors.spanned(
+                &eq.tokens,
+                format!(
+                    "this equation nests too deep for rustc to compile its code: {nesting} levels, where rustc's stack holds {} (an `if` or an operator in parentheses counts 5, a function call 1); give parts of it variables of their own",
+                    symbolic::RUSTC_NESTING
+                ),
+            );
+        }
+    }
+    errors.take()
+}
+
 /// Compiles entry `k` without its aliases. A structural error is reported
 /// on the model as written (before alias elimination), in the modeler's terms.
 fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro2::TokenStream> {
     let mut timer = PassTimer::new(&library.entries[k].def.name);
     let flat = flatten::flatten_entry(library, k)?;
+    check_nesting(&flat)?;
     timer.pass("flatten");
     let flat = flatten::eliminate_aliases(flat);
     timer.pass("aliases");

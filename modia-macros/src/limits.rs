@@ -38,7 +38,10 @@ fn a_sum_of_100000_terms_compiles() {
     assert!(length > 1_000_000, "{length}");
     assert!(distinct.peak < 400 << 20, "{} bytes", distinct.peak);
     // `x + x + … + x`, the sum that overflowed rustc's stack at 1250 terms.
-    let same = compile(model(&format!("y = {};", vec!["x"; 100_000].join(" + "))), 1 << 30);
+    let same = compile(
+        model(&format!("y = {};", vec!["x"; 100_000].join(" + "))),
+        1 << 30,
+    );
     same.result.expect("no panic").expect("it compiles");
     assert!(same.peak < 400 << 20, "{} bytes", same.peak);
     eprintln!(
@@ -57,13 +60,40 @@ fn nesting_1000_deep_compiles() {
         format!("{}x{}", "(".repeat(n), ")".repeat(n)),
         format!("{}x{}", "sin(".repeat(n), ")".repeat(n)),
         format!("{}x{}", "-(".repeat(n), ")".repeat(n)),
-        format!("{}x{}", "if time < 1 { ".repeat(n), " } else { 0 }".repeat(n)),
+        format!(
+            "{}x{}",
+            "if time < 1 { ".repeat(n / 2),
+            " } else { 0 }".repeat(n / 2)
+        ),
     ] {
         let outcome = compile(model(&format!("y = {nested};")), 1 << 30);
         outcome.result.expect("no panic").expect("it compiles");
         assert!(outcome.peak < 64 << 20, "{} bytes", outcome.peak);
-        eprintln!("{}…: {:?} and {} MB", &nested[..8], outcome.time, outcome.peak >> 20);
+        eprintln!(
+            "{}…: {:?} and {} MB",
+            &nested[..8],
+            outcome.time,
+            outcome.peak >> 20
+        );
     }
+}
+
+#[test]
+fn nesting_that_would_crash_rustc_is_an_error() {
+    // rustc overflows its stack at about 800 nested `if`s.
+    let ifs = format!(
+        "{}x{}",
+        "if time < 1 { ".repeat(1000),
+        " } else { 0 }".repeat(1000)
+    );
+    let outcome = compile(model(&format!("y = {ifs};")), 1 << 30);
+    let errors = outcome.result.expect("no panic").unwrap_err();
+    assert_eq!(
+        errors,
+        [
+            "this equation nests too deep for rustc to compile its code: 5001 levels, where rustc's stack holds 4000 (an `if` or an operator in parentheses counts 5, a function call 1); give parts of it variables of their own"
+        ]
+    );
 }
 
 #[test]
@@ -80,7 +110,9 @@ fn a_structurally_singular_model_with_many_equations_is_an_error_at_once() {
     let errors = outcome.result.expect("no panic").unwrap_err();
     assert_eq!(
         errors,
-        ["model `Singular` is structurally singular: the 2 equations `a = 1`, `2 * a = 3` involve only 1 unknown [`a`], while no equation is left to determine `b`"]
+        [
+            "model `Singular` is structurally singular: the 2 equations `a = 1`, `2 * a = 3` involve only 1 unknown [`a`], while no equation is left to determine `b`"
+        ]
     );
     assert!(outcome.peak < 1 << 20, "{} bytes", outcome.peak);
     eprintln!("singular: {:?} and {} kB", outcome.time, outcome.peak >> 10);

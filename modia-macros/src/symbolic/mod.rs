@@ -3,8 +3,10 @@
 pub mod cse;
 mod differentiate;
 mod expr;
+mod nesting;
 mod solve;
 
 pub use differentiate::{DerivativeRule, path_key, time_derivative};
 pub use expr::{BinOp, CmpOp, Cond, Expr, Func};
+pub use nesting::{RUSTC_NESTING, rustc_nesting};
 pub use solve::solve_for;

@@ -1,0 +1,44 @@
+//! Writes the models of `tests/large_expressions.rs`, which are too large
+//! to write by hand: sums of 10⁵ terms and expressions nested 10³ deep,
+//! the sizes the compiler is held to (issue 10). They are written to
+//! cargo's `OUT_DIR`, which cargo rebuilds when the script changes.
+
+use std::fmt::Write;
+
+const TERMS: usize = 100_000;
+const DEPTH: usize = 1000;
+
+fn main() {
+    let mut distinct = String::from("x");
+    for k in 2..=TERMS {
+        write!(distinct, " + {k} * x").expect("a string");
+    }
+    let same = vec!["x"; TERMS].join(" + ");
+    let nested =
+        |open: &str, close: &str| format!("{}x{}", open.repeat(DEPTH), close.repeat(DEPTH));
+    let half = DEPTH / 2;
+    let source = format!(
+        "model! {{
+    /// `y` is `x + 2 * x + … + {TERMS} * x`, `s` is `x + x + … + x` ({TERMS} terms).
+    pub model LargeSums {{
+        var x(init = 1.0), y, s;
+        equations {{ der(x) = -x; y = {distinct}; s = {same}; }}
+    }}
+
+    /// {DEPTH} nested parentheses, sines and negations, and {half} nested `if`s (rustc itself overflows at about 800).
+    pub model DeepNesting {{
+        var x(init = 1.0), w, z, u, v;
+        equations {{ der(x) = -x; w = {}; z = {}; u = {}; v = {}; }}
+    }}
+}}
+",
+        nested("(", ")"),
+        nested("sin(", ")"),
+        nested("-(", ")"),
+        format!("{}x{}", "if time < 10 { ".repeat(half), " } else { 0 }".repeat(half)),
+    );
+    let out = std::path::Path::new(&std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"))
+        .join("large_expressions.rs");
+    std::fs::write(&out, source).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+    println!("cargo::rerun-if-changed=build.rs");
+}

@@ -1,0 +1,47 @@
+//! Issue 10, defect 1: a sum of 10⁵ terms and expressions nested 10³ deep
+//! compile through the real `model!` macro, and rustc compiles what it
+//! generates. The models are written by `build.rs`. On the development
+//! machine the macro takes about 3 s of the 30 s that rustc takes for this
+//! file, which peaks at about 2 GB (nearly all rustc's type checking of
+//! the generated sums); rustc overflowed its stack at 1250 terms before.
+
+use modia_runtime::{Options, Simulation, model};
+
+include!(concat!(env!("OUT_DIR"), "/large_expressions.rs"));
+
+fn tight() -> Options {
+    Options::default().rtol(1e-10).atol(1e-12)
+}
+
+#[test]
+fn sums_of_100000_terms_are_their_values() {
+    let sol = Simulation::new(LargeSums)
+        .simulate(0.0, 1.0, &tight())
+        .unwrap();
+    let n = 100_000.0f64;
+    for t in [0.0, 1.0] {
+        let x = sol.at("x", t).unwrap();
+        let y = sol.at("y", t).unwrap();
+        let s = sol.at("s", t).unwrap();
+        assert!(
+            (y - n * (n + 1.0) / 2.0 * x).abs() <= 1e-12 * y.abs(),
+            "{y} at {t}"
+        );
+        assert!((s - n * x).abs() <= 1e-12 * s.abs(), "{s} at {t}");
+    }
+}
+
+#[test]
+fn expressions_nested_1000_deep_are_their_values() {
+    let sol = Simulation::new(DeepNesting)
+        .simulate(0.0, 1.0, &tight())
+        .unwrap();
+    for t in [0.0, 1.0] {
+        let x = sol.at("x", t).unwrap();
+        let sines = (0..1000).fold(x, |acc, _| acc.sin());
+        assert_eq!(sol.at("w", t).unwrap(), x);
+        assert!((sol.at("z", t).unwrap() - sines).abs() < 1e-15, "at {t}");
+        assert_eq!(sol.at("u", t).unwrap(), x);
+        assert_eq!(sol.at("v", t).unwrap(), x);
+    }
+}
