@@ -17,6 +17,8 @@ fn main() {
     let nested =
         |open: &str, close: &str| format!("{}x{}", open.repeat(DEPTH), close.repeat(DEPTH));
     let half = DEPTH / 2;
+    let (parens, sines, negations) = (nested("(", ")"), nested("sin(", ")"), nested("-(", ")"));
+    let ifs = format!("{}x{}", "if time < 10 { ".repeat(half), " } else { 0 }".repeat(half));
     let source = format!(
         "model! {{
     /// `y` is `x + 2 * x + … + {TERMS} * x`, `s` is `x + x + … + x` ({TERMS} terms).
@@ -28,14 +30,10 @@ fn main() {
     /// {DEPTH} nested parentheses, sines and negations, and {half} nested `if`s (rustc itself overflows at about 800).
     pub model DeepNesting {{
         var x(init = 1.0), w, z, u, v;
-        equations {{ der(x) = -x; w = {}; z = {}; u = {}; v = {}; }}
+        equations {{ der(x) = -x; w = {parens}; z = {sines}; u = {negations}; v = {ifs}; }}
     }}
 }}
-",
-        nested("(", ")"),
-        nested("sin(", ")"),
-        nested("-(", ")"),
-        format!("{}x{}", "if time < 10 { ".repeat(half), " } else { 0 }".repeat(half)),
+"
     );
     let out = std::path::Path::new(&std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"))
         .join("large_expressions.rs");
