@@ -198,8 +198,9 @@ fn wrap(tokens: &TokenStream) -> TokenStream {
     }
 }
 
-/// An `f64` literal; negative values and non-finite values as expressions.
-fn number(c: f64) -> TokenStream {
+/// An `f64` literal; negative values and non-finite values as expressions
+/// (`quote!` of an infinite `f64` would panic).
+pub fn number(c: f64) -> TokenStream {
     if c.is_nan() {
         quote!(f64::NAN)
     } else if c.is_infinite() {

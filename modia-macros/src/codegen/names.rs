@@ -104,7 +104,10 @@ pub fn alias_value(value: &crate::symbolic::Expr, locals: &Locals) -> proc_macro
             let i = proc_macro2::Literal::usize_unsuffixed(*i);
             quote::quote!(params[#i])
         }
-        Expr::Const(c) => quote::quote!(<T>::from(#c)),
+        Expr::Const(c) => {
+            let c = super::expr::number(*c);
+            quote::quote!(<T>::from(#c))
+        }
         Expr::Neg(e) => {
             let e = alias_value(e, locals);
             quote::quote!(-#e)

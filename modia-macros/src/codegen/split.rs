@@ -252,7 +252,10 @@ fn alias_from_out(value: &Expr, position: &HashMap<Value, usize>) -> TokenStream
             let i = index(*i);
             quote!(params[#i])
         }
-        Expr::Const(c) => quote!(<T>::from(#c)),
+        Expr::Const(c) => {
+            let c = super::expr::number(*c);
+            quote!(<T>::from(#c))
+        }
         Expr::Neg(e) => {
             let e = alias_from_out(e, position);
             quote!(-#e)

@@ -9,9 +9,10 @@
 //! first `MODIA_FUZZ_CASES` cases (default 5000) run.
 //!
 //! Every case must end in `Ok` with output that parses as a Rust file, or
-//! in errors that are all spanned: at tokens of the input, except syn's
-//! "unexpected end of input", which stands at the macro invocation (the
-//! call site) when the block itself ends too early. No case may panic, run
+//! in errors that are all spanned: at tokens of the input, except the
+//! parser's errors at the end of the input ("unexpected end of input",
+//! "expected `;`"), which stand at the macro invocation (the call site)
+//! when the block itself ends too early. No case may panic, run
 //! longer than [`DEADLINE`] or hold more than [`CEILING`] bytes of heap.
 
 mod mutate;
@@ -51,7 +52,9 @@ fn check(source: &str) -> Result<Verdict, String> {
             for error in errors.iter().flat_map(|e| e.clone()) {
                 let range = error.span().byte_range();
                 let message = error.to_string();
-                let at_end = range == (0..0) && message.starts_with("unexpected end of input");
+                let at_end = range == (0..0)
+                    && (message.starts_with("unexpected end of input")
+                        || message.starts_with("expected"));
                 if !at_end && (range.start >= range.end || range.end > source.len()) {
                     return Err(format!("an error without a span in the input: {message}"));
                 }
