@@ -135,6 +135,7 @@ enum Prev {
     Word {
         keyword: bool,
     },
+    /// A literal or `?`: the end of an operand.
     Literal,
     /// A binary operator, `=`, `,`, `;` or `:`: a space follows.
     Spaced,
