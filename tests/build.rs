@@ -18,7 +18,11 @@ fn main() {
         |open: &str, close: &str| format!("{}x{}", open.repeat(DEPTH), close.repeat(DEPTH));
     let half = DEPTH / 2;
     let (parens, sines, negations) = (nested("(", ")"), nested("sin(", ")"), nested("-(", ")"));
-    let ifs = format!("{}x{}", "if time < 10 { ".repeat(half), " } else { 0 }".repeat(half));
+    let ifs = format!(
+        "{}x{}",
+        "if time < 10 { ".repeat(half),
+        " } else { 0 }".repeat(half)
+    );
     let source = format!(
         "model! {{
     /// `y` is `x + 2 * x + … + {TERMS} * x`, `s` is `x + x + … + x` ({TERMS} terms).
