@@ -31,7 +31,8 @@ fn model(equations: &str) -> String {
 
 #[test]
 fn a_sum_of_100000_terms_compiles() {
-    // 1 s and 190 MB of heap for distinct terms `k * x`.
+    // About 3 s (with the parse of the output) and 274 MB of heap for
+    // distinct terms `k * x`; 0.6 s and 97 MB for the same term.
     let terms: Vec<String> = (1..=100_000).map(|k| format!("{k} * x")).collect();
     let distinct = compile(model(&format!("y = {};", terms.join(" + "))), 1 << 30);
     let length = distinct.result.expect("no panic").expect("it compiles");

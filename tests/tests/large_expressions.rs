@@ -1,9 +1,11 @@
 //! Issue 10, defect 1: a sum of 10⁵ terms and expressions nested 10³ deep
 //! compile through the real `model!` macro, and rustc compiles what it
 //! generates. The models are written by `build.rs`. On the development
-//! machine the macro takes about 3 s of the 30 s that rustc takes for this
-//! file, which peaks at about 2 GB (nearly all rustc's type checking of
-//! the generated sums); rustc overflowed its stack at 1250 terms before.
+//! machine (2 cores) rustc takes 3 min 43 s and peaks at 9.0 GB for this
+//! file (1 min 47 s and the same peak without debug info): the macro
+//! takes about 4 s of it, the rest is rustc's monomorphization and LLVM on
+//! `observe` with its 10⁵ products (type checking alone: 30 s and 2 GB).
+//! Before, rustc overflowed its stack at 1250 terms.
 
 use modia_runtime::{Options, Simulation, model};
 
