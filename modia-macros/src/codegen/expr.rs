@@ -43,6 +43,10 @@ impl Emitter<'_> {
     }
 
     fn emit(&self, e: &Expr) -> Code {
+        crate::stack::deep(|| self.emit_one(e))
+    }
+
+    fn emit_one(&self, e: &Expr) -> Code {
         let scalar = |tokens| Code {
             tokens,
             constant: false,
@@ -148,6 +152,10 @@ impl Emitter<'_> {
     }
 
     fn cond(&self, c: &Cond) -> TokenStream {
+        crate::stack::deep(|| self.cond_one(c))
+    }
+
+    fn cond_one(&self, c: &Cond) -> TokenStream {
         match c {
             Cond::Cmp(op, a, b) => {
                 let side = |e: &Expr| {
@@ -200,8 +208,9 @@ fn wrap(tokens: &TokenStream) -> TokenStream {
     }
 }
 
-/// An `f64` literal; negative values and non-finite values as expressions.
-fn number(c: f64) -> TokenStream {
+/// An `f64` literal; negative values and non-finite values as expressions
+/// (`quote!` of an infinite `f64` would panic).
+pub fn number(c: f64) -> TokenStream {
     if c.is_nan() {
         quote!(f64::NAN)
     } else if c.is_infinite() {
