@@ -23,6 +23,7 @@ pub fn pretty(tokens: &TokenStream) -> String {
         group: None,
         generics: 0,
         newline_after: false,
+        commas: 0,
     }];
     while let Some(frame) = stack.last_mut() {
         let Some(tree) = frame.tokens.next() else {
@@ -45,6 +46,7 @@ pub fn pretty(tokens: &TokenStream) -> String {
                     group: Some((group.delimiter(), layout)),
                     generics: 0,
                     newline_after: false,
+                    commas: 0,
                 });
             }
             TokenTree::Ident(ident) => printer.word(&ident.to_string()),
@@ -82,11 +84,21 @@ pub fn pretty(tokens: &TokenStream) -> String {
                         group: Some((Delimiter::Bracket, Layout::Inline)),
                         generics: 0,
                         newline_after,
+                        commas: 0,
                     });
                     continue;
                 }
-                if op == "," && frame.tokens.peek().is_none() && !lines {
-                    continue; // a trailing comma inside a line
+                // A trailing comma inside a line goes, but for the one of a
+                // 1-tuple `(y,)`, which is no tuple without it.
+                let one_tuple = frame
+                    .group
+                    .is_some_and(|(d, _)| d == Delimiter::Parenthesis)
+                    && frame.commas == 0;
+                if op == "," && frame.tokens.peek().is_none() && !lines && !one_tuple {
+                    continue;
+                }
+                if op == "," {
+                    frame.commas += 1;
                 }
                 printer.punct(&op, &mut frame.generics);
                 if op == ";" && lines {
@@ -111,6 +123,8 @@ struct Frame {
     generics: usize,
     /// Whether a line break follows the group (an attribute on its own line).
     newline_after: bool,
+    /// Commas printed so far in the group.
+    commas: usize,
 }
 
 /// How a group's contents are laid out.
