@@ -75,10 +75,7 @@ pub fn rank(mut rows: Vec<Vec<f64>>) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
+    use crate::symbolic::build::v;
 
     #[test]
     fn reads_the_coefficients_of_a_constant_linear_block() {

@@ -222,13 +222,8 @@ fn affine_degree(e: &Expr, leaf: &impl Fn(&Expr) -> Option<u8>) -> Option<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::symbolic::build::{c, v};
 
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
-    fn c(x: f64) -> Expr {
-        Expr::Const(x)
-    }
     fn add(a: Expr, b: Expr) -> Expr {
         Expr::bin(BinOp::Add, a, b)
     }

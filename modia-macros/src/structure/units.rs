@@ -78,10 +78,7 @@ pub fn link_units(
 mod tests {
     use super::*;
     use crate::symbolic::BinOp;
-
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
+    use crate::symbolic::build::v;
 
     #[test]
     fn orders_the_equations_by_what_they_read() {

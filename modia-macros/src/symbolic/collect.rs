@@ -271,16 +271,7 @@ fn write_key(e: &Expr, out: &mut String) {
 mod tests {
     use super::*;
     use crate::symbolic::Func;
-
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
-    fn c(x: f64) -> Expr {
-        Expr::Const(x)
-    }
-    fn b(op: BinOp, a: Expr, b: Expr) -> Expr {
-        Expr::Bin(op, Box::new(a), Box::new(b))
-    }
+    use crate::symbolic::build::{b, c, v};
 
     #[test]
     fn terms_that_cancel_disappear() {

@@ -363,21 +363,13 @@ impl Rewriter<'_, '_> {
 mod tests {
     use super::*;
     use crate::symbolic::CmpOp;
+    use crate::symbolic::build::{b as bin, c, v};
 
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
     fn p(i: usize) -> Expr {
         Expr::Param(i)
     }
-    fn c(x: f64) -> Expr {
-        Expr::Const(x)
-    }
     fn s(k: usize) -> Expr {
         Expr::Shared(k)
-    }
-    fn bin(op: BinOp, a: Expr, b: Expr) -> Expr {
-        Expr::Bin(op, Box::new(a), Box::new(b))
     }
     fn add(a: Expr, b: Expr) -> Expr {
         bin(BinOp::Add, a, b)

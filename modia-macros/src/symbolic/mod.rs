@@ -1,5 +1,7 @@
 //! Expression trees of the flat model and the algebra on them.
 
+#[cfg(test)]
+pub(crate) mod build;
 pub mod collect;
 pub mod cse;
 mod differentiate;

@@ -132,6 +132,7 @@ fn linear_one(e: &Expr, unknown: &Expr) -> Option<(Expr, Expr)> {
 mod tests {
     use super::*;
     use crate::symbolic::Func;
+    use crate::symbolic::build::{b, c, v};
 
     /// Evaluates an expression with variable values `v`, derivative values `d`
     /// and parameter values `p`.
@@ -154,16 +155,6 @@ mod tests {
             Expr::Call(Func::Sin, a) => eval(&a[0], v, d, p).sin(),
             other => panic!("not needed in these tests: {other:?}"),
         }
-    }
-
-    fn v(i: usize) -> Expr {
-        Expr::Var(i)
-    }
-    fn c(x: f64) -> Expr {
-        Expr::Const(x)
-    }
-    fn b(op: BinOp, a: Expr, b: Expr) -> Expr {
-        Expr::Bin(op, Box::new(a), Box::new(b))
     }
 
     #[test]
