@@ -41,6 +41,13 @@ fn main() {
     );
     let out = std::path::Path::new(&std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"))
         .join("large_expressions.rs");
-    std::fs::write(&out, source).unwrap_or_else(|e| panic!("{}: {e}", out.display()));
+    // Written under another name and renamed, so that a build killed
+    // mid-write leaves no truncated model that cargo would take as fresh
+    // (the script reruns only when it changes). `modia_runtime::files`
+    // cannot serve here: a build script would build the runtime again.
+    let tmp = out.with_extension("rs.tmp");
+    std::fs::write(&tmp, source)
+        .and_then(|()| std::fs::rename(&tmp, &out))
+        .unwrap_or_else(|e| panic!("{}: {e}", out.display()));
     println!("cargo::rerun-if-changed=build.rs");
 }
