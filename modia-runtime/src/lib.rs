@@ -6,6 +6,7 @@
 extern crate self as modia_runtime;
 
 pub mod ann;
+mod autodiff;
 pub mod error;
 pub mod files;
 pub mod library;

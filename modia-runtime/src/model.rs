@@ -154,6 +154,32 @@ pub trait Model {
         dx: &mut [T],
     ) -> Result<(), ModelError>;
 
+    /// Adds the vector–Jacobian products of [`Model::derivatives`] at
+    /// `(t, x, p)`: `x_bar += (∂f/∂x)ᵀ·v_bar` and `p_bar += (∂f/∂p)ᵀ·v_bar`,
+    /// where `f` is what `derivatives` writes into `dx` and `p_bar` covers
+    /// the whole parameter vector (physical parameters, then slot weights).
+    ///
+    /// This is the reverse-mode building block of the adjoint: one call
+    /// costs a few right-hand sides whatever the number of parameters.
+    /// `model!` generates it symbolically; the default (for hand-written
+    /// models) runs `derivatives` in forward mode, eight states or
+    /// parameters per evaluation.
+    #[allow(clippy::too_many_arguments)]
+    fn derivatives_vjp<S: Slots>(
+        &self,
+        t: f64,
+        x: &[f64],
+        p: &[f64],
+        slots: &S,
+        v_bar: &[f64],
+        x_bar: &mut [f64],
+        p_bar: &mut [f64],
+    ) -> Result<(), ModelError> {
+        crate::autodiff::forward_vjp((x, p), v_bar, (x_bar, p_bar), |x, p, dx| {
+            self.derivatives(t.into(), x, p, slots, dx)
+        })
+    }
+
     /// Computes every signal of [`Model::VARIABLES`] at time `t` into `out`.
     fn observe<T: Scalar, S: Slots>(
         &self,

@@ -10,6 +10,8 @@
 //! parameters, slot after slot.
 
 use crate::Scalar;
+use crate::autodiff::{Lane, forward_vjp};
+use std::convert::Infallible;
 use std::ops::Range;
 
 /// One replaceable part: a function from the slot's inputs (and its
@@ -58,57 +60,16 @@ pub trait Slot {
         inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
-        forward_vjp(
+        let eval = |x: &[Lane], w: &[Lane], y: &mut [Lane]| {
+            self.eval(x, w, y);
+            Ok::<(), Infallible>(())
+        };
+        let Ok(()) = forward_vjp(
             (inputs, weights),
             outputs_bar,
             (inputs_bar, weights_bar),
-            |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(x, w, y),
+            eval,
         );
-    }
-}
-
-/// The dual number of the forward-mode default of the VJPs.
-type Lane = num_dual::DualSVec64<8>;
-
-/// `(x̄, w̄) += (∂y/∂(x, w))ᵀ · outputs_bar` for `y = eval(x, w)` (its
-/// outputs starting from zero), by forward mode in chunks of eight of the
-/// inputs and weights together.
-pub(crate) fn forward_vjp(
-    (inputs, weights): (&[f64], &[f64]),
-    outputs_bar: &[f64],
-    (inputs_bar, weights_bar): (&mut [f64], &mut [f64]),
-    eval: impl Fn(&[Lane], &[Lane], &mut [Lane]),
-) {
-    let ni = inputs.len();
-    // The inputs, then the weights: direction j is entry j.
-    let mut xw: Vec<Lane> = inputs
-        .iter()
-        .chain(weights)
-        .map(|&v| Lane::constant(v))
-        .collect();
-    let mut y = vec![Lane::constant(0.0); outputs_bar.len()];
-    for start in (0..xw.len()).step_by(8) {
-        let end = xw.len().min(start + 8);
-        for (lane, v) in xw[start..end].iter_mut().enumerate() {
-            let mut e = [0.0; 8];
-            e[lane] = 1.0;
-            *v = Lane::with_partials(v.re, &e);
-        }
-        y.iter_mut().for_each(|v| *v = Lane::constant(0.0));
-        eval(&xw[..ni], &xw[ni..], &mut y);
-        for j in start..end {
-            let d: f64 = y
-                .iter()
-                .zip(outputs_bar)
-                .map(|(v, &b)| v.partial(j - start) * b)
-                .sum();
-            *(if j < ni {
-                &mut inputs_bar[j]
-            } else {
-                &mut weights_bar[j - ni]
-            }) += d;
-            xw[j] = Lane::constant(xw[j].re);
-        }
     }
 }
 
@@ -154,11 +115,15 @@ pub trait Slots {
         inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
-        forward_vjp(
+        let eval = |x: &[Lane], w: &[Lane], y: &mut [Lane]| {
+            self.eval(slot, x, w, y);
+            Ok::<(), Infallible>(())
+        };
+        let Ok(()) = forward_vjp(
             (inputs, weights),
             outputs_bar,
             (inputs_bar, weights_bar),
-            |x: &[Lane], w: &[Lane], y: &mut [Lane]| self.eval(slot, x, w, y),
+            eval,
         );
     }
 }

@@ -430,11 +430,15 @@ mod tests {
             let (mut backprop, mut forward) = (vec![0.5; w.len()], vec![0.5; w.len()]);
             let (mut x_backprop, mut x_forward) = ([0.25; 3], [0.25; 3]);
             net.vjp(&x, &w, &y_bar, &mut x_backprop, &mut backprop);
-            crate::slots::forward_vjp(
+            let eval = |x: &[_], w: &[_], y: &mut [_]| {
+                net.eval(x, w, y);
+                Ok::<(), std::convert::Infallible>(())
+            };
+            let Ok(()) = crate::autodiff::forward_vjp(
                 (&x, &w),
                 &y_bar,
                 (&mut x_forward, &mut forward),
-                |x, w, y| net.eval(x, w, y),
+                eval,
             );
             assert!(backprop.iter().any(|&b| (b - 0.5).abs() > 1e-3));
             assert!(x_backprop.iter().all(|&b| (b - 0.25).abs() > 1e-6));
