@@ -16,13 +16,18 @@ fn main() {
     let same = vec!["x"; TERMS].join(" + ");
     let nested =
         |open: &str, close: &str| format!("{}x{}", open.repeat(DEPTH), close.repeat(DEPTH));
-    let half = DEPTH / 2;
     let (parens, sines, negations) = (nested("(", ")"), nested("sin(", ")"), nested("-(", ")"));
-    let ifs = format!(
-        "{}x{}",
-        "if time < 10 { ".repeat(half),
-        " } else { 0 }".repeat(half)
-    );
+    // Level k exits with k when x ≥ 1.0005 − k/1000 (the nest in `then`
+    // and in `else` by turns), so the value tells the level: 500 at x = 0.5.
+    let mut ifs = String::from("x");
+    for k in (0..DEPTH).rev() {
+        let c = 1.0005 - k as f64 / 1000.0;
+        ifs = if k % 2 == 0 {
+            format!("if x < {c} {{ {ifs} }} else {{ {k} }}")
+        } else {
+            format!("if x >= {c} {{ {k} }} else {{ {ifs} }}")
+        };
+    }
     let source = format!(
         "model! {{
     /// `y` is `x + 2 * x + … + {TERMS} * x`, `s` is `x + x + … + x` ({TERMS} terms).
@@ -31,7 +36,7 @@ fn main() {
         equations {{ der(x) = -x; y = {distinct}; s = {same}; }}
     }}
 
-    /// {DEPTH} nested parentheses, sines and negations, and {half} nested `if`s (rustc itself overflows at about 800).
+    /// {DEPTH} nested parentheses, sines, negations and `if`s (emitted flat: rustc itself overflows at about 800 nested `if`s).
     pub model DeepNesting {{
         var x(init = 1.0), w, z, u, v;
         equations {{ der(x) = -x; w = {parens}; z = {sines}; u = {negations}; v = {ifs}; }}

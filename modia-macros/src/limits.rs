@@ -63,8 +63,8 @@ fn nesting_1000_deep_compiles() {
         format!("{}x{}", "-(".repeat(n), ")".repeat(n)),
         format!(
             "{}x{}",
-            "if time < 1 { ".repeat(n / 2),
-            " } else { 0 }".repeat(n / 2)
+            "if time < 1 { ".repeat(n),
+            " } else { 0 }".repeat(n)
         ),
     ] {
         let outcome = compile(model(&format!("y = {nested};")), 1 << 30);
@@ -81,18 +81,15 @@ fn nesting_1000_deep_compiles() {
 
 #[test]
 fn nesting_that_would_crash_rustc_is_an_error() {
-    // rustc overflows its stack at about 800 nested `if`s.
-    let ifs = format!(
-        "{}x{}",
-        "if time < 1 { ".repeat(1000),
-        " } else { 0 }".repeat(1000)
-    );
-    let outcome = compile(model(&format!("y = {ifs};")), 1 << 30);
+    // rustc overflows its stack at some thousands of nested calls (and at
+    // about 800 nested `if`s, which are emitted flat).
+    let calls = format!("{}x{}", "sin(".repeat(5000), ")".repeat(5000));
+    let outcome = compile(model(&format!("y = {calls};")), 1 << 30);
     let errors = outcome.result.expect("no panic").unwrap_err();
     assert_eq!(
         errors,
         [
-            "this equation nests too deep for rustc to compile its code: 5001 levels, where rustc's stack holds 4000 (an `if` or an operator in parentheses counts 5, a function call 1); give parts of it variables of their own"
+            "this equation nests too deep for rustc to compile its code: 5000 levels, where rustc's stack holds 4000 (an `if` or an operator in parentheses counts 5, a function call 1); give parts of it variables of their own"
         ]
     );
 }

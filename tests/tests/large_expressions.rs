@@ -44,6 +44,11 @@ fn expressions_nested_1000_deep_are_their_values() {
         assert_eq!(sol.at("w", t).unwrap(), x);
         assert!((sol.at("z", t).unwrap() - sines).abs() < 1e-15, "at {t}");
         assert_eq!(sol.at("u", t).unwrap(), x);
-        assert_eq!(sol.at("v", t).unwrap(), x);
+        // The first level whose threshold x reaches (as build.rs writes them).
+        let level = (0..1000).find(|&k| x >= 1.0005 - k as f64 / 1000.0);
+        assert_eq!(sol.at("v", t).unwrap(), level.map_or(x, |k| k as f64));
     }
+    assert_eq!(sol.at("v", 0.0).unwrap(), 1.0);
+    let x1 = sol.at("x", 1.0).unwrap();
+    assert_eq!(sol.at("v", 1.0).unwrap(), (1000.5 - 1000.0 * x1).ceil());
 }

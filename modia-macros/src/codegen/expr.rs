@@ -2,7 +2,7 @@
 //! type is not needed.
 
 use super::names::Locals;
-use crate::symbolic::{BinOp, CmpOp, Cond, Expr, Func};
+use crate::symbolic::{BinOp, CmpOp, Cond, Expr, Func, IfSpine};
 use proc_macro2::{Ident, Literal, Span, TokenStream};
 use quote::quote;
 
@@ -90,6 +90,9 @@ impl Emitter<'_> {
                 scalar(quote!(#path(#(#args),*)))
             }
             Expr::If(c, a, b) => {
+                if let Some(spine) = crate::symbolic::if_spine(e) {
+                    return scalar(self.spine(&spine));
+                }
                 let (c, a, b) = (self.cond(c), self.emit(a), self.emit(b));
                 if a.constant && b.constant {
                     let (a, b) = (a.tokens, b.tokens);
@@ -103,6 +106,24 @@ impl Emitter<'_> {
                 }
             }
         }
+    }
+
+    /// A nest of `if`s as one labelled block of early exits (see
+    /// [`crate::symbolic::IfSpine`]); nested spines get labels of their own.
+    fn spine(&self, spine: &IfSpine) -> TokenStream {
+        let depth = SPINE_DEPTH.get();
+        SPINE_DEPTH.set(depth + 1);
+        let label = syn::Lifetime::new(&format!("'modia_if{depth}"), Span::call_site());
+        let exits = spine.exits.iter().map(|exit| {
+            let c = self.cond(exit.cond);
+            let c = if exit.taken_when { c } else { quote!(!(#c)) };
+            let value = self.scalar(exit.value);
+            quote!(if #c { break #label #value; })
+        });
+        let exits: Vec<TokenStream> = exits.collect();
+        let last = self.scalar(spine.last);
+        SPINE_DEPTH.set(depth);
+        quote!(#label: { #(#exits)* #last })
     }
 
     fn binary(&self, op: BinOp, a: Code, b: Code) -> Code {
@@ -194,6 +215,11 @@ impl Emitter<'_> {
     }
 }
 
+thread_local! {
+    /// How many [`IfSpine`] blocks enclose the code being emitted.
+    static SPINE_DEPTH: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 fn ident(i: &Ident) -> TokenStream {
     quote!(#i)
 }
@@ -271,6 +297,29 @@ mod tests {
         );
         assert!(s.contains("math :: powf (x , 2.5)"), "{s}");
         assert!(s.contains("math :: pow (< T > :: from (2.0) , x)"), "{s}");
+    }
+
+    /// A nest of ifs is one block of exits, each taken on its condition or
+    /// its negation, every value lifted to the scalar type.
+    #[test]
+    fn a_deep_if_nest_is_emitted_flat() {
+        let n = crate::symbolic::IF_SPINE;
+        let nest = format!(
+            "{}x{}",
+            "if time < 1 { 2 } else { ".repeat(n),
+            " }".repeat(n)
+        );
+        let src = format!("model M {{ var x; equations {{ der(x) = {nest}; }} }}");
+        let s = emit_rhs(&src, quote!(T));
+        let exit = "if :: modia_runtime :: math :: value (time) < 1.0 { break 'modia_if0 < T > :: from (2.0) ; }";
+        assert_eq!(s, format!("'modia_if0 : {{ {} x }}", [exit; 16].join(" ")));
+        let nested = format!(
+            "model M {{ var x; equations {{ der(x) = if time > 3 {{ {nest} }} else {{ -x }}; }} }}"
+        );
+        let s = emit_rhs(&nested, quote!(f64));
+        let first = "'modia_if0 : { if ! (:: modia_runtime :: math :: value (time) > 3.0) { break 'modia_if0 - x ; }";
+        assert!(s.starts_with(first), "{s}");
+        assert_eq!(s.matches("break 'modia_if0 2.0 ;").count(), 16, "{s}");
     }
 
     #[test]

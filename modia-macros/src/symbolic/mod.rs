@@ -11,5 +11,7 @@ mod solve;
 
 pub use differentiate::{DerivativeRule, path_key, time_derivative};
 pub use expr::{BinOp, CmpOp, Cond, Expr, Func};
-pub use nesting::{RUSTC_NESTING, rustc_nesting};
+#[cfg(test)]
+pub use nesting::IF_SPINE;
+pub use nesting::{IfSpine, RUSTC_NESTING, if_spine, rustc_nesting};
 pub use solve::solve_for;
