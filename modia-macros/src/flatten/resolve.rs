@@ -62,7 +62,10 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .equations
         .iter()
         .map(|e| {
-            let s = Scope::new(names, components, Context::Equation, &e.site);
+            let s = Scope {
+                rules: &lib.derivatives,
+                ..Scope::new(names, components, Context::Equation, &e.site)
+            };
             FlatEquation {
                 lhs: s.expr(&e.eq.lhs, &mut errors),
                 rhs: s.expr(&e.eq.rhs, &mut errors),
@@ -174,6 +177,7 @@ pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<De
             prefix: "",
             model: &model,
             args: &args,
+            rules: &[],
         };
         let partials: Vec<Expr> = decl
             .partials
@@ -289,6 +293,8 @@ struct Scope<'a> {
     model: &'a str,
     /// The arguments of a derivative rule, for messages.
     args: &'a [String],
+    /// The block's derivative rules, for `der()` of an expression.
+    rules: &'a [DerivativeRule],
 }
 
 impl<'a> Scope<'a> {
@@ -305,6 +311,7 @@ impl<'a> Scope<'a> {
             prefix: &site.prefix,
             model: &site.model,
             args: &[],
+            rules: &[],
         }
     }
 
@@ -339,13 +346,16 @@ impl<'a> Scope<'a> {
                     "only unary minus is allowed in an arithmetic expression",
                 )),
             },
-            syn::Expr::Binary(b) => self.binary(b),
+            syn::Expr::Binary(b) => match crate::syntax::reassociate(e)? {
+                Some(modelica) => self.lower(&modelica),
+                None => self.binary(b),
+            },
             syn::Expr::Call(call) => self.call(call),
             syn::Expr::If(i) => self.if_expr(i),
             syn::Expr::Block(b) if b.block.stmts.len() == 1 => self.lower(single_expr(&b.block)?),
             other => Err(syn::Error::new_spanned(
                 other,
-                "unsupported expression: models use numbers, names, `+ - * /`, function calls, `der(x)` and `if c { a } else { b }`",
+                "unsupported expression: models use numbers, names, `+ - * / ^`, function calls, `der(x)` and `if c { a } else { b }`",
             )),
         }
     }
@@ -361,10 +371,13 @@ impl<'a> Scope<'a> {
             syn::BinOp::Div(_) => Some((BinOp::Div, 1)),
             _ => None,
         };
+        if let syn::BinOp::BitXor(_) = b.op {
+            return self.power(&b.left, &b.right);
+        }
         let Some((_, level)) = arithmetic(&b.op) else {
             return Err(syn::Error::new_spanned(
                 b.op,
-                "expected one of `+ - * /` here; comparisons and `&& ||` belong in an `if` condition",
+                "expected one of `+ - * / ^` here; comparisons and `&& ||` belong in an `if` condition",
             ));
         };
         let mut rights = Vec::new();
@@ -394,6 +407,20 @@ impl<'a> Scope<'a> {
             })
             .collect::<syn::Result<Vec<_>>>()?;
         Ok(Expr::chain(first, rest))
+    }
+
+    /// `base ^ exponent`: an integer power when the exponent is an integer
+    /// literal (as `powi`), otherwise `pow`.
+    fn power(&self, base: &syn::Expr, exponent: &syn::Expr) -> syn::Result<Expr> {
+        let base = self.lower(base)?;
+        let mut bare = exponent;
+        while let syn::Expr::Paren(syn::ExprParen { expr, .. }) = bare {
+            bare = expr;
+        }
+        Ok(match integer(bare) {
+            Ok(n) => Expr::Powi(Box::new(base), n),
+            Err(_) => Expr::Call(Func::Pow, vec![base, self.lower(exponent)?]),
+        })
     }
 
     /// A (possibly dotted) name: `time`, a parameter or a variable.
@@ -562,7 +589,7 @@ impl<'a> Scope<'a> {
                 "`der()` can only be used in equations",
             ));
         }
-        let shown = arg.to_token_stream().to_string();
+        let shown = written(arg);
         match dotted_name(arg).and_then(|n| self.lookup(&n)) {
             Some(Name::Var(i)) => Ok(Expr::Der(i)),
             Some(Name::Param(_)) => Err(syn::Error::new_spanned(
@@ -574,13 +601,35 @@ impl<'a> Scope<'a> {
             // `time` is the independent variable: its derivative is 1.
             None if dotted_name(arg).as_deref() == Some("time") => Ok(Expr::Const(1.0)),
             None if dotted_name(arg).is_some() => self.name(arg),
-            None => Err(syn::Error::new_spanned(
+            None => self.der_of_expression(arg, &shown),
+        }
+    }
+
+    /// `der(m * v)`: the expression differentiated symbolically, each
+    /// variable `x` in it becoming `der(x)`.
+    fn der_of_expression(&self, arg: &syn::Expr, shown: &str) -> syn::Result<Expr> {
+        let e = self.lower(arg)?;
+        if e.any(&|n| matches!(n, Expr::Der(_))) {
+            return Err(syn::Error::new_spanned(
                 arg,
                 format!(
-                    "`der()` takes a variable, but `{shown}` is not a variable; introduce one (`var v;` with `v = {shown};`) and differentiate it"
+                    "`der({shown})` would need a second derivative; introduce a variable for the inner `der()` (`var w;` with `w = der(...);`) and differentiate it"
                 ),
-            )),
+            ));
         }
+        let leaf = |v: &Expr| match v {
+            Expr::Var(i) => Expr::Der(*i),
+            other => unreachable!("no der() inside, checked: {other:?}"),
+        };
+        crate::symbolic::time_derivative(&e, &leaf, self.rules).map_err(|f| {
+            let f = crate::symbolic::path_key(&f);
+            syn::Error::new_spanned(
+                arg,
+                format!(
+                    "`der({shown})` needs the derivative of the user function `{f}`: declare a rule for it (`derivative {f}(..) = [..];`) or introduce a variable for the expression and differentiate that"
+                ),
+            )
+        })
     }
 
     fn if_expr(&self, i: &syn::ExprIf) -> syn::Result<Expr> {
@@ -712,6 +761,22 @@ fn check_divisor(written: &syn::Expr, divisor: &Expr) -> syn::Result<()> {
 }
 
 /// The integer literal (possibly negated) of `powi`'s exponent.
+/// `e` as a modeler wrote it, near enough: tokens with spaces between
+/// them, but none between a function's name and its arguments.
+fn written(e: &syn::Expr) -> String {
+    let text = e.to_token_stream().to_string();
+    let mut out = String::with_capacity(text.len());
+    for (k, ch) in text.char_indices() {
+        let call = ch == ' '
+            && text[k + 1..].starts_with('(')
+            && out.ends_with(|c: char| c.is_alphanumeric() || c == '_');
+        if !call {
+            out.push(ch);
+        }
+    }
+    out
+}
+
 fn integer(e: &syn::Expr) -> syn::Result<i32> {
     match e {
         syn::Expr::Lit(syn::ExprLit {
@@ -768,7 +833,7 @@ mod tests {
     #[test]
     fn reports_every_error_of_a_model_at_once() {
         let msgs = messages(
-            "model M { param T = 1; var x, x; equations { der(x) = foo + 1; y = atan2(x); der(T) = 1; der(x + 1) = 0; } }",
+            "model M { param T = 1; var x, x; equations { der(x) = foo + 1; y = atan2(x); der(T) = 1; der(x + der(x)) = 0; } }",
         );
         assert_eq!(msgs.len(), 6, "{msgs:?}");
         assert!(msgs[0].contains("`x` is declared twice"));
@@ -776,7 +841,7 @@ mod tests {
         assert!(msgs[2].contains("unknown identifier `y`"));
         assert!(msgs[3].contains("`atan2` takes 2 arguments, but 1 was given"));
         assert!(msgs[4].contains("`T` is a parameter"));
-        assert!(msgs[5].contains("`der()` takes a variable, but `x + 1` is not a variable"));
+        assert!(msgs[5].contains("`der(x + der(x))` would need a second derivative"));
     }
 
     #[test]
@@ -791,9 +856,61 @@ mod tests {
     }
 
     #[test]
-    fn der_of_an_expression_is_explained() {
-        let msgs = messages("model M { var x; equations { der(x + 1) = 0; } }");
-        assert!(msgs[0].contains("`der()` takes a variable"), "{msgs:?}");
+    fn der_of_an_expression_is_differentiated() {
+        let m = flat(
+            "model M { param m = 2; var x, v; equations { der(m * v * x + time) = 1; v = x; } }",
+        )
+        .unwrap();
+        let d = |e: &Expr, dv: f64, dx: f64, t: f64| {
+            let env = |n: &Expr| match n {
+                Expr::Param(0) => 2.0,
+                Expr::Var(1) => 3.0,
+                Expr::Var(0) => 5.0,
+                Expr::Der(1) => dv,
+                Expr::Der(0) => dx,
+                Expr::Time => t,
+                other => panic!("{other:?}"),
+            };
+            crate::symbolic::build::eval(e, &env)
+        };
+        let lhs = &m.equations[0].lhs;
+        // 2·(dv·5 + 3·dx) + 1.
+        assert_eq!(d(lhs, 7.0, 11.0, 0.0), 2.0 * (7.0 * 5.0 + 3.0 * 11.0) + 1.0);
+        let msgs = messages("model M { var x; equations { der(f(x)) = 0; } }");
+        assert_eq!(
+            msgs,
+            [
+                "`der(f(x))` needs the derivative of the user function `f`: declare a rule for it (`derivative f(..) = [..];`) or introduce a variable for the expression and differentiate that"
+            ]
+        );
+    }
+
+    #[test]
+    fn powers_bind_tighter_than_products_and_log_is_ln() {
+        let m = flat("model M { param R = 2; var i, p, q, r; equations { p = R * i^2; q = -i^-2; r = log(i) + i^R; i = 3; } }").unwrap();
+        let i = || Box::new(Expr::Var(0));
+        assert_eq!(
+            m.equations[0].rhs,
+            Expr::Bin(
+                BinOp::Mul,
+                Box::new(Expr::Param(0)),
+                Box::new(Expr::Powi(i(), 2))
+            )
+        );
+        assert_eq!(m.equations[1].rhs, Expr::Powi(i(), -2).neg());
+        assert_eq!(
+            m.equations[2].rhs,
+            Expr::Bin(
+                BinOp::Add,
+                Box::new(Expr::Call(Func::Ln, vec![Expr::Var(0)])),
+                Box::new(Expr::Call(Func::Pow, vec![Expr::Var(0), Expr::Param(0)]))
+            )
+        );
+        let msgs = messages("model M { var x; equations { x = 2 ^ 3 ^ 2; } }");
+        assert_eq!(
+            msgs,
+            ["`a ^ b ^ c` is ambiguous: write `(a ^ b) ^ c` or `a ^ (b ^ c)`"]
+        );
     }
 
     #[test]

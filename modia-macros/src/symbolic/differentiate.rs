@@ -206,37 +206,11 @@ mod tests {
 
     /// Evaluates with variable values `v` (the derivative of `Var(i)` is `Var(i + 10)`).
     fn eval(e: &Expr, v: &[f64], t: f64) -> f64 {
-        let r = |e: &Expr| eval(e, v, t);
-        match e {
-            Expr::Const(c) => *c,
+        crate::symbolic::build::eval(e, &|leaf| match leaf {
             Expr::Time => t,
             Expr::Var(i) => v[*i],
-            Expr::Neg(a) => -r(a),
-            Expr::Bin(op, a, b) => {
-                let (a, b) = (r(a), r(b));
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                }
-            }
-            Expr::Powi(a, n) => r(a).powi(*n),
-            Expr::Call(f, args) => {
-                let a = r(&args[0]);
-                match f {
-                    Func::Sin => a.sin(),
-                    Func::Cos => a.cos(),
-                    Func::Exp => a.exp(),
-                    Func::Ln => a.ln(),
-                    Func::Sqrt => a.sqrt(),
-                    Func::Atan2 => a.atan2(r(&args[1])),
-                    Func::Pow => a.powf(r(&args[1])),
-                    other => panic!("not needed here: {other:?}"),
-                }
-            }
             other => panic!("not needed here: {other:?}"),
-        }
+        })
     }
 
     #[test]

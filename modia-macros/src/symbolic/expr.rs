@@ -124,8 +124,10 @@ impl Func {
         (Func::Pow, "pow", 2),
     ];
 
-    /// The built-in function called `name`, with its arity.
+    /// The built-in function called `name`, with its arity. `log` is the
+    /// natural logarithm, as in Modelica (`ln` is the same function).
     pub fn by_name(name: &str) -> Option<(Func, usize)> {
+        let name = if name == "log" { "ln" } else { name };
         Func::ALL
             .iter()
             .find(|(_, n, _)| *n == name)
@@ -348,19 +350,7 @@ mod tests {
     }
 
     fn eval(e: &Expr) -> f64 {
-        match e {
-            Expr::Const(c) => *c,
-            Expr::Bin(op, a, b) => {
-                let (a, b) = (eval(a), eval(b));
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                }
-            }
-            other => panic!("{other:?}"),
-        }
+        crate::symbolic::build::eval(e, &|leaf| panic!("{leaf:?}"))
     }
 
     fn depth(e: &Expr) -> usize {
@@ -414,7 +404,8 @@ mod tests {
     fn knows_every_builtin_with_its_arity() {
         assert_eq!(Func::by_name("atan2"), Some((Func::Atan2, 2)));
         assert_eq!(Func::by_name("ln"), Some((Func::Ln, 1)));
-        assert_eq!(Func::by_name("log"), None);
+        assert_eq!(Func::by_name("log"), Some((Func::Ln, 1)));
+        assert_eq!(Func::by_name("log10"), None);
         for (f, name, _) in Func::ALL {
             assert_eq!(f.name(), name);
         }

@@ -137,24 +137,12 @@ mod tests {
     /// Evaluates an expression with variable values `v`, derivative values `d`
     /// and parameter values `p`.
     fn eval(e: &Expr, v: &[f64], d: &[f64], p: &[f64]) -> f64 {
-        match e {
-            Expr::Const(c) => *c,
+        crate::symbolic::build::eval(e, &|leaf| match leaf {
             Expr::Var(i) => v[*i],
             Expr::Der(i) => d[*i],
             Expr::Param(i) => p[*i],
-            Expr::Neg(a) => -eval(a, v, d, p),
-            Expr::Bin(op, a, b) => {
-                let (a, b) = (eval(a, v, d, p), eval(b, v, d, p));
-                match op {
-                    BinOp::Add => a + b,
-                    BinOp::Sub => a - b,
-                    BinOp::Mul => a * b,
-                    BinOp::Div => a / b,
-                }
-            }
-            Expr::Call(Func::Sin, a) => eval(&a[0], v, d, p).sin(),
             other => panic!("not needed in these tests: {other:?}"),
-        }
+        })
     }
 
     #[test]

@@ -6,9 +6,11 @@
 mod ast;
 mod check;
 mod parse;
+mod precedence;
 
 pub use ast::{
     Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
     ParamDecl, Tag, VarDecl, VarKind,
 };
 pub use check::check;
+pub use precedence::reassociate;

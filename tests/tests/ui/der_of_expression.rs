@@ -3,7 +3,7 @@ use modia_runtime::model;
 model! {
     model DerExpr {
         var x, y;
-        equations { der(x + y) = 1; y = x; }
+        equations { der(x + der(y)) = 1; y = x; }
     }
 }
 
