@@ -118,6 +118,7 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
         vars: vars.into_iter().flatten().collect(),
         equations,
         aliases,
+        connection_sets: Vec::new(),
         ..model
     }
 }

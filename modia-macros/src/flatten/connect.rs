@@ -4,6 +4,7 @@
 //! *outside* connector) counted with a minus sign; the flows of a
 //! component's port that is connected nowhere are zero.
 
+use super::flat::ConnectionSet;
 use super::instance::{ConnectorInst, Instances};
 use crate::diag::Errors;
 use crate::symbolic::{BinOp, Expr};
@@ -32,8 +33,11 @@ struct Element {
 }
 
 /// The equations of every connection set of `inst`, and the zero flows of
-/// unconnected component ports.
-pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<ConnectionEquation> {
+/// unconnected component ports; and the sets.
+pub fn connection_equations(
+    inst: &Instances,
+    errors: &mut Errors,
+) -> (Vec<ConnectionEquation>, Vec<ConnectionSet>) {
     let by_name: HashMap<&str, usize> = inst
         .connectors
         .iter()
@@ -88,7 +92,19 @@ pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<Connec
         }
     }
     let mut equations = Vec::new();
+    let mut described = Vec::new();
     for set in sets.groups() {
+        described.push(ConnectionSet {
+            connectors: set
+                .iter()
+                .map(|(e, _)| inst.connectors[e.connector].name.clone())
+                .collect(),
+            variables: set
+                .iter()
+                .flat_map(|(e, _)| inst.connectors[e.connector].vars.iter().map(|v| v.2))
+                .collect(),
+            tokens: set[0].1.clone(),
+        });
         let (head, _) = set[0];
         let head_conn = &inst.connectors[head.connector];
         for (k, (_, kind, _)) in head_conn.vars.iter().enumerate() {
@@ -136,7 +152,7 @@ pub fn connection_equations(inst: &Instances, errors: &mut Errors) -> Vec<Connec
             }
         }
     }
-    equations
+    (equations, described)
 }
 
 /// Longest run of terms summed left to right in one flow balance; longer

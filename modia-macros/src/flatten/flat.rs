@@ -26,6 +26,21 @@ pub struct FlatModel {
     /// The derivative rules of user functions (`derivative f(a) = [..];`),
     /// which index reduction differentiates through.
     pub derivatives: Vec<DerivativeRule>,
+    /// The connection sets, for messages in the modeler's terms; only in
+    /// the model as written (alias elimination renumbers the variables and
+    /// leaves this empty).
+    pub connection_sets: Vec<ConnectionSet>,
+}
+
+/// Connectors joined by `connect` into one set.
+#[derive(Debug, Clone)]
+pub struct ConnectionSet {
+    /// The connectors as named in the model (`R.p`), in order of connection.
+    pub connectors: Vec<String>,
+    /// The variables of all of them (potentials and flows).
+    pub variables: Vec<usize>,
+    /// The first `connect` of the set, where messages about it point.
+    pub tokens: proc_macro2::TokenStream,
 }
 
 /// A variable that alias elimination removed.

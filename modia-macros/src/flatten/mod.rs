@@ -16,7 +16,7 @@ mod resolve;
 
 pub use alias::eliminate_aliases;
 pub use export::{callback_call, component_type, exports};
-pub use flat::FlatModel;
+pub use flat::{ConnectionSet, FlatModel};
 pub use library::Library;
 pub use params::parameter_order;
 #[cfg(test)]

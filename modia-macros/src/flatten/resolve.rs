@@ -81,17 +81,14 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             }
         })
         .collect();
-    equations.extend(
-        connection_equations(&inst, &mut errors)
-            .into_iter()
-            .map(|c| FlatEquation {
-                lhs: c.lhs,
-                rhs: c.rhs,
-                text: String::new(),
-                tokens: c.tokens,
-                attrs: Vec::new(),
-            }),
-    );
+    let (connections, connection_sets) = connection_equations(&inst, &mut errors);
+    equations.extend(connections.into_iter().map(|c| FlatEquation {
+        lhs: c.lhs,
+        rhs: c.rhs,
+        text: String::new(),
+        tokens: c.tokens,
+        attrs: Vec::new(),
+    }));
 
     let model = FlatModel {
         name: def.name.clone(),
@@ -102,6 +99,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         equations: Vec::new(),
         aliases: Vec::new(),
         derivatives: lib.derivatives.clone(),
+        connection_sets,
     };
     let var_names: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
     let param_names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();

@@ -9,7 +9,7 @@ use super::matching::maximum_matching;
 use super::tearing::{LoopUnit, Step, is_linear, tear};
 use super::units::{OrderError, Unit, internal_order, link_units};
 use crate::diag::Errors;
-use crate::flatten::FlatModel;
+use crate::flatten::{ConnectionSet, FlatModel};
 use crate::symbolic::Expr;
 use std::collections::VecDeque;
 
@@ -291,12 +291,14 @@ fn causalize_index_one(model: &FlatModel, units: &[Unit]) -> syn::Result<Causal>
         reduced: None,
     };
     let mut blocks = Vec::new();
+    let mut floating = false;
     for component in strongly_connected_components(&successors) {
         let explicit = explicit_blocks(model, &causal, units, &component, &mut errors);
         match explicit {
             Some(explicit) => blocks.extend(explicit),
             None => {
-                check_linear_rank(model, &causal, units, &component, &mut errors);
+                let ctx = (model, &causal, units);
+                check_linear_rank(ctx, &component, &mut floating, &mut errors);
                 let torn = torn_block(model, &causal, units, &component, blocks.len(), &mut errors);
                 blocks.push(Block::Torn(torn));
             }
@@ -519,12 +521,13 @@ fn torn_block(
 
 /// A loop (`component`, without slot equations) that is linear with
 /// numeric coefficients and whose coefficient matrix is singular is an
-/// error naming its equations and unknowns.
+/// error naming its equations and unknowns; when its unknowns are all
+/// variables of connection sets, the model floats (a circuit without a
+/// ground), which is said once (`floating`), naming the sets.
 fn check_linear_rank(
-    model: &FlatModel,
-    causal: &Causal,
-    units: &[Unit],
+    (model, causal, units): (&FlatModel, &Causal, &[Unit]),
     component: &[usize],
+    floating: &mut bool,
     errors: &mut Errors,
 ) {
     if units
@@ -539,6 +542,12 @@ fn check_linear_rank(
     };
     let r = rank(matrix);
     if r == component.len() {
+        return;
+    }
+    if let Some(sets) = floating_sets(model, &unknowns) {
+        if !std::mem::replace(floating, true) {
+            errors.spanned(&sets[0].tokens, floating_message(model, &sets));
+        }
         return;
     }
     let eq_list: Vec<String> = component
@@ -560,6 +569,36 @@ fn check_linear_rank(
             component.len()
         ),
     );
+}
+
+/// The connection sets of `unknowns` if every one of them is a variable of
+/// a connection set.
+fn floating_sets<'m>(model: &'m FlatModel, unknowns: &[Expr]) -> Option<Vec<&'m ConnectionSet>> {
+    let mut sets: Vec<&ConnectionSet> = Vec::new();
+    for u in unknowns {
+        let Expr::Var(v) = u else { return None };
+        let set = model
+            .connection_sets
+            .iter()
+            .find(|s| s.variables.contains(v))?;
+        if !sets.iter().any(|s| std::ptr::eq(*s, set)) {
+            sets.push(set);
+        }
+    }
+    Some(sets)
+}
+
+fn floating_message(model: &FlatModel, sets: &[&ConnectionSet]) -> String {
+    let shown: Vec<String> = sets
+        .iter()
+        .map(|s| format!("{{{}}}", s.connectors.join(", ")))
+        .collect();
+    let example = &sets[0].connectors[0];
+    format!(
+        "model `{}` floats: nothing fixes an absolute value in the connection sets {}, which are connected only to each other, so their potentials (and the flows balanced through them) are fixed only up to a constant; connect one of them to a reference, as a circuit needs a ground (`G: Ground;` and `connect({example}, G.p);`)",
+        model.name,
+        shown.join(", ")
+    )
 }
 
 /// `n thing` or `n things`.
@@ -683,6 +722,41 @@ mod tests {
         };
         let text = crate::flatten::print_for_tests(&flat, solution);
         assert_eq!(text, "(u - x) / T");
+    }
+
+    /// A loop of components with no reference: the connection sets are
+    /// named once (flows and potentials fail alike), and a ground mends it.
+    #[test]
+    fn a_circuit_without_a_ground_floats() {
+        let parts = "connector Pin { potential v; flow i; }
+            model Two { p: Pin; n: Pin; var v, i; equations { v = p.v - n.v; 0 = p.i + n.i; i = p.i; } }
+            model Source { extends Two; equations { v = 1; } }
+            model Cap { extends Two; equations { der(v) = i; } }
+            model Res { extends Two; equations { i = v; } }
+            model Ground { p: Pin; equations { p.v = 0; } }";
+        let run = |circuit: &str| {
+            let src = format!("{parts} model Circuit {{ S: Source; R: Res; C: Cap; {circuit} }}");
+            let block: ModelBlock = syn::parse_str(&src).unwrap();
+            let (lib, _) = crate::flatten::Library::build(&block, "s").unwrap();
+            let flat = crate::flatten::flatten_entry(&lib, 6).unwrap();
+            causalize(&flat, &[]).map(|_| ())
+        };
+        let ring = "connect(S.p, R.p); connect(R.n, C.p); connect(C.n, S.n);";
+        let errors: Vec<String> = run(ring)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect();
+        assert_eq!(errors.len(), 1, "{errors:?}");
+        assert!(
+            errors[0].starts_with("model `Circuit` floats: nothing fixes an absolute value in the connection sets {C.n, S.n}, {S.p, R.p}, {R.n, C.p}"),
+            "{errors:?}"
+        );
+        assert!(
+            errors[0].ends_with("(`G: Ground;` and `connect(C.n, G.p);`)"),
+            "{errors:?}"
+        );
+        run(&format!("{ring} G: Ground; connect(C.n, G.p);")).expect("grounded");
     }
 
     #[test]
