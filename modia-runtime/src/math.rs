@@ -282,6 +282,53 @@ pub fn user_fn<T, A, F: UserFn<T, A>>(f: F, args: A) -> T {
     f.call_with(args)
 }
 
+/// The partials of a user function at `args` (a tuple of one to eight
+/// `f64`), from one evaluation in dual numbers with a lane per argument:
+/// the generated reverse sweep ([`crate::Model::derivatives_vjp`]) calls
+/// it, since a user function's body is opaque to the macro.
+#[doc(hidden)]
+pub trait UserFnGradient<Args, const K: usize> {
+    /// `[∂f/∂a₁, …, ∂f/∂a_K]` at `args`.
+    fn gradient(&self, args: Args) -> [f64; K];
+}
+
+macro_rules! user_fn_gradients {
+    ($($k:literal: ($($i:tt $a:ident),+))*) => {$(
+        impl<F: Fn($(user_fn_gradients!(@d $a $k)),+) -> num_dual::DualSVec64<$k>> UserFnGradient<($(user_fn_gradients!(@f $a),)+), $k> for F {
+            #[inline]
+            fn gradient(&self, ($($a,)+): ($(user_fn_gradients!(@f $a),)+)) -> [f64; $k] {
+                let seed = |i: usize, v: f64| {
+                    let mut unit = [0.0; $k];
+                    unit[i] = 1.0;
+                    num_dual::DualSVec64::<$k>::with_partials(v, &unit)
+                };
+                let y = self($(seed($i, $a)),+);
+                std::array::from_fn(|i| y.partial(i))
+            }
+        }
+    )*};
+    (@d $a:ident $k:literal) => { num_dual::DualSVec64<$k> };
+    (@f $a:ident) => { f64 };
+}
+
+user_fn_gradients! {
+    1: (0 a)
+    2: (0 a, 1 b)
+    3: (0 a, 1 b, 2 c)
+    4: (0 a, 1 b, 2 c, 3 d)
+    5: (0 a, 1 b, 2 c, 3 d, 4 e)
+    6: (0 a, 1 b, 2 c, 3 d, 4 e, 5 f)
+    7: (0 a, 1 b, 2 c, 3 d, 4 e, 5 f, 6 g)
+    8: (0 a, 1 b, 2 c, 3 d, 4 e, 5 f, 6 g, 7 h)
+}
+
+/// The partials of the user function `f` at `args` (see [`UserFnGradient`]).
+#[doc(hidden)]
+#[inline(always)]
+pub fn user_fn_gradient<F: UserFnGradient<A, K>, A, const K: usize>(f: F, args: A) -> [f64; K] {
+    f.gradient(args)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

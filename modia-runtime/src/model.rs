@@ -267,3 +267,23 @@ pub fn split_parameters<'a, T, S: crate::Slots, const N: usize>(
     let (physical, weights) = params.split_at(N);
     Ok((physical.try_into().expect("length checked"), weights))
 }
+
+/// The mutable counterpart of [`split_parameters`], for the parameter
+/// adjoints of a generated [`Model::derivatives_vjp`].
+#[doc(hidden)]
+#[inline(always)]
+pub fn split_parameters_mut<'a, T, S: crate::Slots, const N: usize>(
+    params: &'a mut [T],
+    slots: &S,
+) -> Result<(&'a mut [T; N], &'a mut [T]), ModelError> {
+    let expected = N + slots.weight_count();
+    if params.len() != expected {
+        return Err(ModelError::Dimension {
+            argument: "parameter adjoints (physical and slot weights)",
+            expected,
+            given: params.len(),
+        });
+    }
+    let (physical, weights) = params.split_at_mut(N);
+    Ok((physical.try_into().expect("length checked"), weights))
+}

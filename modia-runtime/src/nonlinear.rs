@@ -23,10 +23,12 @@
 //! a solve into its [`crate::Stats`], and simulations on other threads
 //! (parallel tests, chunked gradients) do not disturb the count.
 
+use crate::autodiff::{Lane, forward_vjp};
 use crate::solvers::lu::LuArray;
 use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
 use std::cell::Cell;
+use std::convert::Infallible;
 
 /// One torn algebraic loop of a generated model, evaluated in the model's
 /// scalar `T`.
@@ -64,6 +66,22 @@ pub trait TornBlock<T: Scalar, const N: usize, const M: usize, const I: usize> {
         tear: &[T; N],
         inner: &mut [T; I],
     ) -> [T; N] {
+        self.residuals(time, known, tear, inner)
+    }
+
+    /// The residuals with the slot weights given in the evaluation's own
+    /// scalar, for the vector–Jacobian product of the loop ([`torn_vjp`]),
+    /// which differentiates through them. A loop without slots ignores
+    /// `weights`; a loop with slots overrides this.
+    fn residuals_weighted<U: Scalar>(
+        &self,
+        weights: &[U],
+        time: U,
+        known: &[U; M],
+        tear: &[U; N],
+        inner: &mut [U; I],
+    ) -> [U; N] {
+        let _ = weights;
         self.residuals(time, known, tear, inner)
     }
 
@@ -257,6 +275,83 @@ where
     }
     block.residuals_exact(time, known, &tear, &mut inner);
     Ok((tear, inner))
+}
+
+/// The vector–Jacobian product of a solved loop, by the implicit function
+/// theorem: the outputs are the tearing variables `t`, with `r(t, k, w) = 0`,
+/// and the inner unknowns `g(t, k, w)`, for the known inputs `k` and the
+/// slot weights `w` (`&[]` for a loop without slots).
+///
+/// With `J = ∂r/∂t` at the converged `tear`: `u = t̄ + (∂g/∂t)ᵀ·ḡ`, one
+/// transposed solve `Jᵀ·λ = u`, then `k̄ = (∂g/∂k)ᵀ·ḡ − (∂r/∂k)ᵀ·λ` is
+/// returned and `w̄ += (∂g/∂w)ᵀ·ḡ − (∂r/∂w)ᵀ·λ` added to `weights_bar`. The
+/// Jacobian in `t` takes one `N`-lane dual evaluation; the product in
+/// `(k, w)` forward mode by chunks of eight. A singular `J` at the
+/// solution is [`ModelError::LoopNotConverged`].
+#[doc(hidden)]
+#[allow(clippy::too_many_arguments)]
+pub fn torn_vjp<B, const N: usize, const M: usize, const I: usize>(
+    block: &B,
+    time: f64,
+    known: &[f64; M],
+    tear: &[f64; N],
+    weights: &[f64],
+    (tear_bar, inner_bar): (&[f64; N], &[f64; I]),
+    weights_bar: &mut [f64],
+) -> Result<[f64; M], ModelError>
+where
+    B: TornBlock<f64, N, M, I>,
+{
+    type D<const N: usize> = DualSVec64<N>;
+    let seeded: [D<N>; N] = std::array::from_fn(|j| {
+        let mut unit = [0.0; N];
+        unit[j] = 1.0;
+        D::<N>::with_partials(tear[j], &unit)
+    });
+    let mut inner = [D::<N>::from(0.0); I];
+    let r = block.residuals(
+        D::<N>::from(time),
+        &known.map(D::<N>::from),
+        &seeded,
+        &mut inner,
+    );
+    let mut lambda: [f64; N] = std::array::from_fn(|j| {
+        tear_bar[j]
+            + (0..I)
+                .map(|i| inner[i].partial(j) * inner_bar[i])
+                .sum::<f64>()
+    });
+    let transposed: [[f64; N]; N] =
+        std::array::from_fn(|i| std::array::from_fn(|j| r[j].partial(i)));
+    match LuArray::factor(transposed) {
+        Ok(lu) => lu.solve(&mut lambda),
+        Err(_) => {
+            return Err(not_converged::<B, f64, N, M, I>(norm(
+                &r.map(|v| v.value()),
+            )));
+        }
+    }
+    let y_bar: Vec<f64> = lambda
+        .iter()
+        .map(|l| -l)
+        .chain(inner_bar.iter().copied())
+        .collect();
+    let mut known_bar = [0.0; M];
+    let eval = |k: &[Lane], w: &[Lane], y: &mut [Lane]| {
+        let k: &[Lane; M] = k.try_into().expect("M known inputs");
+        let mut inner = [Lane::from(0.0); I];
+        let r = block.residuals_weighted(w, Lane::from(time), k, &tear.map(Lane::from), &mut inner);
+        y[..N].copy_from_slice(&r);
+        y[N..].copy_from_slice(&inner);
+        Ok::<(), Infallible>(())
+    };
+    let Ok(()) = forward_vjp(
+        (known, weights),
+        &y_bar,
+        (&mut known_bar, weights_bar),
+        eval,
+    );
+    Ok(known_bar)
 }
 
 /// The largest absolute value (infinite if any is NaN).

@@ -151,7 +151,8 @@ impl Emitter<'_> {
         }
     }
 
-    fn cond(&self, c: &Cond) -> TokenStream {
+    /// The tokens of condition `c` (a `bool`).
+    pub fn cond(&self, c: &Cond) -> TokenStream {
         crate::stack::deep(|| self.cond_one(c))
     }
 

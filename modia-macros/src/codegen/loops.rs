@@ -58,6 +58,25 @@ impl Generator<'_> {
 
     /// The statements that solve `block` and bind its unknowns to their locals.
     pub(super) fn torn_block(&self, block: &Torn) -> TokenStream {
+        let TornParts {
+            heading,
+            definition,
+            solve,
+            outputs,
+            ..
+        } = self.torn_parts(block);
+        quote! {
+            #[doc = #heading]
+            let (#(#outputs,)*) = {
+                #definition
+                #solve
+            };
+        }
+    }
+
+    /// The pieces of the code of `block`, for `derivatives` and for the
+    /// reverse sweep.
+    pub(super) fn torn_parts(&self, block: &Torn) -> TornParts {
         let (model, locals) = (self.model, &self.locals);
         let unknowns: Vec<Expr> = block.vars.iter().map(|&v| self.causal.unknown(v)).collect();
         let starts: Vec<Option<&Expr>> = block
@@ -230,18 +249,30 @@ impl Generator<'_> {
                         ) -> [T; #n] {
                             self.eval(self.weights, time, known, tear, inner)
                         }
+                        fn residuals_weighted<U: ::modia_runtime::Scalar>(
+                            &self, weights: &[U], time: U, known: &[U; #m], tear: &[U; #n], inner: &mut [U; #i],
+                        ) -> [U; #n] {
+                            self.eval(weights, time, known, tear, inner)
+                        }
                     }
                 },
                 quote!(#ty { slots, weights }),
             )
         };
-        quote! {
-            #[doc = #heading]
-            let (#(#outputs,)*) = {
-                #definition
+        let inputs: Vec<TokenStream> = inputs.collect();
+        TornParts {
+            heading,
+            solve: quote! {
                 let (tear, inner) = ::modia_runtime::nonlinear::#solver(&#value, time, &[#(#inputs),*])?;
                 (#(#values,)*)
-            };
+            },
+            definition,
+            value,
+            inputs,
+            known,
+            outputs: outputs.cloned().collect(),
+            vars: block.tearing.iter().chain(&inner_vars).copied().collect(),
+            slots: has_slot(block),
         }
     }
 
@@ -318,6 +349,28 @@ impl Generator<'_> {
         }
         (code, stored, slot_values)
     }
+}
+
+/// The code of a torn block in pieces.
+pub(super) struct TornParts {
+    /// The comment that heads it.
+    pub heading: String,
+    /// The loop's type and its `TornBlock` implementation.
+    pub definition: TokenStream,
+    /// The loop's value (`Loop3`, or `Loop3 { slots, weights }`).
+    pub value: TokenStream,
+    /// The block expression's statements that solve it and yield its outputs.
+    pub solve: TokenStream,
+    /// The known inputs' values, in order.
+    pub inputs: Vec<TokenStream>,
+    /// The known inputs as leaves.
+    pub known: Vec<Expr>,
+    /// The locals of its outputs: the tearing variables, then the inner unknowns.
+    pub outputs: Vec<Ident>,
+    /// The variables of the outputs, in the same order.
+    pub vars: Vec<usize>,
+    /// Whether a slot is evaluated inside it.
+    pub slots: bool,
 }
 
 /// Whether a slot is evaluated inside `block`.

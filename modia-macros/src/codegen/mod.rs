@@ -10,6 +10,7 @@ mod pretty;
 mod report;
 mod slot;
 mod split;
+mod vjp;
 
 use crate::flatten::FlatModel;
 use crate::slots::{Slot, Step};
@@ -41,7 +42,7 @@ pub fn generate(
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
         #vis struct #name;
 
-        #[allow(non_snake_case, unused_variables, unused_parens, unused_doc_comments, clippy::all)]
+        #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, unused_doc_comments, clippy::all)]
         impl ::modia_runtime::Model for #name {
             const SOURCE: &'static str = #source;
             #(#items)*
@@ -136,6 +137,7 @@ impl<'a> Generator<'a> {
         let resolve = self.resolve_parameters()?;
         let initial = self.initial_state();
         let derivatives = self.derivatives();
+        let vjp = self.derivatives_vjp();
         let observe = self.observe();
         Ok(vec![
             quote!(const NAME: &'static str = #name;),
@@ -146,6 +148,7 @@ impl<'a> Generator<'a> {
             initial,
             self.check_initial(),
             derivatives,
+            vjp.unwrap_or_default(),
             observe,
             events::time_events(self.model, &self.locals),
             quote! {
@@ -217,15 +220,19 @@ impl<'a> Generator<'a> {
         }
     }
 
-    fn derivatives(&self) -> TokenStream {
+    /// The steps that the state derivatives depend on, in order.
+    fn derivative_steps(&self) -> Vec<Step> {
         let needed = self.needed_steps();
-        let steps: Vec<Step> = self
-            .steps
+        self.steps
             .iter()
             .zip(&needed)
             .filter(|(_, n)| **n)
             .map(|(s, _)| *s)
-            .collect();
+            .collect()
+    }
+
+    fn derivatives(&self) -> TokenStream {
+        let steps = self.derivative_steps();
         let checks = self.dimension_checks(quote!(ders), "derivatives", self.causal.states.len());
         if steps.len() > split::SPLIT_ABOVE {
             let position: std::collections::HashMap<usize, usize> = (self.causal.states)
@@ -343,6 +350,13 @@ impl<'a> Generator<'a> {
     /// Loads of the states and of the parameters that the steps use, then
     /// the steps in order: one assignment per block, each slot as a unit.
     fn evaluate(&self, steps: &[Step]) -> TokenStream {
+        let loads = self.loads(steps);
+        let code = self.step_code(steps);
+        quote!(#loads #(#code)*)
+    }
+
+    /// Loads of the states and of the parameters that the steps use.
+    fn loads(&self, steps: &[Step]) -> TokenStream {
         let blocks: Vec<&Block> = steps
             .iter()
             .filter_map(|s| match s {
@@ -371,8 +385,7 @@ impl<'a> Generator<'a> {
             let (local, k) = (&self.locals.vars[v], index(k));
             quote!(let #local = states[#k];)
         });
-        let code = self.step_code(steps);
-        quote!(#(#states)* #(#loads)* #(#code)*)
+        quote!(#(#states)* #(#loads)*)
     }
 
     /// The statements of the steps in order: one assignment per block, each
@@ -414,16 +427,7 @@ impl<'a> Generator<'a> {
                 };
                 let step = steps.next().expect("one step per explicit block");
                 let target = self.target(*var);
-                let defs = step.defs.iter().map(|def| match def {
-                    Def::Value { local, value } => {
-                        let (name, value) = (&shared[*local], emitter.scalar(value));
-                        quote!(let #name = #value;)
-                    }
-                    Def::SinCos { sin, cos, arg } => {
-                        let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
-                        quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
-                    }
-                });
+                let defs = step.defs.iter().map(|def| def_code(def, &emitter));
                 let value = emitter.scalar(&step.expr);
                 let comment = format!(" {}", self.model.equations[*equation].text);
                 let doc = format_ident!("doc");
@@ -575,6 +579,21 @@ impl<'a> Generator<'a> {
             }
         }
         needed
+    }
+}
+
+/// The definition of shared locals `def`.
+fn def_code(def: &Def, emitter: &Emitter<'_>) -> TokenStream {
+    let shared = emitter.shared;
+    match def {
+        Def::Value { local, value } => {
+            let (name, value) = (&shared[*local], emitter.scalar(value));
+            quote!(let #name = #value;)
+        }
+        Def::SinCos { sin, cos, arg } => {
+            let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
+            quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
+        }
     }
 }
 

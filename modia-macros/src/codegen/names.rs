@@ -6,9 +6,25 @@ use std::collections::HashSet;
 
 /// Names of the arguments of generated functions; model names that clash
 /// with them get a trailing underscore.
-const RESERVED: [&str; 14] = [
-    "time", "states", "params", "slots", "weights", "ders", "out", "given", "x0", "self", "Ok",
-    "known", "tear", "inner",
+const RESERVED: [&str; 18] = [
+    "time",
+    "states",
+    "params",
+    "slots",
+    "weights",
+    "ders",
+    "out",
+    "given",
+    "x0",
+    "self",
+    "Ok",
+    "known",
+    "tear",
+    "inner",
+    "ders_bar",
+    "states_bar",
+    "params_bar",
+    "weights_bar",
 ];
 
 /// The local identifier of every variable, parameter and state derivative.

@@ -11,7 +11,7 @@ use quote::{format_ident, quote};
 
 impl Generator<'_> {
     /// The blocks of slot `k`'s equations, in BLT order.
-    fn slot_blocks(&self, k: usize) -> Vec<&Block> {
+    pub(super) fn slot_blocks(&self, k: usize) -> Vec<&Block> {
         let equations = &self.slots[k].equations;
         self.causal
             .blocks

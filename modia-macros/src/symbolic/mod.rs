@@ -7,6 +7,7 @@ pub mod cse;
 mod differentiate;
 mod expr;
 mod nesting;
+pub mod reverse;
 mod solve;
 
 pub use differentiate::{DerivativeRule, path_key, time_derivative};
