@@ -1,7 +1,8 @@
 //! Cost of one right-hand side of the vehicle at the `generic_1` state of the
 //! spec's test vectors: the generated `VehicleReference::derivatives` in
 //! `f64` against the hand-written `f64` reference (both evaluate the same
-//! steering function of time), and the generated code in 8-wide duals.
+//! steering function of time), the generated reverse sweep
+//! (`derivatives_vjp`), and the generated code in 8-wide duals.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::{Maneuver, VehicleParams, VehicleReference, reference_rhs, steering};
@@ -40,6 +41,27 @@ fn bench_rhs(c: &mut Criterion) {
                 .derivatives(black_box(T), black_box(&U), black_box(&p), &(), &mut dx)
                 .unwrap();
             dx
+        })
+    });
+
+    // The generated reverse sweep beside the f64 right-hand side above:
+    // (∂f/∂x)ᵀ·v̄ and (∂f/∂p)ᵀ·v̄ in one call.
+    c.bench_function("vehicle rhs: generated derivatives_vjp", |b| {
+        let v_bar = [1.0, -0.5, 0.25, 2.0, 0.1, -0.3, 0.7, 0.05];
+        let (mut x_bar, mut p_bar) = ([0.0; 8], vec![0.0; p.len()]);
+        b.iter(|| {
+            VehicleReference
+                .derivatives_vjp(
+                    black_box(T),
+                    black_box(&U),
+                    black_box(&p),
+                    &(),
+                    black_box(&v_bar),
+                    &mut x_bar,
+                    &mut p_bar,
+                )
+                .unwrap();
+            x_bar[0]
         })
     });
 
