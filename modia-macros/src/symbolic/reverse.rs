@@ -506,3 +506,193 @@ impl Pass {
 fn sqrt(x: Expr) -> Expr {
     Expr::Call(Func::Sqrt, vec![x])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::symbolic::build::{b, c, v};
+
+    /// Reverse locals start here in the tests.
+    const FIRST: usize = 1000;
+
+    fn eval(e: &Expr, vars: &[f64], locals: &[f64]) -> f64 {
+        let r = |e: &Expr| eval(e, vars, locals);
+        match e {
+            Expr::Const(x) => *x,
+            Expr::Var(i) => vars[*i],
+            Expr::Shared(k) => locals[k - FIRST],
+            Expr::Neg(a) => -r(a),
+            Expr::Bin(op, x, y) => {
+                let (x, y) = (r(x), r(y));
+                match op {
+                    BinOp::Add => x + y,
+                    BinOp::Sub => x - y,
+                    BinOp::Mul => x * y,
+                    BinOp::Div => x / y,
+                }
+            }
+            Expr::Powi(x, n) => r(x).powi(*n),
+            Expr::Call(f, args) => {
+                let x = r(&args[0]);
+                let y = args.get(1).map(r).unwrap_or(0.0);
+                match f {
+                    Func::Sin => x.sin(),
+                    Func::Cos => x.cos(),
+                    Func::Tan => x.tan(),
+                    Func::Asin => x.asin(),
+                    Func::Acos => x.acos(),
+                    Func::Atan => x.atan(),
+                    Func::Atan2 => x.atan2(y),
+                    Func::Sinh => x.sinh(),
+                    Func::Cosh => x.cosh(),
+                    Func::Tanh => x.tanh(),
+                    Func::Exp => x.exp(),
+                    Func::Ln => x.ln(),
+                    Func::Sqrt => x.sqrt(),
+                    Func::Abs => x.abs(),
+                    Func::Sign => x.signum(),
+                    Func::Min => {
+                        if y < x {
+                            y
+                        } else {
+                            x
+                        }
+                    }
+                    Func::Max => {
+                        if y > x {
+                            y
+                        } else {
+                            x
+                        }
+                    }
+                    Func::Pow => x.powf(y),
+                }
+            }
+            Expr::If(cond, x, y) => {
+                if holds(cond, vars, locals) {
+                    r(x)
+                } else {
+                    r(y)
+                }
+            }
+            other => panic!("not needed here: {other:?}"),
+        }
+    }
+
+    fn holds(cond: &Cond, vars: &[f64], locals: &[f64]) -> bool {
+        match cond {
+            Cond::Cmp(op, a, b) => {
+                let (a, b) = (eval(a, vars, locals), eval(b, vars, locals));
+                match op {
+                    CmpOp::Lt => a < b,
+                    CmpOp::Le => a <= b,
+                    CmpOp::Gt => a > b,
+                    CmpOp::Ge => a >= b,
+                    CmpOp::Eq => a == b,
+                    CmpOp::Ne => a != b,
+                }
+            }
+            Cond::And(a, b) => holds(a, vars, locals) && holds(b, vars, locals),
+            Cond::Or(a, b) => holds(a, vars, locals) || holds(b, vars, locals),
+            Cond::Not(a) => !holds(a, vars, locals),
+        }
+    }
+
+    /// `out = e(v0, v1)` run forward then in reverse with seed 1: the
+    /// adjoints of `v0` and `v1`.
+    fn gradient(e: &Expr, at: [f64; 2]) -> [f64; 2] {
+        let forward = [Forward::Assign {
+            target: v(2),
+            value: e,
+        }];
+        let rev = reverse(&forward, &[v(2)], FIRST);
+        let mut vars = vec![at[0], at[1], 0.0];
+        vars[2] = eval(e, &vars, &[]);
+        let mut locals = vec![0.0; rev.locals.len()];
+        locals[0] = 1.0;
+        for s in &rev.statements {
+            match s {
+                Statement::Let { local, value } => locals[*local] = eval(value, &vars, &locals),
+                Statement::Accumulate {
+                    local,
+                    value,
+                    first,
+                    ..
+                } => {
+                    let x = eval(value, &vars, &locals);
+                    locals[*local] = if *first { x } else { locals[*local] + x };
+                }
+                other => panic!("not expected here: {other:?}"),
+            }
+        }
+        let of = |leaf: Expr| match rev
+            .locals
+            .iter()
+            .position(|l| *l == Local::Adjoint(leaf.clone()))
+        {
+            Some(l) => locals[l],
+            None => 0.0,
+        };
+        [of(v(0)), of(v(1))]
+    }
+
+    /// Every built-in function, the arithmetic and both branches of an
+    /// `if`, against central differences.
+    #[test]
+    fn every_rule_agrees_with_central_differences() {
+        let (x, y) = (v(0), v(1));
+        let f = |f: Func, args: Vec<Expr>| Expr::Call(f, args);
+        let small = |e: Expr| b(BinOp::Mul, c(0.3), e);
+        let mut exprs: Vec<Expr> = Func::ALL
+            .iter()
+            .filter(|(func, _, _)| *func != Func::Sign)
+            .map(|&(func, _, arity)| match arity {
+                1 => f(func, vec![small(b(BinOp::Mul, x.clone(), y.clone()))]),
+                _ => f(func, vec![y.clone(), x.clone()]),
+            })
+            .collect();
+        exprs.extend([
+            b(
+                BinOp::Div,
+                f(Func::Sin, vec![x.clone()]),
+                b(BinOp::Sub, y.clone(), x.clone()),
+            ),
+            Expr::Powi(Box::new(b(BinOp::Add, x.clone(), y.clone())), 3),
+            Expr::If(
+                Box::new(Cond::Cmp(CmpOp::Lt, x.clone(), y.clone())),
+                Box::new(f(Func::Exp, vec![b(BinOp::Mul, x.clone(), y.clone())])),
+                Box::new(b(BinOp::Div, y.clone(), x.clone()).neg()),
+            ),
+        ]);
+        for at in [[0.4, 1.3], [1.7, 0.6]] {
+            for e in &exprs {
+                let got = gradient(e, at);
+                for j in 0..2 {
+                    let h = 1e-6;
+                    let (mut lo, mut hi) = (at.to_vec(), at.to_vec());
+                    lo[j] -= h;
+                    hi[j] += h;
+                    let fd = (eval(e, &hi, &[]) - eval(e, &lo, &[])) / (2.0 * h);
+                    assert!(
+                        (got[j] - fd).abs() < 1e-7 * fd.abs().max(1.0),
+                        "{e:?} at {at:?}, d/dv{j}: {} against {fd}",
+                        got[j]
+                    );
+                }
+            }
+        }
+    }
+
+    /// The adjoint of the branch not taken is not evaluated: a root of a
+    /// negative number there leaves the gradient finite.
+    #[test]
+    fn the_branch_not_taken_gets_no_adjoint() {
+        let (x, y) = (v(0), v(1));
+        let e = Expr::If(
+            Box::new(Cond::Cmp(CmpOp::Gt, x.clone(), c(0.0))),
+            Box::new(b(BinOp::Mul, x.clone(), y.clone())),
+            Box::new(Expr::Call(Func::Sqrt, vec![x.clone()])),
+        );
+        assert_eq!(gradient(&e, [2.0, 3.0]), [3.0, 2.0]);
+    }
+}
