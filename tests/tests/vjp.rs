@@ -105,12 +105,8 @@ fn dual_vjp<M: Model, S: Slots>(
             .collect();
         let mut dx = vec![D::from(0.0); x.len()];
         m.derivatives(D::from(t), &xd, &pd, slots, &mut dx).unwrap();
-        for j in start..n.min(start + 4) {
-            out[j] = dx
-                .iter()
-                .zip(v)
-                .map(|(d, w)| d.partial(j - start) * w)
-                .sum();
+        for (lane, o) in out[start..n.min(start + 4)].iter_mut().enumerate() {
+            *o = dx.iter().zip(v).map(|(d, w)| d.partial(lane) * w).sum();
         }
     }
     out

@@ -27,7 +27,7 @@ const FIRST: usize = 1 << 40;
 /// What the forward sweep of a unit is.
 enum Unit<'a> {
     Slot(usize),
-    Torn(TornParts, &'a crate::structure::Torn),
+    Torn(Box<TornParts>, &'a crate::structure::Torn),
 }
 
 /// One item of a sequence of generated statements with shared locals.
@@ -48,7 +48,6 @@ impl Generator<'_> {
         }
         let mut units: Vec<Unit> = Vec::new();
         let mut forward: Vec<Forward> = Vec::new();
-        let mut forward_code: Vec<TokenStream> = Vec::new();
         // The forward sweep: per step, the pass's view and the code (`None`
         // for an assignment, emitted with the shared locals).
         let mut layout: Vec<Option<TokenStream>> = Vec::new();
@@ -80,7 +79,7 @@ impl Generator<'_> {
                             #definition
                             let (#(#outputs,)*) = { #solve };
                         }));
-                        units.push(Unit::Torn(parts, torn));
+                        units.push(Unit::Torn(Box::new(parts), torn));
                     }
                 },
                 Step::Slot(k) => {
@@ -144,7 +143,6 @@ impl Generator<'_> {
                 }
                 Some(code) => {
                     assigns.next();
-                    forward_code.push(code.clone());
                     pieces.push(Some(code.clone()));
                 }
             }
@@ -171,7 +169,6 @@ impl Generator<'_> {
             index(self.causal.states.len()),
             index(self.model.params.len()),
         );
-        let _ = forward_code;
         Some(quote! {
             fn derivatives_vjp<S: ::modia_runtime::Slots>(
                 &self, time: f64, states: &[f64], params: &[f64], slots: &S,
