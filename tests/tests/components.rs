@@ -166,7 +166,7 @@ fn filter_circuit_structure_has_its_connections_eliminated_as_aliases() {
         "{s}"
     );
     let derivatives = &FilterCircuit::SOURCE[FilterCircuit::SOURCE.find("fn derivatives").unwrap()
-        ..FilterCircuit::SOURCE.find("fn observe").unwrap()];
+        ..FilterCircuit::SOURCE.find("fn derivatives_vjp").unwrap()];
     let assignments = derivatives
         .lines()
         .filter(|l| {

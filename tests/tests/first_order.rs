@@ -140,7 +140,7 @@ fn generated_model_reports_names_structure_and_source() {
     assert!(order.iter().position(|&e| e == 2) < order.iter().position(|&e| e == 1));
     // The derivative function skips y, which no derivative needs; observe computes it.
     let derivatives = &FirstOrderSine::SOURCE[FirstOrderSine::SOURCE.find("fn derivatives").unwrap()
-        ..FirstOrderSine::SOURCE.find("fn observe").unwrap()];
+        ..FirstOrderSine::SOURCE.find("fn derivatives_vjp").unwrap()];
     assert!(
         derivatives.contains("let der_x = (u - x) / T;"),
         "{derivatives}"
