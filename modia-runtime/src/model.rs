@@ -23,6 +23,20 @@ pub enum ModelError {
         /// Norm of the residuals when the iteration stopped.
         residual_norm: f64,
     },
+    /// The iteration matrix (the Jacobian of the residuals in the tearing
+    /// variables) of an algebraic loop is singular: near these values its
+    /// equations do not determine the variables.
+    SingularLoop {
+        /// Which block (its index in [`Structure::blocks`]).
+        block: usize,
+        /// The iteration variables of the block.
+        tearing_variables: Vec<&'static str>,
+        /// The variable whose column of the matrix depends on the others.
+        dependent: &'static str,
+        /// The values of the tearing variables where it happened (empty
+        /// for a linear loop, whose matrix is the same everywhere).
+        at: Vec<f64>,
+    },
     /// A state, parameter or output slice of the wrong length was passed.
     Dimension {
         /// Which argument (`"states"`, `"parameters"`, ...).
@@ -61,6 +75,31 @@ impl fmt::Display for ModelError {
                 "the algebraic loop of block {block} (tearing variables {}) did not converge: residual norm {residual_norm:e}",
                 tearing_variables.join(", ")
             ),
+            ModelError::SingularLoop {
+                block,
+                tearing_variables,
+                dependent,
+                at,
+            } => {
+                let values: Vec<String> = tearing_variables
+                    .iter()
+                    .zip(at)
+                    .map(|(v, x)| format!("{v} = {}", crate::error::num(*x)))
+                    .collect();
+                let names = tearing_variables.join(", ");
+                if values.is_empty() {
+                    write!(
+                        f,
+                        "the linear algebraic loop of block {block} (tearing variables {names}) has a singular matrix: its equations do not determine `{dependent}` at these parameter and input values (they restate or contradict each other there); check the parameters the loop's coefficients depend on"
+                    )
+                } else {
+                    write!(
+                        f,
+                        "the algebraic loop of block {block} (tearing variables {names}) has a singular iteration matrix at {}: its equations do not determine `{dependent}` there; give `{dependent}` a `start` value away from this point, or, if the model degenerates here (a constraint whose chosen states cannot describe this position), rewrite the equations so that other variables are solved for",
+                        values.join(", ")
+                    )
+                }
+            }
             ModelError::Dimension {
                 argument,
                 expected,

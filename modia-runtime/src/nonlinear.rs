@@ -24,7 +24,7 @@
 //! (parallel tests, chunked gradients) do not disturb the count.
 
 use crate::autodiff::{Lane, forward_vjp};
-use crate::solvers::lu::LuArray;
+use crate::solvers::lu::{LuArray, Singular};
 use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
 use std::cell::Cell;
@@ -152,6 +152,26 @@ where
     }
 }
 
+/// The error of a singular iteration matrix at the tearing values `at`
+/// (none for a linear block, whose matrix is the same everywhere):
+/// `singular.column` is the column without a pivot, the tearing variable
+/// whose column depends on those before it.
+fn singular<B, T, const N: usize, const M: usize, const I: usize>(
+    singular: Singular,
+    at: &[f64],
+) -> ModelError
+where
+    B: TornBlock<T, N, M, I>,
+    T: Scalar,
+{
+    ModelError::SingularLoop {
+        block: B::BLOCK,
+        tearing_variables: B::TEARING.to_vec(),
+        dependent: B::TEARING[singular.column],
+        at: at.to_vec(),
+    }
+}
+
 /// Solves a block whose residuals are affine in the tearing variables:
 /// `N + 1` evaluations in the caller's scalar give `r(t) = A·t + b`, then
 /// `A·t = −b` is solved by an LU factorisation in `T` (exact dual parts).
@@ -183,7 +203,7 @@ where
     }
     match LuArray::factor(a) {
         Ok(lu) => lu.solve(&mut b),
-        Err(_) => return Err(not_converged::<B, T, N, M, I>(norm(&b.map(|v| v.value())))),
+        Err(e) => return Err(singular::<B, T, N, M, I>(e, &[])),
     }
     let r = block.residuals_exact(time, known, &b, &mut inner);
     let res = norm(&r.map(|v| v.value()));
@@ -237,7 +257,7 @@ where
         let mut step = r;
         match LuArray::factor(jac) {
             Ok(lu) => lu.solve(&mut step),
-            Err(_) => return Err(not_converged::<B, T, N, M, I>(r_norm)),
+            Err(e) => return Err(singular::<B, T, N, M, I>(e, &t)),
         }
         let small = (0..N).all(|j| step[j].abs() <= 1e-10 * (1.0 + t[j].abs()));
         // Damping: halve the step until the residual norm decreases (a
@@ -267,7 +287,7 @@ where
     let mut step = block.residuals_exact(time, known, &tear_t, &mut inner);
     match LuArray::factor(jac) {
         Ok(lu) => lu.solve(&mut step),
-        Err(_) => return Err(not_converged::<B, T, N, M, I>(norm(&r))),
+        Err(e) => return Err(singular::<B, T, N, M, I>(e, &converged)),
     }
     let mut tear = tear_t;
     for j in 0..N {
@@ -287,7 +307,7 @@ where
 /// returned and `w̄ += (∂g/∂w)ᵀ·ḡ − (∂r/∂w)ᵀ·λ` added to `weights_bar`. The
 /// Jacobian in `t` takes one `N`-lane dual evaluation; the product in
 /// `(k, w)` forward mode by chunks of eight. A singular `J` at the
-/// solution is [`ModelError::LoopNotConverged`].
+/// solution is [`ModelError::SingularLoop`].
 #[doc(hidden)]
 #[allow(clippy::too_many_arguments)]
 pub fn torn_vjp<B, const N: usize, const M: usize, const I: usize>(
@@ -325,11 +345,7 @@ where
         std::array::from_fn(|i| std::array::from_fn(|j| r[j].partial(i)));
     match LuArray::factor(transposed) {
         Ok(lu) => lu.solve(&mut lambda),
-        Err(_) => {
-            return Err(not_converged::<B, f64, N, M, I>(norm(
-                &r.map(|v| v.value()),
-            )));
-        }
+        Err(e) => return Err(singular::<B, f64, N, M, I>(e, tear)),
     }
     let y_bar: Vec<f64> = lambda
         .iter()
@@ -488,7 +504,47 @@ mod tests {
         let k0 = Dual64::new(1.0, 1.0);
         let (t, _) = solve_linear(&Affine, Dual64::from(0.0), &[k0, Dual64::from(4.0)]).unwrap();
         assert_eq!((t[0].re, t[0].eps), (3.0, 1.0));
-        assert!(solve_linear(&Affine, 0.0, &[1.0, 0.0]).is_err());
+        let err = solve_linear(&Affine, 0.0, &[1.0, 0.0]).unwrap_err();
+        assert_eq!(
+            err,
+            ModelError::SingularLoop {
+                block: 0,
+                tearing_variables: vec!["t"],
+                dependent: "t",
+                at: Vec::new(),
+            }
+        );
+        assert!(err.to_string().contains("has a singular matrix"), "{err}");
+    }
+
+    /// A Newton iteration that meets a singular Jacobian says so, with the
+    /// values where it happened, instead of "did not converge".
+    #[test]
+    fn a_singular_iteration_matrix_names_the_point() {
+        // t0 = t1 and t0² + t0 = k0: the Jacobian is singular at t0 = −1/2.
+        struct FromKink;
+        impl<T: Scalar> TornBlock<T, 2, 2, 1> for FromKink {
+            const BLOCK: usize = 3;
+            const TEARING: [&'static str; 2] = ["a", "b"];
+            fn residuals<U: Scalar>(&self, t: U, k: &[U; 2], x: &[U; 2], i: &mut [U; 1]) -> [U; 2] {
+                <Quadratic as TornBlock<T, 2, 2, 1>>::residuals(&Quadratic, t, k, x, i)
+            }
+            fn start(&self, _known: &[f64; 2]) -> [f64; 2] {
+                [-0.5, -0.5]
+            }
+        }
+        let err = solve_nonlinear(&FromKink, 0.0, &[6.0, 0.0]).unwrap_err();
+        let ModelError::SingularLoop { dependent, at, .. } = &err else {
+            panic!("{err:?}")
+        };
+        assert_eq!(at, &[-0.5, -0.5]);
+        assert!(["a", "b"].contains(dependent));
+        let text = err.to_string();
+        assert!(text.starts_with("the algebraic loop of block 3 (tearing variables a, b) has a singular iteration matrix at a = -0.5, b = -0.5"), "{text}");
+        assert!(
+            text.contains("a `start` value away from this point"),
+            "{text}"
+        );
     }
 
     #[test]

@@ -250,3 +250,31 @@ fn generated_loop_code_reads_as_a_torn_block() {
         Bridge::SOURCE
     );
 }
+
+model! {
+    /// `a² + a·b = 1 + x` with `b = a`: Newton from `start = 0` meets a
+    /// Jacobian `4a` that is zero.
+    pub model FromZero {
+        var x(init = 1.0), a(start = 0.0), b;
+        equations {
+            der(x) = -x;
+            a * a + a * b = 1 + x;
+            b = a;
+        }
+    }
+}
+
+/// A singular iteration matrix is said as such, at the time and with the
+/// values where it happened, not as "did not converge" (issue 15).
+#[test]
+fn a_singular_iteration_matrix_is_named_with_the_point() {
+    let err = Simulation::new(FromZero)
+        .simulate(0.0, 1.0, &Options::default())
+        .unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("at t = 0"), "{text}");
+    assert!(
+        text.contains("has a singular iteration matrix at a = 0: its equations do not determine `a` there; give `a` a `start` value away from this point"),
+        "{text}"
+    );
+}
