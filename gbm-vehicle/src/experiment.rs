@@ -2,10 +2,7 @@
 //! reference figures (§11) to compare against.
 
 use crate::{Maneuver, VehicleReference};
-use modia_runtime::files::{FileError, write_atomic};
 use modia_runtime::{Options, SimError, Simulation, Slots, Solution};
-use std::io::Write;
-use std::path::Path;
 
 /// The simulated span of every maneuver, `[0, 15]` s (spec §8).
 pub const SPAN: (f64, f64) = (0.0, 15.0);
@@ -85,22 +82,4 @@ pub fn options(maneuver: &Maneuver, rtol: f64, atol: f64, dt: f64) -> Options {
 /// Simulates the reference model on `maneuver` over [`SPAN`].
 pub fn run(maneuver: &Maneuver, rtol: f64, atol: f64, dt: f64) -> Result<Solution, SimError> {
     simulation(maneuver)?.simulate(SPAN.0, SPAN.1, &options(maneuver, rtol, atol, dt))
-}
-
-/// Writes every signal of `sol` at its save points as CSV to the file
-/// `path`, one column per signal, atomically: if the write fails, no
-/// partial file is left and the error names `path`.
-pub fn write_csv(sol: &Solution, path: &Path) -> Result<(), FileError> {
-    write_atomic(path, |out| {
-        let names = sol.names();
-        writeln!(out, "t,{}", names.join(","))?;
-        for (k, t) in sol.t().iter().enumerate() {
-            let row: Vec<String> = names
-                .iter()
-                .map(|n| format!("{:.12e}", sol[*n][k]))
-                .collect();
-            writeln!(out, "{t},{}", row.join(","))?;
-        }
-        Ok(())
-    })
 }

@@ -14,7 +14,7 @@
 
 use clap::Parser;
 use gbm_vehicle::Maneuver;
-use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate, write_csv};
+use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::interrupt::{Interrupt, Interrupted};
 use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
@@ -206,7 +206,7 @@ fn reference(
                 reference.at_10[k]
             )
         };
-        write_csv(&sol, &out.join(format!("{name}.csv")))?;
+        sol.write_csv(&out.join(format!("{name}.csv")))?;
         writeln!(
             console,
             "{name:<4} {:>22} {:>22} {:>22} {:>8} {:>8.2?}",
@@ -349,7 +349,7 @@ fn validation(
             SPAN.1,
             &options(maneuver, 1e-6, 1e-9, 0.05),
         )?;
-        write_csv(&sol, &out.join(format!("gbm-{name}.csv")))?;
+        sol.write_csv(&out.join(format!("gbm-{name}.csv")))?;
         let figure = ManeuverFigure {
             title: format!("{name}: reference (blue) and grey box (red), crosses at 10 s"),
             reference,

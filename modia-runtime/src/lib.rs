@@ -22,6 +22,7 @@ pub mod slots;
 pub mod solution;
 pub mod solvers;
 pub mod structure;
+mod sweep;
 pub mod train;
 pub mod trajectory;
 

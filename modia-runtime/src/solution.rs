@@ -267,6 +267,33 @@ impl Solution {
         &self.trajectory
     }
 
+    /// Writes every variable at the save points to the CSV file `path`, as
+    /// OpenModelica writes its results: a header `"time","x",...` with the
+    /// names quoted, then one row per save point, every number in the
+    /// shortest form that reads back to the same `f64`.
+    ///
+    /// The file is written atomically ([`crate::files::write_atomic`]): on
+    /// failure no partial file is left and the error names `path`.
+    pub fn write_csv(&self, path: &std::path::Path) -> Result<(), crate::files::FileError> {
+        use std::io::Write;
+        crate::files::write_atomic(path, |out| {
+            let header: Vec<String> = std::iter::once("time")
+                .chain(self.names.iter().copied())
+                .map(|n| format!("\"{}\"", n.replace('"', "\"\"")))
+                .collect();
+            writeln!(out, "{}", header.join(","))?;
+            let len = self.len();
+            for (k, t) in self.t().iter().enumerate() {
+                write!(out, "{t:?}")?;
+                for v in 0..self.names.len() {
+                    write!(out, ",{:?}", self.columns[v * len + k])?;
+                }
+                writeln!(out)?;
+            }
+            Ok(())
+        })
+    }
+
     fn unknown(&self, name: &str) -> SimError {
         SimError::UnknownName {
             kind: "variable",
@@ -301,5 +328,46 @@ impl fmt::Debug for Solution {
             .field("final_time", &self.final_time())
             .field("stats", &self.stats())
             .finish_non_exhaustive()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::test_models::Oscillator;
+    use crate::{Options, Simulation};
+
+    /// The file reads back to exactly the solution's numbers, under quoted
+    /// names with `time` first; a folder that does not exist is an error
+    /// naming the file.
+    #[test]
+    fn write_csv_reads_back_exactly() {
+        let sol = Simulation::new(Oscillator)
+            .simulate(0.0, 1.0, &Options::default().saveat_every(0.25))
+            .unwrap();
+        let dir = std::env::temp_dir().join(format!("modia-solution-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("oscillator.csv");
+        sol.write_csv(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<String> = sol.names().iter().map(|n| format!("\"{n}\"")).collect();
+        assert_eq!(
+            lines.next(),
+            Some(format!("\"time\",{}", header.join(",")).as_str())
+        );
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(rows.len(), sol.len());
+        for (k, row) in rows.iter().enumerate() {
+            assert_eq!(row[0], sol.t()[k]);
+            for (name, value) in sol.names().iter().zip(&row[1..]) {
+                assert_eq!(*value, sol[name][k], "{name} at row {k}");
+            }
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+        let missing = dir.join("no-such-folder").join("x.csv");
+        let err = sol.write_csv(&missing).unwrap_err();
+        assert_eq!(err.path, missing);
     }
 }
