@@ -17,10 +17,11 @@ use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::interrupt::{Interrupt, Interrupted};
-use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
+use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::training::{TrainingSetup, save_weights, train_paper_network, validate};
 use modia_runtime::Solution;
 use modia_runtime::files::{FileError, check_writable};
+use modia_runtime::plot::{self, Figure};
 use modia_runtime::train::Gradients;
 use std::error::Error;
 use std::io::{self, Write};
@@ -381,7 +382,7 @@ fn save_figure(
 ) -> Result<(), Box<dyn Error>> {
     for ext in ["svg", "png"] {
         interrupt.check()?;
-        plots::save(figure, &out.join(format!("{stem}.{ext}")))
+        plot::save(figure, &out.join(format!("{stem}.{ext}")))
             .map_err(|e| -> Box<dyn Error> { e })?;
     }
     Ok(())

@@ -5,8 +5,9 @@
 use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{SPAN, options, run};
 use gbm_vehicle::grey_box::{fitted_theta, simulation};
-use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure, save, svg};
+use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
 use modia_runtime::Solution;
+use modia_runtime::plot::{save, svg};
 
 fn reference() -> Solution {
     run(&Maneuver::P1, 1e-8, 1e-10, 0.05).unwrap()

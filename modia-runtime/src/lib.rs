@@ -15,6 +15,8 @@ pub mod model;
 pub mod nonlinear;
 pub mod options;
 pub mod parameters;
+#[cfg(feature = "plot")]
+pub mod plot;
 pub mod scalar;
 pub mod sensitivity;
 pub mod simulation;

@@ -262,6 +262,11 @@ impl Solution {
         &self.parameters
     }
 
+    /// The name of the simulated model.
+    pub fn model_name(&self) -> &'static str {
+        self.model_name
+    }
+
     /// The underlying states-only trajectory.
     pub fn trajectory(&self) -> &Trajectory<f64> {
         &self.trajectory
