@@ -1,6 +1,6 @@
 //! Short constructors of expressions for the compiler's unit tests.
 
-use super::{BinOp, Expr, Func};
+use super::{BinOp, CmpOp, Cond, Expr, Func};
 
 /// Variable `i`.
 pub fn v(i: usize) -> Expr {
@@ -62,12 +62,46 @@ pub fn eval(e: &Expr, leaf: &impl Fn(&Expr) -> f64) -> f64 {
                         0.0
                     }
                 }
-                Func::Min => a.min(second()),
-                Func::Max => a.max(second()),
+                // As `modia_runtime::math`: the first on a tie.
+                Func::Min => {
+                    let b = second();
+                    if b < a { b } else { a }
+                }
+                Func::Max => {
+                    let b = second();
+                    if b > a { b } else { a }
+                }
                 Func::Pow => a.powf(second()),
             }
         }
-        Expr::If(..) | Expr::User(..) => panic!("not evaluated in unit tests: {e:?}"),
+        Expr::If(cond, a, b) => {
+            if holds(cond, leaf) {
+                r(a)
+            } else {
+                r(b)
+            }
+        }
+        Expr::User(..) => panic!("user functions are not evaluated in unit tests: {e:?}"),
         leafs => leaf(leafs),
+    }
+}
+
+/// Whether `cond` holds, its operands evaluated as by [`eval`].
+pub fn holds(cond: &Cond, leaf: &impl Fn(&Expr) -> f64) -> bool {
+    match cond {
+        Cond::Cmp(op, a, b) => {
+            let (a, b) = (eval(a, leaf), eval(b, leaf));
+            match op {
+                CmpOp::Lt => a < b,
+                CmpOp::Le => a <= b,
+                CmpOp::Gt => a > b,
+                CmpOp::Ge => a >= b,
+                CmpOp::Eq => a == b,
+                CmpOp::Ne => a != b,
+            }
+        }
+        Cond::And(a, b) => holds(a, leaf) && holds(b, leaf),
+        Cond::Or(a, b) => holds(a, leaf) || holds(b, leaf),
+        Cond::Not(a) => !holds(a, leaf),
     }
 }

@@ -516,85 +516,14 @@ mod tests {
     const FIRST: usize = 1000;
 
     fn eval(e: &Expr, vars: &[f64], locals: &[f64]) -> f64 {
-        let r = |e: &Expr| eval(e, vars, locals);
-        match e {
-            Expr::Const(x) => *x,
-            Expr::Var(i) => vars[*i],
-            Expr::Shared(k) => locals[k - FIRST],
-            Expr::Neg(a) => -r(a),
-            Expr::Bin(op, x, y) => {
-                let (x, y) = (r(x), r(y));
-                match op {
-                    BinOp::Add => x + y,
-                    BinOp::Sub => x - y,
-                    BinOp::Mul => x * y,
-                    BinOp::Div => x / y,
-                }
-            }
-            Expr::Powi(x, n) => r(x).powi(*n),
-            Expr::Call(f, args) => {
-                let x = r(&args[0]);
-                let y = args.get(1).map(r).unwrap_or(0.0);
-                match f {
-                    Func::Sin => x.sin(),
-                    Func::Cos => x.cos(),
-                    Func::Tan => x.tan(),
-                    Func::Asin => x.asin(),
-                    Func::Acos => x.acos(),
-                    Func::Atan => x.atan(),
-                    Func::Atan2 => x.atan2(y),
-                    Func::Sinh => x.sinh(),
-                    Func::Cosh => x.cosh(),
-                    Func::Tanh => x.tanh(),
-                    Func::Exp => x.exp(),
-                    Func::Ln => x.ln(),
-                    Func::Sqrt => x.sqrt(),
-                    Func::Abs => x.abs(),
-                    Func::Sign => x.signum(),
-                    Func::Min => {
-                        if y < x {
-                            y
-                        } else {
-                            x
-                        }
-                    }
-                    Func::Max => {
-                        if y > x {
-                            y
-                        } else {
-                            x
-                        }
-                    }
-                    Func::Pow => x.powf(y),
-                }
-            }
-            Expr::If(cond, x, y) => {
-                if holds(cond, vars, locals) {
-                    r(x)
-                } else {
-                    r(y)
-                }
-            }
-            other => panic!("not needed here: {other:?}"),
-        }
+        crate::symbolic::build::eval(e, &leaf(vars, locals))
     }
 
-    fn holds(cond: &Cond, vars: &[f64], locals: &[f64]) -> bool {
-        match cond {
-            Cond::Cmp(op, a, b) => {
-                let (a, b) = (eval(a, vars, locals), eval(b, vars, locals));
-                match op {
-                    CmpOp::Lt => a < b,
-                    CmpOp::Le => a <= b,
-                    CmpOp::Gt => a > b,
-                    CmpOp::Ge => a >= b,
-                    CmpOp::Eq => a == b,
-                    CmpOp::Ne => a != b,
-                }
-            }
-            Cond::And(a, b) => holds(a, vars, locals) && holds(b, vars, locals),
-            Cond::Or(a, b) => holds(a, vars, locals) || holds(b, vars, locals),
-            Cond::Not(a) => !holds(a, vars, locals),
+    fn leaf<'a>(vars: &'a [f64], locals: &'a [f64]) -> impl Fn(&Expr) -> f64 + 'a {
+        move |e| match e {
+            Expr::Var(i) => vars[*i],
+            Expr::Shared(k) => locals[k - FIRST],
+            other => panic!("not needed here: {other:?}"),
         }
     }
 
