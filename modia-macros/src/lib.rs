@@ -31,7 +31,9 @@ mod syntax;
 
 /// Compiles acausal models into types that implement `modia_runtime::Model`.
 ///
-/// See the `modia_runtime` crate documentation for the language.
+/// The language is described, construct by construct and with runnable
+/// examples, in `docs/language.md` of the repository, which is also the
+/// `modia_runtime::language` module of the runtime's documentation.
 ///
 /// # Expressions
 ///

@@ -1,5 +1,6 @@
 //! Runtime of modia-rs: what `model!`-generated code implements and calls,
-//! and what users simulate models with.
+//! and what users simulate models with. The modeling language is described
+//! in [`language`].
 
 // Lets generated code refer to `::modia_runtime` inside this crate too
 // (the component library is written in the modeling language).
@@ -9,6 +10,8 @@ pub mod ann;
 mod autodiff;
 pub mod error;
 pub mod files;
+#[doc = include_str!("../../docs/language.md")]
+pub mod language {}
 pub mod library;
 pub mod math;
 pub mod model;
