@@ -193,7 +193,9 @@ pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<De
 }
 
 /// Attributes an equation may carry; later passes interpret them.
-const EQUATION_ATTRIBUTES: [&str; 3] = ["name", "replaces", "replace_with_ann"];
+/// The attributes an equation may carry; `doc` (a `///` comment) is
+/// documentation only.
+const EQUATION_ATTRIBUTES: [&str; 4] = ["name", "replaces", "replace_with_ann", "doc"];
 
 fn check_attributes(attrs: &[syn::Attribute], errors: &mut Errors) {
     for attr in attrs {

@@ -69,7 +69,14 @@ fn derivative_of(
                 ),
             }
         }
-        Expr::Powi(a, n) => mul(mul(c(f64::from(*n)), Expr::Powi(a.clone(), n - 1)), d(a)?),
+        Expr::Powi(a, n) => {
+            let lower = match n - 1 {
+                0 => c(1.0),
+                1 => (**a).clone(),
+                k => Expr::Powi(a.clone(), k),
+            };
+            mul(mul(c(f64::from(*n)), lower), d(a)?)
+        }
         Expr::If(cond, a, b) => Expr::If(cond.clone(), Box::new(d(a)?), Box::new(d(b)?)),
         Expr::User(path, args) => {
             // The chain rule: Σᵢ ∂f/∂aᵢ(args) · aᵢ'.
@@ -211,6 +218,28 @@ mod tests {
             Expr::Var(i) => v[*i],
             other => panic!("not needed here: {other:?}"),
         })
+    }
+
+    /// `d(x²)/dt` is `2·x·x'`, and `d(x)/dt` of `powi(x, 1)` is `x'`: no
+    /// `powi(x, 1)` or `powi(x, 0)` in what index reduction prints.
+    #[test]
+    fn derivatives_of_low_powers_are_simplified() {
+        let leaf = |e: &Expr| match e {
+            Expr::Var(i) => Expr::Der(*i),
+            _ => unreachable!(),
+        };
+        let square = time_derivative(&Expr::Powi(Box::new(Expr::Var(0)), 2), &leaf, &[]).unwrap();
+        let low = |e: &Expr| matches!(e, Expr::Powi(_, 0 | 1));
+        assert!(!square.any(&low), "{square:?}");
+        let at = |e: &Expr| match e {
+            Expr::Var(0) => 3.0,
+            Expr::Der(0) => 5.0,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(crate::symbolic::build::eval(&square, &at), 30.0);
+        let first = time_derivative(&Expr::Powi(Box::new(Expr::Var(0)), 1), &leaf, &[]).unwrap();
+        assert!(!first.any(&low), "{first:?}");
+        assert_eq!(crate::symbolic::build::eval(&first, &at), 5.0);
     }
 
     #[test]
