@@ -3,7 +3,7 @@
 
 use crate::experiment::configure;
 use crate::{Maneuver, VehicleReference};
-use modia_runtime::ann::{Activation, Mlp};
+use modia_runtime::ann::{Activation, FixedMlp, Mlp};
 use modia_runtime::sensitivity::gradient::CheckpointMse;
 use modia_runtime::{Model, SimError, Simulation, solve};
 
@@ -17,6 +17,11 @@ pub fn paper_network(seed: u64) -> Mlp {
     .expect("the paper's layer sizes are valid")
     .with_seed(seed)
 }
+
+/// The paper's network with its widths fixed at compile time, as the
+/// grey-box model's slot evaluates it (the same arithmetic as
+/// [`paper_network`]'s [`Mlp`], with the layers in arrays).
+pub type PaperNetwork = FixedMlp<9, 10, 2>;
 
 /// Weights fitted by regression to the physical normal loads along the
 /// reference trajectories (`data/gbm-theta-fitted.json`): a trained point
@@ -35,8 +40,9 @@ pub fn fitted_theta() -> Vec<f64> {
 pub fn simulation(
     maneuver: &Maneuver,
     theta: &[f64],
-) -> Result<Simulation<VehicleReference, (Mlp,)>, SimError> {
-    let mut sim = Simulation::with_slots(VehicleReference, (paper_network(0),))?;
+) -> Result<Simulation<VehicleReference, (PaperNetwork,)>, SimError> {
+    let net = PaperNetwork::new(paper_network(0)).expect("the paper's network is 9-10-10-2");
+    let mut sim = Simulation::with_slots(VehicleReference, (net,))?;
     sim.set_weights(theta)?;
     configure(&mut sim, maneuver)?;
     Ok(sim)

@@ -2,6 +2,7 @@
 //! conventions: layer `l` maps `x` to `σ(W x + b)` with `W` of shape out×in.
 
 use super::Activation;
+use super::dense::{Units, backward, pre_activation};
 use crate::Scalar;
 use crate::slots::{Slot, Weights};
 use arrayvec::ArrayVec;
@@ -13,8 +14,8 @@ pub const MAX_WIDTH: usize = 64;
 /// The most layers an [`Mlp`] has (backpropagation keeps them all on the stack).
 pub const MAX_LAYERS: usize = 16;
 
-/// One value per unit of every layer, on the stack.
-type Units = ArrayVec<f64, { MAX_WIDTH * MAX_LAYERS }>;
+/// The units of one layer whose width is chosen at run time.
+pub(super) type Layer<T> = ArrayVec<T, MAX_WIDTH>;
 
 /// A fixed affine map `y = (x − offset) · scale` applied to inputs (or, as
 /// `y = x / scale + offset`, to outputs), so that raw physical quantities
@@ -121,24 +122,111 @@ impl Mlp {
         &self.sizes
     }
 
-    /// The inputs after the input scaling, as the first layer sees them.
-    fn scaled_inputs<T: Scalar>(&self, inputs: &[T]) -> ArrayVec<T, MAX_WIDTH> {
-        match &self.input_scaling {
-            Some(s) => inputs
-                .iter()
-                .zip(s.offset.iter().zip(&s.scale))
-                .map(|(&x, (&o, &c))| (x - o) * c)
-                .collect(),
-            None => inputs.iter().copied().collect(),
-        }
-    }
-
     /// `(inputs, outputs)` of each layer.
     fn layers(&self) -> impl Iterator<Item = (usize, usize, Activation)> + '_ {
         self.sizes
             .windows(2)
             .zip(&self.activations)
             .map(|(w, &a)| (w[0], w[1], a))
+    }
+
+    /// The forward pass, with the inputs in a buffer of type `I` and every
+    /// hidden layer in one of type `H` (two of them, refilled in turn, never
+    /// moved); the output layer writes into `outputs`.
+    ///
+    /// [`Mlp`] calls it with run-time-sized buffers, [`super::FixedMlp`]
+    /// with arrays, so that the compiler sees the widths there.
+    #[inline(always)]
+    pub(super) fn forward<T: Scalar, W: Weights<T>, I: Units<T>, H: Units<T>>(
+        &self,
+        inputs: &[T],
+        weights: W,
+        outputs: &mut [T],
+    ) {
+        let mut x = I::empty();
+        x.resize(inputs.len());
+        match &self.input_scaling {
+            Some(s) => {
+                for ((x, &u), (&o, &c)) in
+                    x.iter_mut().zip(inputs).zip(s.offset.iter().zip(&s.scale))
+                {
+                    *x = (u - o) * c;
+                }
+            }
+            None => x.copy_from_slice(inputs),
+        }
+        // Each call below reads a buffer of one type, so with arrays the
+        // compiler knows every row's length.
+        let last = self.activations.len() - 1;
+        if last == 0 {
+            self.layer(0, 0, &x, weights, outputs);
+        } else {
+            // Two buffers in turn; each call site has its own roles for
+            // them (none picks one at run time), so the compiler keeps the
+            // layer's input in registers.
+            let mut even = H::empty();
+            let mut odd = H::empty();
+            even.resize(self.sizes[1]);
+            let mut start = self.layer(0, 0, &x, weights, &mut even);
+            let mut l = 1;
+            while let Some(s) = self.hidden_or_last(l, start, &even, &mut odd, weights, outputs) {
+                let Some(s) = self.hidden_or_last(l + 1, s, &odd, &mut even, weights, outputs)
+                else {
+                    break;
+                };
+                (start, l) = (s, l + 2);
+            }
+        }
+        if let Some(s) = &self.output_scaling {
+            for (y, (&o, &c)) in outputs.iter_mut().zip(s.offset.iter().zip(&s.scale)) {
+                *y = *y / c + o;
+            }
+        }
+    }
+
+    /// Layer `l` on `x`: into `outputs` if it is the last layer (then
+    /// `None`), else into `y`, returning where the next layer's weights
+    /// start (its own start at `start`).
+    #[inline(always)]
+    fn hidden_or_last<T: Scalar, W: Weights<T>, H: Units<T>>(
+        &self,
+        l: usize,
+        start: usize,
+        x: &[T],
+        y: &mut H,
+        weights: W,
+        outputs: &mut [T],
+    ) -> Option<usize> {
+        if l == self.activations.len() - 1 {
+            self.layer(l, start, x, weights, outputs);
+            return None;
+        }
+        y.resize(self.sizes[l + 1]);
+        Some(self.layer(l, start, x, weights, y))
+    }
+
+    /// Layer `l` on `x` into `y` (of the layer's width), its weights
+    /// starting at `start`; returns where the next layer's weights start.
+    #[inline(always)]
+    fn layer<T: Scalar, W: Weights<T>>(
+        &self,
+        l: usize,
+        start: usize,
+        x: &[T],
+        weights: W,
+        y: &mut [T],
+    ) -> usize {
+        let (n_out, act) = (y.len(), self.activations[l]);
+        let n = n_out * x.len() + n_out;
+        let w = weights.part(start..start + n);
+        for (o, y) in y.iter_mut().enumerate() {
+            *y = pre_activation(x, w, n_out, o);
+        }
+        // Apart, so that the activation is chosen once per layer.
+        for y in y.iter_mut() {
+            *y = act.apply(*y);
+        }
+        start + n
     }
 }
 
@@ -184,32 +272,7 @@ impl Slot for Mlp {
 
     #[inline]
     fn eval<T: Scalar, W: Weights<T>>(&self, inputs: &[T], weights: W, outputs: &mut [T]) {
-        let mut a = self.scaled_inputs(inputs);
-        let mut start = 0;
-        for (n_in, n_out, act) in self.layers() {
-            let biases = weights.part(start + n_out * n_in..start + n_out * n_in + n_out);
-            let next: ArrayVec<T, MAX_WIDTH> = (0..n_out)
-                .zip(biases.values())
-                .map(|(o, bias)| {
-                    let row = weights.part(start + o * n_in..start + (o + 1) * n_in);
-                    act.apply(row.values().zip(&a).fold(bias, |z, (wi, &xi)| z + wi * xi))
-                })
-                .collect();
-            start += n_out * n_in + n_out;
-            a = next;
-        }
-        match &self.output_scaling {
-            Some(s) => {
-                for ((y, &x), (&o, &c)) in outputs
-                    .iter_mut()
-                    .zip(&a)
-                    .zip(s.offset.iter().zip(&s.scale))
-                {
-                    *y = x / c + o;
-                }
-            }
-            None => outputs.copy_from_slice(&a),
-        }
+        self.forward::<T, W, Layer<T>, Layer<T>>(inputs, weights, outputs);
     }
 
     fn weight_names(&self, slot: &str) -> Vec<String> {
@@ -228,8 +291,9 @@ impl Slot for Mlp {
     }
 
     /// Backpropagation: a forward pass that keeps every layer's input and
-    /// pre-activation, then one backward pass (the cost of about two
-    /// evaluations, whatever the number of weights).
+    /// activation slope, then one backward pass that skips units with a
+    /// zero slope (dead ReLUs); the cost of about two evaluations, whatever
+    /// the number of weights.
     fn vjp(
         &self,
         inputs: &[f64],
@@ -238,71 +302,71 @@ impl Slot for Mlp {
         inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
-        // Per layer, one after another: its input, its pre-activation `z`
-        // and its output `σ(z)`.
-        let (mut layer_in, mut pre, mut post) = (Units::new(), Units::new(), Units::new());
-        let mut a = self.scaled_inputs(inputs);
-        let mut start = 0;
-        for (n_in, n_out, act) in self.layers() {
-            layer_in.extend(a.iter().copied());
-            let (w, b) = weights[start..start + n_out * n_in + n_out].split_at(n_out * n_in);
-            let z: ArrayVec<f64, MAX_WIDTH> = (0..n_out)
-                .map(|o| {
-                    w[o * n_in..(o + 1) * n_in]
-                        .iter()
-                        .zip(&a)
-                        .fold(b[o], |z, (wi, xi)| z + wi * xi)
-                })
-                .collect();
-            a = z.iter().map(|&z| act.apply(z)).collect();
-            pre.extend(z.iter().copied());
-            post.extend(a.iter().copied());
-            start += n_out * n_in + n_out;
+        // The scaled inputs, then each hidden layer's outputs: the inputs of
+        // the layers, one after another; and each layer's slopes σ'(z).
+        let mut acts = ArrayVec::<f64, { MAX_WIDTH * MAX_LAYERS }>::new();
+        let mut slopes = ArrayVec::<f64, { MAX_WIDTH * MAX_LAYERS }>::new();
+        match &self.input_scaling {
+            Some(s) => acts.extend(
+                inputs
+                    .iter()
+                    .zip(s.offset.iter().zip(&s.scale))
+                    .map(|(&x, (&o, &c))| (x - o) * c),
+            ),
+            None => acts.extend(inputs.iter().copied()),
         }
-        let mut g: ArrayVec<f64, MAX_WIDTH> = match &self.output_scaling {
-            Some(s) => outputs_bar
-                .iter()
-                .zip(&s.scale)
-                .map(|(b, c)| b / c)
-                .collect(),
-            None => outputs_bar.iter().copied().collect(),
-        };
-        let (mut in_end, mut z_end, mut w_end) = (layer_in.len(), pre.len(), start);
-        let layers: ArrayVec<_, MAX_LAYERS> = self.layers().collect();
-        for &(n_in, n_out, act) in layers.iter().rev() {
-            let w0 = w_end - (n_out * n_in + n_out);
-            let a_in = &layer_in[in_end - n_in..in_end];
-            let dz: ArrayVec<f64, MAX_WIDTH> = (0..n_out)
-                .map(|o| g[o] * act.slope(pre[z_end - n_out + o], post[z_end - n_out + o]))
-                .collect();
-            for (o, &d) in dz.iter().enumerate() {
-                for (wb, &x) in weights_bar[w0 + o * n_in..w0 + (o + 1) * n_in]
-                    .iter_mut()
-                    .zip(a_in)
-                {
-                    *wb += d * x;
+        let last = self.activations.len() - 1;
+        let (mut x0, mut start) = (0, 0);
+        for (l, (n_in, n_out, act)) in self.layers().enumerate() {
+            let w = &weights[start..start + n_out * n_in + n_out];
+            for o in 0..n_out {
+                let z = pre_activation(&acts[x0..x0 + n_in], w, n_out, o);
+                let a = act.apply(z);
+                slopes.push(act.slope(z, a));
+                if l < last {
+                    acts.push(a);
                 }
-                weights_bar[w0 + n_out * n_in + o] += d;
             }
-            g = (0..n_in)
-                .map(|i| {
-                    dz.iter()
-                        .enumerate()
-                        .map(|(o, &d)| weights[w0 + o * n_in + i] * d)
-                        .sum()
-                })
-                .collect();
-            (in_end, z_end, w_end) = (in_end - n_in, z_end - n_out, w0);
+            (x0, start) = (x0 + n_in, start + n_out * n_in + n_out);
         }
-        // `g` is now the adjoint of the (scaled) inputs.
+        // The adjoints of a layer's outputs and of its inputs, in turn.
+        let mut g = [Layer::<f64>::new(), Layer::<f64>::new()];
+        match &self.output_scaling {
+            Some(s) => g[0].extend(outputs_bar.iter().zip(&s.scale).map(|(y, c)| y / c)),
+            None => g[0].extend(outputs_bar.iter().copied()),
+        }
+        let (mut x_end, mut s_end, mut w_end) = (acts.len(), slopes.len(), start);
+        for l in (0..=last).rev() {
+            let (n_in, n_out) = (self.sizes[l], self.sizes[l + 1]);
+            let w0 = w_end - (n_out * n_in + n_out);
+            let [even, odd] = &mut g;
+            let (g_out, g_in) = if (last - l).is_multiple_of(2) {
+                (even, odd)
+            } else {
+                (odd, even)
+            };
+            g_in.clear();
+            g_in.resize(n_in);
+            backward(
+                &acts[x_end - n_in..x_end],
+                &weights[w0..w_end],
+                &g_out[..],
+                &slopes[s_end - n_out..s_end],
+                &mut weights_bar[w0..w_end],
+                g_in,
+            );
+            (x_end, s_end, w_end) = (x_end - n_in, s_end - n_out, w0);
+        }
+        // The adjoint of the (scaled) inputs.
+        let g = &g[self.activations.len() % 2];
         match &self.input_scaling {
             Some(s) => {
-                for ((xb, gi), c) in inputs_bar.iter_mut().zip(&g).zip(&s.scale) {
+                for ((xb, gi), c) in inputs_bar.iter_mut().zip(g.iter()).zip(&s.scale) {
                     *xb += gi * c;
                 }
             }
             None => {
-                for (xb, gi) in inputs_bar.iter_mut().zip(&g) {
+                for (xb, gi) in inputs_bar.iter_mut().zip(g.iter()) {
                     *xb += gi;
                 }
             }
@@ -486,5 +550,282 @@ mod tests {
         assert!(Mlp::new(&[2; 18], &[Tanh; 17]).is_err());
         assert!(Mlp::new(&[2; 17], &[Tanh; 16]).is_ok());
         assert!(Mlp::new(&[9, 10, 2], &[Relu]).is_err());
+    }
+
+    /// The straightforward arithmetic the kernels replace: each layer's
+    /// `σ(b + Σ W x)` into a fresh vector, indexing the flat weights.
+    fn reference<T: Scalar>(net: &Mlp, inputs: &[T], w: &[T]) -> Vec<T> {
+        let mut a: Vec<T> = match &net.input_scaling {
+            Some(s) => (0..inputs.len())
+                .map(|i| (inputs[i] - s.offset[i]) * s.scale[i])
+                .collect(),
+            None => inputs.to_vec(),
+        };
+        let mut start = 0;
+        for (n_in, n_out, act) in net.layers() {
+            a = (0..n_out)
+                .map(|o| {
+                    let mut z = w[start + n_out * n_in + o];
+                    for (i, &x) in a.iter().enumerate() {
+                        z += w[start + o * n_in + i] * x;
+                    }
+                    act.apply(z)
+                })
+                .collect();
+            start += n_out * n_in + n_out;
+        }
+        if let Some(s) = &net.output_scaling {
+            for (o, y) in a.iter_mut().enumerate() {
+                *y = *y / s.scale[o] + s.offset[o];
+            }
+        }
+        a
+    }
+
+    const ACTIVATIONS: [Activation; 5] = [
+        Relu,
+        Tanh,
+        Activation::Sigmoid,
+        Activation::Softplus,
+        Identity,
+    ];
+
+    /// A network of layer sizes `sizes`, activations drawn from `rng`, and
+    /// input and output scalings when `scaled`.
+    fn random_net(sizes: &[usize], scaled: bool, rng: &mut rand::rngs::StdRng) -> Mlp {
+        let acts: Vec<Activation> = (1..sizes.len())
+            .map(|_| ACTIVATIONS[rng.random_range(0..ACTIVATIONS.len())])
+            .collect();
+        let net = Mlp::new(sizes, &acts)
+            .unwrap()
+            .with_seed(rng.random_range(0..1000));
+        if !scaled {
+            return net;
+        }
+        let mut scaling = |n: usize| Scaling {
+            offset: (0..n).map(|_| rng.random_range(-2.0..2.0)).collect(),
+            scale: (0..n).map(|_| rng.random_range(0.3..3.0)).collect(),
+        };
+        let (input, output) = (scaling(sizes[0]), scaling(sizes[sizes.len() - 1]));
+        net.with_input_scaling(input)
+            .unwrap()
+            .with_output_scaling(output)
+            .unwrap()
+    }
+
+    fn assert_close(what: &str, got: f64, want: f64, tol: f64) {
+        assert!(
+            (got - want).abs() <= tol * want.abs().max(1e-300) || got == want,
+            "{what}: {got:e}, expected {want:e}"
+        );
+    }
+
+    /// `eval` of `slot` (an [`Mlp`] or a [`FixedMlp`] of `net`) against
+    /// [`reference`] at random inputs, biases and weights: in `f64`, in
+    /// `DualSVec64<3>` with partials on inputs and weights, and with
+    /// [`Constant`](crate::slots::Constant) weights.
+    fn check_against_reference(net: &Mlp, slot: &impl Slot, rng: &mut rand::rngs::StdRng) {
+        type D = DualSVec64<3>;
+        let (n_in, n_out) = (net.n_inputs(), net.n_outputs());
+        let w: Vec<f64> = (0..net.n_weights())
+            .map(|_| rng.random_range(-1.5..1.5))
+            .collect();
+        let x: Vec<f64> = (0..n_in).map(|_| rng.random_range(-3.0..3.0)).collect();
+        let mut y = vec![0.0; n_out];
+        slot.eval(&x, &w, &mut y);
+        for (o, (&got, want)) in y.iter().zip(reference(net, &x, &w)).enumerate() {
+            assert_close(&format!("{:?} f64 output {o}", net.sizes), got, want, 1e-14);
+        }
+        let seed = |rng: &mut rand::rngs::StdRng, v: f64| {
+            let p: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            D::with_partials(v, &p)
+        };
+        let xd: Vec<D> = x.iter().map(|&v| seed(rng, v)).collect();
+        let wd: Vec<D> = w.iter().map(|&v| seed(rng, v)).collect();
+        let mut yd = vec![D::constant(0.0); n_out];
+        slot.eval(&xd, &wd, &mut yd);
+        for (o, (got, want)) in yd.iter().zip(reference(net, &xd, &wd)).enumerate() {
+            let what = format!("{:?} DualSVec64 output {o}", net.sizes);
+            assert_close(&what, got.value(), want.value(), 1e-14);
+            for k in 0..3 {
+                // Partials are sums of products; relative to their size.
+                let scale = want.partial(k).abs().max(1e-12);
+                assert!(
+                    (got.partial(k) - want.partial(k)).abs() <= 1e-14 * scale,
+                    "{what} ∂{k}: {:e} against {:e}",
+                    got.partial(k),
+                    want.partial(k)
+                );
+            }
+        }
+        let wc: Vec<D> = w.iter().map(|&v| D::constant(v)).collect();
+        let (mut y_const, mut y_view) =
+            (vec![D::constant(0.0); n_out], vec![D::constant(0.0); n_out]);
+        slot.eval(&xd, crate::slots::Constant(&wd), &mut y_const);
+        slot.eval(&xd, &wc, &mut y_view);
+        assert_eq!(y_const, y_view, "Constant weights are the weights' values");
+    }
+
+    #[test]
+    fn kernels_equal_the_straightforward_arithmetic_on_random_shapes() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let shapes: [&[usize]; 8] = [
+            &[9, 10, 10, 2],
+            &[1, 1],
+            &[3, 7],
+            &[5, 1, 4],
+            &[2, 13, 6, 11, 3],
+            &[7, 64, 1],
+            &[4, 3, 5, 2, 6, 1],
+            &[17, 9, 9, 9, 9, 5],
+        ];
+        for (k, sizes) in shapes.into_iter().enumerate() {
+            for scaled in [false, true] {
+                let net = random_net(sizes, scaled, &mut rng);
+                check_against_reference(&net, &net, &mut rng);
+                if k == 0 {
+                    let fixed = super::super::FixedMlp::<9, 10, 2>::new(net.clone()).unwrap();
+                    check_against_reference(&net, &fixed, &mut rng);
+                }
+            }
+        }
+        // Fixed widths with one, two and four hidden layers (both parities
+        // of the buffers' turns).
+        for scaled in [false, true] {
+            let net = random_net(&[1, 1, 1], scaled, &mut rng);
+            let fixed = super::super::FixedMlp::<1, 1, 1>::new(net.clone()).unwrap();
+            check_against_reference(&net, &fixed, &mut rng);
+            for sizes in [&[5, 7, 7, 3][..], &[5, 7, 7, 7, 7, 3]] {
+                let net = random_net(sizes, scaled, &mut rng);
+                let fixed = super::super::FixedMlp::<5, 7, 3>::new(net.clone()).unwrap();
+                check_against_reference(&net, &fixed, &mut rng);
+            }
+        }
+    }
+
+    #[test]
+    fn the_papers_network_gives_bitwise_the_old_outputs() {
+        // The sums run in the old order, so trained weights give the same
+        // numbers as before, in both network types.
+        let net = paper_net().with_seed(4);
+        let fixed = super::super::FixedMlp::<9, 10, 2>::new(net.clone()).unwrap();
+        let w = net.initial_weights();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(2);
+        for _ in 0..50 {
+            let x: [f64; 9] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+            let (mut y, mut y_fixed) = ([0.0; 2], [0.0; 2]);
+            net.eval(&x, &w, &mut y);
+            fixed.eval(&x, &w, &mut y_fixed);
+            assert_eq!(y.to_vec(), reference(&net, &x, &w));
+            assert_eq!(y, y_fixed);
+        }
+    }
+
+    /// Backpropagation against forward mode for `net` at inputs `x` (kept
+    /// off ReLU kinks: every pre-activation at least 1e-6 from zero).
+    fn check_vjp(net: &Mlp, w: &[f64], x: &[f64], y_bar: &[f64]) {
+        let (mut backprop, mut forward) = (vec![0.5; w.len()], vec![0.5; w.len()]);
+        let (mut x_backprop, mut x_forward) = (vec![0.25; x.len()], vec![0.25; x.len()]);
+        net.vjp(x, w, y_bar, &mut x_backprop, &mut backprop);
+        let eval = |x: &[_], w: &[_], y: &mut [_]| {
+            net.eval(x, w, y);
+            Ok::<(), std::convert::Infallible>(())
+        };
+        let Ok(()) =
+            crate::autodiff::forward_vjp((x, w), y_bar, (&mut x_forward, &mut forward), eval);
+        let pairs = backprop
+            .iter()
+            .zip(&forward)
+            .chain(x_backprop.iter().zip(&x_forward));
+        for (j, (b, f)) in pairs.enumerate() {
+            assert!(
+                (b - f).abs() <= 1e-12 * (1.0 + f.abs()),
+                "{:?} {:?} entry {j}: {b} against {f}",
+                net.sizes,
+                net.activations
+            );
+        }
+    }
+
+    /// The smallest |pre-activation| of any unit of `net` at `x`.
+    fn closest_kink(net: &Mlp, w: &[f64], x: &[f64]) -> f64 {
+        let mut a: Vec<f64> = match &net.input_scaling {
+            Some(s) => (0..x.len())
+                .map(|i| (x[i] - s.offset[i]) * s.scale[i])
+                .collect(),
+            None => x.to_vec(),
+        };
+        let (mut start, mut closest) = (0, f64::INFINITY);
+        for (n_in, n_out, act) in net.layers() {
+            let layer = &w[start..start + n_out * n_in + n_out];
+            let z: Vec<f64> = (0..n_out)
+                .map(|o| pre_activation(&a, layer, n_out, o))
+                .collect();
+            closest = z.iter().fold(closest, |m, z| m.min(z.abs()));
+            a = z.into_iter().map(|z| act.apply(z)).collect();
+            start += n_out * n_in + n_out;
+        }
+        closest
+    }
+
+    #[test]
+    fn backpropagation_equals_forward_mode_for_every_activation() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(23);
+        let shapes: [&[usize]; 6] = [
+            &[9, 10, 10, 2],
+            &[1, 1],
+            &[3, 7],
+            &[2, 13, 6, 11, 3],
+            &[4, 3, 5, 2, 6, 1],
+            &[6, 64, 5],
+        ];
+        for act in ACTIVATIONS {
+            for sizes in shapes {
+                for scaled in [false, true] {
+                    let mut net = random_net(sizes, scaled, &mut rng);
+                    net.activations.iter_mut().for_each(|a| *a = act);
+                    let w = net.initial_weights();
+                    // Biases away from zero so that ReLUs die and live.
+                    let w: Vec<f64> = w.iter().map(|&v| v + rng.random_range(-0.3..0.3)).collect();
+                    let y_bar: Vec<f64> = (0..net.n_outputs())
+                        .map(|_| rng.random_range(-2.0..2.0))
+                        .collect();
+                    let x = loop {
+                        let x: Vec<f64> = (0..net.n_inputs())
+                            .map(|_| rng.random_range(-3.0..3.0))
+                            .collect();
+                        if closest_kink(&net, &w, &x) > 1e-6 {
+                            break x;
+                        }
+                    };
+                    check_vjp(&net, &w, &x, &y_bar);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn dead_relu_units_get_no_gradient() {
+        // 2 → 3 (relu) → 1: unit 2's bias -5 keeps it dead at these inputs,
+        // so its row and bias get exactly nothing and it passes nothing on.
+        let net = Mlp::new(&[2, 3, 1], &[Relu, Identity]).unwrap();
+        #[rustfmt::skip]
+        let w = [
+            1.0, 0.5,   -0.5, 0.25,   2.0, -1.0,   // W1
+            0.1, -5.0, 0.3,                       // b1
+            1.5, 7.0, -2.0,                       // W2
+            0.4,                                  // b2
+        ];
+        let x = [0.8, -0.3];
+        let (mut w_bar, mut x_bar) = ([0.0; 13], [0.0; 2]);
+        net.vjp(&x, &w, &[1.0], &mut x_bar, &mut w_bar);
+        assert_eq!(&w_bar[2..4], &[0.0, 0.0], "the dead unit's row");
+        assert_eq!(w_bar[7], 0.0, "the dead unit's bias");
+        assert_eq!(w_bar[10], 0.0, "the dead unit's outgoing weight");
+        // z = (0.75, −5.475, 2.2): units 1 and 3 live, ∂y/∂b1 = W2 there.
+        assert_eq!((w_bar[6], w_bar[8]), (1.5, -2.0));
+        // x̄ = Σ over live units of W2[o] · W1[o]: 1.5 · (1, 0.5) − 2 · (2, −1).
+        assert_eq!(x_bar, [-2.5, 2.75]);
+        check_vjp(&net, &w, &x, &[1.0]);
     }
 }

@@ -2,9 +2,12 @@
 //! equations.
 
 mod activation;
+mod dense;
+mod fixed;
 mod mlp;
 mod physics;
 
 pub use activation::Activation;
-pub use mlp::{Mlp, Scaling};
+pub use fixed::FixedMlp;
+pub use mlp::{Mlp, MlpError, Scaling};
 pub use physics::{Physics, Residual};
