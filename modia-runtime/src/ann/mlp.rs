@@ -31,6 +31,10 @@ pub struct Scaling {
 /// A dense network: layer sizes, activations, optional scalings, and the
 /// seed of its Glorot-uniform initial weights.
 ///
+/// The shape is chosen at run time; where it is known when the program is
+/// written, [`super::FixedMlp`] evaluates the same network (same weights,
+/// bitwise the same outputs) with its widths fixed at compile time, faster.
+///
 /// The weights are not stored here: they are a slice of the model's flat
 /// parameter vector, laid out layer by layer as `W` (row-major, `W[out][in]`)
 /// then `b`, so they can be differentiated like any parameter.
