@@ -886,6 +886,17 @@ mod tests {
     }
 
     #[test]
+    fn a_doc_comment_on_an_equation_is_documentation() {
+        let m = flat("model M { var x; equations { /// decays\n der(x) = -x; } }").unwrap();
+        assert_eq!(m.equations[0].text, "der(x) = -x");
+        let msgs = messages("model M { var x; equations { #[note] der(x) = -x; } }");
+        assert!(
+            msgs[0].starts_with("unknown equation attribute `note`"),
+            "{msgs:?}"
+        );
+    }
+
+    #[test]
     fn powers_bind_tighter_than_products_and_log_is_ln() {
         let m = flat("model M { param R = 2; var i, p, q, r; equations { p = R * i^2; q = -i^-2; r = log(i) + i^R; i = 3; } }").unwrap();
         let i = || Box::new(Expr::Var(0));
