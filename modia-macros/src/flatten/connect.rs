@@ -204,8 +204,15 @@ fn locate(
         }
         _ => {
             let is_var = inst.vars.iter().any(|v| v.name == name);
+            let deeper = found.is_some() && end.len() > 2;
             let what = if is_var {
                 format!("`{}` is a variable, not a connector", dotted(end))
+            } else if deeper {
+                let (outer, port) = (&end[0], dotted(&end[1..]));
+                format!(
+                    "`{}` is a connector of a component of `{outer}`, which `connect` does not reach: it joins the model's own ports and those of its direct components, so give the model of `{outer}` a port of its own, connect it there to `{port}`, and connect `{outer}`'s port here",
+                    dotted(end)
+                )
             } else {
                 format!(
                     "`{}` is not a connector of model `{model}` or of one of its components",
@@ -312,6 +319,28 @@ impl<'t> Sets<'t> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A port two levels down is named as such, with the way to reach it.
+    #[test]
+    fn a_port_of_a_components_component_is_explained() {
+        let src = "connector Pin { potential v; flow i; }
+            model R { p: Pin; n: Pin; equations { p.i + n.i = 0; p.v - n.v = p.i; } }
+            model RC { r: R; }
+            model Top { rc: RC; a: R; connect(a.p, rc.r.p); }";
+        let block: crate::syntax::ModelBlock = syn::parse_str(src).unwrap();
+        let (lib, _) = crate::flatten::Library::build(&block, "s").unwrap();
+        let errors: Vec<String> = crate::flatten::flatten_entry(&lib, 3)
+            .unwrap_err()
+            .into_iter()
+            .map(|e| e.to_string())
+            .collect();
+        assert_eq!(
+            errors,
+            [
+                "`rc.r.p` is a connector of a component of `rc`, which `connect` does not reach: it joins the model's own ports and those of its direct components, so give the model of `rc` a port of its own, connect it there to `r.p`, and connect `rc`'s port here; `connect` takes ports such as `p` or `R.p`"
+            ]
+        );
+    }
 
     fn depth(e: &Expr) -> usize {
         match e {
