@@ -34,9 +34,9 @@ pub use modia_macros::model;
 pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
 pub use parameters::SavedParameters;
 pub use scalar::Scalar;
-pub use sensitivity::gradient::{
-    CheckpointMse, Direction, Gradient, GradientError, Loss, TrajectorySensitivities, Wrt,
-    gradient, gradient_chunked, trajectory_sensitivities,
+pub use sensitivity::{
+    CheckpointMse, Direction, FinalValue, Gradient, GradientError, Loss, Method,
+    SensitivityProblem, TrajectorySensitivities, Wrt,
 };
 pub use simulation::Simulation;
 pub use slots::{Constant, Slot, SlotShape, Slots, Weights};

@@ -19,6 +19,7 @@
 //! # Ok::<(), modia_runtime::SimError>(())
 //! ```
 
+use crate::sensitivity::SensitivityProblem;
 use crate::{Model, Options, SimError, Slots, Solution, solve};
 use std::ops::Range;
 
@@ -145,6 +146,18 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         Ok(self)
     }
 
+    /// Sets entry `i` of the flat parameter vector ([`Simulation::parameters`]):
+    /// a physical parameter as [`Simulation::set`] does, or a slot weight
+    /// (as a training step does). `i` must be in range and `value` finite.
+    pub(crate) fn set_entry(&mut self, i: usize, value: f64) {
+        let n = M::PARAMETERS.len();
+        if i < n {
+            self.given[i] = Some(value);
+        } else {
+            self.weights[i - n] = value;
+        }
+    }
+
     /// Forgets every value set by name.
     pub fn reset(&mut self) -> &mut Self {
         self.given.iter_mut().for_each(|g| *g = None);
@@ -204,6 +217,28 @@ impl<M: Model, S: Slots> Simulation<M, S> {
             .map_err(|source| SimError::Model { t: t0, source })?;
         let trajectory = solve(&self.model, &self.slots, &p, &x0, t0, t1, opts)?;
         Solution::new(self.model.clone(), self.slots.clone(), p, trajectory)
+    }
+
+    /// The sensitivity problem of this simulation from `t0` to `t1` at
+    /// `opts`: gradients, trajectory sensitivities and Jacobians at the
+    /// current parameters, slot weights and initial values set by name
+    /// (see [`SensitivityProblem`]). It holds copies of the values, so
+    /// later changes to the simulation need a new problem.
+    pub fn problem(
+        &self,
+        t0: f64,
+        t1: f64,
+        opts: &Options,
+    ) -> Result<SensitivityProblem<'_, M, S>, SimError> {
+        SensitivityProblem::new(
+            &self.model,
+            &self.slots,
+            self.parameters(),
+            self.init.clone(),
+            t0,
+            t1,
+            opts,
+        )
     }
 }
 

@@ -1,17 +1,15 @@
 //! Gradients of losses by the discrete adjoint of Tsit5: one `f64` solve
 //! forward, one sweep backward through its steps.
 //!
-//! Forward mode ([`super::gradient`]) costs one solve in `N`-wide dual
-//! numbers per `N` directions, so a network's hundreds of weights cost
-//! tens of solves. The adjoint costs one `f64` solve and one backward sweep
-//! whatever the number of weights: [`adjoint_gradient`] takes the same
-//! arguments as [`super::gradient::gradient`] and returns the same
-//! [`Gradient`].
+//! Forward mode ([`Method::Forward`](super::Method::Forward)) costs one
+//! solve in `N`-wide dual numbers per `N` directions, so a network's
+//! hundreds of weights cost tens of solves. The adjoint
+//! ([`Method::Adjoint`](super::Method::Adjoint)) costs one forward solve
+//! and one backward sweep whatever the number of weights, and returns the
+//! same [`Gradient`].
 //!
 //! ```
-//! use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-//! use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
-//! use modia_runtime::{ErrorNorm, Options, model};
+//! use modia_runtime::{CheckpointMse, ErrorNorm, Method, Options, Simulation, Wrt, model};
 //!
 //! model! {
 //!     model Drag {
@@ -21,12 +19,13 @@
 //!     }
 //! }
 //!
-//! let loss = CheckpointMse::new(vec![1.0, 2.0], vec![0], vec![vec![6.0], vec![3.0]])?;
+//! let loss = CheckpointMse::new(&["v"], vec![1.0, 2.0], vec![vec![6.0], vec![3.0]])?;
 //! let wrt = Wrt::params(&["mass", "c"]).and(Wrt::init(&["v"]));
 //! let opts = Options::default().error_norm(ErrorNorm::ValuesOnly);
-//! let p = [1.0, 0.5];
-//! let adjoint = adjoint_gradient(&Drag, &(), &p, &[None], 0.0, 2.0, &opts, &wrt, &loss)?;
-//! let forward = gradient(&Drag, &(), &p, &[None], 0.0, 2.0, &opts, &wrt, &loss)?;
+//! let sim = Simulation::new(Drag);
+//! let prob = sim.problem(0.0, 2.0, &opts)?;
+//! let adjoint = prob.gradient(&loss, &wrt, Method::Adjoint)?;
+//! let forward = prob.gradient(&loss, &wrt, Method::Forward { width: 4 })?;
 //! for (a, f) in adjoint.gradient.iter().zip(&forward.gradient) {
 //!     assert!((a - f).abs() < 1e-10 * f.abs());
 //! }
@@ -96,14 +95,14 @@ type Lane = DualSVec64<LANES>;
 /// The value and gradient of `loss` of the solve of `model` from `t0` to
 /// `t1` with respect to `wrt`, by the discrete adjoint of Tsit5.
 ///
-/// Arguments as for [`super::gradient::gradient`]; the options must select
+/// Arguments as for the forward mode's `gradient`; the options must select
 /// [`Solver::Tsit5`] (adaptive or fixed-step). The loss sees the states at
 /// its checkpoints (or the options' save points) and the final state; its
 /// trajectory has no dense output. [`Gradient::passes`] is 1 and
 /// [`Gradient::stats`] the work of the forward solve; see the
 /// [module docs](self) for what is differentiated.
 #[allow(clippy::too_many_arguments)]
-pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
+pub(crate) fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
     model: &M,
     slots: &S,
     p: &[f64],
@@ -142,6 +141,7 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
         value,
         gradient: grad,
         directions: dirs,
+        method: super::Method::Adjoint,
         passes: 1,
         value_spread: 0.0,
         stats,

@@ -5,44 +5,25 @@
 
 use super::{Adam, AdamError};
 use crate::error::num;
-use crate::sensitivity::adjoint::adjoint_gradient;
-use crate::sensitivity::gradient::{CheckpointMse, Direction, GradientError, Loss, Wrt, gradient};
+use crate::sensitivity::{CheckpointMse, Direction, GradientError, Loss, LossContext, Method, Wrt};
 use crate::trajectory::Trajectory;
-use crate::{Model, Options, Scalar, SimError, Slots};
+use crate::{Model, Options, Scalar, SimError, Simulation, Slots};
 use std::cell::Cell;
 use std::fmt;
 use std::ops::ControlFlow;
 
-/// How the training computes its gradients.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Gradients {
-    /// Chunked forward mode ([`gradient`]), the passes in parallel.
-    #[default]
-    ForwardMode,
-    /// The discrete adjoint of Tsit5 ([`adjoint_gradient`]): one solve
-    /// and one backward sweep, whatever the number of weights; the
-    /// options must select Tsit5.
-    Adjoint,
-}
-
-/// What is simulated: the model with its slots, the initial values (as for
-/// [`gradient`]: `None` takes the model's `init`), the start time and the
-/// solver options (the training sets the save times), and how gradients
-/// are computed.
+/// What is simulated besides the [`Simulation`] (which holds the model,
+/// its slots, the parameters and the initial values set by name): the
+/// start time, the solver options (the training sets the save times), and
+/// how gradients are computed.
 #[derive(Debug, Clone, Copy)]
-pub struct Setup<'a, M, S> {
-    /// The model.
-    pub model: &'a M,
-    /// Its slot implementations.
-    pub slots: &'a S,
-    /// One entry per state.
-    pub init: &'a [Option<f64>],
+pub struct Setup<'a> {
     /// Start of every simulation.
     pub t0: f64,
     /// Solver options.
     pub options: &'a Options,
-    /// Forward mode or the adjoint.
-    pub gradients: Gradients,
+    /// Forward mode, the adjoint, or the cheaper of the two ([`Method`]).
+    pub method: Method,
 }
 
 /// The data and the stopping rules of a growing-horizon training.
@@ -160,9 +141,9 @@ impl std::error::Error for TrainError {
     }
 }
 
-/// The checkpoint MSE that also records `d_max` of the first pass that
-/// evaluates it (the pass whose value [`gradient`] reports; the `f64`
-/// solve of [`adjoint_gradient`]).
+/// The checkpoint MSE (bound to the model) that also records `d_max` of the
+/// first solve that evaluates it: the `f64` solve whose loss is the
+/// reported value, for every [`Method`].
 struct Tracked {
     mse: CheckpointMse,
     d_max: Cell<Option<f64>>,
@@ -179,26 +160,12 @@ impl Loss for Tracked {
     fn checkpoints(&self) -> Option<Vec<f64>> {
         self.mse.checkpoints()
     }
-
-    fn check(
-        &self,
-        model: &'static str,
-        states: &[&str],
-        t0: f64,
-        t1: f64,
-    ) -> Result<(), SimError> {
-        self.mse.check(model, states, t0, t1)
-    }
 }
 
 /// Checks the settings of a training before its first simulation: the
-/// data, the threshold, the start time and the optimiser.
-fn check_settings(setup_t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Result<(), TrainError> {
+/// threshold, the start time and the optimiser.
+fn check_settings(t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Result<(), TrainError> {
     let invalid = |m: String| Err(TrainError::Invalid(m));
-    horizon
-        .data
-        .validate()
-        .map_err(|e| TrainError::Invalid(e.to_string()))?;
     let d_t = horizon.threshold;
     if !(d_t.is_finite() && d_t > 0.0) {
         return invalid(format!(
@@ -206,35 +173,39 @@ fn check_settings(setup_t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Resul
             num(d_t)
         ));
     }
-    let first = horizon.data.times[0];
-    if !setup_t0.is_finite() || setup_t0 >= first {
+    let first = horizon.data.times()[0];
+    if !t0.is_finite() || t0 >= first {
         return invalid(format!(
             "the start time t0 = {} must be finite and before the first checkpoint ({})",
-            num(setup_t0),
+            num(t0),
             num(first)
         ));
     }
     adam.check_settings().map_err(TrainError::Invalid)
 }
 
-/// Trains the parameters `wrt` of `params` by `adam` on a growing horizon;
+/// Trains the parameters `wrt` of `sim` (entries of its flat parameter
+/// vector, [`Simulation::parameters`]) by `adam` on a growing horizon;
 /// `observe` sees every evaluation of the loss and may stop the training:
 /// when it returns [`ControlFlow::Break`], `train` returns at once,
-/// unfinished, with `params` holding the parameters of that evaluation
+/// unfinished, with `sim` holding the parameters of that evaluation
 /// (e.g. to save them when the user interrupts a long run).
 ///
-/// Each evaluation is one [`gradient`] over the current horizon (the
-/// simulations end at its last checkpoint); `loss` and `d_max` are those
-/// of its first pass. A stage below the threshold adds the next
-/// checkpoint without a step.
+/// Each evaluation is one gradient of [`Simulation::problem`] over the
+/// current horizon (the simulations end at its last checkpoint) by
+/// `setup.method`; `loss` and `d_max` are those of the `f64` solve. A
+/// stage below the threshold adds the next checkpoint without a step. The
+/// trained values are left in `sim` (physical parameters as if set by
+/// name, weights as [`Simulation::set_weights`]).
 ///
-/// Invalid settings (a threshold that is not positive and finite, data
-/// that [`CheckpointMse::validate`] refuses, a start time not before the
-/// first checkpoint, an optimiser setting out of range) are refused before
-/// the first simulation, as [`TrainError::Invalid`].
+/// Invalid settings (a threshold that is not positive and finite, names of
+/// the data that are not states of the model, checkpoints outside the
+/// span, a start time not before the first checkpoint, an optimiser
+/// setting out of range) are refused before the first simulation, as
+/// [`TrainError::Invalid`].
 pub fn train<M: Model + Sync, S: Slots + Sync>(
-    setup: &Setup<'_, M, S>,
-    params: &mut [f64],
+    sim: &mut Simulation<M, S>,
+    setup: &Setup<'_>,
     wrt: &Wrt,
     horizon: &GrowingHorizon,
     adam: &mut Adam,
@@ -242,6 +213,14 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
 ) -> Result<Training, TrainError> {
     check_settings(setup.t0, horizon, adam)?;
     let invalid = |e: SimError| TrainError::Invalid(e.to_string());
+    let all = horizon.data.times().len();
+    let context = LossContext::of::<M>(setup.t0, horizon.data.times()[all - 1]);
+    let data = horizon
+        .data
+        .bind(&context)
+        .map_err(invalid)?
+        .unwrap_or_else(|| horizon.data.clone());
+    let params = sim.parameters();
     let indices: Vec<usize> = wrt
         .resolve::<M>(params.len())
         .map_err(invalid)?
@@ -254,36 +233,26 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
             ))),
         })
         .collect::<Result<_, _>>()?;
-    let all = horizon.data.times.len();
     let mut n = horizon.initial.clamp(1, all);
     let (mut iteration, mut stage_iterations) = (0, 0);
     let mut stages = Vec::new();
     let mut x: Vec<f64> = indices.iter().map(|&i| params[i]).collect();
     loop {
         let loss = Tracked {
-            mse: horizon.data.first(n),
+            mse: data.first(n),
             d_max: Cell::new(None),
         };
-        let t1 = loss.mse.times[n - 1];
-        let g = match setup.gradients {
-            Gradients::ForwardMode => gradient,
-            Gradients::Adjoint => adjoint_gradient,
-        }(
-            setup.model,
-            setup.slots,
-            params,
-            setup.init,
-            setup.t0,
-            t1,
-            setup.options,
-            wrt,
-            &loss,
-        )
-        .map_err(|source| TrainError::Failed {
+        let t1 = loss.mse.times()[n - 1];
+        let failed = |source: GradientError| TrainError::Failed {
             iteration,
             checkpoints: n,
             source,
-        })?;
+        };
+        let g = sim
+            .problem(setup.t0, t1, setup.options)
+            .map_err(|e| failed(e.into()))?
+            .gradient(&loss, wrt, setup.method)
+            .map_err(failed)?;
         let last = Iteration {
             iteration,
             checkpoints: n,
@@ -326,7 +295,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
                 source,
             })?;
         for (&i, &xi) in indices.iter().zip(&x) {
-            params[i] = xi;
+            sim.set_entry(i, xi);
         }
         iteration += 1;
         stage_iterations += 1;

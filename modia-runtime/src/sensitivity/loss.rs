@@ -1,0 +1,366 @@
+//! Losses of simulated trajectories, written once for every scalar type and
+//! naming the states they read: the paper's checkpoint MSE
+//! ([`CheckpointMse`]) and the value of a state at the end of the span
+//! ([`FinalValue`]).
+//!
+//! A loss names states; a trajectory holds them by index. The
+//! [`SensitivityProblem`](super::SensitivityProblem) binds a loss to its
+//! model ([`Loss::bind`]) before any solve: names are resolved against the
+//! model's [`Model::STATES`](crate::Model::STATES) (an unknown name is an
+//! error listing the valid ones) and the checkpoints are checked against the
+//! span. Losses read states only: an algebraic variable would need the
+//! model's `observe` in the loss and its parameter derivatives in the
+//! adjoint, so it is refused by name (add it as a state, or compare the
+//! states it is computed from).
+
+use crate::error::num;
+use crate::trajectory::Trajectory;
+use crate::{Model, Scalar, SimError};
+
+/// What a loss is bound to: the model's names and the span of the solves.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LossContext {
+    /// [`Model::NAME`](crate::Model::NAME).
+    pub model: &'static str,
+    /// [`Model::STATES`](crate::Model::STATES): the trajectory's states, in order.
+    pub states: &'static [&'static str],
+    /// [`Model::VARIABLES`](crate::Model::VARIABLES), to tell an algebraic
+    /// variable from an unknown name.
+    pub variables: &'static [&'static str],
+    /// Start of the span.
+    pub t0: f64,
+    /// End of the span.
+    pub t1: f64,
+}
+
+impl LossContext {
+    /// The context of model `M` over `[t0, t1]`.
+    pub fn of<M: Model>(t0: f64, t1: f64) -> Self {
+        LossContext {
+            model: M::NAME,
+            states: M::STATES,
+            variables: M::VARIABLES,
+            t0,
+            t1,
+        }
+    }
+
+    /// The index of state `name`, or an error: [`SimError::UnknownName`]
+    /// listing the states, or, for an algebraic variable of the model, a
+    /// message saying that losses read states only.
+    pub fn state(&self, name: &str) -> Result<usize, SimError> {
+        if let Some(i) = self.states.iter().position(|s| *s == name) {
+            return Ok(i);
+        }
+        if self.variables.contains(&name) {
+            return Err(SimError::InvalidOptions(format!(
+                "`{name}` is an algebraic variable of model {}; a loss reads states only ({})",
+                self.model,
+                self.states.join(", ")
+            )));
+        }
+        Err(SimError::UnknownName {
+            kind: "state",
+            name: name.to_string(),
+            valid: self.states.to_vec(),
+        })
+    }
+}
+
+/// A loss of a simulated trajectory, written once for every scalar type.
+///
+/// A closure cannot be generic over the scalar, hence a trait: the same
+/// `eval` runs in `f64` (values) and in dual numbers (gradients).
+pub trait Loss {
+    /// The loss of `traj` (saved at [`Loss::checkpoints`] if it gives them),
+    /// or why it cannot be computed from `traj` (a checkpoint that is not a
+    /// save time, a state it does not have), as an error rather than a panic.
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError>;
+
+    /// The times the loss reads. When `Some`, they replace the `saveat` of
+    /// the options (so the trajectory holds exactly these points, from the
+    /// dense interpolant); when `None`, the options' `saveat` is used.
+    fn checkpoints(&self) -> Option<Vec<f64>> {
+        None
+    }
+
+    /// Binds the loss to a model and a span before any solve, so that a loss
+    /// that cannot be evaluated fails at once, with the model's names:
+    /// `Some(bound)` is the loss to evaluate (names resolved to state
+    /// indices), `None` means `self` is evaluated as it is (the default,
+    /// for losses that need no names).
+    fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError>
+    where
+        Self: Sized,
+    {
+        let _ = context;
+        Ok(None)
+    }
+}
+
+/// Indices of `names` in the model's states, once bound.
+#[derive(Debug, Clone, PartialEq)]
+struct Variables {
+    names: Vec<String>,
+    indices: Option<Vec<usize>>,
+}
+
+impl Variables {
+    fn new(names: &[&str]) -> Self {
+        Variables {
+            names: names.iter().map(|s| s.to_string()).collect(),
+            indices: None,
+        }
+    }
+
+    fn bound(&self, context: &LossContext) -> Result<Self, SimError> {
+        let indices = self
+            .names
+            .iter()
+            .map(|n| context.state(n))
+            .collect::<Result<_, _>>()?;
+        Ok(Variables {
+            names: self.names.clone(),
+            indices: Some(indices),
+        })
+    }
+
+    /// The state indices, or an error for a loss evaluated unbound.
+    fn indices(&self, loss: &str, n_states: usize) -> Result<&[usize], SimError> {
+        let indices = self.indices.as_deref().ok_or_else(|| {
+            SimError::InvalidOptions(format!(
+                "{loss} over {} is not bound to a model; evaluate it through \
+                 Simulation::problem (or call Loss::bind first)",
+                self.names.join(", ")
+            ))
+        })?;
+        match indices.iter().position(|&s| s >= n_states) {
+            Some(j) => Err(SimError::Mismatch(format!(
+                "{loss} reads `{}` (state index {}), but the trajectory has {n_states} states",
+                self.names[j], indices[j]
+            ))),
+            None => Ok(indices),
+        }
+    }
+}
+
+/// The paper's MSE over checkpoints `C` and states `S`, each state weighted:
+/// `1/(|C||S|) Σ_{c∈C} Σ_{s∈S} w_s (û_s(c) − u_s(c))²` (every `w_s = 1`
+/// unless [`CheckpointMse::weighted`]).
+///
+/// `targets[k][j]` is the target of state `names[j]` at `times[k]`.
+///
+/// ```
+/// use modia_runtime::CheckpointMse;
+/// let loss = CheckpointMse::new(&["x", "y"], vec![0.5, 1.0], vec![vec![1.0, 2.0], vec![0.5, 1.5]])?
+///     .weighted(&[1.0, 0.25])?;
+/// assert_eq!(loss.times(), &[0.5, 1.0]);
+/// // Shapes are checked at once; names when the problem binds the loss.
+/// assert!(CheckpointMse::new(&["x"], vec![1.0, 0.5], vec![vec![0.0], vec![0.0]]).is_err());
+/// # Ok::<(), modia_runtime::SimError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointMse {
+    times: Vec<f64>,
+    variables: Variables,
+    targets: Vec<Vec<f64>>,
+    weights: Vec<f64>,
+}
+
+impl CheckpointMse {
+    /// The MSE of the states `names` against `targets` at `times`.
+    ///
+    /// Fails unless there is at least one checkpoint and one name, the
+    /// times are finite and increasing, and there is one row of
+    /// `names.len()` finite targets per checkpoint.
+    pub fn new(names: &[&str], times: Vec<f64>, targets: Vec<Vec<f64>>) -> Result<Self, SimError> {
+        let bad = |m: String| Err(SimError::InvalidOptions(format!("CheckpointMse {m}")));
+        if times.is_empty() || names.is_empty() {
+            return bad("needs at least one checkpoint and one state".into());
+        }
+        if targets.len() != times.len() {
+            return bad(format!(
+                "has {} rows of targets for {} checkpoints",
+                targets.len(),
+                times.len()
+            ));
+        }
+        if let Some(k) = targets.iter().position(|r| r.len() != names.len()) {
+            return bad(format!(
+                "target row {k} has {} entries for {} states ({})",
+                targets[k].len(),
+                names.len(),
+                names.join(", ")
+            ));
+        }
+        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
+            return bad(format!("checkpoint time {k} is {}", times[k]));
+        }
+        if let Some(k) = (1..times.len()).find(|&k| times[k] <= times[k - 1]) {
+            return bad(format!(
+                "checkpoint times must increase: time {k} is {}, after {}",
+                num(times[k]),
+                num(times[k - 1])
+            ));
+        }
+        for (k, row) in targets.iter().enumerate() {
+            if let Some(j) = row.iter().position(|u| !u.is_finite()) {
+                return bad(format!(
+                    "target of `{}` at checkpoint {k} (t = {}) is {}",
+                    names[j],
+                    num(times[k]),
+                    row[j]
+                ));
+            }
+        }
+        Ok(CheckpointMse {
+            times,
+            variables: Variables::new(names),
+            targets,
+            weights: vec![1.0; names.len()],
+        })
+    }
+
+    /// The same loss with state `names[j]` weighted by `weights[j]`
+    /// (finite, not negative), e.g. to balance states of different scales.
+    pub fn weighted(mut self, weights: &[f64]) -> Result<Self, SimError> {
+        let names = &self.variables.names;
+        if weights.len() != names.len() {
+            return Err(SimError::InvalidOptions(format!(
+                "CheckpointMse has {} states ({}) but {} weights were given",
+                names.len(),
+                names.join(", "),
+                weights.len()
+            )));
+        }
+        if let Some(j) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
+            return Err(SimError::InvalidOptions(format!(
+                "CheckpointMse weight of `{}` is {}; it must be finite and not negative",
+                names[j], weights[j]
+            )));
+        }
+        self.weights = weights.to_vec();
+        Ok(self)
+    }
+
+    /// The checkpoints `C`.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// The compared states `S`, by name.
+    pub fn names(&self) -> &[String] {
+        &self.variables.names
+    }
+
+    /// `|C|` rows of `|S|` targets.
+    pub fn targets(&self) -> &[Vec<f64>] {
+        &self.targets
+    }
+
+    /// The loss over the first `n` checkpoints only (all of them if `n`
+    /// is larger; at least one), as a growing horizon uses it.
+    pub fn first(&self, n: usize) -> CheckpointMse {
+        let n = n.clamp(1, self.times.len());
+        CheckpointMse {
+            times: self.times[..n].to_vec(),
+            variables: self.variables.clone(),
+            targets: self.targets[..n].to_vec(),
+            weights: self.weights.clone(),
+        }
+    }
+
+    /// The largest deviation `max |x_s(c) − u_s(c)|` over the checkpoints
+    /// and states (the paper's `d_max`, unweighted), from the values of
+    /// `traj`; fails as [`Loss::eval`].
+    pub fn max_deviation<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<f64, SimError> {
+        let mut d_max = 0.0f64;
+        self.for_each_difference(traj, |_, d| d_max = d_max.max(d.value().abs()))?;
+        Ok(d_max)
+    }
+
+    /// Calls `f` with `j` and `x_s(c) − u_s(c)` for every checkpoint and
+    /// state `s = names[j]`, or fails if the loss is not bound or a
+    /// checkpoint is not a save time of `traj`.
+    fn for_each_difference<T: Scalar>(
+        &self,
+        traj: &Trajectory<T>,
+        mut f: impl FnMut(usize, T),
+    ) -> Result<(), SimError> {
+        let states = self.variables.indices("CheckpointMse", traj.n_states())?;
+        let ts = traj.times();
+        for (c, row) in self.times.iter().zip(&self.targets) {
+            let k = ts.binary_search_by(|t| t.total_cmp(c)).map_err(|_| {
+                SimError::Mismatch(format!(
+                    "CheckpointMse checkpoint t = {} is not a save time of the trajectory \
+                     (solve with saveat at the checkpoints)",
+                    num(*c)
+                ))
+            })?;
+            let x = traj.saved(k);
+            for (j, (&s, &u)) in states.iter().zip(row).enumerate() {
+                f(j, x[s] - u);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Loss for CheckpointMse {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+        let mut sum = T::zero();
+        self.for_each_difference(traj, |j, d| sum += d * d * self.weights[j])?;
+        Ok(sum / (self.times.len() * self.weights.len()) as f64)
+    }
+
+    fn checkpoints(&self) -> Option<Vec<f64>> {
+        Some(self.times.clone())
+    }
+
+    /// Resolves the names and checks the checkpoints against the span.
+    fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
+        let variables = self.variables.bound(context)?;
+        let (t0, t1) = (context.t0, context.t1);
+        if let Some(k) = self.times.iter().position(|&c| !(t0..=t1).contains(&c)) {
+            return Err(SimError::InvalidOptions(format!(
+                "CheckpointMse checkpoint {k} (t = {}) is outside the span [{}, {}]",
+                num(self.times[k]),
+                num(t0),
+                num(t1)
+            )));
+        }
+        Ok(Some(CheckpointMse {
+            variables,
+            ..self.clone()
+        }))
+    }
+}
+
+/// The value of one state at the end of the span, `x(t1)`: the loss of a
+/// sensitivity of the final state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FinalValue {
+    variables: Variables,
+}
+
+impl FinalValue {
+    /// The final value of state `name`.
+    pub fn new(name: &str) -> Self {
+        FinalValue {
+            variables: Variables::new(&[name]),
+        }
+    }
+}
+
+impl Loss for FinalValue {
+    fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+        let i = self.variables.indices("FinalValue", traj.n_states())?[0];
+        Ok(traj.final_state()[i])
+    }
+
+    fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
+        Ok(Some(FinalValue {
+            variables: self.variables.bound(context)?,
+        }))
+    }
+}
