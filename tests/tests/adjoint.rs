@@ -4,9 +4,7 @@
 //! initial value is forward mode's on the same steps.
 
 use modia_runtime::ann::{Activation, Mlp, Residual};
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
-use modia_runtime::{ErrorNorm, Model, Options, Simulation, model};
+use modia_runtime::{CheckpointMse, ErrorNorm, Method, Model, Options, Simulation, Wrt, model};
 
 model! {
     /// An oscillator whose restoring force passes through two slots: `u`
@@ -37,37 +35,20 @@ fn slots_in_series_are_differentiated_as_forward_mode_does() {
     assert_eq!(s.slot("first").unwrap().inputs, ["a", "x"]);
     assert_eq!(s.slot("second").unwrap().inputs, ["b", "u", "v"]);
     let sim = Simulation::with_slots(Chained, (net(2, 1), Residual(net(3, 2)))).unwrap();
-    let p = sim.parameters();
+    let n_params = sim.parameters().len();
     let loss = CheckpointMse::new(
+        &["x", "v"],
         vec![0.5, 1.1, 2.0, 3.0],
-        vec![0, 1],
         vec![vec![0.5, -0.5]; 4],
     )
     .unwrap();
-    let wrt = Wrt::param_range(0..p.len()).and(Wrt::init(&["x", "v"]));
+    let wrt = Wrt::param_range(0..n_params).and(Wrt::init(&["x", "v"]));
     let opts = Options::default()
         .rtol(1e-7)
         .error_norm(ErrorNorm::ValuesOnly);
-    let run = |adjoint: bool| {
-        let f = if adjoint {
-            adjoint_gradient::<_, _, _>
-        } else {
-            gradient::<_, _, _>
-        };
-        f(
-            &Chained,
-            sim.slots(),
-            &p,
-            &[None, None],
-            0.0,
-            3.0,
-            &opts,
-            &wrt,
-            &loss,
-        )
-        .unwrap()
-    };
-    let (a, f) = (run(true), run(false));
+    let prob = sim.problem(0.0, 3.0, &opts).unwrap();
+    let run = |method| prob.gradient(&loss, &wrt, method).unwrap();
+    let (a, f) = (run(Method::Adjoint), run(Method::Forward { width: 16 }));
     assert_eq!(a.gradient.len(), 2 + 21 + 26 + 2);
     let scale = f.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
     for (j, (ga, gf)) in a.gradient.iter().zip(&f.gradient).enumerate() {

@@ -3,8 +3,8 @@
 //! and time events from `if` conditions on `time`.
 
 use modia_runtime::{
-    BlockKind, CheckpointMse, GradientError, Model, ModelError, Options, Scalar, SimError,
-    Simulation, Wrt, gradient, model,
+    BlockKind, CheckpointMse, GradientError, Method, Model, ModelError, Options, Scalar, SimError,
+    Simulation, Wrt, model,
 };
 
 /// The length of `(x, y)`, a user function that index reduction
@@ -357,44 +357,21 @@ fn inconsistent_inits_on_non_states_are_errors_naming_the_variable_and_both_valu
     let err = sim.simulate(0.0, 4.0, &opts).unwrap_err();
     assert_eq!(inconsistent(err), (0.0, "phi1", 52.5, 105.0));
     // Gradients check the same.
-    let p = {
-        let mut sim = Simulation::new(GearInitOnBoth);
-        sim.set("phi1_0", 50.0).unwrap();
-        sim.parameters()
-    };
-    let loss = CheckpointMse::new(vec![1.0], vec![0], vec![vec![0.5]]).unwrap();
+    let mut sim = Simulation::new(GearInitOnBoth);
+    sim.set("phi1_0", 50.0).unwrap();
+    let loss =
+        CheckpointMse::new(&[GearInitOnBoth::STATES[0]], vec![1.0], vec![vec![0.5]]).unwrap();
     let wrt = Wrt::params(&["J2"]);
-    let err = gradient(
-        &GearInitOnBoth,
-        &(),
-        &p,
-        &[None, None],
-        0.0,
-        1.0,
-        &opts,
-        &wrt,
-        &loss,
-    )
-    .unwrap_err();
-    match err {
+    let gradient = |sim: &Simulation<GearInitOnBoth>| {
+        sim.problem(0.0, 1.0, &opts)
+            .unwrap()
+            .gradient(&loss, &wrt, Method::Auto)
+    };
+    match gradient(&sim).unwrap_err() {
         GradientError::Sim(e) => assert_eq!(inconsistent(e), (0.0, "phi1", 50.0, 52.5)),
         other => panic!("{other}"),
     }
-    let good = Simulation::new(GearInitOnBoth).parameters();
-    assert!(
-        gradient(
-            &GearInitOnBoth,
-            &(),
-            &good,
-            &[None, None],
-            0.0,
-            1.0,
-            &opts,
-            &wrt,
-            &loss
-        )
-        .is_ok()
-    );
+    assert!(gradient(&Simulation::new(GearInitOnBoth)).is_ok());
 }
 
 #[test]

@@ -3,12 +3,12 @@
 //! panic (issue 10, defects 7, 12 and 13).
 
 use modia_runtime::ann::{Activation, Mlp, Scaling};
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
-use modia_runtime::sensitivity::gradient::{GradientError, Loss};
-use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
 use modia_runtime::trajectory::Trajectory;
-use modia_runtime::{Options, Scalar, SimError, Simulation, Solver, model};
+use modia_runtime::{
+    CheckpointMse, GradientError, Loss, Method, Options, Scalar, SimError, Simulation, Solver, Wrt,
+    model,
+};
 use std::ops::ControlFlow;
 
 model! {
@@ -132,7 +132,7 @@ fn adam_refuses_a_nan_gradient_and_keeps_the_weights() {
 fn decay_data() -> CheckpointMse {
     let times: Vec<f64> = (1..=4).map(|k| 0.25 * k as f64).collect();
     let targets = times.iter().map(|t| vec![(-t).exp()]).collect();
-    CheckpointMse::new(times, vec![0], targets).unwrap()
+    CheckpointMse::new(&["x"], times, targets).unwrap()
 }
 
 /// Trains the `rate` network of [`Rate`] on [`decay_data`].
@@ -140,16 +140,12 @@ fn train_rate(threshold: f64, adam: &mut Adam) -> Result<usize, TrainError> {
     let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity])
         .unwrap()
         .with_seed(3);
-    let sim = Simulation::with_slots(Rate, (net,)).unwrap();
-    let mut p = sim.parameters();
+    let mut sim = Simulation::with_slots(Rate, (net,)).unwrap();
     let opts = Options::default();
     let setup = Setup {
-        model: &Rate,
-        slots: sim.slots(),
-        init: &[None],
         t0: 0.0,
         options: &opts,
-        gradients: Gradients::ForwardMode,
+        method: Method::Forward { width: 8 },
     };
     let horizon = GrowingHorizon {
         data: decay_data(),
@@ -158,7 +154,7 @@ fn train_rate(threshold: f64, adam: &mut Adam) -> Result<usize, TrainError> {
         max_stage_iterations: 50,
     };
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
-    train(&setup, &mut p, &wrt, &horizon, adam, |_| {
+    train(&mut sim, &setup, &wrt, &horizon, adam, |_| {
         ControlFlow::Continue(())
     })
     .map(|t| t.iterations)
@@ -180,24 +176,31 @@ fn training_refuses_invalid_settings_before_any_step() {
     );
 }
 
+/// Every method on the physics of [`Rate`] from 0 to 1.
+fn every_method() -> [Method; 2] {
+    [Method::Forward { width: 1 }, Method::Adjoint]
+}
+
 #[test]
-fn a_checkpoint_state_out_of_range_is_an_error_not_a_panic() {
-    let loss = CheckpointMse::new(vec![0.5, 1.0], vec![3], vec![vec![1.0], vec![0.5]]).unwrap();
-    let expected = "CheckpointMse compares state index 3, but model Rate has 1 state (x)";
+fn a_checkpoint_state_that_is_not_a_state_is_an_error_not_a_panic() {
+    let sim = Simulation::new(Rate);
+    let prob = sim.problem(0.0, 1.0, &Options::default()).unwrap();
     let wrt = Wrt::params(&["p"]);
-    let opts = Options::default();
-    let f = gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &loss).unwrap_err();
-    assert_eq!(f.to_string(), format!("invalid options: {expected}"));
-    let a =
-        adjoint_gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &loss).unwrap_err();
-    assert_eq!(a.to_string(), f.to_string());
-    // The public fields bypass `new`: checked at the gradient call as well.
-    let ragged = CheckpointMse {
-        times: vec![0.5, 1.0],
-        states: vec![0],
-        targets: vec![vec![1.0]],
-    };
-    let e = gradient(&Rate, &(), &[1.0], &[None], 0.0, 1.0, &opts, &wrt, &ragged).unwrap_err();
+    for (name, expected) in [
+        ("y", "unknown state `y`; valid state names: x"),
+        (
+            "r",
+            "invalid options: `r` is an algebraic variable of model Rate; a loss reads states only (x)",
+        ),
+    ] {
+        let loss = CheckpointMse::new(&[name], vec![0.5, 1.0], vec![vec![1.0], vec![0.5]]).unwrap();
+        for method in every_method() {
+            let e = prob.gradient(&loss, &wrt, method).unwrap_err();
+            assert_eq!(e.to_string(), expected, "{method:?}");
+        }
+    }
+    // Ragged data cannot be built at all.
+    let e = CheckpointMse::new(&["x"], vec![0.5, 1.0], vec![vec![1.0]]).unwrap_err();
     assert_eq!(
         e.to_string(),
         "invalid options: CheckpointMse has 1 rows of targets for 2 checkpoints"
@@ -206,28 +209,29 @@ fn a_checkpoint_state_out_of_range_is_an_error_not_a_panic() {
 
 #[test]
 fn checkpoint_times_must_increase_and_lie_in_the_span() {
-    let err = CheckpointMse::new(vec![1.0, 0.5], vec![0], vec![vec![1.0], vec![0.5]]).unwrap_err();
+    let err = CheckpointMse::new(&["x"], vec![1.0, 0.5], vec![vec![1.0], vec![0.5]]).unwrap_err();
     assert_eq!(
         err.to_string(),
         "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
     );
-    let loss = CheckpointMse::new(vec![0.5, 2.0], vec![0], vec![vec![1.0], vec![0.5]]).unwrap();
-    let e = gradient(
-        &Rate,
-        &(),
-        &[1.0],
-        &[None],
-        0.0,
-        1.0,
-        &Options::default(),
-        &Wrt::params(&["p"]),
-        &loss,
-    )
-    .unwrap_err();
+    let err =
+        CheckpointMse::new(&["x"], vec![0.5, f64::NAN], vec![vec![1.0], vec![0.5]]).unwrap_err();
     assert_eq!(
-        e.to_string(),
-        "invalid options: CheckpointMse checkpoint 1 (t = 2) is outside the span [0, 1]"
+        err.to_string(),
+        "invalid options: CheckpointMse checkpoint time 1 is NaN"
     );
+    let loss = CheckpointMse::new(&["x"], vec![0.5, 2.0], vec![vec![1.0], vec![0.5]]).unwrap();
+    let sim = Simulation::new(Rate);
+    let prob = sim.problem(0.0, 1.0, &Options::default()).unwrap();
+    for method in every_method() {
+        let e = prob
+            .gradient(&loss, &Wrt::params(&["p"]), method)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid options: CheckpointMse checkpoint 1 (t = 2) is outside the span [0, 1]"
+        );
+    }
 }
 
 #[test]
@@ -321,31 +325,12 @@ impl Loss for SqrtOfZero {
 
 #[test]
 fn a_nan_gradient_entry_is_an_error_naming_its_direction() {
-    let opts = Options::default();
-    let wrt = Wrt::params(&["p"]);
-    let forward = gradient(
-        &Rate,
-        &(),
-        &[1.0],
-        &[None],
-        0.0,
-        1.0,
-        &opts,
-        &wrt,
-        &SqrtOfZero,
-    );
-    let adjoint = adjoint_gradient(
-        &Rate,
-        &(),
-        &[1.0],
-        &[None],
-        0.0,
-        1.0,
-        &opts,
-        &wrt,
-        &SqrtOfZero,
-    );
-    for e in [forward.unwrap_err(), adjoint.unwrap_err()] {
+    let sim = Simulation::new(Rate);
+    let prob = sim.problem(0.0, 1.0, &Options::default()).unwrap();
+    for method in every_method() {
+        let e = prob
+            .gradient(&SqrtOfZero, &Wrt::params(&["p"]), method)
+            .unwrap_err();
         match &e {
             GradientError::NonFiniteGradient { what, value } => {
                 assert_eq!(what, "parameter `p`");

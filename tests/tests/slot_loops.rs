@@ -4,8 +4,7 @@
 //! network weights come out of the Newton solve exactly.
 
 use modia_runtime::ann::{Activation, Mlp, Physics, Scaling};
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
-use modia_runtime::{BlockKind, Model, Options, Simulation, model};
+use modia_runtime::{BlockKind, CheckpointMse, Method, Model, Options, Simulation, Wrt, model};
 
 model! {
     /// A sine source driving a resistor, a diode and a capacitor in series:
@@ -157,29 +156,24 @@ fn weight_gradients_through_the_newton_solve_match_central_differences() {
     let p = sim.parameters();
     let weights = sim.slot_weights("diode").unwrap();
     let ts = vec![0.1, 0.2, 0.3, 0.4];
-    let vc = DiodeSlot::STATES.iter().position(|s| *s == "vC").unwrap();
-    let loss = CheckpointMse::new(ts, vec![vc], vec![vec![0.5]; 4]).unwrap();
+    let loss = CheckpointMse::new(&["vC"], ts, vec![vec![0.5]; 4]).unwrap();
     let opts = tight().dense(false);
-    let init = vec![None; DiodeSlot::STATES.len()];
     // Every weight and the resistance, which reaches the loop as a known input.
     let r = sim.parameter_names().iter().position(|n| n == "R").unwrap();
     let wrt = Wrt::param_range(weights.clone()).and(Wrt::param_range(r..r + 1));
     let run = |p: &[f64], wrt: &Wrt| {
-        gradient(
-            &DiodeSlot,
-            sim.slots(),
-            p,
-            &init,
-            0.0,
-            0.4,
-            &opts,
-            wrt,
-            &loss,
-        )
-        .unwrap()
+        let mut at = sim.clone();
+        at.set("R", p[r])
+            .unwrap()
+            .set_weights(&p[weights.clone()])
+            .unwrap();
+        at.problem(0.0, 0.4, &opts)
+            .unwrap()
+            .gradient(&loss, wrt, Method::Auto)
+            .unwrap()
     };
     let g = run(&p, &wrt);
-    let indices: Vec<usize> = weights.chain([r]).collect();
+    let indices: Vec<usize> = weights.clone().chain([r]).collect();
     assert_eq!(g.gradient.len(), indices.len());
     let scale = g.gradient.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(scale > 0.0);
@@ -250,19 +244,17 @@ fn a_given_input_fed_by_the_output_closes_a_loop_that_newton_solves() {
 #[test]
 fn the_adjoint_runs_through_loops_with_the_physics_and_refuses_a_network_there() {
     use modia_runtime::ErrorNorm;
-    use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-    let vc = DiodeSlot::STATES.iter().position(|s| *s == "vC").unwrap();
-    let loss = CheckpointMse::new(vec![0.1, 0.3], vec![vc], vec![vec![0.5]; 2]).unwrap();
+    let loss = CheckpointMse::new(&["vC"], vec![0.1, 0.3], vec![vec![0.5]; 2]).unwrap();
     let opts = Options::default()
         .rtol(1e-6)
         .error_norm(ErrorNorm::ValuesOnly);
-    let init = vec![None; DiodeSlot::STATES.len()];
     let physics = Simulation::new(DiodeSlot);
-    let p = physics.parameters();
+    let prob = physics.problem(0.0, 0.3, &opts).unwrap();
     let wrt = Wrt::params(&["R", "C", "Is"]);
-    let adjoint =
-        adjoint_gradient(&DiodeSlot, &(), &p, &init, 0.0, 0.3, &opts, &wrt, &loss).unwrap();
-    let forward = gradient(&DiodeSlot, &(), &p, &init, 0.0, 0.3, &opts, &wrt, &loss).unwrap();
+    let adjoint = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap();
+    let forward = prob
+        .gradient(&loss, &wrt, Method::Forward { width: 4 })
+        .unwrap();
     for (a, f) in adjoint.gradient.iter().zip(&forward.gradient) {
         assert!(
             (a - f).abs() <= 1e-9 * f.abs(),
@@ -271,20 +263,14 @@ fn the_adjoint_runs_through_loops_with_the_physics_and_refuses_a_network_there()
     }
 
     let sim = Simulation::with_slots(DiodeSlot, (diode_net(),)).unwrap();
-    let p = sim.parameters();
+    let prob = sim.problem(0.0, 0.3, &opts).unwrap();
     let wrt = Wrt::param_range(sim.slot_weights("diode").unwrap());
-    let err = adjoint_gradient(
-        &DiodeSlot,
-        sim.slots(),
-        &p,
-        &init,
-        0.0,
-        0.3,
-        &opts,
-        &wrt,
-        &loss,
-    )
-    .unwrap_err();
+    let err = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap_err();
+    // Auto knows the adjoint cannot run it and goes forward.
+    assert!(matches!(
+        prob.resolve(Method::Auto, &wrt).unwrap(),
+        Method::Forward { .. }
+    ));
     assert!(
         err.to_string()
             .contains("slot `diode` of model DiodeSlot lies in an algebraic loop"),

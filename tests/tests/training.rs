@@ -1,9 +1,8 @@
 //! Training an ANN slot on a trajectory by the growing horizon with Adam.
 
 use modia_runtime::ann::{Activation, Mlp};
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
-use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
-use modia_runtime::{Options, Simulation, model};
+use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::{CheckpointMse, Method, Options, Simulation, Wrt, model};
 use std::ops::ControlFlow;
 
 model! {
@@ -23,7 +22,7 @@ model! {
 fn data() -> CheckpointMse {
     let times: Vec<f64> = (1..=12).map(|k| 0.25 * k as f64).collect();
     let targets = times.iter().map(|t| vec![2.0 * (-0.8 * t).exp()]).collect();
-    CheckpointMse::new(times, vec![0], targets).unwrap()
+    CheckpointMse::new(&["x"], times, targets).unwrap()
 }
 
 fn network() -> Mlp {
@@ -32,19 +31,12 @@ fn network() -> Mlp {
         .with_seed(1)
 }
 
-/// Simulations of `sim`'s model and slots from t = 0 and the model's init.
-fn setup<'a>(
-    sim: &'a Simulation<Decay, (Mlp,)>,
-    options: &'a Options,
-    gradients: Gradients,
-) -> Setup<'a, Decay, (Mlp,)> {
+/// Simulations from t = 0 with gradients by `method`.
+fn setup(options: &Options, method: Method) -> Setup<'_> {
     Setup {
-        model: &Decay,
-        slots: sim.slots(),
-        init: &[None],
         t0: 0.0,
         options,
-        gradients,
+        method,
     }
 }
 
@@ -62,16 +54,16 @@ fn unreachable(max_stage_iterations: usize) -> GrowingHorizon {
 #[test]
 fn the_growing_horizon_fits_the_whole_trajectory_stage_by_stage() {
     // With either kind of gradient.
-    for gradients in [Gradients::ForwardMode, Gradients::Adjoint] {
-        fits_stage_by_stage(gradients);
+    for method in [Method::Forward { width: 8 }, Method::Adjoint] {
+        fits_stage_by_stage(method);
     }
 }
 
-fn fits_stage_by_stage(gradients: Gradients) {
-    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
-    let mut p = sim.parameters();
+fn fits_stage_by_stage(method: Method) {
+    let mut sim = Simulation::with_slots(Decay, (network(),)).unwrap();
     let opts = Options::default().rtol(1e-8).atol(1e-10);
-    let setup = setup(&sim, &opts, gradients);
+    let setup = setup(&opts, method);
+    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
     let horizon = GrowingHorizon {
         data: data(),
         initial: 2,
@@ -80,9 +72,9 @@ fn fits_stage_by_stage(gradients: Gradients) {
     };
     let mut evaluations = 0;
     let training = train(
+        &mut sim,
         &setup,
-        &mut p,
-        &Wrt::param_range(sim.slot_weights("rate").unwrap()),
+        &wrt,
         &horizon,
         &mut Adam::new(0.02),
         |_| {
@@ -91,7 +83,7 @@ fn fits_stage_by_stage(gradients: Gradients) {
         },
     )
     .unwrap();
-    assert!(training.finished, "{gradients:?}: {training:?}");
+    assert!(training.finished, "{method:?}: {training:?}");
     // One stage per horizon from 2 to 12 checkpoints, in order, each below d_t.
     let sizes: Vec<usize> = training.stages.iter().map(|s| s.checkpoints).collect();
     assert_eq!(sizes, (2..=12).collect::<Vec<_>>());
@@ -105,37 +97,42 @@ fn fits_stage_by_stage(gradients: Gradients) {
     assert!(training.iterations > 0);
     // The physical parameter is untouched; the trained network reproduces
     // the trajectory in an independent simulation.
+    let p = sim.parameters();
     assert_eq!(p[0], 0.8);
     let mut trained = Simulation::with_slots(Decay, (network(),)).unwrap();
     trained.set_weights(&p[1..]).unwrap();
     let sol = trained
-        .simulate(0.0, 3.0, &opts.clone().saveat(data().times))
+        .simulate(0.0, 3.0, &opts.clone().saveat(data().times().to_vec()))
         .unwrap();
-    for (k, row) in data().targets.iter().enumerate() {
+    for (k, row) in data().targets().iter().enumerate() {
         assert!((sol["x"][k] - row[0]).abs() < 0.011, "{k}: {}", sol["x"][k]);
     }
 }
 
 #[test]
 fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
-    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
-    let mut p = sim.parameters();
-    let before = p.clone();
+    let mut sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let before = sim.parameters();
     let opts = Options::default();
-    let setup = setup(&sim, &opts, Gradients::ForwardMode);
+    let setup = setup(&opts, Method::Forward { width: 8 });
     let horizon = unreachable(5);
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
-    let training = train(&setup, &mut p, &wrt, &horizon, &mut Adam::new(0.01), |_| {
-        ControlFlow::Continue(())
-    })
+    let training = train(
+        &mut sim,
+        &setup,
+        &wrt,
+        &horizon,
+        &mut Adam::new(0.01),
+        |_| ControlFlow::Continue(()),
+    )
     .unwrap();
     assert!(!training.finished && training.stages.is_empty());
     assert_eq!((training.iterations, training.last.checkpoints), (5, 12));
-    assert_ne!(p, before);
+    assert_ne!(sim.parameters(), before);
     // Initial values are not parameters.
     let err = train(
+        &mut sim,
         &setup,
-        &mut p,
         &Wrt::init(&["x"]),
         &horizon,
         &mut Adam::new(0.01),
@@ -150,17 +147,17 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
 
 #[test]
 fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
-    let sim = Simulation::with_slots(Decay, (network(),)).unwrap();
+    let fresh = || Simulation::with_slots(Decay, (network(),)).unwrap();
     let opts = Options::default();
-    let setup = setup(&sim, &opts, Gradients::Adjoint);
+    let setup = setup(&opts, Method::Adjoint);
     let horizon = unreachable(100);
-    let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
+    let wrt = Wrt::param_range(fresh().slot_weights("rate").unwrap());
     // Stopped at the third evaluation, after two steps...
-    let mut stopped = sim.parameters();
+    let mut stopped = fresh();
     let mut seen = Vec::new();
     let training = train(
-        &setup,
         &mut stopped,
+        &setup,
         &wrt,
         &horizon,
         &mut Adam::new(0.01),
@@ -179,11 +176,11 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     assert_eq!((training.iterations, training.last.iteration), (2, 2));
     // ... it holds the parameters of that evaluation: those a run limited
     // to two steps per stage ends with.
-    let mut limited = sim.parameters();
+    let mut limited = fresh();
     let two_steps = unreachable(2);
     let reference = train(
-        &setup,
         &mut limited,
+        &setup,
         &wrt,
         &two_steps,
         &mut Adam::new(0.01),
@@ -191,5 +188,5 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     )
     .unwrap();
     assert_eq!(reference.last, training.last);
-    assert_eq!(limited, stopped);
+    assert_eq!(limited.parameters(), stopped.parameters());
 }

@@ -382,3 +382,27 @@ fn sensitivities<M: Model + Sync, S: Slots + Sync, T: Scalar>(
         stats: sum_stats(&pass_stats) + primal.stats(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_are_wide_only_when_that_saves_rounds_of_passes() {
+        let in_pool = |threads: usize, d: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| chunk_width(d))
+        };
+        // 232 weights: 15 passes of 16 beat 29 passes of 8 on 2 threads ...
+        assert_eq!(in_pool(2, 232), 16);
+        // ... but not when every pass of 8 has a thread of its own.
+        assert_eq!(in_pool(32, 232), 8);
+        // Few directions: one or two passes of 8 side by side.
+        assert_eq!(in_pool(2, 10), 8);
+        assert_eq!(in_pool(1, 8), 8);
+        assert_eq!(pass_rounds(232, 16, 2), 8);
+    }
+}

@@ -364,3 +364,136 @@ impl Loss for FinalValue {
         }))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_models::Oscillator;
+    use crate::{Options, solve};
+
+    fn context(t0: f64, t1: f64) -> LossContext {
+        LossContext::of::<Oscillator>(t0, t1)
+    }
+
+    fn message(r: Result<CheckpointMse, SimError>) -> String {
+        r.unwrap_err().to_string()
+    }
+
+    #[test]
+    fn bad_checkpoints_and_targets_are_errors_naming_them() {
+        let row = |v: f64| vec![v, v];
+        let names = ["x", "v"];
+        assert_eq!(
+            message(CheckpointMse::new(
+                &names,
+                vec![1.0, 0.5],
+                vec![row(0.0), row(0.0)]
+            )),
+            "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
+        );
+        assert_eq!(
+            message(CheckpointMse::new(
+                &names,
+                vec![0.5, 0.5],
+                vec![row(0.0), row(0.0)]
+            )),
+            "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 0.5"
+        );
+        assert_eq!(
+            message(CheckpointMse::new(&names, vec![0.5, 1.0], vec![row(0.0)])),
+            "invalid options: CheckpointMse has 1 rows of targets for 2 checkpoints"
+        );
+        assert_eq!(
+            message(CheckpointMse::new(&names, vec![1.0], vec![vec![0.0]])),
+            "invalid options: CheckpointMse target row 0 has 1 entries for 2 states (x, v)"
+        );
+        assert_eq!(
+            message(CheckpointMse::new(&names, vec![f64::NAN], vec![row(0.0)])),
+            "invalid options: CheckpointMse checkpoint time 0 is NaN"
+        );
+        assert_eq!(
+            message(CheckpointMse::new(
+                &names,
+                vec![1.0],
+                vec![vec![0.0, f64::INFINITY]]
+            )),
+            "invalid options: CheckpointMse target of `v` at checkpoint 0 (t = 1) is inf"
+        );
+        assert!(CheckpointMse::new(&names, vec![], vec![]).is_err());
+        assert!(CheckpointMse::new(&[], vec![1.0], vec![vec![]]).is_err());
+        let ok = CheckpointMse::new(&names, vec![1.0], vec![row(0.0)]).unwrap();
+        assert_eq!(
+            message(ok.clone().weighted(&[1.0])),
+            "invalid options: CheckpointMse has 2 states (x, v) but 1 weights were given"
+        );
+        assert_eq!(
+            message(ok.weighted(&[1.0, -2.0])),
+            "invalid options: CheckpointMse weight of `v` is -2; it must be finite and not negative"
+        );
+    }
+
+    #[test]
+    fn a_prefix_of_the_checkpoints_is_never_out_of_range() {
+        // Before the fields were private, `first` on a loss built with
+        // fewer target rows than times (or no times) panicked in a slice
+        // or in `clamp(1, 0)`; `new` refuses such a loss now.
+        let loss = CheckpointMse::new(&["x"], vec![0.5, 1.0], vec![vec![1.0], vec![2.0]]).unwrap();
+        for n in [0, 1, 2, 7] {
+            let first = loss.first(n);
+            assert_eq!(first.times().len(), n.clamp(1, 2));
+            assert_eq!(first.targets().len(), first.times().len());
+        }
+    }
+
+    #[test]
+    fn a_bound_loss_reads_its_states_by_name_with_weights() {
+        let opts = Options::default().rtol(1e-10).saveat(vec![0.5, 1.0]);
+        let traj = solve(&Oscillator, &(), &[1.0, 1.0], &[1.0, 0.0], 0.0, 1.0, &opts).unwrap();
+        let targets = vec![vec![0.5, 0.0], vec![0.0, 0.25]];
+        let unbound = CheckpointMse::new(&["v", "x"], vec![0.5, 1.0], targets)
+            .unwrap()
+            .weighted(&[2.0, 1.0])
+            .unwrap();
+        assert_eq!(
+            unbound.eval(&traj).unwrap_err().to_string(),
+            "invalid options: CheckpointMse over v, x is not bound to a model; evaluate it \
+             through Simulation::problem (or call Loss::bind first)"
+        );
+        let loss = unbound.bind(&context(0.0, 1.0)).unwrap().unwrap();
+        let (x, v) = (|t: f64| t.cos(), |t: f64| -t.sin());
+        let expected = (2.0 * (v(0.5) - 0.5).powi(2)
+            + (x(0.5) - 0.0).powi(2)
+            + 2.0 * (v(1.0) - 0.0).powi(2)
+            + (x(1.0) - 0.25).powi(2))
+            / 4.0;
+        assert!((loss.eval(&traj).unwrap() - expected).abs() < 1e-8);
+        let d_max = [v(0.5) - 0.5, x(0.5), v(1.0), x(1.0) - 0.25]
+            .iter()
+            .fold(0.0f64, |m, d| m.max(d.abs()));
+        assert!((loss.max_deviation(&traj).unwrap() - d_max).abs() < 1e-8);
+        // A checkpoint that is not a save time of the trajectory.
+        let off = CheckpointMse::new(&["x"], vec![0.75], vec![vec![0.0]])
+            .unwrap()
+            .bind(&context(0.0, 1.0))
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            off.eval(&traj).unwrap_err().to_string(),
+            "CheckpointMse checkpoint t = 0.75 is not a save time of the trajectory \
+             (solve with saveat at the checkpoints)"
+        );
+        let last = FinalValue::new("v")
+            .bind(&context(0.0, 1.0))
+            .unwrap()
+            .unwrap();
+        assert_eq!(last.eval(&traj).unwrap(), traj.final_state()[1]);
+        assert_eq!(
+            FinalValue::new("w").bind(&context(0.0, 1.0)).unwrap_err(),
+            SimError::UnknownName {
+                kind: "state",
+                name: "w".into(),
+                valid: vec!["x", "v"]
+            }
+        );
+    }
+}

@@ -16,13 +16,13 @@
 //! }
 //!
 //! let mut sim = Simulation::new(Drag);
-//! sim.set("c", 0.4)?.set_init("v", 8.0)?;
+//! sim.set("c", 0.4)?.set_init("v", 10.0)?;
 //! let prob = sim.problem(0.0, 2.0, &Options::default())?;
 //! let loss = CheckpointMse::new(&["v"], vec![1.0, 2.0], vec![vec![6.0], vec![3.0]])?;
 //! let wrt = Wrt::params(&["mass", "c"]).and(Wrt::init(&["v"]));
 //! let g = prob.gradient(&loss, &wrt, Method::Auto)?;
 //! assert_eq!(g.method, Method::Forward { width: 8 }); // three directions: one pass
-//! assert!(g.value > 0.0 && g.gradient[2] > 0.0);
+//! assert!(g.value > 0.0 && g.gradient[2] > 0.0); // v above its targets: raise v(0), raise the loss
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -334,5 +334,389 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
             )));
         }
         Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sensitivity::{CheckpointMse, FinalValue, GROWTH_BOUND};
+    use crate::test_models::{Linear, Oscillator, Scaled};
+    use crate::{Simulation, Trajectory};
+
+    fn tight() -> Options {
+        Options::default().rtol(1e-12).atol(1e-14)
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * b.abs().max(1e-300)
+    }
+
+    /// x(t) of `x' = p x + 1` from `x0`, and its partials in p and x0.
+    fn linear_closed_form(p: f64, x0: f64, t: f64) -> (f64, f64, f64) {
+        let e = (p * t).exp();
+        let x = (x0 + 1.0 / p) * e - 1.0 / p;
+        let dp = (x0 + 1.0 / p) * t * e - e / (p * p) + 1.0 / (p * p);
+        (x, dp, e)
+    }
+
+    /// The oscillator with `w2` and `v(0)` set by name.
+    fn oscillator() -> Simulation<Oscillator> {
+        let mut sim = Simulation::new(Oscillator);
+        sim.set("w2", 2.0).unwrap().set_init("v", 0.3).unwrap();
+        sim
+    }
+
+    fn oscillator_loss() -> CheckpointMse {
+        let times = vec![0.5, 1.0, 2.0];
+        let targets = times.iter().map(|t| vec![0.5 * t, -0.2]).collect();
+        CheckpointMse::new(&["x", "v"], times, targets)
+            .unwrap()
+            .weighted(&[1.0, 0.5])
+            .unwrap()
+    }
+
+    /// The loss of `sim` from its `f64` simulation at `opts`, computed by
+    /// hand from the solution by name.
+    fn simulated_loss(sim: &Simulation<Oscillator>, opts: &Options) -> f64 {
+        let loss = oscillator_loss();
+        let sol = sim
+            .simulate(0.0, 2.0, &opts.clone().saveat(loss.times().to_vec()))
+            .unwrap();
+        let mut sum = 0.0;
+        for (k, row) in loss.targets().iter().enumerate() {
+            sum += (sol["x"][k] - row[0]).powi(2) + 0.5 * (sol["v"][k] - row[1]).powi(2);
+        }
+        sum / 6.0
+    }
+
+    #[test]
+    fn values_set_by_name_carry_over_and_match_central_differences() {
+        let sim = oscillator();
+        let opts = tight();
+        let wrt = Wrt::params(&["w2"]).and(Wrt::init(&["v", "x"]));
+        let g = sim
+            .problem(0.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&oscillator_loss(), &wrt, Method::Forward { width: 4 })
+            .unwrap();
+        assert!(close(g.value, simulated_loss(&sim, &opts), 1e-12));
+        let h = 1e-5;
+        let fd = |set: &dyn Fn(&mut Simulation<Oscillator>, f64)| {
+            let (mut up, mut down) = (oscillator(), oscillator());
+            set(&mut up, h);
+            set(&mut down, -h);
+            (simulated_loss(&up, &opts) - simulated_loss(&down, &opts)) / (2.0 * h)
+        };
+        let expected = [
+            fd(&|s, d| {
+                s.set("w2", 2.0 + d).unwrap();
+            }),
+            fd(&|s, d| {
+                s.set_init("v", 0.3 + d).unwrap();
+            }),
+            fd(&|s, d| {
+                s.set_init("x", 1.0 + d).unwrap();
+            }),
+        ];
+        for (j, (a, b)) in g.gradient.iter().zip(expected).enumerate() {
+            assert!(close(*a, b, 1e-6), "direction {j}: {a} vs {b}");
+        }
+        // A changed parameter is seen by a new problem.
+        let mut changed = oscillator();
+        changed.set("w2", 3.0).unwrap();
+        let g3 = changed
+            .problem(0.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&oscillator_loss(), &wrt, Method::Forward { width: 4 })
+            .unwrap();
+        assert!(close(g3.value, simulated_loss(&changed, &opts), 1e-12));
+        assert!((g3.value - g.value).abs() > 1e-3);
+    }
+
+    #[test]
+    fn every_width_and_the_adjoint_agree_on_the_steps_of_the_values() {
+        let opts = Options::default()
+            .rtol(1e-9)
+            .atol(1e-11)
+            .error_norm(ErrorNorm::ValuesOnly);
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+        let wrt = Wrt::all_params().and(Wrt::all_init());
+        let loss = oscillator_loss();
+        let adjoint = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap();
+        assert_eq!(adjoint.method, Method::Adjoint);
+        let scale = adjoint.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+        for width in WIDTHS {
+            let f = prob
+                .gradient(&loss, &wrt, Method::Forward { width })
+                .unwrap();
+            assert_eq!(f.method, Method::Forward { width });
+            assert_eq!(f.passes, 4usize.div_ceil(width));
+            assert!(close(f.value, adjoint.value, 1e-12), "width {width}");
+            assert!(f.value_spread <= 1e-12 * f.value, "width {width}");
+            for (a, b) in f.gradient.iter().zip(&adjoint.gradient) {
+                assert!((a - b).abs() <= 1e-10 * scale, "width {width}: {a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn forward_mode_reports_the_loss_of_the_f64_solve() {
+        // At a loose tolerance the dual passes take other steps than the
+        // f64 solve; the value is still the f64 solve's.
+        let opts = Options::default().rtol(1e-3).atol(1e-6);
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+        let wrt = Wrt::all_params().and(Wrt::all_init());
+        let primal = simulated_loss(&sim, &opts);
+        for width in [1, 2, 8] {
+            let g = prob
+                .gradient(&oscillator_loss(), &wrt, Method::Forward { width })
+                .unwrap();
+            assert!(close(g.value, primal, 1e-12), "{} vs {primal}", g.value);
+            assert!(g.value_spread > 0.0, "the passes took their own steps");
+        }
+    }
+
+    #[test]
+    fn auto_takes_forward_for_few_directions_and_says_so() {
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &Options::default()).unwrap();
+        let wrt = Wrt::all_params().and(Wrt::all_init());
+        let in_pool = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| prob.resolve(Method::Auto, &wrt).unwrap())
+        };
+        // Forward: 1 pass of 8, 1.5·23/10 = 3.45; adjoint 1.5·(1.5 + 3.1) = 6.9.
+        assert_eq!(in_pool(1), Method::Forward { width: 8 });
+        assert_eq!(in_pool(2), Method::Forward { width: 8 });
+        let g = prob
+            .gradient(&oscillator_loss(), &Wrt::init(&["v"]), Method::Auto)
+            .unwrap();
+        assert_eq!(g.method, Method::Forward { width: 1 });
+        // The adjoint runs Tsit5 only: other solvers go forward.
+        let rk4 = sim
+            .problem(
+                0.0,
+                2.0,
+                &Options::default().solver(Solver::Rk4 { dt: 0.01 }),
+            )
+            .unwrap();
+        assert_eq!(
+            rk4.cheapest(&[Direction::Param(0); 64], 1),
+            Method::Forward { width: 16 }
+        );
+        // With many directions on one thread the adjoint is cheaper
+        // (forward: 4 rounds of 16, 4·1.5·3.1 = 18.6).
+        assert_eq!(prob.cheapest(&[Direction::Init(0); 64], 1), Method::Adjoint);
+        let e = prob
+            .gradient(&oscillator_loss(), &wrt, Method::Forward { width: 3 })
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid options: forward mode runs 3 directions per pass; the widths are 1, 2, 4, 8, 16"
+        );
+    }
+
+    #[test]
+    fn unknown_names_are_errors_listing_the_valid_ones() {
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &Options::default()).unwrap();
+        let loss = CheckpointMse::new(&["x", "q"], vec![1.0], vec![vec![0.0, 0.0]]).unwrap();
+        let e = prob
+            .gradient(&loss, &Wrt::all_params(), Method::Auto)
+            .unwrap_err();
+        assert_eq!(e.to_string(), "unknown state `q`; valid state names: x, v");
+        let e = prob
+            .gradient(&FinalValue::new("E"), &Wrt::all_params(), Method::Adjoint)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid options: `E` is an algebraic variable of model Oscillator; a loss reads \
+             states only (x, v)"
+        );
+        let e = prob
+            .gradient(
+                &FinalValue::new("x"),
+                &Wrt::params(&["omega"]),
+                Method::Auto,
+            )
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "unknown parameter `omega`; valid parameter names: w, w2"
+        );
+        let e = prob
+            .gradient(&FinalValue::new("x"), &Wrt::init(&["E"]), Method::Auto)
+            .unwrap_err();
+        assert_eq!(e.to_string(), "unknown state `E`; valid state names: x, v");
+    }
+
+    #[test]
+    fn checkpoints_outside_the_span_are_errors() {
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &Options::default()).unwrap();
+        for t in [-0.5, 2.5] {
+            let loss = CheckpointMse::new(&["x"], vec![t], vec![vec![0.0]]).unwrap();
+            for method in [Method::Adjoint, Method::Forward { width: 2 }] {
+                let e = prob
+                    .gradient(&loss, &Wrt::all_params(), method)
+                    .unwrap_err();
+                assert!(e.to_string().contains("is outside the span [0, 2]"), "{e}");
+            }
+        }
+        assert!(sim.problem(1.0, 1.0, &Options::default()).is_err());
+        assert!(sim.problem(0.0, f64::NAN, &Options::default()).is_err());
+    }
+
+    #[test]
+    fn final_values_match_the_closed_form_through_init_expressions() {
+        let (p, x0) = (-0.7, 0.3);
+        let (x, dp, dx0) = linear_closed_form(p, x0, 1.0);
+        let mut sim = Simulation::new(Linear);
+        sim.set("p", p).unwrap().set_init("x", x0).unwrap();
+        let prob = sim.problem(0.0, 1.0, &tight()).unwrap();
+        let wrt = Wrt::params(&["p"]).and(Wrt::init(&["x"]));
+        for method in [Method::Auto, Method::Adjoint] {
+            let g = prob.gradient(&FinalValue::new("x"), &wrt, method).unwrap();
+            assert_eq!(g.directions, vec![Direction::Param(0), Direction::Init(0)]);
+            assert!(close(g.value, x, 1e-9), "{} vs {x}", g.value);
+            assert!(close(g.gradient[0], dp, 1e-6), "{} vs {dp}", g.gradient[0]);
+            assert!(close(g.gradient[1], dx0, 1e-6));
+        }
+        let g0 = prob
+            .gradient(&FinalValue::new("x"), &Wrt::default(), Method::Auto)
+            .unwrap();
+        assert!(g0.gradient.is_empty() && close(g0.value, x, 1e-9));
+        // x(1) = b a e^a of Scaled: d/da = b e^a (1 + a), d/db = a e^a,
+        // unless x(0) is set by name (then d/da = x0 e^a, d/db = 0).
+        let (a, b) = (0.4, 1.5);
+        let mut sim = Simulation::new(Scaled);
+        sim.set("a", a).unwrap().set("b", b).unwrap();
+        let g = sim
+            .problem(0.0, 1.0, &tight())
+            .unwrap()
+            .gradient(&FinalValue::new("x"), &Wrt::all_params(), Method::Auto)
+            .unwrap();
+        assert!(close(g.gradient[0], b * a.exp() * (1.0 + a), 1e-8));
+        assert!(close(g.gradient[1], a * a.exp(), 1e-8));
+        sim.set_init("x", 2.0).unwrap();
+        let g = sim
+            .problem(0.0, 1.0, &tight())
+            .unwrap()
+            .gradient(&FinalValue::new("x"), &Wrt::all_params(), Method::Auto)
+            .unwrap();
+        assert!(close(g.gradient[0], 2.0 * a.exp(), 1e-8));
+        assert_eq!(g.gradient[1], 0.0);
+    }
+
+    #[test]
+    fn trajectory_sensitivities_of_the_linear_model() {
+        let (p, x0) = (-0.5, 2.0);
+        let mut sim = Simulation::new(Linear);
+        sim.set("p", p).unwrap().set_init("x", x0).unwrap();
+        let prob = sim.problem(0.0, 1.0, &tight().saveat_every(0.25)).unwrap();
+        let s = prob
+            .trajectory_sensitivities(&Wrt::params(&["p"]).and(Wrt::init(&["x"])))
+            .unwrap();
+        assert_eq!((s.passes, s.times.len()), (1, 5));
+        for (k, &t) in s.times.iter().enumerate() {
+            let (x, dp, dx0) = linear_closed_form(p, x0, t);
+            assert!(close(s.states[k][0], x, 1e-9));
+            assert_eq!(s.sensitivities[k].shape(), (1, 2));
+            assert!((s.sensitivities[k][(0, 0)] - dp).abs() <= 1e-8 * (1.0 + dp.abs()));
+            assert!(close(s.sensitivities[k][(0, 1)], dx0, 1e-8));
+        }
+        assert!(s.value_spread < 1e-9);
+        let every_step = sim.problem(0.0, 1.0, &tight()).unwrap();
+        let e = every_step
+            .trajectory_sensitivities(&Wrt::all_params())
+            .unwrap_err();
+        assert!(e.to_string().contains("save times"), "{e}");
+        let none = prob.trajectory_sensitivities(&Wrt::default()).unwrap();
+        assert_eq!((none.times.len(), none.sensitivities[0].ncols()), (5, 0));
+    }
+
+    #[test]
+    fn growing_sensitivities_are_flagged_with_time_state_and_direction() {
+        // x' = a x, x(0) = a b with a = 30, b = 1e-20: x stays tiny up to
+        // t = 1 while ∂x/∂b = a e^{a t} reaches 3e14 there.
+        let mut sim = Simulation::new(Scaled);
+        sim.set("a", 30.0).unwrap().set("b", 1e-20).unwrap();
+        let prob = sim
+            .problem(0.0, 2.0, &Options::default().saveat_every(0.5))
+            .unwrap();
+        let e = prob
+            .trajectory_sensitivities(&Wrt::params(&["a", "b"]))
+            .unwrap_err();
+        match &e {
+            GradientError::SensitivityGrowth {
+                t,
+                state,
+                direction,
+                partial,
+                value,
+            } => {
+                assert_eq!((*t, *state), (1.0, "x"));
+                assert!(direction.contains("parameter `b`"), "{direction}");
+                assert!(partial.abs() > GROWTH_BOUND * (1.0 + value.abs()));
+            }
+            other => panic!("expected SensitivityGrowth, got {other:?}"),
+        }
+        assert!(e.to_string().contains("state `x`"), "{e}");
+    }
+
+    #[test]
+    fn jacobians_at_a_point() {
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 1.0, &Options::default()).unwrap();
+        let j = prob.jacobian(0.3, &[0.5, -1.0]).unwrap();
+        assert_eq!(j, DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, 0.0]));
+        let jp = prob
+            .parameter_jacobian(0.3, &[0.5, -1.0], &Wrt::params(&["w2", "w"]))
+            .unwrap();
+        assert_eq!(jp, DMatrix::from_row_slice(2, 2, &[0.0, 0.0, -0.5, 0.0]));
+        let e = prob.jacobian(0.3, &[0.5]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "a state of model Oscillator has 2 entries (x, v), but 1 were given"
+        );
+        assert!(prob.jacobian(0.3, &[f64::NAN, 0.0]).is_err());
+        let e = prob
+            .parameter_jacobian(0.3, &[0.5, -1.0], &Wrt::init(&["v"]))
+            .unwrap_err();
+        assert!(e.to_string().contains("the initial value of `v`"), "{e}");
+    }
+
+    /// A loss that reads nothing by name is evaluated as it is.
+    struct SumOfFinalStates;
+    impl Loss for SumOfFinalStates {
+        fn eval<T: crate::Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+            Ok(traj.final_state().iter().fold(T::zero(), |s, x| s + *x))
+        }
+    }
+
+    #[test]
+    fn a_loss_without_names_needs_no_binding() {
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 1.0, &tight()).unwrap();
+        let wrt = Wrt::init(&["x", "v"]);
+        let sum = prob
+            .gradient(&SumOfFinalStates, &wrt, Method::Auto)
+            .unwrap();
+        let x = prob
+            .gradient(&FinalValue::new("x"), &wrt, Method::Auto)
+            .unwrap();
+        let v = prob
+            .gradient(&FinalValue::new("v"), &wrt, Method::Auto)
+            .unwrap();
+        assert!(close(sum.value, x.value + v.value, 1e-12));
+        for j in 0..2 {
+            assert!(close(sum.gradient[j], x.gradient[j] + v.gradient[j], 1e-10));
+        }
     }
 }

@@ -135,3 +135,28 @@ pub(crate) fn describe<M: Model>(d: Direction) -> String {
         Direction::Init(i) => format!("the initial value of `{}`", M::STATES[i]),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_models::Oscillator;
+
+    #[test]
+    fn directions_are_resolved_in_order_once_each() {
+        let d = Wrt::init(&["v"])
+            .and(Wrt::all_params())
+            .and(Wrt::params(&["w2"]))
+            .and(Wrt::all_init())
+            .resolve::<Oscillator>(3)
+            .unwrap();
+        use Direction::{Init, Param};
+        assert_eq!(d, vec![Init(1), Param(0), Param(1), Param(2), Init(0)]);
+        let e = Wrt::param_range(1..4).resolve::<Oscillator>(3).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid options: parameter range 1..4 is outside the 3 parameters"
+        );
+        assert_eq!(describe::<Oscillator>(Param(2)), "parameter entry 2");
+        assert_eq!(describe::<Oscillator>(Init(1)), "the initial value of `v`");
+    }
+}
