@@ -3,22 +3,21 @@
 //! respect to 10 physical parameters, by chunked forward mode and by the
 //! adjoint; against the `f64` solve of the same problem. Chunk widths 4, 8
 //! and 16 and the adjoint are compared, for these 10 directions and for all
-//! 22 parameters.
+//! 22 parameters. A forward-mode gradient includes the `f64` solve that
+//! gives its value, run beside the passes.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::experiment::{SPAN, options, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{
-    CheckpointMse, Gradient, GradientError, Wrt, gradient, gradient_chunked,
+use modia_runtime::{
+    CheckpointMse, Gradient, Method, Model, Options, SensitivityProblem, Simulation, Wrt, solve,
 };
-use modia_runtime::{Model, Options, solve};
 use std::hint::black_box;
 use std::time::Instant;
 
 const PHYSICAL: [&str; 10] = ["m", "I_z", "l_F", "l_R", "h", "I_wF", "I_wR", "B", "C", "D"];
 
-fn setup() -> (Vec<f64>, Vec<f64>, Options, CheckpointMse) {
+fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
     let maneuver = Maneuver::P1;
     let sim = simulation(&maneuver).expect("p1 parameters exist");
     let (p, x0) = (sim.parameters(), sim.initial_state());
@@ -27,60 +26,44 @@ fn setup() -> (Vec<f64>, Vec<f64>, Options, CheckpointMse) {
         .dense(false)
         .saveat(ts.clone());
     let reference = solve(sim.model(), &(), &p, &x0, SPAN.0, SPAN.1, &opts).expect("p1 solves");
-    let states = vec![4, 5];
+    let names = ["x", "y"];
     let targets = (0..ts.len())
         .map(|k| {
-            states
+            names
                 .iter()
-                .map(|&s| reference.saved(k)[s] + 0.5)
+                .map(|s| {
+                    let i = VehicleReference::STATES.iter().position(|n| n == s);
+                    reference.saved(k)[i.expect("x and y are states")] + 0.5
+                })
                 .collect()
         })
         .collect();
-    let loss = CheckpointMse::new(ts, states, targets).expect("a valid loss");
-    (p, x0, opts, loss)
+    let loss = CheckpointMse::new(&names, ts, targets).expect("a valid loss");
+    (sim, opts, loss)
 }
 
-/// A gradient function of the runtime (forward mode of some width, or the adjoint).
-type Method = fn(
-    &VehicleReference,
-    &(),
-    &[f64],
-    &[Option<f64>],
-    f64,
-    f64,
-    &Options,
-    &Wrt,
-    &CheckpointMse,
-) -> Result<Gradient, GradientError>;
-
-/// The gradient by `method` over the maneuver's span from the model's init.
-fn call(method: Method, p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
-    let g = method(
-        &VehicleReference,
-        &(),
-        black_box(p),
-        &[None; 8],
-        SPAN.0,
-        SPAN.1,
-        opts,
-        wrt,
-        loss,
+/// The gradient of the problem by `method`.
+fn run(
+    prob: &SensitivityProblem<'_, VehicleReference, ()>,
+    method: Method,
+    loss: &CheckpointMse,
+    wrt: &Wrt,
+) -> Gradient {
+    black_box(
+        prob.gradient(black_box(loss), wrt, method)
+            .expect("the gradient exists"),
     )
-    .expect("the gradient exists");
-    black_box(g)
 }
 
-fn run<const N: usize>(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
-    call(gradient_chunked::<_, _, _, N>, p, opts, loss, wrt)
-}
-
-fn adjoint(p: &[f64], opts: &Options, loss: &CheckpointMse, wrt: &Wrt) -> Gradient {
-    call(adjoint_gradient, p, opts, loss, wrt)
+fn forward(width: usize) -> Method {
+    Method::Forward { width }
 }
 
 fn bench_gradient(c: &mut Criterion) {
     assert_eq!(VehicleReference::STATES.len(), 8);
-    let (p, x0, opts, loss) = setup();
+    let (sim, opts, loss) = setup();
+    let (p, x0) = (sim.parameters(), sim.initial_state());
+    let prob = sim.problem(SPAN.0, SPAN.1, &opts).expect("a valid span");
     let ten = Wrt::params(&PHYSICAL);
     let all = Wrt::all_params();
     // Quick, fixed-budget timings for the summary (criterion prints its own).
@@ -117,22 +100,11 @@ fn bench_gradient(c: &mut Criterion) {
     // includes the partials, so some directions cost more steps than others.
     let single: Vec<String> = (0..p.len())
         .map(|i| {
-            let g = gradient(
-                &VehicleReference,
-                &(),
-                &p,
-                &[None; 8],
-                SPAN.0,
-                SPAN.1,
-                &opts,
-                &Wrt::param_range(i..i + 1),
-                &loss,
-            )
-            .expect("the gradient exists");
+            let g = run(&prob, forward(1), &loss, &Wrt::param_range(i..i + 1));
             format!(
                 "{}:{}",
                 VehicleReference::PARAMETERS[i],
-                g.stats.accepted_steps
+                g.pass_stats[0].accepted_steps
             )
         })
         .collect();
@@ -144,18 +116,18 @@ fn bench_gradient(c: &mut Criterion) {
         for (n, t, g) in [
             (
                 4,
-                time(&|| drop(run::<4>(&p, &opts, &loss, wrt))),
-                run::<4>(&p, &opts, &loss, wrt),
+                time(&|| drop(run(&prob, forward(4), &loss, wrt))),
+                run(&prob, forward(4), &loss, wrt),
             ),
             (
                 8,
-                time(&|| drop(run::<8>(&p, &opts, &loss, wrt))),
-                run::<8>(&p, &opts, &loss, wrt),
+                time(&|| drop(run(&prob, forward(8), &loss, wrt))),
+                run(&prob, forward(8), &loss, wrt),
             ),
             (
                 16,
-                time(&|| drop(run::<16>(&p, &opts, &loss, wrt))),
-                run::<16>(&p, &opts, &loss, wrt),
+                time(&|| drop(run(&prob, forward(16), &loss, wrt))),
+                run(&prob, forward(16), &loss, wrt),
             ),
         ] {
             let steps: Vec<usize> = g.pass_stats.iter().map(|s| s.accepted_steps).collect();
@@ -169,10 +141,10 @@ fn bench_gradient(c: &mut Criterion) {
                 g.value_spread
             );
         }
-        let t = time(&|| drop(adjoint(&p, &opts, &loss, wrt)));
+        let t = time(&|| drop(run(&prob, Method::Adjoint, &loss, wrt)));
         let (g, forward) = (
-            adjoint(&p, &opts, &loss, wrt),
-            run::<8>(&p, &opts, &loss, wrt),
+            run(&prob, Method::Adjoint, &loss, wrt),
+            run(&prob, forward(8), &loss, wrt),
         );
         let scale = forward.gradient.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let diff = g
@@ -203,18 +175,18 @@ fn bench_gradient(c: &mut Criterion) {
         })
     });
     c.bench_function("p1 rtol 1e-6: gradient of the MSE, 10 params, N = 8", |b| {
-        b.iter(|| run::<8>(&p, &opts, &loss, &ten))
+        b.iter(|| run(&prob, forward(8), &loss, &ten))
     });
     c.bench_function("p1 rtol 1e-6: gradient of the MSE, 10 params, N = 4", |b| {
-        b.iter(|| run::<4>(&p, &opts, &loss, &ten))
+        b.iter(|| run(&prob, forward(4), &loss, &ten))
     });
     c.bench_function(
         "p1 rtol 1e-6: gradient of the MSE, 10 params, N = 16",
-        |b| b.iter(|| run::<16>(&p, &opts, &loss, &ten)),
+        |b| b.iter(|| run(&prob, forward(16), &loss, &ten)),
     );
     c.bench_function(
         "p1 rtol 1e-6: gradient of the MSE, 10 params, adjoint",
-        |b| b.iter(|| adjoint(&p, &opts, &loss, &ten)),
+        |b| b.iter(|| run(&prob, Method::Adjoint, &loss, &ten)),
     );
 }
 

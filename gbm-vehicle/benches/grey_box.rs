@@ -8,9 +8,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::num_dual::DualSVec64;
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{Wrt, gradient, gradient_chunked};
-use modia_runtime::{Model, Scalar, Slot, solve};
+use modia_runtime::{Method, Model, Scalar, Slot, Wrt, solve};
 use std::hint::black_box;
 
 const U: [f64; 8] = [28.0, 3.0, 0.2, 0.3, 50.0, 2.0, 95.0, 92.0];
@@ -116,17 +114,9 @@ fn bench_gradient(c: &mut Criterion) {
                 10.0,
                 &opts.clone().saveat(checkpoints()),
             );
-            let g = gradient(
-                &VehicleReference,
-                sim.slots(),
-                &p,
-                &[None; 8],
-                0.0,
-                10.0,
-                &opts,
-                &wrt,
-                &loss,
-            );
+            let prob = sim.problem(0.0, 10.0, &opts).expect("a valid span");
+            let gradient = |method| prob.gradient(&loss, &wrt, method);
+            let g = gradient(Method::Forward { width: 16 });
             match (&primal, &g) {
                 (Ok(t), Ok(g)) => println!(
                     "{theta_name} θ, rtol {rtol:e}: loss {:.4e}, primal {} steps; gradient {} passes, {} steps in all, value spread {:.1e}",
@@ -159,24 +149,15 @@ fn bench_gradient(c: &mut Criterion) {
                     .unwrap()
                 })
             });
-            // `gradient` itself picks N = 16 here (`chunk_width`).
+            // `Method::Auto` picks the adjoint here; forward mode would
+            // pick N = 16 (`chunk_width`). Wider chunks measured worse.
             let case = format!("{theta_name} θ, rtol {rtol:e}");
-            bench_chunk::<8>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
-            bench_chunk::<16>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
-            bench_chunk::<32>(&mut group, &case, &sim, &p, &opts, &wrt, &loss);
-            let adjoint = || {
-                adjoint_gradient(
-                    &VehicleReference,
-                    sim.slots(),
-                    black_box(&p),
-                    &[None; 8],
-                    0.0,
-                    10.0,
-                    &opts,
-                    &wrt,
-                    &loss,
-                )
-            };
+            for width in [8, 16] {
+                group.bench_function(format!("{case}: gradient N={width}"), |b| {
+                    b.iter(|| gradient(Method::Forward { width }).unwrap())
+                });
+            }
+            let adjoint = || gradient(Method::Adjoint);
             match adjoint() {
                 Ok(a) => println!(
                     "{case}: adjoint {} steps, {} right-hand sides in all; max |adjoint − forward| / max |forward| = {:.1e}",
@@ -198,34 +179,6 @@ fn bench_gradient(c: &mut Criterion) {
         }
     }
     group.finish();
-}
-
-/// The gradient with a fixed chunk width `N`.
-fn bench_chunk<const N: usize>(
-    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
-    case: &str,
-    sim: &modia_runtime::Simulation<VehicleReference, (modia_runtime::ann::Mlp,)>,
-    p: &[f64],
-    opts: &modia_runtime::Options,
-    wrt: &Wrt,
-    loss: &modia_runtime::sensitivity::gradient::CheckpointMse,
-) {
-    group.bench_function(format!("{case}: gradient N={N}"), |b| {
-        b.iter(|| {
-            gradient_chunked::<_, _, _, N>(
-                &VehicleReference,
-                sim.slots(),
-                black_box(p),
-                &[None; 8],
-                0.0,
-                10.0,
-                opts,
-                wrt,
-                loss,
-            )
-            .unwrap()
-        })
-    });
 }
 
 criterion_group!(benches, bench_rhs, bench_gradient);

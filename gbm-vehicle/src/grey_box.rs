@@ -3,8 +3,8 @@
 
 use crate::experiment::configure;
 use crate::{Maneuver, VehicleReference};
+use modia_runtime::CheckpointMse;
 use modia_runtime::ann::{Activation, Mlp};
-use modia_runtime::sensitivity::gradient::CheckpointMse;
 use modia_runtime::{Model, SimError, Simulation, solve};
 
 /// The paper's network (Table 2): 9 inputs, two hidden layers of 10 ReLU
@@ -65,7 +65,8 @@ pub fn paper_loss(maneuver: &Maneuver, checkpoints: Vec<f64>) -> Result<Checkpoi
         t1,
         &opts,
     )?;
-    let states = ["x", "y"].map(|s| {
+    let names = ["x", "y"];
+    let states = names.map(|s| {
         VehicleReference::STATES
             .iter()
             .position(|n| *n == s)
@@ -74,5 +75,5 @@ pub fn paper_loss(maneuver: &Maneuver, checkpoints: Vec<f64>) -> Result<Checkpoi
     let targets = (0..checkpoints.len())
         .map(|k| states.iter().map(|&s| traj.saved(k)[s]).collect())
         .collect();
-    CheckpointMse::new(checkpoints, states.to_vec(), targets)
+    CheckpointMse::new(&names, checkpoints, targets)
 }

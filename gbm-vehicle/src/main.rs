@@ -19,9 +19,9 @@ use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::interrupt::{Interrupt, Interrupted};
 use gbm_vehicle::plots::{self, Figure, ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::training::{TrainingSetup, save_weights, train_paper_network, validate};
+use modia_runtime::Method;
 use modia_runtime::Solution;
 use modia_runtime::files::{FileError, check_writable};
-use modia_runtime::train::Gradients;
 use std::error::Error;
 use std::io::{self, Write};
 use std::ops::ControlFlow;
@@ -140,10 +140,10 @@ fn run(args: &Args) -> Result<(), Box<dyn Error>> {
             threshold: args.threshold,
             max_stage_iterations: args.max_stage_iterations,
             checkpoints: args.checkpoints,
-            gradients: if args.forward_mode {
-                Gradients::ForwardMode
+            method: if args.forward_mode {
+                Method::Forward { width: 16 }
             } else {
-                Gradients::Adjoint
+                Method::Adjoint
             },
             ..TrainingSetup::default()
         };
@@ -247,7 +247,7 @@ fn train(
         setup.seed,
         setup.rtol,
         setup.atol,
-        setup.gradients
+        setup.method
     )?;
     let started = Instant::now();
     let mut horizon = 0;

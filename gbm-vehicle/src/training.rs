@@ -8,12 +8,11 @@
 //! solver settings (Tsit5, rtol 1e-3, atol 1e-6), and gradients by the
 //! adjoint (the paper used an adjoint too, DiffEqSensitivity's default).
 
+use crate::Maneuver;
 use crate::experiment::options;
 use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
-use crate::{Maneuver, VehicleReference};
-use modia_runtime::sensitivity::gradient::Wrt;
-use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Iteration, Setup, Training, train};
-use modia_runtime::{Model, Slot};
+use modia_runtime::train::{Adam, GrowingHorizon, Iteration, Setup, Training, train};
+use modia_runtime::{Method, Slot, Wrt};
 use std::ops::ControlFlow;
 use std::path::Path;
 
@@ -34,8 +33,8 @@ pub struct TrainingSetup {
     pub rtol: f64,
     /// Absolute tolerance of the simulations.
     pub atol: f64,
-    /// Forward mode or the adjoint.
-    pub gradients: Gradients,
+    /// Forward mode, the adjoint, or the cheaper of the two.
+    pub method: Method,
 }
 
 impl Default for TrainingSetup {
@@ -48,7 +47,7 @@ impl Default for TrainingSetup {
             checkpoints: 32,
             rtol: 1e-3,
             atol: 1e-6,
-            gradients: Gradients::Adjoint,
+            method: Method::Adjoint,
         }
     }
 }
@@ -70,11 +69,9 @@ pub fn train_paper_network(
     observe: impl FnMut(&Iteration) -> ControlFlow<()>,
 ) -> Result<TrainedNetwork, Box<dyn std::error::Error>> {
     let maneuver = Maneuver::P1;
-    let sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
-    let mut p = sim.parameters();
+    let mut sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
     let weights = sim.slot_weights("fxz")?;
     let opts = options(&maneuver, setup.rtol, setup.atol, 0.05);
-    let init = vec![None; VehicleReference::STATES.len()];
     let horizon = GrowingHorizon {
         data: paper_loss(&maneuver, checkpoints())?.first(setup.checkpoints),
         initial: 3,
@@ -82,22 +79,19 @@ pub fn train_paper_network(
         max_stage_iterations: setup.max_stage_iterations,
     };
     let training = train(
+        &mut sim,
         &Setup {
-            model: sim.model(),
-            slots: sim.slots(),
-            init: &init,
             t0: 0.0,
             options: &opts,
-            gradients: setup.gradients,
+            method: setup.method,
         },
-        &mut p,
         &Wrt::param_range(weights.clone()),
         &horizon,
         &mut Adam::new(setup.learning_rate),
         observe,
     )?;
     Ok(TrainedNetwork {
-        theta: p[weights].to_vec(),
+        theta: sim.parameters()[weights].to_vec(),
         training,
     })
 }

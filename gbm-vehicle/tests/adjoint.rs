@@ -9,36 +9,26 @@ use common::relative_distance;
 use gbm_vehicle::experiment::options;
 use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, paper_network, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Gradient, Wrt, gradient};
-use modia_runtime::{ErrorNorm, Options, Scalar, Simulation, Slot, Slots, Weights};
+use modia_runtime::{
+    CheckpointMse, ErrorNorm, Gradient, Method, Options, Scalar, Simulation, Slot, Slots, Weights,
+    Wrt,
+};
 
-/// The adjoint or the forward-mode gradient of `loss` over [0, 10] s.
+/// The gradient of `loss` over [0, 10] s by `method`.
 fn gradient_of<S: Slots + Sync>(
-    adjoint: bool,
+    method: Method,
     sim: &Simulation<VehicleReference, S>,
     opts: &Options,
     wrt: &Wrt,
     loss: &CheckpointMse,
 ) -> Gradient {
-    let method = if adjoint {
-        adjoint_gradient::<_, _, _>
-    } else {
-        gradient::<_, _, _>
-    };
-    let p = sim.parameters();
-    method(
-        &VehicleReference,
-        sim.slots(),
-        &p,
-        &[None; 8],
-        0.0,
-        10.0,
-        opts,
-        wrt,
-        loss,
-    )
-    .unwrap()
+    let g = sim
+        .problem(0.0, 10.0, opts)
+        .unwrap()
+        .gradient(loss, wrt, method)
+        .unwrap();
+    assert!(method == Method::Auto || g.method == method);
+    g
 }
 
 /// Adjoint and forward-mode gradients of `loss` over [0, 10] s.
@@ -49,8 +39,8 @@ fn both<S: Slots + Sync>(
     loss: &CheckpointMse,
 ) -> (Gradient, Gradient) {
     (
-        gradient_of(true, sim, opts, wrt, loss),
-        gradient_of(false, sim, opts, wrt, loss),
+        gradient_of(Method::Adjoint, sim, opts, wrt, loss),
+        gradient_of(Method::Forward { width: 16 }, sim, opts, wrt, loss),
     )
 }
 
@@ -93,7 +83,7 @@ fn at_the_papers_tolerances_the_adjoint_is_close_to_a_tight_gradient() {
     let (_, reference) = both(&sim, &tight, &wrt, &loss);
     let error = |norm_kind: ErrorNorm| {
         let opts = options(&Maneuver::P1, 1e-3, 1e-6, 0.05).error_norm(norm_kind);
-        let loose = gradient_of(true, &sim, &opts, &wrt, &loss);
+        let loose = gradient_of(Method::Adjoint, &sim, &opts, &wrt, &loss);
         relative_distance(&loose.gradient, &reference.gradient)
     };
     // Steps that keep the probe direction accurate (seen: 4.5e-3, 357 steps).
@@ -163,7 +153,7 @@ fn the_adjoint_converges_as_the_tolerance_tightens() {
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let at = |rtol: f64| {
         let opts = options(&Maneuver::P1, rtol, rtol * 1e-2, 0.05);
-        gradient_of(true, &sim, &opts, &wrt, &loss).gradient
+        gradient_of(Method::Adjoint, &sim, &opts, &wrt, &loss).gradient
     };
     let (g8, g9, g10) = (at(1e-8), at(1e-9), at(1e-10));
     // Seen: 9.0e-8 at rtol 1e-8, 1.5e-9 at 1e-9 (relative to rtol 1e-10).
@@ -172,4 +162,30 @@ fn the_adjoint_converges_as_the_tolerance_tightens() {
         fine < 1e-7 && fine < coarse,
         "1e-8: {coarse:e}, 1e-9: {fine:e}"
     );
+}
+
+#[test]
+fn auto_takes_the_adjoint_for_the_weights_and_forward_mode_for_the_physics() {
+    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let prob = sim
+        .problem(0.0, 10.0, &options(&Maneuver::P1, 1e-3, 1e-6, 0.05))
+        .unwrap();
+    let weights = Wrt::param_range(sim.slot_weights("fxz").unwrap());
+    let physics = Wrt::params(&["m", "h", "I_z", "B", "C", "D", "v0"]);
+    let on_two_threads = |wrt: &Wrt| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| prob.resolve(Method::Auto, wrt).unwrap())
+    };
+    // 232 weights: forward 8 rounds of 16 lanes, 1.5·8·3.1 = 37; the
+    // adjoint 1.5·(1.5 + 3.1 + 1) = 8.4.
+    assert_eq!(on_two_threads(&weights), Method::Adjoint);
+    // 7 physical parameters: one pass of 8, 1.5·2.3 = 3.5; the adjoint
+    // needs two 16-lane evaluations (8 states + 2 outputs + 7), 11.6.
+    assert_eq!(on_two_threads(&physics), Method::Forward { width: 8 });
+    let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
+    let g = prob.gradient(&loss, &weights, Method::Auto).unwrap();
+    assert_eq!(g.method, prob.resolve(Method::Auto, &weights).unwrap());
 }

@@ -3,8 +3,7 @@
 
 use gbm_vehicle::experiment::{SPAN, options, simulation};
 use gbm_vehicle::{Maneuver, VehicleReference};
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient, gradient_chunked};
-use modia_runtime::{Model, Options, solve};
+use modia_runtime::{CheckpointMse, Method, Model, Options, Simulation, Wrt, solve};
 
 const RTOL: f64 = 1e-10;
 const ATOL: f64 = 1e-12;
@@ -20,87 +19,70 @@ fn state(name: &str) -> usize {
         .unwrap()
 }
 
-fn param(name: &str) -> usize {
-    VehicleReference::PARAMETERS
-        .iter()
-        .position(|s| *s == name)
-        .unwrap()
-}
-
 /// The MSE over x, y against the reference trajectory shifted by +0.5 m.
-fn setup() -> (Vec<f64>, Options, CheckpointMse) {
+fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
     let maneuver = Maneuver::P1;
     let sim = simulation(&maneuver).unwrap();
-    let p = sim.parameters();
     let opts = options(&maneuver, RTOL, ATOL, 0.05).dense(false);
     let ts = checkpoints();
     let reference = solve(
         sim.model(),
         &(),
-        &p,
+        &sim.parameters(),
         &sim.initial_state(),
         SPAN.0,
         SPAN.1,
         &opts.clone().saveat(ts.clone()),
     )
     .unwrap();
-    let states = vec![state("x"), state("y")];
+    let names = ["x", "y"];
     let targets = (0..ts.len())
         .map(|k| {
-            states
+            names
                 .iter()
-                .map(|&s| reference.saved(k)[s] + 0.5)
+                .map(|&s| reference.saved(k)[state(s)] + 0.5)
                 .collect()
         })
         .collect();
-    let loss = CheckpointMse::new(ts, states, targets).unwrap();
-    (p, opts, loss)
+    let loss = CheckpointMse::new(&names, ts, targets).unwrap();
+    (sim, opts, loss)
 }
 
-fn loss_at(p: &[f64], opts: &Options, loss: &CheckpointMse) -> f64 {
-    let n = VehicleReference::STATES.len();
-    gradient(
-        &VehicleReference,
-        &(),
-        p,
-        &vec![None; n],
-        SPAN.0,
-        SPAN.1,
-        opts,
-        &Wrt::default(),
-        loss,
-    )
-    .unwrap()
-    .value
+fn gradient(
+    sim: &Simulation<VehicleReference>,
+    opts: &Options,
+    wrt: &Wrt,
+    loss: &CheckpointMse,
+    method: Method,
+) -> modia_runtime::Gradient {
+    sim.problem(SPAN.0, SPAN.1, opts)
+        .unwrap()
+        .gradient(loss, wrt, method)
+        .unwrap()
 }
 
 #[test]
 fn vehicle_mse_gradient_matches_central_differences() {
-    let (p, opts, loss) = setup();
+    let (sim, opts, loss) = setup();
     let names = ["m", "I_z", "B", "C", "D", "v0"];
-    let n = VehicleReference::STATES.len();
-    let g = gradient(
-        &VehicleReference,
-        &(),
-        &p,
-        &vec![None; n],
-        SPAN.0,
-        SPAN.1,
-        &opts,
-        &Wrt::params(&names),
-        &loss,
-    )
-    .unwrap();
+    let g = gradient(&sim, &opts, &Wrt::params(&names), &loss, Method::Auto);
+    assert_eq!(g.method, Method::Forward { width: 8 });
     assert_eq!(g.passes, 1, "6 directions fit one chunk of 8");
     assert!((g.value - 0.25).abs() < 1e-6, "loss {}", g.value);
+    let p = sim.parameters();
     let mut worst: f64 = 0.0;
     for (j, name) in names.iter().enumerate() {
-        let i = param(name);
+        let i = VehicleReference::PARAMETERS
+            .iter()
+            .position(|s| s == name)
+            .unwrap();
         let h = 1e-5 * p[i].abs();
-        let (mut up, mut down) = (p.clone(), p.clone());
-        up[i] += h;
-        down[i] -= h;
-        let fd = (loss_at(&up, &opts, &loss) - loss_at(&down, &opts, &loss)) / (2.0 * h);
+        let loss_at = |v: f64| {
+            let mut at = sim.clone();
+            at.set(name, v).unwrap();
+            gradient(&at, &opts, &Wrt::default(), &loss, Method::Auto).value
+        };
+        let fd = (loss_at(p[i] + h) - loss_at(p[i] - h)) / (2.0 * h);
         let rel = (g.gradient[j] - fd).abs() / fd.abs();
         println!(
             "d loss / d {name:4} = {:+.10e} (FD {fd:+.10e}, rel {rel:.1e})",
@@ -118,33 +100,10 @@ fn vehicle_mse_gradient_matches_central_differences() {
 
 #[test]
 fn vehicle_passes_of_different_widths_agree_to_the_tolerance() {
-    let (p, opts, loss) = setup();
-    let names = ["m", "I_z", "B", "C", "D", "v0"];
-    let n = VehicleReference::STATES.len();
-    let run2 = gradient_chunked::<_, _, _, 2>(
-        &VehicleReference,
-        &(),
-        &p,
-        &vec![None; n],
-        SPAN.0,
-        SPAN.1,
-        &opts,
-        &Wrt::params(&names),
-        &loss,
-    )
-    .unwrap();
-    let run8 = gradient_chunked::<_, _, _, 8>(
-        &VehicleReference,
-        &(),
-        &p,
-        &vec![None; n],
-        SPAN.0,
-        SPAN.1,
-        &opts,
-        &Wrt::params(&names),
-        &loss,
-    )
-    .unwrap();
+    let (sim, opts, loss) = setup();
+    let wrt = Wrt::params(&["m", "I_z", "B", "C", "D", "v0"]);
+    let run2 = gradient(&sim, &opts, &wrt, &loss, Method::Forward { width: 2 });
+    let run8 = gradient(&sim, &opts, &wrt, &loss, Method::Forward { width: 8 });
     assert_eq!((run2.passes, run8.passes), (3, 1));
     println!(
         "value spread over 3 passes: {:e}; steps per pass {:?}",
@@ -155,6 +114,7 @@ fn vehicle_passes_of_different_widths_agree_to_the_tolerance() {
             .collect::<Vec<_>>()
     );
     assert!(run2.value_spread < 1e-7);
+    assert_eq!(run2.value, run8.value, "both the loss of the f64 solve");
     for (a, b) in run2.gradient.iter().zip(&run8.gradient) {
         assert!((a - b).abs() <= 1e-6 * b.abs(), "{a} vs {b}");
     }
@@ -166,23 +126,9 @@ fn vehicle_passes_of_different_widths_agree_to_the_tolerance() {
 #[test]
 fn paper_tolerance_gradients_agree_with_tight_ones() {
     use modia_runtime::Solver;
-    let (p, tight, loss) = setup();
+    let (sim, tight, loss) = setup();
     let wrt = Wrt::params(&["m", "I_z", "B", "C", "D", "v0"]);
-    let n = VehicleReference::STATES.len();
-    let grad = |opts: &Options| {
-        gradient(
-            &VehicleReference,
-            &(),
-            &p,
-            &vec![None; n],
-            SPAN.0,
-            SPAN.1,
-            opts,
-            &wrt,
-            &loss,
-        )
-        .unwrap()
-    };
+    let grad = |opts: &Options| gradient(&sim, opts, &wrt, &loss, Method::Forward { width: 8 });
     let reference = grad(&tight);
     for solver in [Solver::Tsit5, Solver::Rodas4] {
         let loose = grad(&tight.clone().rtol(1e-3).atol(1e-6).solver(solver));

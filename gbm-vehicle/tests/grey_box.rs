@@ -8,8 +8,7 @@ use gbm_vehicle::experiment::{SPAN, options, run};
 use gbm_vehicle::grey_box::{fitted_theta, paper_network, simulation};
 use gbm_vehicle::{HandWrittenVehicle, Maneuver, VehicleReference};
 use modia_runtime::ann::Mlp;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
-use modia_runtime::{Model, SimError, Simulation, Slot};
+use modia_runtime::{CheckpointMse, Method, Model, SimError, Simulation, Slot, Wrt};
 
 #[test]
 fn the_slot_report_lists_the_papers_inputs_and_outputs() {
@@ -166,11 +165,10 @@ fn weight_gradients_match_central_differences() {
     let sim = simulation(&Maneuver::P1, &theta).unwrap();
     let opts = options(&Maneuver::P1, 1e-11, 1e-12, 0.05).dense(false);
     let ts: Vec<f64> = (1..=8).map(|k| 0.25 * k as f64).collect();
-    let (ix, iy) = (4, 5);
+    let names = [VehicleReference::STATES[4], VehicleReference::STATES[5]];
     let targets: Vec<Vec<f64>> = ts.iter().map(|t| vec![30.0 * t - 0.5, 0.3]).collect();
-    let loss = CheckpointMse::new(ts, vec![ix, iy], targets).unwrap();
+    let loss = CheckpointMse::new(&names, ts, targets).unwrap();
     let p = sim.parameters();
-    let n = VehicleReference::STATES.len();
     let range = sim.slot_weights("fxz").unwrap();
     let sampled: Vec<usize> = [0, 7, 33, 89, 90, 95, 104, 150, 199, 210, 221, 230, 231]
         .iter()
@@ -179,32 +177,17 @@ fn weight_gradients_match_central_differences() {
     let wrt = sampled
         .iter()
         .fold(Wrt::default(), |w, &i| w.and(Wrt::param_range(i..i + 1)));
-    let g = gradient(
-        &VehicleReference,
-        sim.slots(),
-        &p,
-        &vec![None; n],
-        SPAN.0,
-        2.0,
-        &opts,
-        &wrt,
-        &loss,
-    )
-    .unwrap();
+    let gradient = |sim: &Simulation<VehicleReference, (Mlp,)>, wrt: &Wrt| {
+        sim.problem(SPAN.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&loss, wrt, Method::Forward { width: 16 })
+            .unwrap()
+    };
+    let g = gradient(&sim, &wrt);
     let value = |p: &[f64]| {
-        gradient(
-            &VehicleReference,
-            sim.slots(),
-            p,
-            &vec![None; n],
-            SPAN.0,
-            2.0,
-            &opts,
-            &Wrt::default(),
-            &loss,
-        )
-        .unwrap()
-        .value
+        let mut at = sim.clone();
+        at.set_weights(&p[range.clone()]).unwrap();
+        gradient(&at, &Wrt::default()).value
     };
     for (k, &i) in sampled.iter().enumerate() {
         // Large enough that the solver's own error (rtol 1e-11) does not dominate.
@@ -280,22 +263,13 @@ fn paper_tolerance_weight_gradient_agrees_with_the_tight_one() {
     let maneuver = Maneuver::P1;
     let loss = paper_loss(&maneuver, checkpoints()).unwrap();
     let sim = simulation(&maneuver, &fitted_theta()).unwrap();
-    let p = sim.parameters();
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let grad = |opts: modia_runtime::Options| {
-        gradient(
-            &VehicleReference,
-            sim.slots(),
-            &p,
-            &[None; 8],
-            0.0,
-            10.0,
-            &opts,
-            &wrt,
-            &loss,
-        )
-        .unwrap()
-        .gradient
+        sim.problem(0.0, 10.0, &opts)
+            .unwrap()
+            .gradient(&loss, &wrt, Method::Forward { width: 16 })
+            .unwrap()
+            .gradient
     };
     let tight = grad(options(&maneuver, TIGHT_RTOL, TIGHT_RTOL * 1e-2, 0.05));
     for solver in [Solver::Tsit5, Solver::Rodas4] {

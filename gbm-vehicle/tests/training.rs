@@ -7,29 +7,19 @@ use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::options;
 use gbm_vehicle::grey_box::{checkpoints, paper_loss, paper_network, simulation};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network};
-use modia_runtime::Slot;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Loss};
+use modia_runtime::{CheckpointMse, Method, Slot, Wrt};
 use std::ops::ControlFlow;
 
 /// The loss over `loss`'s checkpoints of the grey box with `theta`,
 /// simulated at rtol 1e-9.
 fn tight_loss(theta: &[f64], loss: &CheckpointMse) -> f64 {
     let sim = simulation(&Maneuver::P1, theta).unwrap();
-    let t1 = *loss.times.last().unwrap();
-    let opts = options(&Maneuver::P1, 1e-9, 1e-11, 0.05)
-        .dense(false)
-        .saveat(loss.times.clone());
-    let traj = modia_runtime::solve(
-        sim.model(),
-        sim.slots(),
-        &sim.parameters(),
-        &sim.initial_state(),
-        0.0,
-        t1,
-        &opts,
-    )
-    .unwrap();
-    loss.eval(&traj).unwrap()
+    let t1 = *loss.times().last().unwrap();
+    sim.problem(0.0, t1, &options(&Maneuver::P1, 1e-9, 1e-11, 0.05))
+        .unwrap()
+        .gradient(loss, &Wrt::default(), Method::Auto)
+        .unwrap()
+        .value
 }
 
 #[test]
