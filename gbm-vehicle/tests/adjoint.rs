@@ -67,7 +67,9 @@ fn the_weight_and_parameter_gradient_is_forward_modes_on_the_same_steps() {
                 options(&Maneuver::P1, rtol, rtol * 1e-3, 0.05).error_norm(ErrorNorm::ValuesOnly);
             let (a, f) = both(&sim, &opts, &wrt, &loss);
             assert_eq!(a.gradient.len(), 232 + 3 + 2);
-            assert!((a.value - f.value).abs() <= 1e-12 * f.value);
+            // Both the loss of the f64 solve (the adjoint's own forward
+            // solve in Dual64 took other steps: 1.5e-10 apart at rtol 1e-6).
+            assert_eq!(a.value, f.value);
             let d = relative_difference(&a.gradient, &f.gradient);
             assert!(d < 1e-9, "rtol {rtol}: adjoint and forward differ by {d:e}");
         }

@@ -42,6 +42,23 @@ pub fn non_finite_cause(value: f64) -> &'static str {
     }
 }
 
+/// The index of `name` in `names` (a model's parameters, states, ...), or
+/// [`SimError::UnknownName`] listing them as `kind` names.
+pub(crate) fn lookup(
+    kind: &'static str,
+    names: &'static [&'static str],
+    name: &str,
+) -> Result<usize, SimError> {
+    names
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| SimError::UnknownName {
+            kind,
+            name: name.to_string(),
+            valid: names.to_vec(),
+        })
+}
+
 /// Why a simulation (or a look-up in its result) failed.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SimError {

@@ -16,8 +16,8 @@
 //! starts ([`Options::plan`]); a bad value is an [`SimError::InvalidOptions`]
 //! naming it, never a panic halfway through a run.
 
-use crate::SimError;
-use crate::error::num;
+use crate::error::{lookup, num};
+use crate::{Model, SimError};
 
 /// Default relative tolerance.
 ///
@@ -30,7 +30,7 @@ pub const DEFAULT_RTOL: f64 = 1e-6;
 ///
 /// `1e-8`: well below `DEFAULT_RTOL` times a state of order one, so that
 /// states passing through zero do not force tiny steps while small states
-/// keep some accuracy. Set it per state ([`Options::atol_per_state`]) when
+/// keep some accuracy. Set it per state ([`Options::atol_by_name`]) when
 /// the states have very different scales. With [`ErrorNorm::WithPartials`]
 /// the same absolute tolerance is applied to the state's derivative parts.
 pub const DEFAULT_ATOL: f64 = 1e-8;
@@ -187,10 +187,53 @@ impl Options {
         self
     }
 
-    /// Sets one absolute tolerance per state, in the order of the states.
+    /// Sets one absolute tolerance per state, in the order of the states
+    /// (see [`Options::atol_by_name`] to name them instead).
     pub fn atol_per_state(mut self, atol: Vec<f64>) -> Self {
         self.atol = Tolerance::PerState(atol);
         self
+    }
+
+    /// Sets the absolute tolerances of the states of model `M` named in
+    /// `atol`; the other states keep the tolerance set so far (the scalar
+    /// [`Options::atol`], the default, or an earlier per-state one).
+    ///
+    /// ```
+    /// use modia_runtime::{Options, Tolerance, model};
+    /// model! {
+    ///     model Two { var x(init = 1.0), y(init = 0.0); equations { der(x) = -x; der(y) = x; } }
+    /// }
+    /// let opts = Options::default().atol(1e-8).atol_by_name::<Two>(&[("y", 1e-12)])?;
+    /// assert_eq!(opts.atol, Tolerance::PerState(vec![1e-8, 1e-12]));
+    /// assert_eq!(
+    ///     Options::default().atol_by_name::<Two>(&[("z", 1e-9)]).unwrap_err().to_string(),
+    ///     "unknown state `z`; valid state names: x, y"
+    /// );
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
+    ///
+    /// Fails for a name that is not a state of `M` (listing the states),
+    /// or when an earlier per-state tolerance has another length.
+    pub fn atol_by_name<M: Model>(mut self, atol: &[(&str, f64)]) -> Result<Self, SimError> {
+        let states = M::STATES;
+        let mut per_state = match self.atol {
+            Tolerance::Scalar(a) => vec![a; states.len()],
+            Tolerance::PerState(v) if v.len() == states.len() => v,
+            Tolerance::PerState(v) => {
+                return Err(SimError::InvalidOptions(format!(
+                    "atol_per_state has {} entries for the {} states of {} ({})",
+                    v.len(),
+                    states.len(),
+                    M::NAME,
+                    states.join(", ")
+                )));
+            }
+        };
+        for &(name, a) in atol {
+            per_state[lookup("state", states, name)?] = a;
+        }
+        self.atol = Tolerance::PerState(per_state);
+        Ok(self)
     }
 
     /// Saves at the given times (within the span), served from dense output.
@@ -458,6 +501,32 @@ mod tests {
             }
             other => panic!("expected InvalidOptions containing `{needle}`, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn tolerances_by_name_resolve_against_the_states() {
+        use crate::test_models::Oscillator;
+        let o = Options::default().atol(1e-7);
+        let named = o
+            .clone()
+            .atol_by_name::<Oscillator>(&[("v", 1e-3)])
+            .unwrap();
+        assert_eq!(named.atol, Tolerance::PerState(vec![1e-7, 1e-3]));
+        let again = named.atol_by_name::<Oscillator>(&[("x", 2e-3)]).unwrap();
+        assert_eq!(again.atol, Tolerance::PerState(vec![2e-3, 1e-3]));
+        let e = o
+            .clone()
+            .atol_by_name::<Oscillator>(&[("E", 1e-3)])
+            .unwrap_err();
+        assert_eq!(e.to_string(), "unknown state `E`; valid state names: x, v");
+        let e = o
+            .atol_per_state(vec![1e-3])
+            .atol_by_name::<Oscillator>(&[("x", 1e-3)])
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid options: atol_per_state has 1 entries for the 2 states of Oscillator (x, v)"
+        );
     }
 
     #[test]

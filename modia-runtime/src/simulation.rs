@@ -19,6 +19,7 @@
 //! # Ok::<(), modia_runtime::SimError>(())
 //! ```
 
+use crate::error::lookup;
 use crate::sensitivity::SensitivityProblem;
 use crate::{Model, Options, SimError, Slots, Solution, solve};
 use std::ops::Range;
@@ -269,21 +270,6 @@ fn check_slots<S: Slots>(structure: &crate::Structure, slots: &S) -> Result<(), 
         }
     }
     Ok(())
-}
-
-fn lookup(
-    kind: &'static str,
-    names: &'static [&'static str],
-    name: &str,
-) -> Result<usize, SimError> {
-    names
-        .iter()
-        .position(|n| *n == name)
-        .ok_or_else(|| SimError::UnknownName {
-            kind,
-            name: name.to_string(),
-            valid: names.to_vec(),
-        })
 }
 
 fn finite(what: &str, name: &str, value: f64) -> Result<(), SimError> {

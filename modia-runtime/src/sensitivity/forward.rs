@@ -166,6 +166,47 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
     }
 }
 
+/// Runs `method` (a gradient by another method, e.g. the adjoint) on the
+/// current thread while the primal `f64` solve runs beside it on rayon's
+/// pool, and replaces the value `method` reports by the primal's loss (its
+/// own value goes into [`Gradient::value_spread`]), so that every method
+/// reports the loss of the solve at the options. The loss is evaluated on
+/// the current thread, after `method`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn beside_primal<M: Model + Sync, S: Slots + Sync, L: Loss>(
+    model: &M,
+    slots: &S,
+    p: &[f64],
+    init: &[Option<f64>],
+    t0: f64,
+    t1: f64,
+    opts: &Options,
+    loss: &L,
+    method: impl FnOnce() -> Result<Gradient, GradientError>,
+) -> Result<Gradient, GradientError> {
+    let passes = Passes {
+        model,
+        slots,
+        p,
+        init,
+        t0,
+        t1,
+    };
+    let o = loss_options::<M, L>(opts, loss, t0, t1)?;
+    let mut primal = None;
+    let g = rayon::in_place_scope(|s| {
+        s.spawn(|_| primal = Some(passes.pass::<f64>(&o, &[])));
+        method()
+    });
+    let mut g = g?;
+    let primal = primal.expect("the scope ran the primal")?;
+    let value = loss.eval(&primal)?;
+    g.value_spread = (g.value - value).abs();
+    g.value = value;
+    g.stats = g.stats + primal.stats();
+    finished::<M>(g)
+}
+
 /// The growth check on the saved points and the final state.
 fn check_growth<M: Model, T: Scalar>(
     traj: &Trajectory<T>,
@@ -283,13 +324,15 @@ fn chunked<M: Model + Sync, S: Slots + Sync, L: Loss, T: Scalar>(
     width: usize,
 ) -> Result<Gradient, GradientError> {
     let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width)?;
-    // The primal first, so that a loss that records its first evaluation
-    // sees the reported one.
+    // The primal last, as for the adjoint (`beside_primal`).
+    let losses = trajs
+        .iter()
+        .map(|traj| loss.eval(traj))
+        .collect::<Result<Vec<T>, _>>()?;
     let value = loss.eval(&primal)?;
     let mut grad = Vec::with_capacity(dirs.len());
     let mut value_spread = 0.0f64;
-    for (chunk, traj) in dirs.chunks(width).zip(&trajs) {
-        let l = loss.eval(traj)?;
+    for (chunk, l) in dirs.chunks(width).zip(losses) {
         value_spread = value_spread.max((l.value() - value).abs());
         grad.extend((0..chunk.len()).map(|j| l.partial(j)));
     }

@@ -93,8 +93,9 @@ impl From<SimError> for GradientError {
 /// The value and the gradient of a loss.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Gradient {
-    /// The loss of the solve at the requested options (for forward mode
-    /// the `f64` solve beside the passes; for the adjoint its forward solve).
+    /// The loss of the `f64` solve at the requested options (what
+    /// simulating at them gives), whatever the method: that solve runs
+    /// beside the method's own dual-number solves.
     pub value: f64,
     /// `∂loss/∂direction` for each of [`Gradient::directions`].
     pub gradient: Vec<f64>,
@@ -104,7 +105,8 @@ pub struct Gradient {
     pub method: Method,
     /// Number of dual-number passes run (forward mode), 1 for the adjoint.
     pub passes: usize,
-    /// Largest `|loss of a pass − value|` (forward mode; 0 for the adjoint).
+    /// Largest `|loss of a dual-number solve − value|`: of the passes in
+    /// forward mode, of the adjoint's forward solve.
     pub value_spread: f64,
     /// Work of all solves together.
     pub stats: Stats,

@@ -13,7 +13,7 @@
 //! adjoint, so it is refused by name (add it as a state, or compare the
 //! states it is computed from).
 
-use crate::error::num;
+use crate::error::{lookup, num};
 use crate::trajectory::Trajectory;
 use crate::{Model, Scalar, SimError};
 
@@ -59,11 +59,7 @@ impl LossContext {
                 self.states.join(", ")
             )));
         }
-        Err(SimError::UnknownName {
-            kind: "state",
-            name: name.to_string(),
-            valid: self.states.to_vec(),
-        })
+        lookup("state", self.states, name)
     }
 }
 

@@ -28,7 +28,7 @@
 
 use super::adjoint::adjoint_gradient;
 use super::forward::{
-    WIDTHS, chunk_width, gradient_of_width, pass_rounds, trajectory_sensitivities,
+    WIDTHS, beside_primal, chunk_width, gradient_of_width, pass_rounds, trajectory_sensitivities,
 };
 use super::gradient::{Gradient, GradientError, TrajectorySensitivities, prepare};
 use super::jacobian::{parameter_jacobian, state_jacobian};
@@ -76,7 +76,11 @@ pub enum Method {
         width: usize,
     },
     /// The discrete adjoint of Tsit5 ([`super::adjoint`]): one forward
-    /// solve and one backward sweep, whatever the number of directions.
+    /// solve and one backward sweep, whatever the number of directions,
+    /// with the `f64` solve whose loss is the value beside it on another
+    /// thread (the adjoint's forward solve runs in `Dual64` and may take
+    /// other steps; its loss differs from the value by
+    /// [`Gradient::value_spread`]).
     Adjoint,
     /// Whichever the cost model above makes cheaper; [`Gradient::method`]
     /// says which ran.
@@ -176,7 +180,9 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
             }
             // `resolve` gives Forward or Adjoint.
             Method::Adjoint | Method::Auto => {
-                adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
+                beside_primal(model, slots, p, init, t0, t1, opts, loss, || {
+                    adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
+                })
             }
         }
     }
@@ -462,20 +468,28 @@ mod tests {
     }
 
     #[test]
-    fn forward_mode_reports_the_loss_of_the_f64_solve() {
-        // At a loose tolerance the dual passes take other steps than the
+    fn every_method_reports_the_loss_of_the_f64_solve() {
+        // At a loose tolerance the dual solves take other steps than the
         // f64 solve; the value is still the f64 solve's.
         let opts = Options::default().rtol(1e-3).atol(1e-6);
         let sim = oscillator();
         let prob = sim.problem(0.0, 2.0, &opts).unwrap();
         let wrt = Wrt::all_params().and(Wrt::all_init());
         let primal = simulated_loss(&sim, &opts);
-        for width in [1, 2, 8] {
-            let g = prob
-                .gradient(&oscillator_loss(), &wrt, Method::Forward { width })
-                .unwrap();
-            assert!(close(g.value, primal, 1e-12), "{} vs {primal}", g.value);
-            assert!(g.value_spread > 0.0, "the passes took their own steps");
+        let forward = |width| Method::Forward { width };
+        for method in [forward(1), forward(2), forward(8), Method::Adjoint] {
+            let g = prob.gradient(&oscillator_loss(), &wrt, method).unwrap();
+            assert!(
+                close(g.value, primal, 1e-12),
+                "{method:?}: {} vs {primal}",
+                g.value
+            );
+            if method != Method::Adjoint {
+                assert!(
+                    g.value_spread > 0.0,
+                    "{method:?}: the passes took their own steps"
+                );
+            }
         }
     }
 

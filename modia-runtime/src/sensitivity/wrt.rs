@@ -2,6 +2,7 @@
 //! name or by range of the flat parameter vector) and initial values of
 //! states, and resolves them into [`Direction`]s for a model.
 
+use crate::error::lookup;
 use crate::{Model, SimError};
 use std::ops::Range;
 
@@ -85,16 +86,6 @@ impl Wrt {
             if !out.contains(&d) {
                 out.push(d);
             }
-        };
-        let lookup = |kind: &'static str, names: &'static [&'static str], n: &str| {
-            names
-                .iter()
-                .position(|m| *m == n)
-                .ok_or_else(|| SimError::UnknownName {
-                    kind,
-                    name: n.to_string(),
-                    valid: names.to_vec(),
-                })
         };
         for item in &self.items {
             match item {

@@ -142,8 +142,9 @@ impl std::error::Error for TrainError {
 }
 
 /// The checkpoint MSE (bound to the model) that also records `d_max` of the
-/// first solve that evaluates it: the `f64` solve whose loss is the
-/// reported value, for every [`Method`].
+/// last `f64` trajectory it evaluates: the `f64` solve whose loss is the
+/// reported value, which every [`Method`] evaluates after its own
+/// trajectories.
 struct Tracked {
     mse: CheckpointMse,
     d_max: Cell<Option<f64>>,
@@ -151,7 +152,7 @@ struct Tracked {
 
 impl Loss for Tracked {
     fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
-        if self.d_max.get().is_none() {
+        if T::PARTIALS == 0 {
             self.d_max.set(Some(self.mse.max_deviation(traj)?));
         }
         self.mse.eval(traj)
