@@ -80,14 +80,16 @@ pub(crate) fn pass_rounds(directions: usize, width: usize, threads: usize) -> us
 /// is flagged as [`GradientError::SensitivityGrowth`].
 pub const GROWTH_BOUND: f64 = 1e12;
 
-/// What every pass solves.
-struct Passes<'a, M, S> {
-    model: &'a M,
-    slots: &'a S,
-    p: &'a [f64],
-    init: &'a [Option<f64>],
-    t0: f64,
-    t1: f64,
+/// What every pass solves: the model with its slots at parameters `p` from
+/// initial values `init` (one per state, `None` for the model's `init`)
+/// over `[t0, t1]`.
+pub(crate) struct Passes<'a, M, S> {
+    pub(crate) model: &'a M,
+    pub(crate) slots: &'a S,
+    pub(crate) p: &'a [f64],
+    pub(crate) init: &'a [Option<f64>],
+    pub(crate) t0: f64,
+    pub(crate) t1: f64,
 }
 
 impl<M: Model, S: Slots> Passes<'_, M, S> {
@@ -172,27 +174,13 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
 /// own value goes into [`Gradient::value_spread`]), so that every method
 /// reports the loss of the solve at the options. The loss is evaluated on
 /// the current thread, after `method`.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn beside_primal<M: Model + Sync, S: Slots + Sync, L: Loss>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
-    t0: f64,
-    t1: f64,
+    passes: &Passes<'_, M, S>,
     opts: &Options,
     loss: &L,
     method: impl FnOnce() -> Result<Gradient, GradientError>,
 ) -> Result<Gradient, GradientError> {
-    let passes = Passes {
-        model,
-        slots,
-        p,
-        init,
-        t0,
-        t1,
-    };
-    let o = loss_options::<M, L>(opts, loss, t0, t1)?;
+    let o = loss_options::<M, L>(opts, loss, passes.t0, passes.t1)?;
     let mut primal = None;
     let g = rayon::in_place_scope(|s| {
         s.spawn(|_| primal = Some(passes.pass::<f64>(&o, &[])));
@@ -270,24 +258,6 @@ pub(crate) fn gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
         0 | 1 => 1,
         d => chunk_width(d),
     };
-    gradient_of_width(model, slots, p, init, t0, t1, opts, wrt, loss, width)
-}
-
-/// [`gradient`] with `width` directions per pass: 1 (`Dual64`), 2, 4, 8
-/// or 16 (`DualSVec64<width>`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn gradient_of_width<M: Model + Sync, S: Slots + Sync, L: Loss>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
-    t0: f64,
-    t1: f64,
-    opts: &Options,
-    wrt: &Wrt,
-    loss: &L,
-    width: usize,
-) -> Result<Gradient, GradientError> {
     let passes = Passes {
         model,
         slots,
@@ -296,14 +266,28 @@ pub(crate) fn gradient_of_width<M: Model + Sync, S: Slots + Sync, L: Loss>(
         t0,
         t1,
     };
-    let dirs = prepare::<M>(p, wrt)?;
-    let o = loss_options::<M, L>(opts, loss, t0, t1)?;
+    gradient_of_width(&passes, opts, wrt, loss, width)
+}
+
+/// The value and gradient of `loss` of the solve of `passes` with respect
+/// to `wrt` with `width` directions per pass: 1 (`Dual64`), 2, 4, 8 or 16
+/// (`DualSVec64<width>`). The loss's [`Loss::checkpoints`] replace the
+/// `saveat` of `opts`, and dense output is switched off.
+pub(crate) fn gradient_of_width<M: Model + Sync, S: Slots + Sync, L: Loss>(
+    passes: &Passes<'_, M, S>,
+    opts: &Options,
+    wrt: &Wrt,
+    loss: &L,
+    width: usize,
+) -> Result<Gradient, GradientError> {
+    let dirs = prepare::<M>(passes.p, wrt)?;
+    let o = loss_options::<M, L>(opts, loss, passes.t0, passes.t1)?;
     match width {
-        1 => chunked::<M, S, L, Dual64>(&passes, &o, dirs, loss, 1),
-        2 => chunked::<M, S, L, DualSVec64<2>>(&passes, &o, dirs, loss, 2),
-        4 => chunked::<M, S, L, DualSVec64<4>>(&passes, &o, dirs, loss, 4),
-        8 => chunked::<M, S, L, DualSVec64<8>>(&passes, &o, dirs, loss, 8),
-        16 => chunked::<M, S, L, DualSVec64<16>>(&passes, &o, dirs, loss, 16),
+        1 => chunked::<M, S, L, Dual64>(passes, &o, dirs, loss, 1),
+        2 => chunked::<M, S, L, DualSVec64<2>>(passes, &o, dirs, loss, 2),
+        4 => chunked::<M, S, L, DualSVec64<4>>(passes, &o, dirs, loss, 4),
+        8 => chunked::<M, S, L, DualSVec64<8>>(passes, &o, dirs, loss, 8),
+        16 => chunked::<M, S, L, DualSVec64<16>>(passes, &o, dirs, loss, 16),
         w => Err(SimError::InvalidOptions(format!(
             "forward mode runs {w} directions per pass; the widths are {}",
             WIDTHS.map(|w| w.to_string()).join(", ")
@@ -353,27 +337,12 @@ fn chunked<M: Model + Sync, S: Slots + Sync, L: Loss, T: Scalar>(
 /// `opts` (which must be given times, [`SaveAt::Times`] or [`SaveAt::Every`]:
 /// the passes take different steps, so "every step" would not line up).
 ///
-/// Arguments as for [`gradient`]; the dense output is switched off. Passes of
-/// [`chunk_width`] directions.
-#[allow(clippy::too_many_arguments)]
+/// The dense output is switched off. Passes of [`chunk_width`] directions.
 pub(crate) fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
-    t0: f64,
-    t1: f64,
+    passes: &Passes<'_, M, S>,
     opts: &Options,
     wrt: &Wrt,
 ) -> Result<TrajectorySensitivities, GradientError> {
-    let passes = Passes {
-        model,
-        slots,
-        p,
-        init,
-        t0,
-        t1,
-    };
     if opts.saveat == SaveAt::Steps {
         return Err(SimError::InvalidOptions(
             "trajectory_sensitivities needs given save times (saveat or saveat_every): \
@@ -382,12 +351,12 @@ pub(crate) fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
         )
         .into());
     }
-    let dirs = prepare::<M>(p, wrt)?;
+    let dirs = prepare::<M>(passes.p, wrt)?;
     let o = opts.clone().dense(false);
     if chunk_width(dirs.len()) == 16 {
-        sensitivities::<M, S, DualSVec64<16>>(&passes, &o, dirs, 16)
+        sensitivities::<M, S, DualSVec64<16>>(passes, &o, dirs, 16)
     } else {
-        sensitivities::<M, S, DualSVec64<8>>(&passes, &o, dirs, 8)
+        sensitivities::<M, S, DualSVec64<8>>(passes, &o, dirs, 8)
     }
 }
 

@@ -28,7 +28,8 @@
 
 use super::adjoint::adjoint_gradient;
 use super::forward::{
-    WIDTHS, beside_primal, chunk_width, gradient_of_width, pass_rounds, trajectory_sensitivities,
+    Passes, WIDTHS, beside_primal, chunk_width, gradient_of_width, pass_rounds,
+    trajectory_sensitivities,
 };
 use super::gradient::{Gradient, GradientError, TrajectorySensitivities, prepare};
 use super::jacobian::{parameter_jacobian, state_jacobian};
@@ -172,18 +173,34 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
     {
         let bound = loss.bind(&LossContext::of::<M>(self.t0, self.t1))?;
         let loss = bound.as_ref().unwrap_or(loss);
-        let (model, slots, p, init) = (self.model, self.slots, &self.p[..], &self.init[..]);
-        let (t0, t1, opts) = (self.t0, self.t1, &self.options);
+        let passes = self.passes();
+        let opts = &self.options;
         match self.resolve(method, wrt)? {
-            Method::Forward { width } => {
-                gradient_of_width(model, slots, p, init, t0, t1, opts, wrt, loss, width)
-            }
+            Method::Forward { width } => gradient_of_width(&passes, opts, wrt, loss, width),
             // `resolve` gives Forward or Adjoint.
-            Method::Adjoint | Method::Auto => {
-                beside_primal(model, slots, p, init, t0, t1, opts, loss, || {
-                    adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
-                })
-            }
+            Method::Adjoint | Method::Auto => beside_primal(&passes, opts, loss, || {
+                let Passes {
+                    model,
+                    slots,
+                    p,
+                    init,
+                    t0,
+                    t1,
+                } = passes;
+                adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
+            }),
+        }
+    }
+
+    /// The solves of the problem, for the methods.
+    fn passes(&self) -> Passes<'_, M, S> {
+        Passes {
+            model: self.model,
+            slots: self.slots,
+            p: &self.p,
+            init: &self.init,
+            t0: self.t0,
+            t1: self.t1,
         }
     }
 
@@ -272,16 +289,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         M: Sync,
         S: Sync,
     {
-        trajectory_sensitivities(
-            self.model,
-            self.slots,
-            &self.p,
-            &self.init,
-            self.t0,
-            self.t1,
-            &self.options,
-            wrt,
-        )
+        trajectory_sensitivities(&self.passes(), &self.options, wrt)
     }
 
     /// The state Jacobian `∂f/∂x` of the right-hand side at `(t, x)` and the
