@@ -7,9 +7,11 @@ extern crate self as modia_runtime;
 
 pub mod ann;
 mod autodiff;
+pub mod dense;
 pub mod error;
 pub mod files;
 pub mod library;
+mod linalg;
 pub mod math;
 pub mod model;
 pub mod nonlinear;

@@ -23,7 +23,7 @@
 //! a solve into its [`crate::Stats`], and simulations on other threads
 //! (parallel tests, chunked gradients) do not disturb the count.
 
-use crate::solvers::lu::LuArray;
+use crate::linalg::lu::LuArray;
 use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
 use std::cell::Cell;

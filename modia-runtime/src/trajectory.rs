@@ -5,7 +5,7 @@
 //! saved states carry the derivatives of the trajectory). The by-name view
 //! for users is [`crate::Solution`].
 
-use crate::solvers::dense::DenseOutput;
+use crate::dense::DenseOutput;
 use crate::{Scalar, SimError};
 
 /// Work done by a solve.

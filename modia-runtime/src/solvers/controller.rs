@@ -10,7 +10,7 @@
 /// State of the PI controller for an embedded pair of error order `k`
 /// (local error `O(h^k)`; 5 for Tsit5's 4th-order embedded method).
 #[derive(Debug, Clone, PartialEq)]
-pub struct PiController {
+pub(crate) struct PiController {
     /// Exponent of the current error, `0.7 / k`.
     pub beta1: f64,
     /// Exponent of the previous error, `0.4 / k`.

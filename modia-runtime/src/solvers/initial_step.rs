@@ -7,8 +7,8 @@
 //! The norms are the solver's own error norm (so, by default, partials count).
 
 use super::norm::error_norm;
+use super::plan::Plan;
 use super::rhs::Rhs;
-use crate::options::Plan;
 use crate::{Model, Scalar, Slots};
 
 /// The first step for a method of order `order` from `(t0, y0)` with

@@ -11,14 +11,14 @@
 
 use super::controller::PiController;
 use super::initial_step::initial_step;
-use super::method::Method;
+use super::method::{Method, StepTimes};
 use super::norm::error_norm;
+use super::plan::Plan;
 use super::record::Recorder;
 use super::rhs::{Failure, Rhs, is_finite};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
-use crate::options::Plan;
 use crate::trajectory::{Stats, Trajectory};
 use crate::{Model, Options, Scalar, SimError, Slots, Solver};
 
@@ -43,6 +43,34 @@ pub fn solve<M: Model, S: Slots, T: Scalar>(
     t0: f64,
     t1: f64,
     opts: &Options,
+) -> Result<Trajectory<T>, SimError> {
+    solve_observed(model, slots, p, x0, t0, t1, opts, &mut ())
+}
+
+/// What sees every accepted step of a solve besides the saving (the
+/// adjoint's tape).
+pub(crate) trait Observer<T: Scalar> {
+    /// Called after each accepted step from `y` (the method still holds
+    /// the step's stages).
+    fn accepted<Me: Method<T>>(&mut self, method: &Me, st: &StepTimes, y: &[T]);
+}
+
+impl<T: Scalar> Observer<T> for () {
+    #[inline]
+    fn accepted<Me: Method<T>>(&mut self, _: &Me, _: &StepTimes, _: &[T]) {}
+}
+
+/// [`solve`], showing every accepted step to `obs`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn solve_observed<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
+    model: &M,
+    slots: &S,
+    p: &[T],
+    x0: &[T],
+    t0: f64,
+    t1: f64,
+    opts: &Options,
+    obs: &mut O,
 ) -> Result<Trajectory<T>, SimError> {
     let n = M::STATES.len();
     if x0.len() != n {
@@ -79,18 +107,18 @@ pub fn solve<M: Model, S: Slots, T: Scalar>(
     let p_values: Vec<f64> = p.iter().map(|v| v.value()).collect();
     let plan = opts.plan(t0, t1, n, &model.time_events(&p_values))?;
     let mut rhs = Rhs::new(model, slots, p);
+    let run = Run {
+        model,
+        slots,
+        x0,
+        plan: &plan,
+    };
     match (opts.solver, plan.fixed_dt) {
-        (Solver::Tsit5, None) => adaptive::<Tsit5<T>, M, S, T>(model, slots, &mut rhs, x0, &plan),
-        (Solver::Tsit5, Some(dt)) => {
-            fixed::<Tsit5<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
-        }
-        (Solver::Rodas4, None) => adaptive::<Rodas4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan),
-        (Solver::Rodas4, Some(dt)) => {
-            fixed::<Rodas4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
-        }
-        (Solver::Rk4 { .. }, Some(dt)) => {
-            fixed::<Rk4<T>, M, S, T>(model, slots, &mut rhs, x0, &plan, dt)
-        }
+        (Solver::Tsit5, None) => run.adaptive::<Tsit5<T>, _>(&mut rhs, obs),
+        (Solver::Tsit5, Some(dt)) => run.fixed::<Tsit5<T>, _>(&mut rhs, dt, obs),
+        (Solver::Rodas4, None) => run.adaptive::<Rodas4<T>, _>(&mut rhs, obs),
+        (Solver::Rodas4, Some(dt)) => run.fixed::<Rodas4<T>, _>(&mut rhs, dt, obs),
+        (Solver::Rk4 { .. }, Some(dt)) => run.fixed::<Rk4<T>, _>(&mut rhs, dt, obs),
         (Solver::Rk4 { .. }, None) => unreachable!("a plan for RK4 always has its dt"),
     }
 }
@@ -119,200 +147,238 @@ fn min_step(t: f64, span: f64) -> f64 {
     16.0 * f64::EPSILON * t.abs().max(span.min(1.0))
 }
 
-/// Adaptive loop (Tsit5, Rodas4): PI control, FSAL, stops, rejection of
-/// non-finite stages by step reduction.
-fn adaptive<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
-    model: &M,
-    slots: &S,
-    rhs: &mut Rhs<'_, M, S, T>,
-    x0: &[T],
-    plan: &Plan,
-) -> Result<Trajectory<T>, SimError> {
-    let n = x0.len();
-    let (t0, t1) = (plan.t0, plan.t1);
-    let span = t1 - t0;
-    let mut method = Me::with_states(n);
-    let mut y = x0.to_vec();
-    let mut y_new = vec![T::zero(); n];
-    let mut err = vec![T::zero(); n];
-    let mut rec = Recorder::start::<Me>(plan, &y);
-    let newton = crate::nonlinear::newton_stats();
-    rhs.eval(t0, &y, method.first_derivative_mut())
-        .map_err(Failure::into_error::<M>)?;
-    let mut h = match plan.initial_step {
-        Some(h) => h,
-        None => {
-            let f0 = method.first_derivative_mut().to_vec();
-            initial_step(
-                rhs,
-                t0,
-                &y,
-                &f0,
-                plan,
-                Me::EMBEDDED_ORDER,
-                plan.max_step.min(plan.stops[0] - t0),
-            )
+/// What a loop solves.
+struct Run<'r, M, S, T> {
+    model: &'r M,
+    slots: &'r S,
+    x0: &'r [T],
+    plan: &'r Plan,
+}
+
+impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
+    /// Adaptive loop (Tsit5, Rodas4): PI control, FSAL, stops, rejection of
+    /// non-finite stages by step reduction.
+    fn adaptive<Me: Method<T>, O: Observer<T>>(
+        &self,
+        rhs: &mut Rhs<'_, M, S, T>,
+        obs: &mut O,
+    ) -> Result<Trajectory<T>, SimError> {
+        let Run {
+            model,
+            slots,
+            x0,
+            plan,
+        } = *self;
+        let n = x0.len();
+        let (t0, t1) = (plan.t0, plan.t1);
+        let span = t1 - t0;
+        let mut method = Me::with_states(n);
+        let mut y = x0.to_vec();
+        let mut y_new = vec![T::zero(); n];
+        let mut err = vec![T::zero(); n];
+        let mut rec = Recorder::start::<Me>(plan, &y);
+        let newton = crate::nonlinear::newton_stats();
+        rhs.eval(t0, &y, method.first_derivative_mut())
+            .map_err(Failure::into_error::<M>)?;
+        let mut h = match plan.initial_step {
+            Some(h) => h,
+            None => {
+                let f0 = method.first_derivative_mut().to_vec();
+                initial_step(
+                    rhs,
+                    t0,
+                    &y,
+                    &f0,
+                    plan,
+                    Me::EMBEDDED_ORDER,
+                    plan.max_step.min(plan.stops[0] - t0),
+                )
+            }
+        };
+        let mut ctrl = PiController::new(Me::EMBEDDED_ORDER + 1);
+        let mut stats = Stats::default();
+        let mut stop = 0;
+        let mut t = t0;
+        // Why the last attempt failed, if a stage could not be evaluated.
+        let mut failure: Option<Failure> = None;
+        // The time of the first derivative at a new step start, until prepared.
+        let mut fresh = Some(t0);
+        // The time of the first derivative of the step from `t`.
+        let mut t_first = t0;
+        // Accepted steps that the method's stability limited.
+        let mut stability_limited = 0usize;
+        while t < t1 {
+            let steps = stats.accepted_steps + stats.rejected_steps;
+            if steps >= plan.max_steps {
+                return Err(SimError::MaxSteps {
+                    t,
+                    steps,
+                    stiff: 2 * stability_limited > stats.accepted_steps,
+                });
+            }
+            if let Some(tf) = fresh.take() {
+                t_first = tf;
+                method
+                    .prepare(model, slots, rhs, tf, &y)
+                    .map_err(Failure::into_error::<M>)?;
+            }
+            h = h.min(plan.max_step);
+            if h.is_nan() || h < min_step(t, span) {
+                return Err(match failure {
+                    Some(f) => f.into_error::<M>(),
+                    None => SimError::StepSizeUnderflow { t, h },
+                });
+            }
+            let next_stop = plan.stops[stop];
+            let lands = t + 1.01 * h >= next_stop;
+            let (h_step, t_new, t_end) = if lands {
+                (next_stop - t, next_stop, below(next_stop))
+            } else {
+                (h, t + h, t + h)
+            };
+            failure = None;
+            let t_end = t_end.max(t);
+            let e = match method.step(rhs, t, h_step, t_end, &y, &mut y_new, Some(&mut err)) {
+                Ok(()) => error_norm(&err, &y, &y_new, &plan.atol, plan.rtol, plan.error_norm),
+                Err(f) => {
+                    failure = Some(f);
+                    f64::NAN
+                }
+            };
+            let accepted = ctrl.accepts(e);
+            let h_next = ctrl.next_step(h_step, e, accepted);
+            if accepted {
+                stats.accepted_steps += 1;
+                if method.stability_limited(h_step, &y_new) {
+                    stability_limited += 1;
+                }
+                rec.step(&method, t, h_step, t_new, &y, &y_new);
+                let st = StepTimes {
+                    t,
+                    h: h_step,
+                    t_new,
+                    t_end,
+                    t_first,
+                };
+                obs.accepted(&method, &st, &y);
+                std::mem::swap(&mut y, &mut y_new);
+                t = t_new;
+                if lands {
+                    stop += 1;
+                    if t < t1 {
+                        rhs.eval(above(t), &y, method.first_derivative_mut())
+                            .map_err(Failure::into_error::<M>)?;
+                    }
+                    fresh = Some(above(t));
+                    // A step shortened to land keeps the size proposed before.
+                    h = if h_step < h { h_next.max(h) } else { h_next };
+                } else {
+                    method.reuse_last();
+                    fresh = Some(t);
+                    h = h_next;
+                }
+            } else {
+                stats.rejected_steps += 1;
+                h = h_next;
+            }
         }
-    };
-    let mut ctrl = PiController::new(Me::EMBEDDED_ORDER + 1);
-    let mut stats = Stats::default();
-    let mut stop = 0;
-    let mut t = t0;
-    // Why the last attempt failed, if a stage could not be evaluated.
-    let mut failure: Option<Failure> = None;
-    // The time of the first derivative at a new step start, until prepared.
-    let mut fresh = Some(t0);
-    // Accepted steps that the method's stability limited.
-    let mut stability_limited = 0usize;
-    while t < t1 {
-        let steps = stats.accepted_steps + stats.rejected_steps;
-        if steps >= plan.max_steps {
-            return Err(SimError::MaxSteps {
-                t,
-                steps,
-                stiff: 2 * stability_limited > stats.accepted_steps,
-            });
-        }
-        if let Some(tf) = fresh.take() {
+        stats.derivative_evaluations = rhs.evaluations;
+        (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
+        stats.add_newton_since(newton);
+        Ok(rec.finish(t, &y, stats))
+    }
+
+    /// Fixed-step loop (RK4, or Tsit5 without adaptivity): steps of `dt` on a
+    /// grid restarted at each stop, the last step before a stop shortened to
+    /// land on it.
+    fn fixed<Me: Method<T>, O: Observer<T>>(
+        &self,
+        rhs: &mut Rhs<'_, M, S, T>,
+        dt: f64,
+        obs: &mut O,
+    ) -> Result<Trajectory<T>, SimError> {
+        let Run {
+            model,
+            slots,
+            x0,
+            plan,
+        } = *self;
+        let n = x0.len();
+        let (t0, t1) = (plan.t0, plan.t1);
+        let mut method = Me::with_states(n);
+        let mut y = x0.to_vec();
+        let mut y_new = vec![T::zero(); n];
+        let mut rec = Recorder::start::<Me>(plan, &y);
+        let newton = crate::nonlinear::newton_stats();
+        rhs.eval(t0, &y, method.first_derivative_mut())
+            .map_err(Failure::into_error::<M>)?;
+        let mut stats = Stats::default();
+        let mut stop = 0;
+        let (mut base, mut k) = (t0, 0usize);
+        let mut t = t0;
+        // The time of the first derivative of the step from `t`.
+        let mut t_first = t0;
+        while t < t1 {
+            if stats.accepted_steps >= plan.max_steps {
+                return Err(SimError::MaxSteps {
+                    t,
+                    steps: stats.accepted_steps,
+                    stiff: false,
+                });
+            }
+            let next_stop = plan.stops[stop];
+            let grid = base + (k + 1) as f64 * dt;
+            let lands = grid >= next_stop - 1e-9 * dt;
+            let (t_new, t_end) = if lands {
+                (next_stop, below(next_stop).max(t))
+            } else {
+                (grid, grid)
+            };
+            let h = t_new - t;
+            if h <= 0.0 {
+                return Err(SimError::StepSizeUnderflow { t, h: dt });
+            }
             method
-                .prepare(model, slots, rhs, tf, &y)
+                .prepare(model, slots, rhs, t_first, &y)
                 .map_err(Failure::into_error::<M>)?;
-        }
-        h = h.min(plan.max_step);
-        if h.is_nan() || h < min_step(t, span) {
-            return Err(match failure {
-                Some(f) => f.into_error::<M>(),
-                None => SimError::StepSizeUnderflow { t, h },
-            });
-        }
-        let next_stop = plan.stops[stop];
-        let lands = t + 1.01 * h >= next_stop;
-        let (h_step, t_new, t_end) = if lands {
-            (next_stop - t, next_stop, below(next_stop))
-        } else {
-            (h, t + h, t + h)
-        };
-        failure = None;
-        let e = match method.step(rhs, t, h_step, t_end.max(t), &y, &mut y_new, Some(&mut err)) {
-            Ok(()) => error_norm(&err, &y, &y_new, &plan.atol, plan.rtol, plan.error_norm),
-            Err(f) => {
-                failure = Some(f);
-                f64::NAN
+            method
+                .step(rhs, t, h, t_end, &y, &mut y_new, None)
+                .map_err(Failure::into_error::<M>)?;
+            // Without error control nothing else sees a state that overflows.
+            if let Some(state) = y_new.iter().position(|v| !is_finite(v)) {
+                return Err(Failure::NonFinite { t: t_new, state }.into_error::<M>());
             }
-        };
-        let accepted = ctrl.accepts(e);
-        let h_next = ctrl.next_step(h_step, e, accepted);
-        if accepted {
             stats.accepted_steps += 1;
-            if method.stability_limited(h_step, &y_new) {
-                stability_limited += 1;
-            }
-            rec.step(&method, t, h_step, t_new, &y, &y_new);
+            rec.step(&method, t, h, t_new, &y, &y_new);
+            let st = StepTimes {
+                t,
+                h,
+                t_new,
+                t_end,
+                t_first,
+            };
+            obs.accepted(&method, &st, &y);
             std::mem::swap(&mut y, &mut y_new);
             t = t_new;
             if lands {
                 stop += 1;
+                (base, k) = (t, 0);
+                t_first = above(t);
                 if t < t1 {
-                    rhs.eval(above(t), &y, method.first_derivative_mut())
+                    rhs.eval(t_first, &y, method.first_derivative_mut())
                         .map_err(Failure::into_error::<M>)?;
                 }
-                fresh = Some(above(t));
-                // A step shortened to land keeps the size proposed before.
-                h = if h_step < h { h_next.max(h) } else { h_next };
             } else {
+                k += 1;
+                t_first = t;
                 method.reuse_last();
-                fresh = Some(t);
-                h = h_next;
             }
-        } else {
-            stats.rejected_steps += 1;
-            h = h_next;
         }
+        stats.derivative_evaluations = rhs.evaluations;
+        (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
+        stats.add_newton_since(newton);
+        Ok(rec.finish(t, &y, stats))
     }
-    stats.derivative_evaluations = rhs.evaluations;
-    (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
-    stats.add_newton_since(newton);
-    Ok(rec.finish(t, &y, stats))
-}
-
-/// Fixed-step loop (RK4, or Tsit5 without adaptivity): steps of `dt` on a
-/// grid restarted at each stop, the last step before a stop shortened to
-/// land on it.
-fn fixed<Me: Method<T>, M: Model, S: Slots, T: Scalar>(
-    model: &M,
-    slots: &S,
-    rhs: &mut Rhs<'_, M, S, T>,
-    x0: &[T],
-    plan: &Plan,
-    dt: f64,
-) -> Result<Trajectory<T>, SimError> {
-    let n = x0.len();
-    let (t0, t1) = (plan.t0, plan.t1);
-    let mut method = Me::with_states(n);
-    let mut y = x0.to_vec();
-    let mut y_new = vec![T::zero(); n];
-    let mut rec = Recorder::start::<Me>(plan, &y);
-    let newton = crate::nonlinear::newton_stats();
-    rhs.eval(t0, &y, method.first_derivative_mut())
-        .map_err(Failure::into_error::<M>)?;
-    let mut stats = Stats::default();
-    let mut stop = 0;
-    let (mut base, mut k) = (t0, 0usize);
-    let mut t = t0;
-    // The time of the first derivative of the step from `t`.
-    let mut t_first = t0;
-    while t < t1 {
-        if stats.accepted_steps >= plan.max_steps {
-            return Err(SimError::MaxSteps {
-                t,
-                steps: stats.accepted_steps,
-                stiff: false,
-            });
-        }
-        let next_stop = plan.stops[stop];
-        let grid = base + (k + 1) as f64 * dt;
-        let lands = grid >= next_stop - 1e-9 * dt;
-        let (t_new, t_end) = if lands {
-            (next_stop, below(next_stop).max(t))
-        } else {
-            (grid, grid)
-        };
-        let h = t_new - t;
-        if h <= 0.0 {
-            return Err(SimError::StepSizeUnderflow { t, h: dt });
-        }
-        method
-            .prepare(model, slots, rhs, t_first, &y)
-            .map_err(Failure::into_error::<M>)?;
-        method
-            .step(rhs, t, h, t_end, &y, &mut y_new, None)
-            .map_err(Failure::into_error::<M>)?;
-        // Without error control nothing else sees a state that overflows.
-        if let Some(state) = y_new.iter().position(|v| !is_finite(v)) {
-            return Err(Failure::NonFinite { t: t_new, state }.into_error::<M>());
-        }
-        stats.accepted_steps += 1;
-        rec.step(&method, t, h, t_new, &y, &y_new);
-        std::mem::swap(&mut y, &mut y_new);
-        t = t_new;
-        if lands {
-            stop += 1;
-            (base, k) = (t, 0);
-            t_first = above(t);
-            if t < t1 {
-                rhs.eval(t_first, &y, method.first_derivative_mut())
-                    .map_err(Failure::into_error::<M>)?;
-            }
-        } else {
-            k += 1;
-            t_first = t;
-            method.reuse_last();
-        }
-    }
-    stats.derivative_evaluations = rhs.evaluations;
-    (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
-    stats.add_newton_since(newton);
-    Ok(rec.finish(t, &y, stats))
 }
 
 #[cfg(test)]

@@ -6,14 +6,34 @@
 //! implement it; the last one uses the hooks with defaults below
 //! ([`Method::prepare`], [`Method::EMBEDDED_ORDER`], [`Method::linear_algebra_stats`]).
 
-use super::dense::DenseKind;
+use super::reverse::ReverseStep;
 use super::rhs::{Failure, Rhs};
+use crate::dense::DenseKind;
 use crate::{Model, Scalar, Slots};
 
+/// The times of one accepted step, as the loop took it: what a reverse
+/// step needs besides the method's tape.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StepTimes {
+    /// Start of the step.
+    pub t: f64,
+    /// Its size, `t_new − t`.
+    pub h: f64,
+    /// The new time (a stop exactly, when the step lands on one).
+    pub t_new: f64,
+    /// Time of the stages at the step's end (just below a stop it lands on).
+    pub t_end: f64,
+    /// Time of the first derivative (just above a stop the step starts on).
+    pub t_first: f64,
+}
+
 /// One one-step method (explicit Runge–Kutta or Rosenbrock) with dense output.
-pub trait Method<T: Scalar> {
+pub(crate) trait Method<T: Scalar> {
     /// How [`Method::push_segment`] lays out a step, for the stored dense output.
     const DENSE: DenseKind;
+
+    /// The reverse step of the method (in `f64`, from [`Method::record`]'s tape).
+    type Reverse: ReverseStep;
 
     /// Order of the embedded solution of the error estimate (its local
     /// error is `O(h^(EMBEDDED_ORDER + 1))`): sets the exponents of the PI
@@ -91,4 +111,12 @@ pub trait Method<T: Scalar> {
     /// Appends what the dense output needs of the last step to `data`
     /// (layout given by [`Method::DENSE`]).
     fn push_segment(&self, y0: &[T], y1: &[T], data: &mut Vec<T>);
+
+    /// Entries [`Method::record`] appends per step for `n` states.
+    fn tape_len(n: usize) -> usize;
+
+    /// Appends the real parts of what the reverse step needs of the last
+    /// step (from `y0`) to `tape`: its stages, and for an implicit method
+    /// the factors of its linear systems.
+    fn record(&self, y0: &[T], tape: &mut Vec<f64>);
 }

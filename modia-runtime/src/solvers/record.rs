@@ -2,14 +2,14 @@
 //! from the dense output of the step that contains them) and, optionally,
 //! the stored dense output.
 
-use super::dense::DenseOutput;
 use super::method::Method;
+use super::plan::Plan;
 use crate::Scalar;
-use crate::options::Plan;
+use crate::dense::DenseOutput;
 use crate::trajectory::{Stats, Trajectory};
 
 /// Collects the result while the integrator loop runs.
-pub struct Recorder<T> {
+pub(crate) struct Recorder<T> {
     n: usize,
     /// Given save times (sorted) and the index of the next one; `None` saves every step.
     save: Option<(Vec<f64>, usize)>,

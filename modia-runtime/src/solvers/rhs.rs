@@ -24,13 +24,6 @@ pub enum Failure {
 }
 
 impl Failure {
-    /// The time of the failed evaluation.
-    pub fn t(&self) -> f64 {
-        match self {
-            Failure::NonFinite { t, .. } | Failure::Model { t, .. } => *t,
-        }
-    }
-
     /// The user-facing error, naming the state from the model's names.
     pub fn into_error<M: Model>(self) -> SimError {
         match self {
@@ -69,7 +62,7 @@ pub fn is_finite<T: Scalar>(x: &T) -> bool {
 }
 
 /// A model bound to its slots and parameters, counting its evaluations.
-pub struct Rhs<'a, M, S, T> {
+pub(crate) struct Rhs<'a, M, S, T> {
     model: &'a M,
     slots: &'a S,
     p: &'a [T],

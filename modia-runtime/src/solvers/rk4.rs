@@ -4,114 +4,53 @@
 //! No error estimate: the step is the user's `dt` (shortened only to land on
 //! a stop). The derivative at the end of each step, needed by the Hermite
 //! interpolant, is also the first stage of the next step, so a step costs
-//! four evaluations of the right-hand side.
+//! four evaluations of the right-hand side. Written as an FSAL tableau
+//! ([`super::explicit`]) with that derivative as a fifth stage (`A`'s last
+//! row is `b`), the Hermite cubic through `(y₀, f₀)` and `(y₁, f₁)` is a
+//! continuous extension over the five stages: with `y₁ = y₀ + h·Σ bⱼkⱼ`,
+//! `y(θ) = y₀ + h·[(θ − 2θ² + θ³)·k₁ + (3θ² − 2θ³)·Σ bⱼkⱼ + (θ³ − θ²)·k₅]`.
 
-use super::dense::DenseKind;
-use super::method::Method;
-use super::rhs::{Failure, Rhs};
-use crate::{Model, Scalar, Slots};
+use super::explicit::{Explicit, HasTableau, Tableau};
 
-/// Cubic Hermite interpolation on one step: the cubic through `(t, y0)` and
-/// `(t + h, y1)` with slopes `f0` and `f1`, evaluated at `t + θh`.
-///
-/// Third-order accurate in `h` (local error `O(h⁴)`), continuous with a
-/// continuous first derivative across steps.
-pub fn hermite<T: Scalar>(
-    theta: f64,
-    h: f64,
-    y0: &[T],
-    y1: &[T],
-    f0: &[T],
-    f1: &[T],
-    out: &mut [T],
-) {
-    let (t2, t3) = (theta * theta, theta * theta * theta);
-    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
-    let h10 = (t3 - 2.0 * t2 + theta) * h;
-    let h01 = 3.0 * t2 - 2.0 * t3;
-    let h11 = (t3 - t2) * h;
-    for i in 0..out.len() {
-        out[i] = y0[i] * h00 + f0[i] * h10 + y1[i] * h01 + f1[i] * h11;
-    }
+/// RK4's coefficients, with `f(t + h, y₁)` as the FSAL fifth stage.
+pub(crate) static RK4: Tableau = Tableau {
+    c: &[0.0, 0.5, 0.5, 1.0, 1.0],
+    a: &[
+        &[],
+        &[0.5],
+        &[0.0, 0.5],
+        &[0.0, 0.0, 1.0],
+        &[1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+    ],
+    e: None,
+    // bᵢ(θ) = (3θ² − 2θ³)·bᵢ, plus θ − 2θ² + θ³ for k₁ and θ³ − θ² for k₅.
+    dense: &[
+        [1.0, -1.5, 2.0 / 3.0, 0.0],
+        [0.0, 1.0, -2.0 / 3.0, 0.0],
+        [0.0, 1.0, -2.0 / 3.0, 0.0],
+        [0.0, 0.5, -1.0 / 3.0, 0.0],
+        [0.0, -1.0, 1.0, 0.0],
+    ],
+    embedded_order: 3,
+    stiffness_bound: None,
+};
+
+/// Names [`RK4`].
+#[derive(Debug, Clone)]
+pub(crate) struct Rk4Tableau;
+
+impl HasTableau for Rk4Tableau {
+    const TABLEAU: &'static Tableau = &RK4;
 }
 
 /// RK4 with its stage buffers for one solve.
-#[derive(Debug, Clone)]
-pub struct Rk4<T> {
-    n: usize,
-    /// `k1..k4`, then `f(t + h, y_new)` as the fifth block.
-    k: Vec<T>,
-    ytmp: Vec<T>,
-}
-
-impl<T: Scalar> Method<T> for Rk4<T> {
-    const DENSE: DenseKind = DenseKind::Hermite;
-
-    fn with_states(n: usize) -> Self {
-        Rk4 {
-            n,
-            k: vec![T::zero(); 5 * n],
-            ytmp: vec![T::zero(); n],
-        }
-    }
-
-    fn first_derivative_mut(&mut self) -> &mut [T] {
-        &mut self.k[..self.n]
-    }
-
-    fn step<M: Model, S: Slots>(
-        &mut self,
-        rhs: &mut Rhs<'_, M, S, T>,
-        t: f64,
-        h: f64,
-        t_end: f64,
-        y: &[T],
-        y_new: &mut [T],
-        _err: Option<&mut [T]>,
-    ) -> Result<(), Failure> {
-        let n = self.n;
-        // Stage s (1..=3) is evaluated at y + h·a_s·k_{s-1}.
-        let stages = [(0.5, t + 0.5 * h), (0.5, t + 0.5 * h), (1.0, t_end)];
-        for (s, &(a, ts)) in stages.iter().enumerate() {
-            let (done, rest) = self.k.split_at_mut((s + 1) * n);
-            let prev = &done[s * n..];
-            let ha = a * h;
-            for i in 0..n {
-                self.ytmp[i] = y[i] + prev[i] * ha;
-            }
-            rhs.eval(ts, &self.ytmp, &mut rest[..n])?;
-        }
-        let h6 = h / 6.0;
-        let h3 = h / 3.0;
-        for i in 0..n {
-            let k = &self.k;
-            y_new[i] = y[i] + k[i] * h6 + k[n + i] * h3 + k[2 * n + i] * h3 + k[3 * n + i] * h6;
-        }
-        rhs.eval(t_end, y_new, &mut self.k[4 * n..])
-    }
-
-    fn reuse_last(&mut self) {
-        let n = self.n;
-        self.k.copy_within(4 * n.., 0);
-    }
-
-    fn interpolate(&self, theta: f64, h: f64, y0: &[T], y1: &[T], out: &mut [T]) {
-        let n = self.n;
-        hermite(theta, h, y0, y1, &self.k[..n], &self.k[4 * n..], out);
-    }
-
-    fn push_segment(&self, y0: &[T], y1: &[T], data: &mut Vec<T>) {
-        let n = self.n;
-        data.extend_from_slice(y0);
-        data.extend_from_slice(y1);
-        data.extend_from_slice(&self.k[..n]);
-        data.extend_from_slice(&self.k[4 * n..]);
-    }
-}
+pub(crate) type Rk4<T> = Explicit<T, Rk4Tableau>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dense::stage_weights;
+    use crate::solvers::explicit::tests::{check_structure, order_defects, weights};
     use crate::test_models::{Growth, Oscillator};
     use crate::{Options, SaveAt, Solver, solve};
 
@@ -143,23 +82,31 @@ mod tests {
     }
 
     #[test]
-    fn hermite_reproduces_cubics_exactly() {
-        // y = t³ − t on [0.5, 0.75]: values and slopes at both ends.
-        let (t0, h) = (0.5, 0.25);
-        let y = |t: f64| t * t * t - t;
-        let f = |t: f64| 3.0 * t * t - 1.0;
-        let mut out = [0.0];
-        for &th in &[0.0, 0.3, 0.5, 1.0] {
-            hermite(
-                th,
-                h,
-                &[y(t0)],
-                &[y(t0 + h)],
-                &[f(t0)],
-                &[f(t0 + h)],
-                &mut out,
-            );
-            assert!((out[0] - y(t0 + th * h)).abs() < 1e-15, "θ = {th}");
+    fn tableau_is_classical_rk4_with_hermite_dense_output() {
+        check_structure(&RK4);
+        for (order, d) in order_defects(&RK4, &weights(&RK4), 1.0) {
+            if order <= 4 {
+                assert!(d.abs() < 1e-15, "order {order} condition off by {d:e}");
+            }
+        }
+        // The dense weights are the Hermite cubic's: on y' = f(t) with
+        // f = 1, 2t, 3t² (k = f at the nodes) they integrate exactly, and
+        // at every θ they equal the Hermite form of the same step.
+        let mut w = [0.0; 5];
+        for &th in &[0.2, 0.5, 0.9] {
+            stage_weights(RK4.dense, th, &mut w);
+            for (order, d) in order_defects(&RK4, &w, th) {
+                if order <= 3 {
+                    assert!(d.abs() < 1e-15, "θ = {th}, order {order}: {d:e}");
+                }
+            }
+            let k: Vec<f64> = RK4.c.iter().map(|c| 3.0 * c * c).collect();
+            let (y0, y1, h) = ([0.0], [1.0], 1.0);
+            let mut herm = [0.0];
+            crate::dense::hermite(th, h, &y0, &y1, &[k[0]], &[k[4]], &mut herm);
+            let stages: f64 = w.iter().zip(&k).map(|(w, k)| w * k).sum();
+            assert!((stages - herm[0]).abs() < 1e-15, "θ = {th}");
+            assert!((stages - th.powi(3)).abs() < 1e-15, "θ = {th}");
         }
     }
 

@@ -51,27 +51,30 @@
 //! agreement to ~1e-9 relative). Cost: 14 extra evaluations of `f` (in
 //! the dual type) per step, none in `f64`.
 
-use super::dense::DenseKind;
-use super::lu::Lu;
-use super::method::Method;
+use super::method::{Method, StepTimes};
+use super::reverse::{Pullback, ReverseStep};
 use super::rhs::{Failure, Rhs};
-use crate::sensitivity::jacobian::JacobianWorkspace;
-use crate::{Model, ModelError, Scalar, Slots};
+use crate::autodiff::Along;
+use crate::autodiff::jacobian::JacobianWorkspace;
+use crate::dense::DenseKind;
+use crate::linalg::add;
+use crate::linalg::lu::{Lu, solve_transposed};
+use crate::{Model, ModelError, Scalar, SimError, Slots};
 
 /// Number of stages.
-pub const STAGES: usize = 6;
+pub(crate) const STAGES: usize = 6;
 
 /// `γ`, the diagonal of the Rosenbrock matrix.
-pub const GAMMA: f64 = 0.25;
+pub(crate) const GAMMA: f64 = 0.25;
 
 /// Nodes `cᵢ`.
-pub const C: [f64; STAGES] = [0.0, 0.386, 0.21, 0.63, 1.0, 1.0];
+pub(crate) const C: [f64; STAGES] = [0.0, 0.386, 0.21, 0.63, 1.0, 1.0];
 
 /// `dᵢ = Σⱼ γᵢⱼ` (`γᵢᵢ = γ` included), the weights of `h·f_t`.
-pub const D: [f64; STAGES] = [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0];
+pub(crate) const D: [f64; STAGES] = [0.25, -0.1043, 0.1035, -0.0362, 0.0, 0.0];
 
 /// Transformed stage coefficients `aᵢⱼ`, `j < i` (row 5 is row 4 plus `k₅`).
-pub const A: [[f64; STAGES - 1]; STAGES] = [
+pub(crate) const A: [[f64; STAGES - 1]; STAGES] = [
     [0.0; 5],
     [1.544, 0.0, 0.0, 0.0, 0.0],
     [0.9466785280815826, 0.2557011698983284, 0.0, 0.0, 0.0],
@@ -99,7 +102,7 @@ pub const A: [[f64; STAGES - 1]; STAGES] = [
 ];
 
 /// Transformed coupling coefficients `Cᵢⱼ`, `j < i` (divided by `h` in use).
-pub const CC: [[f64; STAGES - 1]; STAGES] = [
+pub(crate) const CC: [[f64; STAGES - 1]; STAGES] = [
     [0.0; 5],
     [-5.6688, 0.0, 0.0, 0.0, 0.0],
     [-2.430093356833875, -0.2063599157091915, 0.0, 0.0, 0.0],
@@ -127,7 +130,7 @@ pub const CC: [[f64; STAGES - 1]; STAGES] = [
 ];
 
 /// Dense-output coefficients: `κ₁ = Σⱼ H[0][j]·kⱼ`, `κ₂ = Σⱼ H[1][j]·kⱼ`.
-pub const H: [[f64; STAGES - 1]; 2] = [
+pub(crate) const H: [[f64; STAGES - 1]; 2] = [
     [
         10.12623508344586,
         -7.487995877610167,
@@ -146,7 +149,7 @@ pub const H: [[f64; STAGES - 1]; 2] = [
 
 /// Rodas4 with its buffers for one solve.
 #[derive(Debug, Clone)]
-pub struct Rodas4<T> {
+pub(crate) struct Rodas4<T> {
     n: usize,
     /// `f(t, y)` at the step start.
     f0: Vec<T>,
@@ -181,6 +184,21 @@ pub struct Rodas4<T> {
     stale: bool,
     jacobians: usize,
     factorizations: usize,
+}
+
+/// `u = y + Σ_{j<s} aₛⱼ kⱼ` (the stages one after another in `k`), the
+/// argument of stage `s`; the reverse step recomputes it with the same
+/// arithmetic.
+fn stage_argument<T: Scalar>(s: usize, y: &[T], k: &[T], u: &mut [T]) {
+    let n = y.len();
+    u.copy_from_slice(y);
+    for (j, &a) in A[s][..s].iter().enumerate() {
+        if a != 0.0 {
+            for (u, &kj) in u.iter_mut().zip(&k[j * n..(j + 1) * n]) {
+                *u += kj * a;
+            }
+        }
+    }
 }
 
 impl<T: Scalar> Rodas4<T> {
@@ -258,6 +276,7 @@ impl<T: Scalar> Rodas4<T> {
 impl<T: Scalar> Method<T> for Rodas4<T> {
     const DENSE: DenseKind = DenseKind::Hermite;
     const EMBEDDED_ORDER: u32 = 3;
+    type Reverse = Rodas4Reverse;
 
     fn with_states(n: usize) -> Self {
         Rodas4 {
@@ -370,15 +389,7 @@ impl<T: Scalar> Method<T> for Rodas4<T> {
         for s in 1..STAGES {
             let (done, rest) = self.k.split_at_mut(s * n);
             let ks = &mut rest[..n];
-            // uₛ = y + Σ aₛⱼ kⱼ.
-            self.u.copy_from_slice(y);
-            for (j, &a) in A[s][..s].iter().enumerate() {
-                if a != 0.0 {
-                    for (u, &kj) in self.u.iter_mut().zip(&done[j * n..(j + 1) * n]) {
-                        *u += kj * a;
-                    }
-                }
-            }
+            stage_argument(s, y, done, &mut self.u);
             let ts = if C[s] == 1.0 { t_end } else { t + C[s] * h };
             rhs.eval(ts, &self.u, ks)?;
             // + Σ (Cₛⱼ/h) kⱼ + h dₛ f_t.
@@ -447,6 +458,170 @@ impl<T: Scalar> Method<T> for Rodas4<T> {
         data.extend_from_slice(y1);
         data.extend((0..n).map(|i| (y1[i] - y0[i] + kd1[i]) * inv_h));
         data.extend((0..n).map(|i| (y1[i] - y0[i] - kd1[i] - kd2[i]) * inv_h));
+    }
+
+    /// `[y₀ | k₁ … k₆ | L\U of W | row interchanges]`.
+    fn tape_len(n: usize) -> usize {
+        (1 + STAGES) * n + n * n + n
+    }
+
+    fn record(&self, y0: &[T], tape: &mut Vec<f64>) {
+        let (lu, perm) = self.lu.factors();
+        tape.extend(y0.iter().chain(&self.k).map(Scalar::value));
+        tape.extend_from_slice(lu);
+        tape.extend(perm.iter().map(|&p| p as f64));
+    }
+}
+
+/// The reverse step of Rodas4: the exact discrete adjoint of its values
+/// (the `f64` scheme with `J` and `f_t` at the step start).
+///
+/// With `λₛ = W⁻ᵀ k̄ₛ` for the stages from the last: the right-hand side
+/// of stage `s` pulls `λₛ` back through `f` at `uₛ` ([`Pullback::vjp`]),
+/// into `ȳ₀` and the earlier stages through `uₛ = y₀ + Σ aₛⱼkⱼ`, and the
+/// coupling terms give `k̄ⱼ += (Cₛⱼ/h)·λₛ` and `f̄_t += h·dₛ·λₛ`. `W = I/(hγ)
+/// − J(y₀)` and `f_t(y₀)` depend on the step start and the parameters:
+/// `dkₛ = W⁻¹·dJ·kₛ` adds `∇ Σₛ λₛᵀ·J·kₛ`, and `f_t` adds `∇ f̄_tᵀ·f_t`,
+/// both second derivatives of `f`, exact in nested dual numbers
+/// ([`Pullback::second_order`]). The sum `Σₛ λₛᵀ·J·kₛ` is `Σⱼ m̄ⱼᵀ·J·eⱼ`
+/// with `m̄ⱼ = Σₛ λₛ·kₛⱼ`, which takes `n` directions instead of six when
+/// there are fewer than six states. The transposed solves reuse the taped
+/// LU factors of `W`.
+#[derive(Debug, Clone)]
+pub(crate) struct Rodas4Reverse {
+    k_bar: Vec<f64>,
+    /// `λₛ`, stage after stage.
+    lambda: Vec<f64>,
+    y0_bar: Vec<f64>,
+    ft_bar: Vec<f64>,
+    u: Vec<f64>,
+    u_bar: Vec<f64>,
+    perm: Vec<usize>,
+    /// The weights `m̄ⱼ` of the unit directions (fewer states than stages).
+    m_bar: Vec<f64>,
+    units: Vec<f64>,
+}
+
+impl ReverseStep for Rodas4Reverse {
+    fn with_states(n: usize) -> Self {
+        let mut units = vec![0.0; n * n];
+        for j in 0..n {
+            units[j * n + j] = 1.0;
+        }
+        Rodas4Reverse {
+            k_bar: vec![0.0; STAGES * n],
+            lambda: vec![0.0; STAGES * n],
+            y0_bar: vec![0.0; n],
+            ft_bar: vec![0.0; n],
+            u: vec![0.0; n],
+            u_bar: vec![0.0; n],
+            perm: vec![0; n],
+            m_bar: vec![0.0; n * n],
+            units,
+        }
+    }
+
+    fn vjp_step<M: Model, S: Slots>(
+        &mut self,
+        pb: &mut Pullback<'_, M, S>,
+        st: &StepTimes,
+        tape: &[f64],
+        saves: &[(f64, &[f64])],
+        y_bar: &mut [f64],
+    ) -> Result<(), SimError> {
+        let n = y_bar.len();
+        let h = st.h;
+        let (y0, rest) = tape.split_at(n);
+        let (k, rest) = rest.split_at(STAGES * n);
+        let (lu, perm) = rest.split_at(n * n);
+        for (p, &v) in self.perm.iter_mut().zip(perm) {
+            *p = v as usize;
+        }
+        let Rodas4Reverse {
+            k_bar,
+            lambda,
+            y0_bar,
+            ft_bar,
+            u,
+            u_bar,
+            perm,
+            m_bar,
+            units,
+        } = self;
+        k_bar.fill(0.0);
+        y0_bar.fill(0.0);
+        ft_bar.fill(0.0);
+        // The interpolant (1−θ)y₀ + θ(y₁ + (1−θ)(κ₁ + θκ₂)), κᵢ = Σ Hᵢⱼkⱼ.
+        for &(theta, s_bar) in saves {
+            let th1 = 1.0 - theta;
+            add(y0_bar, s_bar, th1);
+            add(y_bar, s_bar, theta);
+            for j in 0..STAGES - 1 {
+                let c = theta * th1 * (H[0][j] + theta * H[1][j]);
+                add(&mut k_bar[j * n..(j + 1) * n], s_bar, c);
+            }
+        }
+        // y₁ = u₆ + k₆.
+        add(&mut k_bar[(STAGES - 1) * n..], y_bar, 1.0);
+        for s in (0..STAGES).rev() {
+            let lam = &mut lambda[s * n..(s + 1) * n];
+            lam.copy_from_slice(&k_bar[s * n..(s + 1) * n]);
+            solve_transposed(lu, perm, lam);
+            let lam = &lambda[s * n..(s + 1) * n];
+            if s == 0 {
+                pb.vjp(st.t_first, y0, lam, u_bar)?;
+            } else {
+                stage_argument(s, y0, k, u);
+                let ts = if C[s] == 1.0 {
+                    st.t_end
+                } else {
+                    st.t + C[s] * h
+                };
+                pb.vjp(ts, u, lam, u_bar)?;
+                if s == STAGES - 1 {
+                    add(u_bar, y_bar, 1.0);
+                }
+                for (j, &a) in A[s][..s].iter().enumerate() {
+                    add(&mut k_bar[j * n..(j + 1) * n], u_bar, a);
+                }
+                for (j, &c) in CC[s][..s].iter().enumerate() {
+                    add(&mut k_bar[j * n..(j + 1) * n], lam, c / h);
+                }
+            }
+            add(y0_bar, u_bar, 1.0);
+            add(ft_bar, lam, h * D[s]);
+        }
+        // The derivatives of J (through every stage) and of f_t.
+        let mut pairs: Vec<(Along<'_>, &[f64])> = Vec::with_capacity(STAGES + 1);
+        if n < STAGES {
+            m_bar.fill(0.0);
+            for s in 0..STAGES {
+                for j in 0..n {
+                    add(
+                        &mut m_bar[j * n..(j + 1) * n],
+                        &lambda[s * n..(s + 1) * n],
+                        k[s * n + j],
+                    );
+                }
+            }
+            for j in 0..n {
+                pairs.push((
+                    Along::State(&units[j * n..(j + 1) * n]),
+                    &m_bar[j * n..(j + 1) * n],
+                ));
+            }
+        } else {
+            for s in 0..STAGES {
+                pairs.push((
+                    Along::State(&k[s * n..(s + 1) * n]),
+                    &lambda[s * n..(s + 1) * n],
+                ));
+            }
+        }
+        pairs.push((Along::Time, ft_bar));
+        pb.second_order(st.t_first, y0, &pairs, y0_bar)?;
+        y_bar.copy_from_slice(y0_bar);
+        Ok(())
     }
 }
 

@@ -8,309 +8,126 @@
 //! h·Σ bᵢ(θ)·kᵢ` with polynomials `bᵢ(θ)` that need no extra evaluation. It
 //! is the default explicit method of DifferentialEquations.jl and diffrax;
 //! the coefficients below are those of the paper (as tabulated, to 80
-//! digits, by OrdinaryDiffEq.jl and diffrax), rounded to `f64`.
+//! digits, by OrdinaryDiffEq.jl and diffrax), rounded to `f64`. The step,
+//! its reverse and the interpolant are those of every explicit tableau
+//! ([`super::explicit`]).
 
-use super::dense::DenseKind;
-use super::method::Method;
-use super::rhs::{Failure, Rhs};
-use crate::{Model, Scalar, Slots};
+use super::explicit::{Explicit, HasTableau, Tableau};
 
-/// Number of stages.
-pub const STAGES: usize = 7;
+/// Tsit5's coefficients.
+pub(crate) static TSIT5: Tableau = Tableau {
+    c: &[0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0, 1.0],
+    a: &[
+        &[],
+        &[0.161],
+        &[-0.008480655492356989, 0.335480655492357],
+        &[2.8971530571054935, -6.359448489975075, 4.3622954328695815],
+        &[
+            5.325864828439257,
+            -11.748883564062828,
+            7.4955393428898365,
+            -0.09249506636175525,
+        ],
+        &[
+            5.86145544294642,
+            -12.92096931784711,
+            8.159367898576159,
+            -0.071584973281401,
+            -0.028269050394068383,
+        ],
+        // b, the 5th-order solution (FSAL).
+        &[
+            0.09646076681806523,
+            0.01,
+            0.4798896504144996,
+            1.379008574103742,
+            -3.290069515436081,
+            2.324710524099774,
+        ],
+    ],
+    e: Some(&[
+        0.0017800110522257714,
+        0.0008164344596567469,
+        -0.007880878010261995,
+        0.1447110071732629,
+        -0.5823571654525552,
+        0.45808210592918697,
+        -0.015151515151515152,
+    ]),
+    dense: &[
+        [
+            1.0,
+            -2.763706197274826,
+            2.9132554618219126,
+            -1.0530884977290216,
+        ],
+        [0.0, 0.13169999999999998, -0.2234, 0.1017],
+        [
+            0.0,
+            3.9302962368947516,
+            -5.941033872131505,
+            2.490627285651253,
+        ],
+        [
+            0.0,
+            -12.411077166933676,
+            30.33818863028232,
+            -16.548102889244902,
+        ],
+        [0.0, 37.50931341651104, -88.1789048947664, 47.37952196281928],
+        [
+            0.0,
+            -27.896526289197286,
+            65.09189467479366,
+            -34.87065786149661,
+        ],
+        [0.0, 1.5, -4.0, 2.5],
+    ],
+    embedded_order: 4,
+    // Tsit5's stability region reaches −3.51 on the negative real axis; as
+    // Hairer's DOPRI5 (boundary 3.3, test 3.25) the test sits a little
+    // inside it, since the controller keeps such steps just below the
+    // boundary.
+    stiffness_bound: Some(3.25),
+};
 
-/// Nodes `cᵢ` (stage `i` is evaluated at `t + cᵢ·h`).
-pub const C: [f64; STAGES] = [0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0, 1.0];
+/// Names [`TSIT5`].
+#[derive(Debug, Clone)]
+pub(crate) struct Tsit5Tableau;
 
-/// The strictly lower triangle of the Runge–Kutta matrix, row by row
-/// (`A[i][j]` for `j < i`; row 6 is the 5th-order solution, FSAL).
-pub const A: [[f64; STAGES - 1]; STAGES] = [
-    [0.0; 6],
-    [0.161, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [-0.008480655492356989, 0.335480655492357, 0.0, 0.0, 0.0, 0.0],
-    [
-        2.8971530571054935,
-        -6.359448489975075,
-        4.3622954328695815,
-        0.0,
-        0.0,
-        0.0,
-    ],
-    [
-        5.325864828439257,
-        -11.748883564062828,
-        7.4955393428898365,
-        -0.09249506636175525,
-        0.0,
-        0.0,
-    ],
-    [
-        5.86145544294642,
-        -12.92096931784711,
-        8.159367898576159,
-        -0.071584973281401,
-        -0.028269050394068383,
-        0.0,
-    ],
-    [
-        0.09646076681806523,
-        0.01,
-        0.4798896504144996,
-        1.379008574103742,
-        -3.290069515436081,
-        2.324710524099774,
-    ],
-];
-
-/// Weights `bᵢ` of the 5th-order solution (the last row of [`A`], and 0 for the FSAL stage).
-pub const B: [f64; STAGES] = [
-    0.09646076681806523,
-    0.01,
-    0.4798896504144996,
-    1.379008574103742,
-    -3.290069515436081,
-    2.324710524099774,
-    0.0,
-];
-
-/// `bᵢ − b̂ᵢ`: the weights of the error estimate `y_new − ŷ` (5th minus
-/// embedded 4th-order solution).
-pub const E: [f64; STAGES] = [
-    0.0017800110522257714,
-    0.0008164344596567469,
-    -0.007880878010261995,
-    0.1447110071732629,
-    -0.5823571654525552,
-    0.45808210592918697,
-    -0.015151515151515152,
-];
-
-/// Coefficients of the dense-output polynomials: `bᵢ(θ) = Σₖ R[i][k]·θ^(k+1)`.
-pub const R: [[f64; 4]; STAGES] = [
-    [
-        1.0,
-        -2.763706197274826,
-        2.9132554618219126,
-        -1.0530884977290216,
-    ],
-    [0.0, 0.13169999999999998, -0.2234, 0.1017],
-    [
-        0.0,
-        3.9302962368947516,
-        -5.941033872131505,
-        2.490627285651253,
-    ],
-    [
-        0.0,
-        -12.411077166933676,
-        30.33818863028232,
-        -16.548102889244902,
-    ],
-    [0.0, 37.50931341651104, -88.1789048947664, 47.37952196281928],
-    [
-        0.0,
-        -27.896526289197286,
-        65.09189467479366,
-        -34.87065786149661,
-    ],
-    [0.0, 1.5, -4.0, 2.5],
-];
-
-/// The dense-output weights `bᵢ(θ)` for `θ ∈ [0, 1]` (`bᵢ(1) = bᵢ`).
-#[inline]
-pub fn dense_weights(theta: f64) -> [f64; STAGES] {
-    R.map(|r| theta * (r[0] + theta * (r[1] + theta * (r[2] + theta * r[3]))))
+impl HasTableau for Tsit5Tableau {
+    const TABLEAU: &'static Tableau = &TSIT5;
 }
-
-/// The dense output `y0 + h·Σ bᵢ(θ)·kᵢ` at `t + θh`, from the stage
-/// derivatives `k` (7 blocks of `n = y0.len()` entries) of one step.
-pub fn interpolate<T: Scalar>(theta: f64, h: f64, y0: &[T], k: &[T], out: &mut [T]) {
-    debug_assert_eq!(k.len(), STAGES * y0.len());
-    let hb = dense_weights(theta).map(|b| b * h);
-    combine(out, Some(y0), k, &hb);
-}
-
-/// `out = base + Σⱼ w[j]·kⱼ` with `kⱼ = k[j·n..(j+1)·n]`: one contiguous
-/// pass per stage (vectorizes), the increments summed before adding `base`.
-#[inline]
-fn combine<T: Scalar>(out: &mut [T], base: Option<&[T]>, k: &[T], w: &[f64]) {
-    let n = out.len();
-    for (o, &kv) in out.iter_mut().zip(&k[..n]) {
-        *o = kv * w[0];
-    }
-    for (j, &wj) in w.iter().enumerate().skip(1) {
-        for (o, &kv) in out.iter_mut().zip(&k[j * n..(j + 1) * n]) {
-            *o += kv * wj;
-        }
-    }
-    if let Some(base) = base {
-        for (o, &b) in out.iter_mut().zip(base) {
-            *o = b + *o;
-        }
-    }
-}
-
-/// `h·|λ|` beyond which a step counts as limited by stability in
-/// [`Method::stability_limited`]: Tsit5's stability region reaches `−3.51`
-/// on the negative real axis; as Hairer's DOPRI5 (boundary 3.3, test 3.25)
-/// the test sits a little inside it, since the controller keeps such steps
-/// just below the boundary.
-pub const STIFFNESS_BOUND: f64 = 3.25;
 
 /// Tsit5 with its stage buffers for one solve.
-#[derive(Debug, Clone)]
-pub struct Tsit5<T> {
-    n: usize,
-    /// Stage derivatives, stage `s` at `k[s·n..(s+1)·n]`.
-    k: Vec<T>,
-    /// Stage argument.
-    ytmp: Vec<T>,
-}
-
-impl<T: Scalar> Method<T> for Tsit5<T> {
-    const DENSE: DenseKind = DenseKind::Tsit5;
-
-    fn with_states(n: usize) -> Self {
-        Tsit5 {
-            n,
-            k: vec![T::zero(); STAGES * n],
-            ytmp: vec![T::zero(); n],
-        }
-    }
-
-    fn first_derivative_mut(&mut self) -> &mut [T] {
-        &mut self.k[..self.n]
-    }
-
-    fn step<M: Model, S: Slots>(
-        &mut self,
-        rhs: &mut Rhs<'_, M, S, T>,
-        t: f64,
-        h: f64,
-        t_end: f64,
-        y: &[T],
-        y_new: &mut [T],
-        err: Option<&mut [T]>,
-    ) -> Result<(), Failure> {
-        let n = self.n;
-        for s in 1..STAGES {
-            let (done, rest) = self.k.split_at_mut(s * n);
-            let ha: [f64; STAGES - 1] = A[s].map(|a| a * h);
-            let arg: &mut [T] = if s == STAGES - 1 {
-                &mut *y_new
-            } else {
-                &mut self.ytmp
-            };
-            combine(arg, Some(y), done, &ha[..s]);
-            let ts = if C[s] == 1.0 { t_end } else { t + C[s] * h };
-            rhs.eval(ts, arg, &mut rest[..n])?;
-        }
-        if let Some(err) = err {
-            combine(err, None, &self.k, &E.map(|e| e * h));
-        }
-        Ok(())
-    }
-
-    /// `h·‖k₇ − k₆‖ / ‖Y₇ − Y₆‖` (stages 6 and 7 are both at `t + h`)
-    /// beyond [`STIFFNESS_BOUND`], on the real parts.
-    fn stability_limited(&self, h: f64, y_new: &[T]) -> bool {
-        let n = self.n;
-        let (k6, k7) = self.k[(STAGES - 2) * n..].split_at(n);
-        let squares = |a: &[T], b: &[T]| -> f64 {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x.value() - y.value()).powi(2))
-                .sum()
-        };
-        let (dk, dy) = (squares(k7, k6), squares(y_new, &self.ytmp));
-        dy > 0.0 && h * h * dk > STIFFNESS_BOUND * STIFFNESS_BOUND * dy
-    }
-
-    fn reuse_last(&mut self) {
-        let n = self.n;
-        self.k.copy_within((STAGES - 1) * n.., 0);
-    }
-
-    fn interpolate(&self, theta: f64, h: f64, y0: &[T], _y1: &[T], out: &mut [T]) {
-        interpolate(theta, h, y0, &self.k, out);
-    }
-
-    fn push_segment(&self, y0: &[T], _y1: &[T], data: &mut Vec<T>) {
-        data.extend_from_slice(y0);
-        data.extend_from_slice(&self.k);
-    }
-}
+pub(crate) type Tsit5<T> = Explicit<T, Tsit5Tableau>;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dense::stage_weights;
+    use crate::solvers::explicit::tests::{check_structure, order_defects, weights};
     use crate::test_models::{Growth, Linear, Oscillator};
     use crate::{Options, solve};
 
-    fn dot(a: &[f64], b: &[f64]) -> f64 {
-        a.iter().zip(b).map(|(x, y)| x * y).sum()
-    }
-    fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
-        a.iter().zip(b).map(|(x, y)| x * y).collect()
-    }
-    fn amul(v: &[f64]) -> Vec<f64> {
-        (0..STAGES)
-            .map(|i| (0..i).map(|j| A[i][j] * v[j]).sum())
-            .collect()
-    }
-
-    /// `b·Φ(τ) − 1/γ(τ)` for the 17 rooted trees of order ≤ 5.
-    fn order_defects(b: &[f64]) -> Vec<(usize, f64)> {
-        let c = C.to_vec();
-        let one = vec![1.0; STAGES];
-        let c2 = mul(&c, &c);
-        let c3 = mul(&c2, &c);
-        let ac = amul(&c);
-        let ac2 = amul(&c2);
-        let aac = amul(&ac);
-        vec![
-            (1, dot(b, &one) - 1.0),
-            (2, dot(b, &c) - 1.0 / 2.0),
-            (3, dot(b, &c2) - 1.0 / 3.0),
-            (3, dot(b, &ac) - 1.0 / 6.0),
-            (4, dot(b, &c3) - 1.0 / 4.0),
-            (4, dot(b, &mul(&c, &ac)) - 1.0 / 8.0),
-            (4, dot(b, &ac2) - 1.0 / 12.0),
-            (4, dot(b, &aac) - 1.0 / 24.0),
-            (5, dot(b, &mul(&c3, &c)) - 1.0 / 5.0),
-            (5, dot(b, &mul(&c2, &ac)) - 1.0 / 10.0),
-            (5, dot(b, &mul(&c, &ac2)) - 1.0 / 15.0),
-            (5, dot(b, &mul(&c, &aac)) - 1.0 / 30.0),
-            (5, dot(b, &mul(&ac, &ac)) - 1.0 / 20.0),
-            (5, dot(b, &amul(&c3)) - 1.0 / 20.0),
-            (5, dot(b, &amul(&mul(&c, &ac))) - 1.0 / 40.0),
-            (5, dot(b, &amul(&ac2)) - 1.0 / 60.0),
-            (5, dot(b, &amul(&aac)) - 1.0 / 120.0),
-        ]
-    }
-
     #[test]
-    fn rows_of_a_sum_to_c_and_fsal_row_is_b() {
-        for i in 0..STAGES {
-            let s: f64 = A[i].iter().sum();
-            assert!((s - C[i]).abs() < 1e-14, "row {i}: {s} vs {}", C[i]);
-        }
-        assert_eq!(&A[6][..], &B[..6]);
-        assert_eq!(B[6], 0.0);
-        assert!((B.iter().sum::<f64>() - 1.0).abs() < 1e-14);
-        assert!(E.iter().sum::<f64>().abs() < 1e-15, "b̂ sums to 1 too");
+    fn tableau_is_fsal_and_consistent() {
+        check_structure(&TSIT5);
+        assert_eq!(TSIT5.stages(), 7);
     }
 
     #[test]
     fn fifth_order_solution_satisfies_all_order_conditions() {
-        for (order, d) in order_defects(&B) {
+        for (order, d) in order_defects(&TSIT5, &weights(&TSIT5), 1.0) {
             assert!(d.abs() < 1e-13, "order {order} condition off by {d:e}");
         }
     }
 
     #[test]
     fn embedded_solution_is_of_order_four_exactly() {
-        let bhat: Vec<f64> = B.iter().zip(E).map(|(b, e)| b - e).collect();
-        let defects = order_defects(&bhat);
+        let e = TSIT5.e.unwrap();
+        let bhat: Vec<f64> = weights(&TSIT5).iter().zip(e).map(|(b, e)| b - e).collect();
+        let defects = order_defects(&TSIT5, &bhat, 1.0);
         for &(order, d) in &defects {
             if order <= 4 {
                 assert!(d.abs() < 1e-13, "order {order} condition off by {d:e}");
@@ -329,35 +146,13 @@ mod tests {
 
     #[test]
     fn dense_weights_are_a_fourth_order_continuous_extension() {
-        let b1 = dense_weights(1.0);
-        for i in 0..STAGES {
-            assert!(
-                (b1[i] - B[i]).abs() < 1e-14,
-                "b_{i}(1) = {} vs {}",
-                b1[i],
-                B[i]
-            );
-        }
-        let c = C.to_vec();
-        let c2 = mul(&c, &c);
-        let ac = amul(&c);
+        let mut b = [0.0; 7];
         for &th in &[0.1, 0.37, 0.5, 0.83] {
-            let b = dense_weights(th);
-            let conds = [
-                (b.iter().sum::<f64>(), th),
-                (dot(&b, &c), th.powi(2) / 2.0),
-                (dot(&b, &c2), th.powi(3) / 3.0),
-                (dot(&b, &ac), th.powi(3) / 6.0),
-                (dot(&b, &mul(&c2, &c)), th.powi(4) / 4.0),
-                (dot(&b, &mul(&c, &ac)), th.powi(4) / 8.0),
-                (dot(&b, &amul(&c2)), th.powi(4) / 12.0),
-                (dot(&b, &amul(&ac)), th.powi(4) / 24.0),
-            ];
-            for (k, (got, want)) in conds.iter().enumerate() {
-                assert!(
-                    (got - want).abs() < 1e-13,
-                    "θ = {th}, condition {k}: {got} vs {want}"
-                );
+            stage_weights(TSIT5.dense, th, &mut b);
+            for (order, d) in order_defects(&TSIT5, &b, th) {
+                if order <= 4 {
+                    assert!(d.abs() < 1e-13, "θ = {th}, order {order}: {d:e}");
+                }
             }
         }
     }

@@ -1,14 +1,21 @@
 //! Stored dense output: every accepted step's interpolant, so a solution can
 //! be evaluated at any time of its span after the solve.
+//!
+//! The interpolants are plain functions of the stored data, below the
+//! solvers that fill it and the trajectories that hold it: a Runge–Kutta
+//! continuous extension over the stage derivatives ([`interpolate_stages`])
+//! and the cubic Hermite segment ([`hermite`]).
 
-use super::{rk4, tsit5};
+use crate::linalg::combine;
 use crate::{Scalar, SimError};
 
 /// Which interpolant a [`DenseOutput`] holds, and so how a step is laid out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DenseKind {
-    /// Tsit5's own 4th-order interpolant: per step `[y0 | k1 … k7]`, `8n` entries.
-    Tsit5,
+    /// A Runge–Kutta continuous extension `y0 + h·Σᵢ bᵢ(θ)·kᵢ` with
+    /// `bᵢ(θ) = Σₘ R[i][m]·θ^(m+1)` (the rows `R` given, one per stage):
+    /// per step `[y0 | k1 … ks]`, `(1 + s)·n` entries.
+    Stages(&'static [[f64; 4]]),
     /// Cubic Hermite: per step `[y0 | y1 | f0 | f1]`, `4n` entries.
     Hermite,
 }
@@ -17,9 +24,63 @@ impl DenseKind {
     /// State vectors stored per step.
     pub fn blocks(self) -> usize {
         match self {
-            DenseKind::Tsit5 => 1 + tsit5::STAGES,
+            DenseKind::Stages(r) => 1 + r.len(),
             DenseKind::Hermite => 4,
         }
+    }
+}
+
+/// The weights `bᵢ(θ) = Σₘ R[i][m]·θ^(m+1)` of a continuous extension at
+/// `θ ∈ [0, 1]`, into `out` (one per row of `r`).
+#[inline]
+pub(crate) fn stage_weights(r: &[[f64; 4]], theta: f64, out: &mut [f64]) {
+    for (o, r) in out.iter_mut().zip(r) {
+        *o = theta * (r[0] + theta * (r[1] + theta * (r[2] + theta * r[3])));
+    }
+}
+
+/// Most stages of a continuous extension (the weights live on the stack).
+pub(crate) const MAX_STAGES: usize = 8;
+
+/// The continuous extension `y0 + h·Σᵢ bᵢ(θ)·kᵢ` at `t + θh`, from the
+/// stage derivatives `k` (one block of `n = y0.len()` entries per row of `r`).
+pub(crate) fn interpolate_stages<T: Scalar>(
+    r: &[[f64; 4]],
+    theta: f64,
+    h: f64,
+    y0: &[T],
+    k: &[T],
+    out: &mut [T],
+) {
+    debug_assert!(r.len() <= MAX_STAGES && k.len() == r.len() * y0.len());
+    let mut w = [0.0; MAX_STAGES];
+    let w = &mut w[..r.len()];
+    stage_weights(r, theta, w);
+    w.iter_mut().for_each(|b| *b *= h);
+    combine(out, Some(y0), k, w);
+}
+
+/// Cubic Hermite interpolation on one step: the cubic through `(t, y0)` and
+/// `(t + h, y1)` with slopes `f0` and `f1`, evaluated at `t + θh`.
+///
+/// Third-order accurate in `h` (local error `O(h⁴)`), continuous with a
+/// continuous first derivative across steps.
+pub(crate) fn hermite<T: Scalar>(
+    theta: f64,
+    h: f64,
+    y0: &[T],
+    y1: &[T],
+    f0: &[T],
+    f1: &[T],
+    out: &mut [T],
+) {
+    let (t2, t3) = (theta * theta, theta * theta * theta);
+    let h00 = 2.0 * t3 - 3.0 * t2 + 1.0;
+    let h10 = (t3 - 2.0 * t2 + theta) * h;
+    let h01 = 3.0 * t2 - 2.0 * t3;
+    let h11 = (t3 - t2) * h;
+    for i in 0..out.len() {
+        out[i] = y0[i] * h00 + f0[i] * h10 + y1[i] * h01 + f1[i] * h11;
     }
 }
 
@@ -81,12 +142,6 @@ impl<T: Scalar> DenseOutput<T> {
         }
     }
 
-    /// The data of step `k` (layout by [`DenseOutput::kind`]).
-    pub(crate) fn step_data(&self, k: usize) -> &[T] {
-        let stride = self.kind.blocks() * self.n;
-        &self.data[k * stride..(k + 1) * stride]
-    }
-
     /// Where a method appends its step data.
     pub(crate) fn data_mut(&mut self) -> &mut Vec<T> {
         &mut self.data
@@ -120,21 +175,43 @@ impl<T: Scalar> DenseOutput<T> {
             return Ok(());
         }
         match self.kind {
-            DenseKind::Tsit5 => tsit5::interpolate(theta, h, &d[..n], &d[n..], out),
-            DenseKind::Hermite => hermite_segment(theta, h, d, n, out),
+            DenseKind::Stages(r) => interpolate_stages(r, theta, h, &d[..n], &d[n..], out),
+            DenseKind::Hermite => hermite(
+                theta,
+                h,
+                &d[..n],
+                &d[n..2 * n],
+                &d[2 * n..3 * n],
+                &d[3 * n..],
+                out,
+            ),
         }
         Ok(())
     }
 }
 
-fn hermite_segment<T: Scalar>(theta: f64, h: f64, d: &[T], n: usize, out: &mut [T]) {
-    rk4::hermite(
-        theta,
-        h,
-        &d[..n],
-        &d[n..2 * n],
-        &d[2 * n..3 * n],
-        &d[3 * n..],
-        out,
-    );
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hermite_reproduces_cubics_exactly() {
+        // y = t³ − t on [0.5, 0.75]: values and slopes at both ends.
+        let (t0, h) = (0.5, 0.25);
+        let y = |t: f64| t * t * t - t;
+        let f = |t: f64| 3.0 * t * t - 1.0;
+        let mut out = [0.0];
+        for &th in &[0.0, 0.3, 0.5, 1.0] {
+            hermite(
+                th,
+                h,
+                &[y(t0)],
+                &[y(t0 + h)],
+                &[f(t0)],
+                &[f(t0 + h)],
+                &mut out,
+            );
+            assert!((out[0] - y(t0 + th * h)).abs() < 1e-15, "θ = {th}");
+        }
+    }
 }

@@ -61,12 +61,8 @@ impl<T: Scalar> Lu<T> {
         }
     }
 
-    /// The dimension.
-    pub fn dim(&self) -> usize {
-        self.n
-    }
-
     /// Factorises the row-major `n×n` matrix `a` (copied; `a` is untouched).
+    #[cfg(test)]
     pub fn factor(&mut self, a: &[T]) -> Result<(), Singular> {
         assert_eq!(a.len(), self.n * self.n, "matrix of the wrong size");
         self.lu.copy_from_slice(a);
@@ -100,6 +96,40 @@ impl<T: Scalar> Lu<T> {
         assert!(self.ok, "Lu::solve without a successful factorisation");
         assert_eq!(b.len(), self.n, "right-hand side of the wrong size");
         solve_rows(&self.lu, self.n, &self.perm, b);
+    }
+
+    /// The factors `L\U` (row-major) and the row interchanges of the last
+    /// successful factorisation, to be stored (the Rosenbrock adjoint keeps
+    /// them per step) and used by [`solve_transposed`].
+    pub(crate) fn factors(&self) -> (&[T], &[usize]) {
+        (&self.lu, &self.perm)
+    }
+}
+
+/// Solves `Aᵀ·x = b` in place (`b` becomes `x`) with the factors `lu` and
+/// interchanges `perm` of `P·A = L·U` ([`Lu::factors`]): `Uᵀ·z = b`,
+/// `Lᵀ·w = z`, `x = Pᵀ·w`. Does not allocate.
+pub(crate) fn solve_transposed(lu: &[f64], perm: &[usize], b: &mut [f64]) {
+    let n = b.len();
+    debug_assert!(lu.len() == n * n && perm.len() == n);
+    // Uᵀ is lower triangular.
+    for i in 0..n {
+        let mut s = b[i];
+        for j in 0..i {
+            s -= lu[j * n + i] * b[j];
+        }
+        b[i] = s / lu[i * n + i];
+    }
+    // Lᵀ is unit upper triangular.
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for j in i + 1..n {
+            s -= lu[j * n + i] * b[j];
+        }
+        b[i] = s;
+    }
+    for (k, &p) in perm.iter().enumerate().rev() {
+        b.swap(k, p);
     }
 }
 
@@ -206,6 +236,29 @@ mod tests {
         (0..n)
             .map(|i| (0..n).map(|j| a[i * n + j] * x[j]).sum())
             .collect()
+    }
+
+    #[test]
+    fn transposed_solves_invert_the_transpose() {
+        // Pivoting on a zero corner, and a random 6×6 matrix.
+        let mut rng = crate::test_models::Lcg(11);
+        for (n, a) in [
+            (3, vec![0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 4.0, -1.0, 3.0]),
+            (6, (0..36).map(|_| rng.next_f64() - 0.5).collect()),
+        ] {
+            let x: Vec<f64> = (0..n).map(|i| 0.5 * i as f64 - 1.0).collect();
+            // b = Aᵀ x
+            let mut b: Vec<f64> = (0..n)
+                .map(|j| (0..n).map(|i| a[i * n + j] * x[i]).sum())
+                .collect();
+            let mut lu = Lu::new(n);
+            lu.factor(&a).unwrap();
+            let (f, perm) = lu.factors();
+            solve_transposed(f, perm, &mut b);
+            for i in 0..n {
+                assert!((b[i] - x[i]).abs() < 1e-13, "n = {n}: {b:?} vs {x:?}");
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,349 @@
+//! The discrete adjoint of a whole solve, for every method: a forward solve
+//! that tapes its steps ([`record`]), and a backward sweep through them
+//! ([`Recording::sweep`]) that calls each method's reverse step.
+//!
+//! # Tapes and checkpoints
+//!
+//! Every accepted step is logged with its times ([`StepTimes`]: start,
+//! size, end, the times of its first and last stages, four numbers). What
+//! a method's reverse step reads of a step (its tape: the step start and
+//! the stages, for Rodas4 also the LU factors of `W`) is either kept for
+//! every step (the default; memory `steps · tape`, with tape `(1 + s)·n`
+//! numbers for an explicit method of `s` stages and `7n + n² + n` for
+//! Rodas4), or, with [`crate::Options::adjoint_stored_steps`]`(k)`, only
+//! the state at every `k`-th step start is kept (`⌈steps / k⌉ · n`
+//! numbers) and the sweep recomputes the tapes of one segment of `k` steps
+//! at a time, from its start and the logged step sizes (`k · tape`
+//! numbers at once). Recomputing costs one more forward solve's worth of
+//! right-hand sides (every step once, without rejections), and gives the
+//! tapes of the forward solve to the bit: the same arithmetic on the same
+//! numbers.
+//!
+//! # The sweep
+//!
+//! From the adjoints of the saved states and of the final state, the sweep
+//! runs from the last step to the first: a save point at a step's end adds
+//! to the adjoint of the step's new point, one inside the step goes to the
+//! method's reverse step with its `θ`, which pulls the new point's adjoint
+//! back to the step's start ([`ReverseStep::vjp_step`]), adding the
+//! parameter adjoints on the way ([`Pullback`]).
+
+use super::integrate::{Observer, solve_observed};
+use super::method::{Method, StepTimes};
+use super::rhs::{Failure, Rhs};
+use super::rk4::Rk4;
+use super::rosenbrock::Rodas4;
+use super::tsit5::Tsit5;
+use crate::autodiff::{Along, second_order_vjp};
+use crate::linalg::add;
+use crate::trajectory::Trajectory;
+use crate::{Model, Options, Scalar, SimError, Slots, Solver};
+
+/// The reverse of one method's step, in `f64`, from its tape.
+pub(crate) trait ReverseStep {
+    /// The reverse step with its buffers for `n` states.
+    fn with_states(n: usize) -> Self;
+
+    /// Pulls `y_bar`, the adjoint of the step's new point, back to the
+    /// adjoint of its start (written into `y_bar`), given the adjoints
+    /// `s̄` of the save points inside the step at their `θ ∈ (0, 1)`;
+    /// adds the parameter adjoints to `pb`.
+    fn vjp_step<M: Model, S: Slots>(
+        &mut self,
+        pb: &mut Pullback<'_, M, S>,
+        st: &StepTimes,
+        tape: &[f64],
+        saves: &[(f64, &[f64])],
+        y_bar: &mut [f64],
+    ) -> Result<(), SimError>;
+}
+
+/// The right-hand side in reverse: vector–Jacobian products of `f` (and the
+/// second-order ones Rosenbrock methods need), accumulating `p̄`.
+pub(crate) struct Pullback<'a, M, S> {
+    model: &'a M,
+    slots: &'a S,
+    p: &'a [f64],
+    /// The parameters whose adjoint is asked for (second-order products
+    /// seed only these).
+    wanted: &'a [usize],
+    /// Adjoint of the whole parameter vector.
+    pub p_bar: Vec<f64>,
+    /// Calls of [`Model::derivatives_vjp`] and second-order evaluations.
+    pub evaluations: usize,
+}
+
+impl<'a, M: Model, S: Slots> Pullback<'a, M, S> {
+    fn new(model: &'a M, slots: &'a S, p: &'a [f64], wanted: &'a [usize]) -> Self {
+        Pullback {
+            model,
+            slots,
+            p,
+            wanted,
+            p_bar: vec![0.0; p.len()],
+            evaluations: 0,
+        }
+    }
+
+    /// `x_bar = (∂f/∂x)ᵀ·v_bar` at `(t, x)` (overwritten); adds
+    /// `(∂f/∂p)ᵀ·v_bar` to [`Pullback::p_bar`].
+    pub(crate) fn vjp(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        v_bar: &[f64],
+        x_bar: &mut [f64],
+    ) -> Result<(), SimError> {
+        x_bar.fill(0.0);
+        self.evaluations += 1;
+        self.model
+            .derivatives_vjp(t, x, self.p, self.slots, v_bar, x_bar, &mut self.p_bar)
+            .map_err(|source| SimError::Model { t, source })
+    }
+
+    /// Adds `∇ₓ Σₘ wₘᵀ·(∂f/∂(x, t)·dₘ)` at `(t, x)` to `x_bar`, and its
+    /// gradient in the wanted parameters to [`Pullback::p_bar`]: the
+    /// derivative of the Jacobian products (`Along::State(d)`, `J·d`) and
+    /// of `f_t` (`Along::Time`) that a linearly implicit step contains.
+    /// Exact (nested dual numbers), `pairs.len()·⌈(n + wanted)/8⌉` evaluations.
+    pub(crate) fn second_order(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        pairs: &[(Along<'_>, &[f64])],
+        x_bar: &mut [f64],
+    ) -> Result<(), SimError> {
+        let (model, slots) = (self.model, self.slots);
+        self.evaluations += second_order_vjp(
+            t,
+            (x, self.p),
+            pairs,
+            self.wanted,
+            (x_bar, &mut self.p_bar),
+            |t, x, p, dx| model.derivatives(t, x, p, slots, dx),
+        )
+        .map_err(|source| SimError::Model { t, source })?;
+        Ok(())
+    }
+}
+
+/// Which method a recording's steps belong to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Tsit5,
+    Rk4,
+    Rodas4,
+}
+
+/// The forward solve's log and tapes (see the [module docs](self)).
+#[derive(Debug, Clone)]
+struct Taping<T> {
+    /// `Some(k)`: a checkpoint every `k` steps instead of every tape.
+    every: Option<usize>,
+    log: Vec<StepTimes>,
+    /// The state at every `k`-th step start, `n` entries each.
+    checkpoints: Vec<T>,
+    /// Every step's tape (without checkpoints).
+    tapes: Vec<f64>,
+}
+
+impl<T: Scalar> Observer<T> for Taping<T> {
+    fn accepted<Me: Method<T>>(&mut self, method: &Me, st: &StepTimes, y: &[T]) {
+        match self.every {
+            None => method.record(y, &mut self.tapes),
+            Some(k) if self.log.len().is_multiple_of(k) => self.checkpoints.extend_from_slice(y),
+            Some(_) => {}
+        }
+        self.log.push(*st);
+    }
+}
+
+/// A taped forward solve, ready for backward sweeps.
+#[derive(Debug, Clone)]
+pub(crate) struct Recording<T> {
+    kind: Kind,
+    trajectory: Trajectory<T>,
+    /// The parameters the forward solve ran with (recomputation reuses them).
+    p: Vec<T>,
+    taping: Taping<T>,
+}
+
+/// What a backward sweep returns.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Adjoints {
+    /// Adjoint of the initial state.
+    pub x0_bar: Vec<f64>,
+    /// Adjoint of the whole parameter vector.
+    pub p_bar: Vec<f64>,
+    /// Right-hand-side evaluations of the sweep (pullbacks and recomputed steps).
+    pub evaluations: usize,
+    /// The most step tapes held at once.
+    pub stored_steps: usize,
+}
+
+/// Solves as [`crate::solve`] does, taping every accepted step for the
+/// discrete adjoint (see the [module docs](self)); the trajectory has the
+/// options' save points.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn record<M: Model, S: Slots, T: Scalar>(
+    model: &M,
+    slots: &S,
+    p: &[T],
+    x0: &[T],
+    t0: f64,
+    t1: f64,
+    opts: &Options,
+) -> Result<Recording<T>, SimError> {
+    let kind = match opts.solver {
+        Solver::Tsit5 => Kind::Tsit5,
+        Solver::Rk4 { .. } => Kind::Rk4,
+        Solver::Rodas4 => Kind::Rodas4,
+    };
+    let mut taping = Taping {
+        every: opts.adjoint_stored_steps,
+        log: Vec::new(),
+        checkpoints: Vec::new(),
+        tapes: Vec::new(),
+    };
+    let trajectory = solve_observed(model, slots, p, x0, t0, t1, opts, &mut taping)?;
+    Ok(Recording {
+        kind,
+        trajectory,
+        p: p.to_vec(),
+        taping,
+    })
+}
+
+impl<T: Scalar> Recording<T> {
+    /// The forward solve's trajectory.
+    pub(crate) fn trajectory(&self) -> &Trajectory<T> {
+        &self.trajectory
+    }
+
+    /// The backward sweep from the adjoints of the saved states
+    /// (`len·n`, save point after save point) and of the final state.
+    /// `p` are the real parts of the forward solve's parameters; `wanted`
+    /// the parameters whose adjoints are needed beyond first-order
+    /// products (all of [`Adjoints::p_bar`] is filled from those).
+    pub(crate) fn sweep<M: Model, S: Slots>(
+        &self,
+        model: &M,
+        slots: &S,
+        p: &[f64],
+        wanted: &[usize],
+        saved_bar: &[f64],
+        final_bar: &[f64],
+    ) -> Result<Adjoints, SimError> {
+        let args = (model, slots, p, wanted, saved_bar, final_bar);
+        match self.kind {
+            Kind::Tsit5 => self.sweep_with::<Tsit5<T>, M, S>(args),
+            Kind::Rk4 => self.sweep_with::<Rk4<T>, M, S>(args),
+            Kind::Rodas4 => self.sweep_with::<Rodas4<T>, M, S>(args),
+        }
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn sweep_with<Me: Method<T>, M: Model, S: Slots>(
+        &self,
+        (model, slots, p, wanted, saved_bar, final_bar): (&M, &S, &[f64], &[usize], &[f64], &[f64]),
+    ) -> Result<Adjoints, SimError> {
+        let n = self.trajectory.n_states();
+        let log = &self.taping.log;
+        let steps = log.len();
+        let len = Me::tape_len(n);
+        let times = self.trajectory.times();
+        let mut reverse = Me::Reverse::with_states(n);
+        let mut pb = Pullback::new(model, slots, p, wanted);
+        let mut y_bar = final_bar.to_vec();
+        // Save points not yet swept, from the last backwards.
+        let mut next_save = times.len();
+        let segment = self.taping.every.unwrap_or(steps.max(1));
+        let mut recomputed = Vec::new();
+        let mut evaluations = 0;
+        let mut stored_steps = 0;
+        let mut end = steps;
+        while end > 0 {
+            let start = (end - 1) / segment * segment;
+            let (tapes, base) = match self.taping.every {
+                None => (&self.taping.tapes[..], 0),
+                Some(_) => {
+                    let c = start / segment;
+                    let y = &self.taping.checkpoints[c * n..(c + 1) * n];
+                    recomputed.clear();
+                    evaluations += self.recompute::<Me, M, S>(
+                        model,
+                        slots,
+                        &log[start..end],
+                        y,
+                        &mut recomputed,
+                    )?;
+                    (&recomputed[..], start)
+                }
+            };
+            stored_steps = stored_steps.max(tapes.len() / len.max(1));
+            for step in (start..end).rev() {
+                let st = &log[step];
+                let mut saves = Vec::new();
+                while next_save > 0 && times[next_save - 1] > st.t {
+                    next_save -= 1;
+                    let s_bar = &saved_bar[next_save * n..(next_save + 1) * n];
+                    let ts = times[next_save];
+                    if ts == st.t_new {
+                        add(&mut y_bar, s_bar, 1.0);
+                    } else {
+                        saves.push(((ts - st.t) / st.h, s_bar));
+                    }
+                }
+                let tape = &tapes[(step - base) * len..(step - base + 1) * len];
+                reverse.vjp_step(&mut pb, st, tape, &saves, &mut y_bar)?;
+            }
+            end = start;
+        }
+        // Save points at the start.
+        while next_save > 0 {
+            next_save -= 1;
+            add(
+                &mut y_bar,
+                &saved_bar[next_save * n..(next_save + 1) * n],
+                1.0,
+            );
+        }
+        Ok(Adjoints {
+            x0_bar: y_bar,
+            evaluations: evaluations + pb.evaluations,
+            p_bar: pb.p_bar,
+            stored_steps,
+        })
+    }
+
+    /// Retakes the logged steps `log` from the state `y` with the forward
+    /// solve's parameters, appending their tapes; returns the evaluations.
+    fn recompute<Me: Method<T>, M: Model, S: Slots>(
+        &self,
+        model: &M,
+        slots: &S,
+        log: &[StepTimes],
+        y: &[T],
+        tapes: &mut Vec<f64>,
+    ) -> Result<usize, SimError> {
+        let n = y.len();
+        let mut rhs = Rhs::new(model, slots, &self.p);
+        let mut method = Me::with_states(n);
+        let mut y = y.to_vec();
+        let mut y_new = vec![T::zero(); n];
+        for st in log {
+            let fail = Failure::into_error::<M>;
+            rhs.eval(st.t_first, &y, method.first_derivative_mut())
+                .map_err(fail)?;
+            method
+                .prepare(model, slots, &mut rhs, st.t_first, &y)
+                .map_err(fail)?;
+            method
+                .step(&mut rhs, st.t, st.h, st.t_end, &y, &mut y_new, None)
+                .map_err(fail)?;
+            method.record(&y, tapes);
+            std::mem::swap(&mut y, &mut y_new);
+        }
+        Ok(rhs.evaluations)
+    }
+}
