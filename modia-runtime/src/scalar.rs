@@ -90,37 +90,6 @@ impl<const N: usize> Scalar for DualSVec64<N> {
     }
 }
 
-/// Dual numbers over [`Dual64`] (forward over forward): the outer parts are
-/// the partials, each with its own inner derivative. The Rosenbrock
-/// adjoint runs models in them for the derivatives of their Jacobians.
-impl<const N: usize> Scalar for num_dual::DualVec<Dual64, nalgebra::Const<N>> {
-    const PARTIALS: usize = N;
-
-    #[inline]
-    fn value(&self) -> f64 {
-        self.re.re
-    }
-
-    #[inline]
-    fn partial(&self, i: usize) -> f64 {
-        self.eps.0.as_ref().map_or(0.0, |e| e[i].re)
-    }
-
-    #[inline]
-    fn with_partials(value: f64, partials: &[f64]) -> Self {
-        assert!(
-            partials.len() <= N,
-            "{} partials for a {N}-wide dual",
-            partials.len()
-        );
-        let mut eps = nalgebra::SVector::<Dual64, N>::zeros();
-        for (e, &d) in eps.iter_mut().zip(partials) {
-            *e = Dual64::from(d);
-        }
-        Self::new(Dual64::from(value), num_dual::Derivative::some(eps))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -124,6 +124,42 @@ crate::model! {
         equations { der(x) = lambda * (x - sin(time)) + cos(time); }
     }
 
+    /// A half-wave rectifier: source, resistor, diode and capacitor in
+    /// series. The diode's exponential law and Kirchhoff's voltage law form
+    /// a torn nonlinear loop (solved by Newton's method in every evaluation).
+    pub model Diode {
+        param A = 5, w = 6.283185307179586, R = 100, C = 0.001, Is = 1e-12, Vt = 0.025;
+        var vS, vR, vD(start = 0.6), i, vC(init = 0);
+        equations {
+            vS = A * sin(w * time);
+            vS = vR + vD + vC;
+            vR = R * i;
+            i = Is * (exp(vD / Vt) - 1);
+            C * der(vC) = i;
+        }
+    }
+
+    /// A pendulum in Cartesian coordinates with the rod force (index 3,
+    /// reduced by the compiler).
+    pub model CartesianPendulum {
+        param L = 1, m = 1, g = 9.81, theta0 = 0.5;
+        var x(init = L * sin(theta0)), y(start = -1), vx(init = 0), vy, F;
+        equations {
+            der(x) = vx;
+            der(y) = vy;
+            m * der(vx) = -F * x / L;
+            m * der(vy) = -F * y / L - m * g;
+            x * x + y * y = L * L;
+        }
+    }
+
+    /// `x' = −r` with the rate law `r = k·x` replaceable by a network.
+    pub model Decay {
+        param k = 0.8;
+        var x(init = 2.0), r;
+        equations { der(x) = -r; #[replace_with_ann(rate, inputs = [x])] r = k * x; }
+    }
+
     /// A nonlinear, non-autonomous model with 11 states (two Jacobian
     /// chunks) and three parameters, cyclic in the states:
     /// `x_i' = a·sin(x_{i+1})·x_i − b·x_{i−1}² + c·cos(t·x_i)`.

@@ -278,19 +278,7 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
         loss: &L,
     ) -> Result<(Vec<f64>, usize), GradientError> {
         let (saved_bar, final_bar) = state_adjoints(loss, &rec.trajectory().values())?;
-        let mut wanted: Vec<usize> = self
-            .dirs
-            .iter()
-            .filter_map(|d| match *d {
-                Direction::Param(i) => Some(i),
-                Direction::Init(_) => None,
-            })
-            .collect();
-        wanted.sort_unstable();
-        wanted.dedup();
-        let adj = rec.sweep(
-            self.model, self.slots, self.p, &wanted, &saved_bar, &final_bar,
-        )?;
+        let adj = rec.sweep(self.model, self.slots, self.p, &saved_bar, &final_bar)?;
         let mut grad = self.initial_state_part(&adj.x0_bar);
         for (g, d) in grad.iter_mut().zip(self.dirs) {
             if let Direction::Param(i) = *d {
@@ -353,9 +341,9 @@ fn probe_direction(d: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ErrorNorm;
     use crate::sensitivity::gradient::gradient;
     use crate::test_models::{Chain, Forced, Kinked, Scaled, Switched};
+    use crate::{ErrorNorm, Solver};
 
     /// A loss that reads every state at every save point, nonlinearly and
     /// with weights that differ per point, and the final state.
@@ -388,9 +376,26 @@ mod tests {
         wrt: &Wrt,
         loss: &Everything,
     ) -> Gradient {
+        agree_with(model, &(), p, init, t1, opts, wrt, loss)
+    }
+
+    /// [`agree`] with slots; with fixed steps (RK4, or `adaptive(false)`)
+    /// also against central differences of `f64` solves on the same
+    /// grid, to 1e-6 of the gradient's largest entry.
+    #[allow(clippy::too_many_arguments)]
+    fn agree_with<M: Model + Sync, S: Slots + Sync>(
+        model: &M,
+        slots: &S,
+        p: &[f64],
+        init: &[Option<f64>],
+        t1: f64,
+        opts: Options,
+        wrt: &Wrt,
+        loss: &Everything,
+    ) -> Gradient {
         let opts = opts.error_norm(ErrorNorm::ValuesOnly);
-        let a = adjoint_gradient(model, &(), p, init, 0.0, t1, &opts, wrt, loss).unwrap();
-        let f = gradient(model, &(), p, init, 0.0, t1, &opts, wrt, loss).unwrap();
+        let a = adjoint_gradient(model, slots, p, init, 0.0, t1, &opts, wrt, loss).unwrap();
+        let f = gradient(model, slots, p, init, 0.0, t1, &opts, wrt, loss).unwrap();
         assert_eq!(a.directions, f.directions);
         assert!((a.value - f.value).abs() <= 1e-12 * f.value.abs());
         let scale = f.gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
@@ -398,11 +403,172 @@ mod tests {
         for (j, (ga, gf)) in a.gradient.iter().zip(&f.gradient).enumerate() {
             assert!(
                 (ga - gf).abs() <= 1e-10 * scale,
-                "direction {:?}: adjoint {ga}, forward {gf}",
+                "{:?}, direction {:?}: adjoint {ga}, forward {gf}",
+                opts.solver,
                 f.directions[j]
             );
         }
+        let fixed = !opts.adaptive || matches!(opts.solver, Solver::Rk4 { .. });
+        if fixed {
+            let value = |p: &[f64], init: &[Option<f64>]| {
+                gradient(model, slots, p, init, 0.0, t1, &opts, &Wrt::default(), loss)
+                    .unwrap()
+                    .value
+            };
+            let mut x0 = vec![0.0; M::STATES.len()];
+            model.initial_state(p, &mut x0);
+            for (j, d) in a.directions.iter().enumerate() {
+                let (mut pp, mut pm) = (p.to_vec(), p.to_vec());
+                let (mut ip, mut im) = (init.to_vec(), init.to_vec());
+                let delta = match *d {
+                    Direction::Param(i) => {
+                        let h = if p[i] == 0.0 { 1e-5 } else { 1e-5 * p[i].abs() };
+                        pp[i] += h;
+                        pm[i] -= h;
+                        h
+                    }
+                    Direction::Init(i) => {
+                        let v = init[i].unwrap_or(x0[i]);
+                        let h = if v == 0.0 { 1e-5 } else { 1e-5 * v.abs() };
+                        ip[i] = Some(v + h);
+                        im[i] = Some(v - h);
+                        h
+                    }
+                };
+                let fd = (value(&pp, &ip) - value(&pm, &im)) / (2.0 * delta);
+                assert!(
+                    (a.gradient[j] - fd).abs() <= 1e-6 * scale,
+                    "{:?}, direction {d:?}: adjoint {}, central differences {fd}",
+                    opts.solver,
+                    a.gradient[j]
+                );
+            }
+        }
         a
+    }
+
+    /// The solvers every model goes through: Tsit5 adaptive and on a fixed
+    /// grid, RK4, Rodas4 adaptive and on a fixed grid.
+    fn every_solver(dt: f64) -> Vec<Options> {
+        let o = Options::default().rtol(1e-6).atol(1e-9);
+        vec![
+            o.clone(),
+            o.clone().adaptive(false).initial_step(dt),
+            o.clone().solver(Solver::Rk4 { dt }),
+            o.clone().solver(Solver::Rodas4),
+            o.solver(Solver::Rodas4).adaptive(false).initial_step(dt),
+        ]
+    }
+
+    #[test]
+    fn every_solver_on_the_chain_model() {
+        let loss = Everything(vec![0.0, 0.3, 0.7, 1.0]);
+        let wrt = Wrt::all_params().and(Wrt::init(&["x0", "x5"]));
+        for opts in every_solver(0.05) {
+            agree(
+                &Chain,
+                &[0.7, 0.3, 1.1],
+                &[None; 11],
+                1.0,
+                opts,
+                &wrt,
+                &loss,
+            );
+        }
+    }
+
+    #[test]
+    fn every_solver_across_time_events() {
+        // The Jacobian jumps at t = 0.5 and t = 1 (time events), tstops at
+        // 0.25 and 0.8; checkpoints inside steps and on the stops.
+        let loss = Everything(vec![0.25, 0.4, 0.5, 0.9, 1.5]);
+        let wrt = Wrt::all_params().and(Wrt::all_init());
+        for opts in every_solver(0.07) {
+            let opts = opts.tstops(vec![0.25, 0.8]);
+            agree(&Switched, &[0.9], &[None], 1.5, opts, &wrt, &loss);
+        }
+    }
+
+    #[test]
+    fn every_solver_through_a_torn_nonlinear_loop() {
+        let loss = Everything(vec![0.05, 0.12, 0.2]);
+        let wrt = Wrt::params(&["A", "R", "C", "Vt"]);
+        let p = [5.0, std::f64::consts::TAU, 100.0, 1e-3, 1e-12, 0.025];
+        for opts in every_solver(2e-3) {
+            agree(
+                &crate::test_models::Diode,
+                &p,
+                &[None],
+                0.2,
+                opts,
+                &wrt,
+                &loss,
+            );
+        }
+    }
+
+    #[test]
+    fn every_solver_on_the_index_reduced_cartesian_pendulum() {
+        use crate::test_models::CartesianPendulum;
+        let loss = Everything(vec![0.3, 0.6, 1.0]);
+        let wrt = Wrt::params(&["L", "g", "theta0"]).and(Wrt::init(&["vx"]));
+        let p = [1.0, 1.0, 9.81, 0.5];
+        let init = vec![None; CartesianPendulum::STATES.len()];
+        for opts in every_solver(0.02).into_iter().rev() {
+            agree(&CartesianPendulum, &p, &init, 1.0, opts, &wrt, &loss);
+        }
+    }
+
+    #[test]
+    fn every_solver_through_a_network_slot_with_weights() {
+        use crate::ann::{Activation, Mlp};
+        use crate::test_models::Decay;
+        let net = Mlp::new(&[1, 6, 1], &[Activation::Tanh, Activation::Identity])
+            .unwrap()
+            .with_seed(3);
+        let sim = crate::Simulation::with_slots(Decay, (net,)).unwrap();
+        let p = sim.parameters();
+        let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap())
+            .and(Wrt::params(&["k"]))
+            .and(Wrt::all_init());
+        let loss = Everything(vec![0.5, 1.2, 2.0]);
+        for opts in every_solver(0.05) {
+            let g = agree_with(&Decay, sim.slots(), &p, &[None], 2.0, opts, &wrt, &loss);
+            assert_eq!(g.gradient.len(), p.len() + 1);
+        }
+    }
+
+    #[test]
+    fn rodas4_on_robertson_with_respect_to_the_rate_constants() {
+        use crate::test_models::Robertson;
+        let loss = Everything(vec![0.1, 0.5, 1.0]);
+        let p = [0.04, 3e7, 1e4];
+        let adaptive = Options::default()
+            .solver(Solver::Rodas4)
+            .rtol(1e-6)
+            .atol(1e-10);
+        agree(
+            &Robertson,
+            &p,
+            &[None; 3],
+            1.0,
+            adaptive,
+            &Wrt::all_params(),
+            &loss,
+        );
+        let fixed = Options::default()
+            .solver(Solver::Rodas4)
+            .adaptive(false)
+            .initial_step(2e-3);
+        agree(
+            &Robertson,
+            &p,
+            &[None; 3],
+            1.0,
+            fixed,
+            &Wrt::all_params(),
+            &loss,
+        );
     }
 
     #[test]

@@ -34,7 +34,6 @@ use super::rhs::{Failure, Rhs};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
-use crate::autodiff::{Along, second_order_vjp};
 use crate::linalg::add;
 use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Slots, Solver};
@@ -58,30 +57,47 @@ pub(crate) trait ReverseStep {
     ) -> Result<(), SimError>;
 }
 
+/// What the inner derivative of [`Pullback::second_order`] runs along.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Along<'d> {
+    /// The states, along `d`.
+    State(&'d [f64]),
+    /// Time.
+    Time,
+}
+
 /// The right-hand side in reverse: vector–Jacobian products of `f` (and the
 /// second-order ones Rosenbrock methods need), accumulating `p̄`.
 pub(crate) struct Pullback<'a, M, S> {
     model: &'a M,
     slots: &'a S,
     p: &'a [f64],
-    /// The parameters whose adjoint is asked for (second-order products
-    /// seed only these).
-    wanted: &'a [usize],
     /// Adjoint of the whole parameter vector.
     pub p_bar: Vec<f64>,
-    /// Calls of [`Model::derivatives_vjp`] and second-order evaluations.
+    /// Calls of [`Model::derivatives_vjp`].
     pub evaluations: usize,
+    /// Scratch of the second-order products: a shifted state, one
+    /// product, and the sums of products.
+    shifted: Vec<f64>,
+    xs: Vec<f64>,
+    ps: Vec<f64>,
+    x_sum: Vec<f64>,
+    p_sum: Vec<f64>,
 }
 
 impl<'a, M: Model, S: Slots> Pullback<'a, M, S> {
-    fn new(model: &'a M, slots: &'a S, p: &'a [f64], wanted: &'a [usize]) -> Self {
+    fn new(model: &'a M, slots: &'a S, p: &'a [f64]) -> Self {
         Pullback {
             model,
             slots,
             p,
-            wanted,
             p_bar: vec![0.0; p.len()],
             evaluations: 0,
+            shifted: Vec::new(),
+            xs: Vec::new(),
+            ps: Vec::new(),
+            x_sum: Vec::new(),
+            p_sum: Vec::new(),
         }
     }
 
@@ -101,11 +117,23 @@ impl<'a, M: Model, S: Slots> Pullback<'a, M, S> {
             .map_err(|source| SimError::Model { t, source })
     }
 
-    /// Adds `∇ₓ Σₘ wₘᵀ·(∂f/∂(x, t)·dₘ)` at `(t, x)` to `x_bar`, and its
-    /// gradient in the wanted parameters to [`Pullback::p_bar`]: the
-    /// derivative of the Jacobian products (`Along::State(d)`, `J·d`) and
+    /// Adds `∇ Σₘ wₘᵀ·(∂f/∂(x, t)·dₘ)` at `(t, x)` (the gradient in the
+    /// states to `x_bar`, in the parameters to [`Pullback::p_bar`]): the
+    /// derivatives of the Jacobian products `J·d` (`Along::State(d)`) and
     /// of `f_t` (`Along::Time`) that a linearly implicit step contains.
-    /// Exact (nested dual numbers), `pairs.len()·⌈(n + wanted)/8⌉` evaluations.
+    ///
+    /// `∇ₓ(wᵀ·J·d)` is the derivative along `d` of the vector–Jacobian
+    /// product `Jᵀw`, taken as the central difference of two exact products
+    /// (exact for models quadratic in the states, `O(δ²)`, about 1e-10
+    /// relative, otherwise); `∇(wᵀ·f_t)` as the one-sided second-order
+    /// difference in time of the products (forward, so that a stop just
+    /// behind `t` is not crossed; left out if the model refuses a later
+    /// time, past the span). These are the differences forward mode's
+    /// Rodas4 takes of `J'·k` and of `f_t`'s partials. Nested dual numbers
+    /// would be exact for plain expressions, but the first-order chain rules
+    /// of the runtime's special functions and the implicit-function step of
+    /// torn loops drop their second-order parts, while the products are
+    /// exact everywhere (generated reverse mode, slots by their own VJPs).
     pub(crate) fn second_order(
         &mut self,
         t: f64,
@@ -113,16 +141,83 @@ impl<'a, M: Model, S: Slots> Pullback<'a, M, S> {
         pairs: &[(Along<'_>, &[f64])],
         x_bar: &mut [f64],
     ) -> Result<(), SimError> {
-        let (model, slots) = (self.model, self.slots);
-        self.evaluations += second_order_vjp(
-            t,
-            (x, self.p),
-            pairs,
-            self.wanted,
-            (x_bar, &mut self.p_bar),
-            |t, x, p, dx| model.derivatives(t, x, p, slots, dx),
-        )
-        .map_err(|source| SimError::Model { t, source })?;
+        let n = x.len();
+        let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for &(along, w) in pairs {
+            if w.iter().all(|&v| v == 0.0) {
+                continue;
+            }
+            self.clear_sums(n);
+            let complete = match along {
+                Along::State(d) => {
+                    let dmax = d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    if dmax == 0.0 || !dmax.is_finite() {
+                        continue;
+                    }
+                    let delta =
+                        f64::EPSILON.cbrt() * xmax.max(1e-3 * dmax).max(f64::MIN_POSITIVE) / dmax;
+                    for sign in [1.0, -1.0] {
+                        for ((s, &xi), &di) in self.shifted.iter_mut().zip(x).zip(d) {
+                            *s = xi + sign * delta * di;
+                        }
+                        self.add_vjp(t, w, sign * 0.5 / delta)?;
+                    }
+                    true
+                }
+                Along::Time => {
+                    let tau = f64::EPSILON.cbrt() * t.abs().max(1.0);
+                    self.shifted.copy_from_slice(x);
+                    // The later times first: if the model refuses one, the
+                    // term is left out (as forward mode does).
+                    self.add_vjp(t + tau, w, 2.0 / tau).is_ok()
+                        && self.add_vjp(t + 2.0 * tau, w, -0.5 / tau).is_ok()
+                        && {
+                            self.add_vjp(t, w, -1.5 / tau)?;
+                            true
+                        }
+                }
+            };
+            if complete {
+                add(x_bar, &self.x_sum, 1.0);
+                add(&mut self.p_bar, &self.p_sum, 1.0);
+            }
+        }
+        Ok(())
+    }
+
+    /// Zeroes the sums of [`Pullback::add_vjp`] (and sizes the buffers).
+    fn clear_sums(&mut self, n: usize) {
+        for (v, len) in [
+            (&mut self.x_sum, n),
+            (&mut self.p_sum, self.p.len()),
+            (&mut self.shifted, n),
+        ] {
+            v.clear();
+            v.resize(len, 0.0);
+        }
+    }
+
+    /// Adds `c·(Jᵀw, f_pᵀw)` at `(t, shifted)` to the sums.
+    fn add_vjp(&mut self, t: f64, w: &[f64], c: f64) -> Result<(), SimError> {
+        let n = w.len();
+        self.xs.clear();
+        self.xs.resize(n, 0.0);
+        self.ps.clear();
+        self.ps.resize(self.p.len(), 0.0);
+        self.evaluations += 1;
+        self.model
+            .derivatives_vjp(
+                t,
+                &self.shifted,
+                self.p,
+                self.slots,
+                w,
+                &mut self.xs,
+                &mut self.ps,
+            )
+            .map_err(|source| SimError::Model { t, source })?;
+        add(&mut self.x_sum, &self.xs, c);
+        add(&mut self.p_sum, &self.ps, c);
         Ok(())
     }
 }
@@ -230,11 +325,10 @@ impl<T: Scalar> Recording<T> {
         model: &M,
         slots: &S,
         p: &[f64],
-        wanted: &[usize],
         saved_bar: &[f64],
         final_bar: &[f64],
     ) -> Result<Adjoints, SimError> {
-        let args = (model, slots, p, wanted, saved_bar, final_bar);
+        let args = (model, slots, p, saved_bar, final_bar);
         match self.kind {
             Kind::Tsit5 => self.sweep_with::<Tsit5<T>, M, S>(args),
             Kind::Rk4 => self.sweep_with::<Rk4<T>, M, S>(args),
@@ -245,7 +339,7 @@ impl<T: Scalar> Recording<T> {
     #[allow(clippy::type_complexity)]
     fn sweep_with<Me: Method<T>, M: Model, S: Slots>(
         &self,
-        (model, slots, p, wanted, saved_bar, final_bar): (&M, &S, &[f64], &[usize], &[f64], &[f64]),
+        (model, slots, p, saved_bar, final_bar): (&M, &S, &[f64], &[f64], &[f64]),
     ) -> Result<Adjoints, SimError> {
         let n = self.trajectory.n_states();
         let log = &self.taping.log;
@@ -253,7 +347,7 @@ impl<T: Scalar> Recording<T> {
         let len = Me::tape_len(n);
         let times = self.trajectory.times();
         let mut reverse = Me::Reverse::with_states(n);
-        let mut pb = Pullback::new(model, slots, p, wanted);
+        let mut pb = Pullback::new(model, slots, p);
         let mut y_bar = final_bar.to_vec();
         // Save points not yet swept, from the last backwards.
         let mut next_save = times.len();

@@ -52,9 +52,8 @@
 //! the dual type) per step, none in `f64`.
 
 use super::method::{Method, StepTimes};
-use super::reverse::{Pullback, ReverseStep};
+use super::reverse::{Along, Pullback, ReverseStep};
 use super::rhs::{Failure, Rhs};
-use crate::autodiff::Along;
 use crate::autodiff::jacobian::JacobianWorkspace;
 use crate::dense::DenseKind;
 use crate::linalg::add;
@@ -482,8 +481,8 @@ impl<T: Scalar> Method<T> for Rodas4<T> {
 /// coupling terms give `k̄ⱼ += (Cₛⱼ/h)·λₛ` and `f̄_t += h·dₛ·λₛ`. `W = I/(hγ)
 /// − J(y₀)` and `f_t(y₀)` depend on the step start and the parameters:
 /// `dkₛ = W⁻¹·dJ·kₛ` adds `∇ Σₛ λₛᵀ·J·kₛ`, and `f_t` adds `∇ f̄_tᵀ·f_t`,
-/// both second derivatives of `f`, exact in nested dual numbers
-/// ([`Pullback::second_order`]). The sum `Σₛ λₛᵀ·J·kₛ` is `Σⱼ m̄ⱼᵀ·J·eⱼ`
+/// both second derivatives of `f`, from differences of exact
+/// vector–Jacobian products ([`Pullback::second_order`]). The sum `Σₛ λₛᵀ·J·kₛ` is `Σⱼ m̄ⱼᵀ·J·eⱼ`
 /// with `m̄ⱼ = Σₛ λₛ·kₛⱼ`, which takes `n` directions instead of six when
 /// there are fewer than six states. The transposed solves reuse the taped
 /// LU factors of `W`.
