@@ -61,6 +61,11 @@ pub enum SimError {
         t: f64,
         /// The step size that was too small.
         h: f64,
+        /// In a solve in dual numbers with [`crate::ErrorNorm::WithPartials`]:
+        /// the derivative direction (index of the partials) whose error
+        /// dominated the norm of the last rejected step, `None` when the
+        /// values did. The sensitivity layer names it.
+        partial: Option<usize>,
     },
     /// The step budget ([`crate::Options::max_steps`]) ran out before the end
     /// of the span.
@@ -143,12 +148,19 @@ impl fmt::Display for SimError {
                     num(*t)
                 )
             }
-            SimError::StepSizeUnderflow { t, h } => {
+            SimError::StepSizeUnderflow { t, h, partial } => {
                 write!(
                     f,
                     "step size underflow at t = {}: h = {h:e} is too small to advance time",
                     num(*t)
-                )
+                )?;
+                match partial {
+                    Some(j) => write!(
+                        f,
+                        " (the error norm was dominated by derivative part {j}, a sensitivity, not by the values)"
+                    ),
+                    None => Ok(()),
+                }
             }
             SimError::MaxSteps { t, steps, stiff } => {
                 write!(

@@ -87,6 +87,7 @@
 
 use super::gradient::{
     Direction, Gradient, GradientError, Loss, Wrt, check_init, finished, loss_options, prepare,
+    underflow_in,
 };
 use crate::autodiff::{LANES, Lane, unit};
 use crate::solvers::reverse::{Recording, record};
@@ -140,7 +141,16 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
             let x0 = problem.initial_state::<f64>(&[])?;
             let primal = solve(model, slots, p, &x0, t0, t1, &o)?;
             let value = loss.eval(&primal)?;
-            let rec = problem.record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)?;
+            let rec = problem
+                .record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)
+                .map_err(|e| {
+                    let pass = format!(
+                        "the adjoint's taped forward pass (Dual64, its steps controlled along a \
+                         random combination of the {} directions)",
+                        dirs.len()
+                    );
+                    underflow_in(e, &pass, |_| "that combination".into())
+                })?;
             let (g, sweep) = problem.sweep(&rec, loss)?;
             let stats = vec![primal.stats(), rec.trajectory().stats()];
             (value, g, stats, sweep)
@@ -663,5 +673,55 @@ mod tests {
         )
         .unwrap();
         assert_eq!(a.gradient[1], 0.0);
+    }
+
+    /// `x' = −x + a·sin(w·t)` at `a = 0` with `w = 1e17`: the value decays
+    /// smoothly, but its sensitivity to `a` integrates `sin(w·t)`, which
+    /// rounding makes noise at that frequency; with a tiny atol no step is
+    /// small enough for it. Both the forward-mode pass and the adjoint's
+    /// taped pass say so and what to try, and the values-only norm works.
+    #[test]
+    fn a_sensitivity_that_underflows_the_step_size_is_named_with_advice() {
+        let loss = Everything(vec![0.5, 1.0]);
+        let p = [0.0, 1e17];
+        let opts = Options::default().rtol(1e-6).atol(1e-16);
+        let wrt = Wrt::params(&["a"]);
+        let forward = gradient(&Forced, &(), &p, &[None], 0.0, 1.0, &opts, &wrt, &loss);
+        let adjoint = adjoint_gradient(&Forced, &(), &p, &[None], 0.0, 1.0, &opts, &wrt, &loss);
+        for (e, pass) in [
+            (
+                forward.unwrap_err(),
+                "the forward-mode pass of 1 direction(s) from parameter `a`",
+            ),
+            (adjoint.unwrap_err(), "the adjoint's taped forward pass"),
+        ] {
+            match &e {
+                GradientError::SensitivityStepUnderflow {
+                    pass: p,
+                    direction,
+                    t,
+                    h,
+                } => {
+                    assert!(p.starts_with(pass), "{p}");
+                    assert!(*t < 1.0 && *h < 1e-14, "t = {t}, h = {h:e}");
+                    if pass.starts_with("the forward") {
+                        assert_eq!(direction, "parameter `a`");
+                    }
+                }
+                other => panic!("expected SensitivityStepUnderflow, got {other:?}"),
+            }
+            let m = e.to_string();
+            for advice in [
+                "ErrorNorm::ValuesOnly",
+                "adjoint_gradient",
+                "atol",
+                "dominated by the sensitivity",
+            ] {
+                assert!(m.contains(advice), "`{advice}` missing from: {m}");
+            }
+        }
+        let values = opts.error_norm(ErrorNorm::ValuesOnly);
+        let g = gradient(&Forced, &(), &p, &[None], 0.0, 1.0, &values, &wrt, &loss).unwrap();
+        assert!(g.value.is_finite() && g.gradient[0].is_finite());
     }
 }

@@ -435,6 +435,18 @@ pub enum GradientError {
         /// The value of the state.
         value: f64,
     },
+    /// The step size underflowed in a sensitivity solve because a
+    /// sensitivity, not the values, dominated the error norm.
+    SensitivityStepUnderflow {
+        /// Which solve: a forward-mode pass or the adjoint's taped pass.
+        pass: String,
+        /// The direction whose sensitivity dominated, e.g. `parameter `a``.
+        direction: String,
+        /// Time at which the step could not be taken.
+        t: f64,
+        /// The step size that was too small.
+        h: f64,
+    },
     /// The loss, or its derivative along a direction, is NaN or infinite
     /// although the trajectory is finite (e.g. `sqrt` of a loss that is 0).
     NonFiniteGradient {
@@ -462,6 +474,21 @@ impl fmt::Display for GradientError {
                  unstably (tighten the tolerances or use a stiff solver)",
                 num(*t)
             ),
+            GradientError::SensitivityStepUnderflow {
+                pass,
+                direction,
+                t,
+                h,
+            } => write!(
+                f,
+                "step size underflow at t = {} (h = {h:e}) in {pass}: the error norm was dominated \
+                 by the sensitivity to {direction}, not by the values. Try ErrorNorm::ValuesOnly \
+                 (steps chosen for the values; check the gradient against a tighter tolerance), \
+                 the adjoint (sensitivity::adjoint::adjoint_gradient, one pass steered along a \
+                 random combination of the directions), or a looser atol (the partials are \
+                 measured with the states' atol)",
+                num(*t)
+            ),
             GradientError::NonFiniteGradient { what, value } => write!(
                 f,
                 "the derivative of the loss with respect to {what} is {} (the trajectory is finite; \
@@ -476,9 +503,9 @@ impl std::error::Error for GradientError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             GradientError::Sim(e) => Some(e),
-            GradientError::SensitivityGrowth { .. } | GradientError::NonFiniteGradient { .. } => {
-                None
-            }
+            GradientError::SensitivityGrowth { .. }
+            | GradientError::SensitivityStepUnderflow { .. }
+            | GradientError::NonFiniteGradient { .. } => None,
         }
     }
 }
@@ -612,7 +639,17 @@ impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
         model
             .check_initial(t0, &x0_values, p, slots)
             .map_err(|source| SimError::Model { t: t0, source })?;
-        let traj = solve(model, slots, &pt, &x0, t0, t1, opts)?;
+        let traj = solve(model, slots, &pt, &x0, t0, t1, opts).map_err(|e| {
+            let pass = match dirs.first() {
+                Some(&d) => format!(
+                    "the forward-mode pass of {} direction(s) from {}",
+                    dirs.len(),
+                    describe::<M>(d)
+                ),
+                None => "the solve".into(),
+            };
+            underflow_in(e, &pass, |j| describe::<M>(dirs[j]))
+        })?;
         check_growth::<M, T>(&traj, dirs)?;
         Ok(traj)
     }
@@ -663,6 +700,29 @@ impl<'a, M: Model, S: Slots> Problem<'a, M, S> {
             stats: traj.stats(),
             pass_stats: vec![traj.stats()],
         })
+    }
+}
+
+/// A [`SimError::StepSizeUnderflow`] that a sensitivity dominated as
+/// [`GradientError::SensitivityStepUnderflow`] in `pass`, with
+/// `direction(j)` naming derivative part `j`; any other error as it is.
+pub(crate) fn underflow_in(
+    e: SimError,
+    pass: &str,
+    direction: impl Fn(usize) -> String,
+) -> GradientError {
+    match e {
+        SimError::StepSizeUnderflow {
+            t,
+            h,
+            partial: Some(j),
+        } => GradientError::SensitivityStepUnderflow {
+            pass: pass.to_string(),
+            direction: direction(j),
+            t,
+            h,
+        },
+        e => e.into(),
     }
 }
 

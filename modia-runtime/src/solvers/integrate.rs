@@ -12,7 +12,7 @@
 use super::controller::PiController;
 use super::initial_step::initial_step;
 use super::method::{Method, StepTimes};
-use super::norm::error_norm;
+use super::norm::{dominant_partial, error_norm};
 use super::plan::Plan;
 use super::record::Recorder;
 use super::rhs::{Failure, Rhs, is_finite};
@@ -20,7 +20,7 @@ use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
 use crate::trajectory::{Stats, Trajectory};
-use crate::{Model, Options, Scalar, SimError, Slots, Solver};
+use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, Solver};
 
 /// Solves `x' = f(t, x, p)` of `model` from `x(t0) = x0` to `t1`.
 ///
@@ -226,7 +226,16 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             if h.is_nan() || h < min_step(t, span) {
                 return Err(match failure {
                     Some(f) => f.into_error::<M>(),
-                    None => SimError::StepSizeUnderflow { t, h },
+                    None => SimError::StepSizeUnderflow {
+                        t,
+                        h,
+                        partial: match plan.error_norm {
+                            ErrorNorm::WithPartials => {
+                                dominant_partial(&err, &y, &y_new, &plan.atol, plan.rtol)
+                            }
+                            ErrorNorm::ValuesOnly => None,
+                        },
+                    },
                 });
             }
             let next_stop = plan.stops[stop];
@@ -336,7 +345,11 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             };
             let h = t_new - t;
             if h <= 0.0 {
-                return Err(SimError::StepSizeUnderflow { t, h: dt });
+                return Err(SimError::StepSizeUnderflow {
+                    t,
+                    h: dt,
+                    partial: None,
+                });
             }
             method
                 .prepare(model, slots, rhs, t_first, &y)
@@ -384,10 +397,10 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ModelError;
     use crate::test_models::{
         Blowup, Failing, Forced, Kinked, KinkedUnannounced, Linear, Oscillator, Riccati,
     };
-    use crate::{ErrorNorm, ModelError};
     use num_dual::DualSVec64;
 
     #[test]
@@ -708,7 +721,11 @@ mod tests {
     fn a_step_that_cannot_shrink_further_is_an_underflow() {
         // x' = x², x(0) = 1 blows up at t = 1.
         match solve(&Riccati, &(), &[], &[1.0], 0.0, 2.0, &Options::default()) {
-            Err(SimError::StepSizeUnderflow { t, h }) => {
+            Err(SimError::StepSizeUnderflow {
+                t,
+                h,
+                partial: None,
+            }) => {
                 assert!((t - 1.0).abs() < 1e-4, "t = {t}");
                 assert!(h < min_step(t, 2.0), "h = {h:e}");
             }

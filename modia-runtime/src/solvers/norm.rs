@@ -40,13 +40,7 @@ pub fn error_norm<T: Scalar>(
     let mut norm = (sum / n as f64).sqrt();
     if kind == ErrorNorm::WithPartials {
         for j in 0..T::PARTIALS {
-            let mut sum = 0.0;
-            for i in 0..n {
-                let sc = atol[i] + rtol * y0[i].partial(j).abs().max(y1[i].partial(j).abs());
-                let r = err[i].partial(j) / sc;
-                sum += r * r;
-            }
-            let nj = (sum / n as f64).sqrt();
+            let nj = partial_norm(err, y0, y1, atol, rtol, j);
             // `max` would drop a NaN; keep it so that the step is rejected.
             if nj.is_nan() || nj > norm {
                 norm = nj;
@@ -54,6 +48,48 @@ pub fn error_norm<T: Scalar>(
         }
     }
     norm
+}
+
+/// `norm_j`, the scaled RMS of derivative direction `j` of the error.
+fn partial_norm<T: Scalar>(
+    err: &[T],
+    y0: &[T],
+    y1: &[T],
+    atol: &[f64],
+    rtol: f64,
+    j: usize,
+) -> f64 {
+    let n = err.len();
+    let mut sum = 0.0;
+    for i in 0..n {
+        let sc = atol[i] + rtol * y0[i].partial(j).abs().max(y1[i].partial(j).abs());
+        let r = err[i].partial(j) / sc;
+        sum += r * r;
+    }
+    (sum / n as f64).sqrt()
+}
+
+/// The derivative direction whose norm made [`error_norm`] (with
+/// [`ErrorNorm::WithPartials`]) exceed the value norm, the largest such one
+/// (a NaN counts as largest), or `None` when the values dominate: what a
+/// step-size underflow reports.
+pub(crate) fn dominant_partial<T: Scalar>(
+    err: &[T],
+    y0: &[T],
+    y1: &[T],
+    atol: &[f64],
+    rtol: f64,
+) -> Option<usize> {
+    let values = error_norm(err, y0, y1, atol, rtol, ErrorNorm::ValuesOnly);
+    let mut best: Option<(usize, f64)> = None;
+    for j in 0..T::PARTIALS {
+        let nj = partial_norm(err, y0, y1, atol, rtol, j);
+        let nj = if nj.is_nan() { f64::INFINITY } else { nj };
+        if nj > values && best.is_none_or(|(_, b)| nj > b) {
+            best = Some((j, nj));
+        }
+    }
+    best.map(|(j, _)| j)
 }
 
 #[cfg(test)]
@@ -97,6 +133,19 @@ mod tests {
         // A diluted norm (one RMS over values and partials) would be
         // sqrt(1 + 3) = 2 times smaller; this one is not.
         assert!(with > 0.07);
+    }
+
+    #[test]
+    fn the_dominant_partial_is_the_largest_beyond_the_values() {
+        let y = [D3::with_partials(1.0, &[1.0, 1.0, 1.0])];
+        let err = [D3::with_partials(1e-9, &[1e-3, 1e-2, 0.0])];
+        assert_eq!(dominant_partial(&err, &y, &y, &[1e-6], 1e-3), Some(1));
+        let values = [D3::with_partials(1.0, &[1e-9, 0.0, 0.0])];
+        assert_eq!(dominant_partial(&values, &y, &y, &[1e-6], 1e-3), None);
+        assert_eq!(
+            dominant_partial(&[1.0], &[1.0], &[1.0], &[1e-6], 1e-3),
+            None
+        );
     }
 
     #[test]

@@ -441,3 +441,78 @@ impl<T: Scalar> Recording<T> {
         Ok(rhs.evaluations)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_models::Oscillator;
+
+    /// The adjoint of `x(T)` with every tape stored and with checkpoints
+    /// every 300 steps, over 10⁵ fixed RK4 steps and 2·10⁴ adaptive
+    /// Tsit5 steps with save points.
+    #[test]
+    fn checkpointed_sweeps_equal_stored_ones_within_the_bound() {
+        let p = [1.0, 1.3];
+        let x0 = [1.0, 0.0];
+        let cases = [
+            (
+                Options::default()
+                    .solver(Solver::Rk4 { dt: 1e-4 })
+                    .dense(false),
+                10.0,
+                100_000,
+            ),
+            (
+                Options::default()
+                    .rtol(1e-12)
+                    .atol(1e-12)
+                    .dense(false)
+                    .saveat(vec![1.0, 17.3, 50.0]),
+                50.0,
+                0,
+            ),
+        ];
+        for (opts, t1, steps) in cases {
+            let stored = record(&Oscillator, &(), &p, &x0, 0.0, t1, &opts).unwrap();
+            let bounded = opts.clone().adjoint_stored_steps(300);
+            let check = record(&Oscillator, &(), &p, &x0, 0.0, t1, &bounded).unwrap();
+            let n_steps = stored.taping.log.len();
+            if steps > 0 {
+                assert_eq!(n_steps, steps);
+            }
+            assert_eq!(check.taping.log, stored.taping.log, "the same steps");
+            assert_eq!(check.taping.checkpoints.len(), n_steps.div_ceil(300) * 2);
+            assert!(check.taping.tapes.is_empty());
+            let saves = stored.trajectory().len();
+            let saved_bar: Vec<f64> = (0..2 * saves).map(|i| 0.1 * i as f64 - 0.2).collect();
+            let final_bar = [1.0, -0.5];
+            let a = stored
+                .sweep(&Oscillator, &(), &p, &saved_bar, &final_bar)
+                .unwrap();
+            let b = check
+                .sweep(&Oscillator, &(), &p, &saved_bar, &final_bar)
+                .unwrap();
+            assert_eq!(a.stored_steps, n_steps);
+            assert!(b.stored_steps <= 300, "{} tapes held", b.stored_steps);
+            for (u, v) in a
+                .x0_bar
+                .iter()
+                .chain(&a.p_bar)
+                .zip(b.x0_bar.iter().chain(&b.p_bar))
+            {
+                assert!((u - v).abs() <= 1e-12 * u.abs().max(1.0), "{u} vs {v}");
+            }
+            // And the gradient is the derivative of x(T): for w2, against
+            // the closed form of the oscillator without saves.
+            if saves == 0 {
+                // x = cos(w t), w = √w2: ∂x/∂w2 = −t sin(w t) / (2w); v' term.
+                let w = p[1].sqrt();
+                let (c, s) = ((w * t1).cos(), (w * t1).sin());
+                let dx = -t1 * s / (2.0 * w);
+                let dv = -(s / (2.0 * w) + t1 * c / 2.0);
+                let want = final_bar[0] * dx + final_bar[1] * dv;
+                assert!((a.p_bar[1] - want).abs() < 1e-7, "{} vs {want}", a.p_bar[1]);
+            }
+        }
+    }
+}
