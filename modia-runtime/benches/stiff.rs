@@ -1,7 +1,12 @@
 //! Robertson's stiff chemical kinetics to t = 1e4 at rtol 1e-6: Rodas4's
-//! time per solve and steps (Tsit5's step count is printed for comparison).
+//! time per solve and steps (Tsit5's step count is printed for comparison),
+//! and beside it in the same run the gradient of a loss of the final state
+//! with respect to k1..k3 by the Rodas4 adjoint (target: at most 5× the
+//! primal solve).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use modia_runtime::sensitivity::adjoint::adjoint_gradient;
+use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
 use modia_runtime::{Options, Solver, model, solve};
 use std::hint::black_box;
 
@@ -40,11 +45,37 @@ fn bench_robertson(c: &mut Criterion) {
         Ok(t) => println!("Tsit5 to t = 40 only: {:?}", t.stats()),
         Err(e) => println!("Tsit5 to t = 40: {e}"),
     }
-    c.bench_function("Robertson to 1e4: Rodas4 rtol 1e-6", |b| {
+    // The loss: squared deviations of y(1e4) from values near the solution.
+    let loss = CheckpointMse::new(vec![1e4], vec![0, 1, 2], vec![vec![0.02, 8e-8, 0.98]])
+        .expect("a valid loss");
+    let wrt = Wrt::params(&["k1", "k2", "k3"]);
+    let adjoint = || {
+        adjoint_gradient(
+            &Robertson,
+            &(),
+            black_box(&p),
+            &[None; 3],
+            0.0,
+            1e4,
+            &opts,
+            &wrt,
+            &loss,
+        )
+        .expect("the adjoint runs")
+    };
+    let g = adjoint();
+    println!(
+        "Rodas4 adjoint: loss {:e}, gradient {:?}, {:?}",
+        g.value, g.gradient, g.stats
+    );
+    let mut group = c.benchmark_group("Robertson to 1e4, Rodas4 rtol 1e-6");
+    group.bench_function("primal solve", |b| {
         b.iter(|| {
             solve(&Robertson, &(), black_box(&p), &x0, 0.0, 1e4, &opts).expect("Robertson solves")
         })
     });
+    group.bench_function("adjoint gradient w.r.t. k1..k3", |b| b.iter(adjoint));
+    group.finish();
 }
 
 criterion_group!(benches, bench_robertson);
