@@ -205,10 +205,10 @@ mod layering {
                 }
                 let code = code_of(&std::fs::read_to_string(&path).unwrap());
                 for name in crate_paths(&code) {
-                    if let Some(m) = module_of(&name, &modules, &reexports) {
-                        if m != top {
-                            edges.entry(top.clone()).or_default().insert(m);
-                        }
+                    if let Some(m) = module_of(&name, &modules, &reexports)
+                        && m != top
+                    {
+                        edges.entry(top.clone()).or_default().insert(m);
                     }
                 }
             }
