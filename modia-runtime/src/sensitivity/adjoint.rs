@@ -41,10 +41,15 @@
 //! [`Gradient::value`] is always the loss of the `f64` solve at the
 //! requested options, the value the primal solve gives.
 //!
-//! * With [`crate::ErrorNorm::ValuesOnly`] the taped solve *is* that `f64`
-//!   solve: the steps are chosen for the values, and the gradient is the
-//!   one forward mode computes with that norm, to rounding.
-//! * With the default [`crate::ErrorNorm::WithPartials`], steps chosen for
+//! * With [`crate::ErrorNorm::ValuesOnly`], and for Rodas4 always, the
+//!   taped solve *is* that `f64` solve: the steps are chosen for the
+//!   values, and the gradient is the one forward mode computes with the
+//!   values-only norm, to rounding. (Rodas4 is L-stable: on the steps of
+//!   the values the sensitivities are integrated stably too, and a taped
+//!   dual solve would cost Rodas4's fourteen extra dual evaluations per
+//!   step.)
+//! * With the default [`crate::ErrorNorm::WithPartials`] and an explicit
+//!   method, steps chosen for
 //!   the values alone can leave the sensitivities unstable (on the
 //!   grey-box vehicle at rtol 1e-3 the gradient is then off by a factor of
 //!   10¹⁰). So the taped solve runs in `Dual64`, seeded along one fixed
@@ -92,7 +97,7 @@ use super::gradient::{
 use crate::autodiff::{LANES, Lane, unit};
 use crate::solvers::reverse::{Recording, record};
 use crate::trajectory::Trajectory;
-use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, solve};
+use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, Solver, solve};
 use num_dual::Dual64;
 use rand::{RngExt, SeedableRng};
 
@@ -103,8 +108,8 @@ use rand::{RngExt, SeedableRng};
 /// Arguments as for [`super::gradient::gradient`]. The loss sees the states
 /// at its checkpoints (or the options' save points) and the final state;
 /// its trajectory has no dense output. [`Gradient::passes`] counts the
-/// forward solves (2 with [`ErrorNorm::WithPartials`]: the primal for the
-/// value and the taped one, 1 with [`ErrorNorm::ValuesOnly`]), and
+/// forward solves (2 with [`ErrorNorm::WithPartials`] and an explicit
+/// method: the primal for the value and the taped one; 1 otherwise), and
 /// [`Gradient::stats`] adds the sweep's right-hand sides to their work; see
 /// the [module docs](self) for what is differentiated.
 #[allow(clippy::too_many_arguments)]
@@ -130,31 +135,31 @@ pub fn adjoint_gradient<M: Model, S: Slots, L: Loss>(
         t0,
         dirs: &dirs,
     };
-    let (value, gradient, pass_stats, sweep) = match o.error_norm {
-        ErrorNorm::ValuesOnly => {
-            let rec = problem.record::<f64>(&[], t0, t1, &o)?;
-            let value = loss.eval(rec.trajectory())?;
-            let (g, sweep) = problem.sweep(&rec, loss)?;
-            (value, g, vec![rec.trajectory().stats()], sweep)
-        }
-        ErrorNorm::WithPartials => {
-            let x0 = problem.initial_state::<f64>(&[])?;
-            let primal = solve(model, slots, p, &x0, t0, t1, &o)?;
-            let value = loss.eval(&primal)?;
-            let rec = problem
-                .record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)
-                .map_err(|e| {
-                    let pass = format!(
-                        "the adjoint's taped forward pass (Dual64, its steps controlled along a \
+    // Rodas4 is L-stable: on the steps of the values it integrates the
+    // sensitivities stably too, so its taped solve is the primal one.
+    let probe = o.error_norm == ErrorNorm::WithPartials && o.solver != Solver::Rodas4;
+    let (value, gradient, pass_stats, sweep) = if !probe {
+        let rec = problem.record::<f64>(&[], t0, t1, &o)?;
+        let value = loss.eval(rec.trajectory())?;
+        let (g, sweep) = problem.sweep(&rec, loss)?;
+        (value, g, vec![rec.trajectory().stats()], sweep)
+    } else {
+        let x0 = problem.initial_state::<f64>(&[])?;
+        let primal = solve(model, slots, p, &x0, t0, t1, &o)?;
+        let value = loss.eval(&primal)?;
+        let rec = problem
+            .record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)
+            .map_err(|e| {
+                let pass = format!(
+                    "the adjoint's taped forward pass (Dual64, its steps controlled along a \
                          random combination of the {} directions)",
-                        dirs.len()
-                    );
-                    underflow_in(e, &pass, |_| "that combination".into())
-                })?;
-            let (g, sweep) = problem.sweep(&rec, loss)?;
-            let stats = vec![primal.stats(), rec.trajectory().stats()];
-            (value, g, stats, sweep)
-        }
+                    dirs.len()
+                );
+                underflow_in(e, &pass, |_| "that combination".into())
+            })?;
+        let (g, sweep) = problem.sweep(&rec, loss)?;
+        let stats = vec![primal.stats(), rec.trajectory().stats()];
+        (value, g, stats, sweep)
     };
     let mut stats = pass_stats
         .iter()
