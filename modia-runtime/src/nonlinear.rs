@@ -24,7 +24,7 @@
 //! (parallel tests, chunked gradients) do not disturb the count.
 
 use crate::autodiff::{Lane, forward_vjp};
-use crate::solvers::lu::{LuArray, Singular};
+use crate::linalg::lu::{LuArray, Singular};
 use crate::{ModelError, Scalar};
 use num_dual::DualSVec64;
 use std::cell::Cell;

@@ -40,6 +40,7 @@
 use super::Method;
 use super::gradient::{
     Gradient, GradientError, TrajectorySensitivities, check_init, finished, loss_options, prepare,
+    underflow_in,
 };
 use super::loss::Loss;
 use super::wrt::{Direction, Wrt, describe};
@@ -138,7 +139,17 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
         model
             .check_initial(t0, &x0_values, p, slots)
             .map_err(|source| SimError::Model { t: t0, source })?;
-        let traj = solve(model, slots, &pt, &x0, t0, t1, opts)?;
+        let traj = solve(model, slots, &pt, &x0, t0, t1, opts).map_err(|e| {
+            let pass = match dirs.first() {
+                Some(&d) => format!(
+                    "the forward-mode pass of {} direction(s) from {}",
+                    dirs.len(),
+                    describe::<M>(d)
+                ),
+                None => "the solve".into(),
+            };
+            underflow_in(e, &pass, |j| describe::<M>(dirs[j]))
+        })?;
         check_growth::<M, T>(&traj, dirs)?;
         Ok(traj)
     }
@@ -166,33 +177,6 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
         );
         Ok((primal?, passes.into_iter().collect::<Result<_, _>>()?))
     }
-}
-
-/// Runs `method` (a gradient by another method, e.g. the adjoint) on the
-/// current thread while the primal `f64` solve runs beside it on rayon's
-/// pool, and replaces the value `method` reports by the primal's loss (its
-/// own value goes into [`Gradient::value_spread`]), so that every method
-/// reports the loss of the solve at the options. The loss is evaluated on
-/// the current thread, after `method`.
-pub(crate) fn beside_primal<M: Model + Sync, S: Slots + Sync, L: Loss>(
-    passes: &Passes<'_, M, S>,
-    opts: &Options,
-    loss: &L,
-    method: impl FnOnce() -> Result<Gradient, GradientError>,
-) -> Result<Gradient, GradientError> {
-    let o = loss_options::<M, L>(opts, loss, passes.t0, passes.t1)?;
-    let mut primal = None;
-    let g = rayon::in_place_scope(|s| {
-        s.spawn(|_| primal = Some(passes.pass::<f64>(&o, &[])));
-        method()
-    });
-    let mut g = g?;
-    let primal = primal.expect("the scope ran the primal")?;
-    let value = loss.eval(&primal)?;
-    g.value_spread = (g.value - value).abs();
-    g.value = value;
-    g.stats = g.stats + primal.stats();
-    finished::<M>(g)
 }
 
 /// The growth check on the saved points and the final state.
@@ -308,7 +292,7 @@ fn chunked<M: Model + Sync, S: Slots + Sync, L: Loss, T: Scalar>(
     width: usize,
 ) -> Result<Gradient, GradientError> {
     let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width)?;
-    // The primal last, as for the adjoint (`beside_primal`).
+    // The primal last, as the adjoint does.
     let losses = trajs
         .iter()
         .map(|traj| loss.eval(traj))

@@ -36,6 +36,18 @@ pub enum GradientError {
         /// The value of the state.
         value: f64,
     },
+    /// The step size underflowed in a sensitivity solve because a
+    /// sensitivity, not the values, dominated the error norm.
+    SensitivityStepUnderflow {
+        /// Which solve: a forward-mode pass or the adjoint's taped pass.
+        pass: String,
+        /// The direction whose sensitivity dominated, e.g. `parameter `a``.
+        direction: String,
+        /// Time at which the step could not be taken.
+        t: f64,
+        /// The step size that was too small.
+        h: f64,
+    },
     /// The loss, or its derivative along a direction, is NaN or infinite
     /// although the trajectory is finite (e.g. `sqrt` of a loss that is 0).
     NonFiniteGradient {
@@ -63,6 +75,21 @@ impl fmt::Display for GradientError {
                  unstably (tighten the tolerances or use a stiff solver)",
                 num(*t)
             ),
+            GradientError::SensitivityStepUnderflow {
+                pass,
+                direction,
+                t,
+                h,
+            } => write!(
+                f,
+                "step size underflow at t = {} (h = {h:e}) in {pass}: the error norm was dominated \
+                 by the sensitivity to {direction}, not by the values. Try ErrorNorm::ValuesOnly \
+                 (steps chosen for the values; check the gradient against a tighter tolerance), \
+                 the adjoint (Method::Adjoint, one pass steered along a \
+                 random combination of the directions), or a looser atol (the partials are \
+                 measured with the states' atol)",
+                num(*t)
+            ),
             GradientError::NonFiniteGradient { what, value } => write!(
                 f,
                 "the derivative of the loss with respect to {what} is {} (the trajectory is finite; \
@@ -77,9 +104,9 @@ impl std::error::Error for GradientError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             GradientError::Sim(e) => Some(e),
-            GradientError::SensitivityGrowth { .. } | GradientError::NonFiniteGradient { .. } => {
-                None
-            }
+            GradientError::SensitivityGrowth { .. }
+            | GradientError::SensitivityStepUnderflow { .. }
+            | GradientError::NonFiniteGradient { .. } => None,
         }
     }
 }
@@ -132,6 +159,29 @@ pub struct TrajectorySensitivities {
     pub value_spread: f64,
     /// Work of all solves together.
     pub stats: Stats,
+}
+
+/// A [`SimError::StepSizeUnderflow`] that a sensitivity dominated as
+/// [`GradientError::SensitivityStepUnderflow`] in `pass`, with
+/// `direction(j)` naming derivative part `j`; any other error as it is.
+pub(crate) fn underflow_in(
+    e: SimError,
+    pass: &str,
+    direction: impl Fn(usize) -> String,
+) -> GradientError {
+    match e {
+        SimError::StepSizeUnderflow {
+            t,
+            h,
+            partial: Some(j),
+        } => GradientError::SensitivityStepUnderflow {
+            pass: pass.to_string(),
+            direction: direction(j),
+            t,
+            h,
+        },
+        e => e.into(),
+    }
 }
 
 /// `g`, unless its value or an entry of its gradient is not finite.

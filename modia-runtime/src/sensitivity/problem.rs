@@ -28,8 +28,7 @@
 
 use super::adjoint::adjoint_gradient;
 use super::forward::{
-    Passes, WIDTHS, beside_primal, chunk_width, gradient_of_width, pass_rounds,
-    trajectory_sensitivities,
+    Passes, WIDTHS, chunk_width, gradient_of_width, pass_rounds, trajectory_sensitivities,
 };
 use super::gradient::{Gradient, GradientError, TrajectorySensitivities, prepare};
 use super::jacobian::{parameter_jacobian, state_jacobian};
@@ -178,7 +177,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         match self.resolve(method, wrt)? {
             Method::Forward { width } => gradient_of_width(&passes, opts, wrt, loss, width),
             // `resolve` gives Forward or Adjoint.
-            Method::Adjoint | Method::Auto => beside_primal(&passes, opts, loss, || {
+            Method::Adjoint | Method::Auto => {
                 let Passes {
                     model,
                     slots,
@@ -188,7 +187,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
                     t1,
                 } = passes;
                 adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
-            }),
+            }
         }
     }
 

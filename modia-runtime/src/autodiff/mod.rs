@@ -1,14 +1,27 @@
 //! Forward-mode building blocks shared by slots, models, solvers and
-//! sensitivities: dual-number seeding and vector–Jacobian products by
-//! chunks of directions.
+//! sensitivities: dual-number seeding ([`unit`]), vector–Jacobian products
+//! by chunks of directions ([`forward_vjp`]) and the Jacobians of a model's
+//! right-hand side ([`jacobian`]).
 //!
 //! This module sits below every layer that differentiates, so none of them
 //! needs to import another for it.
 
+pub mod jacobian;
+
 use crate::Scalar;
 
+/// Directions per chunk of the forward-mode products.
+pub(crate) const LANES: usize = 8;
+
 /// The dual number of the forward-mode vector–Jacobian products.
-pub(crate) type Lane = num_dual::DualSVec64<8>;
+pub(crate) type Lane = num_dual::DualSVec64<LANES>;
+
+/// `0 + ε_lane` in `LANES` directions.
+pub(crate) fn unit(lane: usize) -> Lane {
+    let mut e = [0.0; LANES];
+    e[lane] = 1.0;
+    Lane::with_partials(0.0, &e)
+}
 
 /// `(ā, b̄) += (∂y/∂(a, b))ᵀ · y_bar` for `y = eval(a, b)` (its outputs
 /// starting from zero), by forward mode in chunks of eight entries of `a`
@@ -27,12 +40,10 @@ pub(crate) fn forward_vjp<E>(
     // The entries of `a`, then those of `b`: direction j is entry j.
     let mut ab: Vec<Lane> = a.iter().chain(b).map(|&v| Lane::constant(v)).collect();
     let mut y = vec![Lane::constant(0.0); y_bar.len()];
-    for start in (0..ab.len()).step_by(8) {
-        let end = ab.len().min(start + 8);
+    for start in (0..ab.len()).step_by(LANES) {
+        let end = ab.len().min(start + LANES);
         for (lane, v) in ab[start..end].iter_mut().enumerate() {
-            let mut e = [0.0; 8];
-            e[lane] = 1.0;
-            *v = Lane::with_partials(v.re, &e);
+            *v = unit(lane) + v.re;
         }
         y.iter_mut().for_each(|v| *v = Lane::constant(0.0));
         eval(&ab[..na], &ab[na..], &mut y)?;
