@@ -3,6 +3,9 @@
 //! other, and the gradient with respect to every weight, parameter and
 //! initial value is forward mode's on the same steps.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp, Residual};
 use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
@@ -86,4 +89,12 @@ fn slots_in_series_are_differentiated_as_forward_mode_does() {
         "{:?}",
         &a.gradient[..2]
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Chained, &(), true, 1);
+    vjp_check::check(&Chained, &(net(2, 1), Residual(net(3, 2))), true, 2);
 }

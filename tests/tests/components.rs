@@ -2,6 +2,9 @@
 //! test circuits and mechanical and thermal systems from the standard
 //! library (another crate), against their analytic solutions.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Resistor};
 use modia_runtime::library::{heat, rotational, translational};
 use modia_runtime::{Model, Options, Simulation, model};
@@ -270,4 +273,16 @@ fn a_replaced_equation_of_a_base_from_another_crate_changes_the_result_as_predic
             .any(|e| e.text == "mass.m * mass.a = mass.flange_a.f + mass.flange_b.f + mass.F"),
         "{s}"
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&FilterCircuit, &(), true, 1);
+    vjp_check::check(&FilterCircuit2, &(), true, 2);
+    vjp_check::check(&HeatRod, &(), true, 3);
+    vjp_check::check(&SpringMass, &(), true, 4);
+    vjp_check::check(&Torsion, &(), true, 5);
+    vjp_check::check(&PushedOscillator, &(), true, 7);
 }

@@ -1,6 +1,9 @@
 //! `der(time)` is 1: on its own, inside expressions, and in a constraint
 //! that index reduction differentiates.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::{Options, Simulation, model};
 
 model! {
@@ -50,4 +53,12 @@ fn der_of_time_is_one_after_index_reduction() {
         assert!((sol["x"][k] - t.sin()).abs() < 1e-9, "x at t = {t}");
         assert!((sol["v"][k] - t.cos()).abs() < 1e-9, "v at t = {t}");
     }
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&DerTime, &(), true, 1);
+    vjp_check::check(&DerTimeConstraint, &(), true, 2);
 }

@@ -1,6 +1,9 @@
 //! Modia's first-order test models against their analytic solutions, through
 //! the whole pipeline: `model!` → generated code → Tsit5 → results by name.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::{Model, Options, SimError, Simulation, model};
 
 model! {
@@ -172,4 +175,13 @@ fn derivatives_work_in_dual_numbers() {
         err.to_string(),
         "the model needs 1 states, but 2 were given"
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&FirstOrder, &(), true, 1);
+    vjp_check::check(&FirstOrderSine, &(), true, 2);
+    vjp_check::check(&Affine, &(), true, 3);
 }

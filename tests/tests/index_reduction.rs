@@ -2,6 +2,9 @@
 //! reduction, symbolic differentiation, dummy-derivative state selection,
 //! and time events from `if` conditions on `time`.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::{
     BlockKind, CheckpointMse, GradientError, Model, ModelError, Options, Scalar, SimError,
     Simulation, Wrt, gradient, model,
@@ -430,4 +433,19 @@ fn an_alias_keeps_an_init_its_representative_has_already_and_it_is_checked() {
     sim.set("y0", 2.0).unwrap();
     let err = sim.simulate(0.0, 1.0, &opts).unwrap_err();
     assert_eq!(inconsistent(err), (0.0, "y", 2.0, -1.0));
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&TwoInertiasAndIdealGear, &(), true, 1);
+    vjp_check::check(&GearInitOnPhi1, &(), true, 2);
+    vjp_check::check(&AliasedInits, &(), true, 3);
+    vjp_check::check(&GearInitOnBoth, &(), true, 4);
+    vjp_check::check(&InitOnAlgebraic, &(), true, 5);
+    vjp_check::check(&CartesianPendulum, &(), true, 6);
+    vjp_check::check(&LenPendulum, &(), true, 7);
+    vjp_check::check(&AnglePendulum, &(), true, 8);
+    vjp_check::check(&SingularLRRL, &(), true, 9);
 }

@@ -3,6 +3,9 @@
 //! them. The derived model's slot report is that of the tagged equations,
 //! its physics is the base's bit for bit, and a network fills the slot.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::{Model, Options, Simulation, Slot, model};
 
@@ -142,4 +145,18 @@ fn a_network_in_the_slot_runs() {
             .simulate(0.0, 2.0, &Options::default().saveat_every(0.5))
             .unwrap()["v"]
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let net = Mlp::new(&[5, 8, 2], &[Activation::Tanh, Activation::Softplus])
+        .unwrap()
+        .with_seed(3);
+    vjp_check::check(&Braking, &(), true, 1);
+    vjp_check::check(&BrakingGreyBox, &(), true, 2);
+    vjp_check::check(&BrakingGreyBox, &(net.clone(),), true, 3);
+    vjp_check::check(&BrakingDerivedInputs, &(net.clone(),), true, 4);
+    vjp_check::check(&BrakingGreyBoxAgain, &(net,), true, 5);
 }

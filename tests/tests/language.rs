@@ -3,6 +3,9 @@
 //! logarithm, and `der()` of an expression is differentiated symbolically.
 //! Each against its closed form.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::{Options, Simulation, model};
 
 model! {
@@ -67,4 +70,12 @@ fn powers_bind_tightest_and_log_is_natural() {
         close("s", (i + 1.0).powf(2.0) / 2.0);
         close("l", 3.0 * i.ln());
     }
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Accreting, &(), true, 1);
+    vjp_check::check(&Powers, &(), true, 2);
 }

@@ -3,6 +3,9 @@
 //! the standard library, against a hand-written derivative of the same
 //! circuit, and the same ladder with an ANN slot in the middle.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Resistor};
 use modia_runtime::{Model, Options, Simulation, model};
 
@@ -333,4 +336,22 @@ fn a_slot_in_a_split_model_is_its_physics() {
     let der_z = value(states, &ders, "z");
     assert!((der_z - (w - value(states, &x, "z"))).abs() < 1e-12);
     assert_eq!(value(vars, &out, "der(z)"), der_z);
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let inputs = ProbedLadder.structure().slot("probe").unwrap().inputs.len();
+    let net = modia_runtime::ann::Mlp::new(
+        &[inputs, 3, 1],
+        &[
+            modia_runtime::ann::Activation::Tanh,
+            modia_runtime::ann::Activation::Identity,
+        ],
+    )
+    .unwrap();
+    vjp_check::check(&Ladder, &(), false, 1);
+    vjp_check::check(&ProbedLadder, &(), false, 2);
+    vjp_check::check(&ProbedLadder, &(net,), false, 3);
 }

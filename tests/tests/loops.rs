@@ -1,6 +1,9 @@
 //! Algebraic loops through the whole pipeline: tearing, linear loops solved
 //! directly, nonlinear loops by Newton with exact dual derivatives.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::nonlinear::{newton_stats, reset_newton_stats};
 use modia_runtime::num_dual::Dual64;
 use modia_runtime::{BlockKind, Model, Options, Scalar, Simulation, model, solve};
@@ -249,4 +252,12 @@ fn generated_loop_code_reads_as_a_torn_block() {
         "{}",
         Bridge::SOURCE
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Bridge, &(), true, 1);
+    vjp_check::check(&DiodeCircuit, &(), true, 2);
 }

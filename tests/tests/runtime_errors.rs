@@ -2,6 +2,9 @@
 //! time, the variable and the cause: never `Ok` with NaN inside, never a
 //! panic (issue 10, defects 7, 12 and 13).
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp, Scaling};
 use modia_runtime::sensitivity::adjoint::adjoint_gradient;
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
@@ -360,4 +363,16 @@ fn a_nan_gradient_entry_is_an_error_naming_its_direction() {
             "{e}"
         );
     }
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity]).unwrap();
+    vjp_check::check(&Domain, &(), true, 1);
+    vjp_check::check(&Stiff, &(), true, 2);
+    vjp_check::check(&Ramp, &(), true, 3);
+    vjp_check::check(&Rate, &(), true, 4);
+    vjp_check::check(&Rate, &(net,), true, 5);
 }

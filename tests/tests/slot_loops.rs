@@ -3,6 +3,9 @@
 //! implementation fills the slot, and derivatives with respect to the
 //! network weights come out of the Newton solve exactly.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp, Physics, Scaling};
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt, gradient};
 use modia_runtime::{BlockKind, Model, Options, Simulation, model};
@@ -290,4 +293,24 @@ fn the_adjoint_runs_through_loops_with_the_physics_and_refuses_a_network_there()
             .contains("slot `diode` of model DiodeSlot lies in an algebraic loop"),
         "{err}"
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let net = |inputs| {
+        Mlp::new(&[inputs, 4, 1], &[Activation::Tanh, Activation::Identity])
+            .unwrap()
+            .with_seed(inputs as u64)
+    };
+    vjp_check::check(&DiodePlain, &(), true, 1);
+    vjp_check::check(&DiodeSlot, &(), true, 2);
+    vjp_check::check(&DiodeSlot, &(diode_net(),), true, 3);
+    vjp_check::check(&CoupledPlain, &(), true, 4);
+    vjp_check::check(&Coupled, &(), true, 5);
+    let inputs = |slot| Coupled.structure().slot(slot).unwrap().inputs.len();
+    vjp_check::check(&Coupled, &(net(inputs("f")), net(inputs("g"))), true, 6);
+    vjp_check::check(&Feedback, &(), true, 7);
+    vjp_check::check(&Feedback, &(net(2),), true, 8);
 }

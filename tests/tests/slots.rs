@@ -2,6 +2,9 @@
 //! untagged model bit for bit, networks and residual networks replace it,
 //! and a user's own `Slot` plugs in.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp, Physics, Residual};
 use modia_runtime::{Model, Options, Scalar, Simulation, Slot, Weights, model};
 
@@ -133,4 +136,18 @@ fn a_network_and_a_residual_network_fill_the_slot() {
     assert_eq!(d[1], accel(physics + f_net[0]));
     // The weights must be passed: without them it is a dimension error.
     assert!(Damped.derivatives(0.0, &x, &p, &(net,), &mut d).is_err());
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let net = Mlp::new(&[2, 4, 1], &[Activation::Tanh, Activation::Identity])
+        .unwrap()
+        .with_seed(5);
+    vjp_check::check(&DampedPlain, &(), true, 1);
+    vjp_check::check(&Damped, &(), true, 2);
+    vjp_check::check(&Damped, &(Linear,), true, 3);
+    vjp_check::check(&Damped, &(net.clone(),), true, 4);
+    vjp_check::check(&Damped, &(Residual(net),), true, 5);
 }

@@ -1,5 +1,8 @@
 //! Training an ANN slot on a trajectory by the growing horizon with Adam.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
 use modia_runtime::train::{Adam, Gradients, GrowingHorizon, Setup, TrainError, train};
@@ -192,4 +195,12 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     .unwrap();
     assert_eq!(reference.last, training.last);
     assert_eq!(limited, stopped);
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Decay, &(), true, 1);
+    vjp_check::check(&Decay, &(network(),), true, 2);
 }
