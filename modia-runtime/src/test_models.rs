@@ -5,6 +5,9 @@
 
 use crate::{Model, ModelError, Scalar, Slots, Structure};
 
+#[path = "../../tests/tests/common/vjp_check.rs"]
+mod vjp_check;
+
 /// A small deterministic generator of uniform numbers in [0, 1).
 pub struct Lcg(pub u64);
 
@@ -194,4 +197,25 @@ impl Model for Failing {
         static FAILING: Structure = Structure::states_only(&["x"]);
         &FAILING
     }
+}
+
+/// The generated reverse sweep of every model here but the hand-written
+/// [`Failing`] equals the dual-number vector–Jacobian product to 1e-12 at
+/// random points (the check the integration tests run on theirs).
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Linear, &(), true, 1);
+    vjp_check::check(&Oscillator, &(), true, 2);
+    vjp_check::check(&Growth, &(), true, 3);
+    vjp_check::check(&Kinked, &(), true, 4);
+    vjp_check::check(&Switched, &(), true, 5);
+    vjp_check::check(&KinkedUnannounced, &(), true, 6);
+    vjp_check::check(&Blowup, &(), true, 7);
+    vjp_check::check(&Forced, &(), true, 8);
+    vjp_check::check(&Riccati, &(), true, 9);
+    vjp_check::check(&Scaled, &(), true, 10);
+    vjp_check::check(&Robertson, &(), true, 11);
+    vjp_check::check(&VanDerPol, &(), true, 12);
+    vjp_check::check(&Prothero, &(), true, 13);
+    vjp_check::check(&Chain, &(), true, 14);
 }

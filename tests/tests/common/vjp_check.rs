@@ -5,7 +5,7 @@
 //!
 //! Shared by the integration tests of the `tests` crate, gbm-vehicle's and
 //! the runtime's own models (`#[path]`-included, so it names the runtime as
-//! `modia_runtime` only).
+//! `modia_runtime` only: the runtime names itself so too).
 
 use modia_runtime::num_dual::DualSVec64;
 use modia_runtime::{Model, Scalar, Slots};
