@@ -351,7 +351,9 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
         ],
     )
     .unwrap();
-    vjp_check::check(&Ladder, &(), false, 1);
-    vjp_check::check(&ProbedLadder, &(), false, 2);
-    vjp_check::check(&ProbedLadder, &(net,), false, 3);
+    // The reverse sweep is split into parts as `derivatives` is.
+    assert!(Ladder::SOURCE.contains("fn derivatives_vjp_part_2"));
+    vjp_check::check(&Ladder, &(), true, 1);
+    vjp_check::check(&ProbedLadder, &(), true, 2);
+    vjp_check::check(&ProbedLadder, &(net,), true, 3);
 }

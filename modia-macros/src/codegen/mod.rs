@@ -611,6 +611,14 @@ mod tests {
     use super::*;
     use crate::syntax::ModelBlock;
 
+    /// The position of `line` among the trimmed lines of the generated
+    /// `src` (a panic showing `src` if it is not there).
+    pub(super) fn line_of(src: &str, line: &str) -> usize {
+        src.lines()
+            .position(|l| l.trim() == line)
+            .unwrap_or_else(|| panic!("no `{line}` in\n{src}"))
+    }
+
     /// The formatted `derivatives` of the first model in `src`.
     fn derivatives_source(src: &str) -> String {
         let block: ModelBlock = syn::parse_str(src).unwrap();
@@ -635,13 +643,7 @@ mod tests {
                 }
             }",
         );
-        let lines: Vec<&str> = src.lines().map(str::trim).collect();
-        let find = |line: &str| {
-            lines
-                .iter()
-                .position(|l| *l == line)
-                .unwrap_or_else(|| panic!("no `{line}` in\n{src}"))
-        };
+        let find = |line: &str| line_of(&src, line);
         // The model's own `sin_x` keeps its name; the shared sine gets another.
         let pair = find("let (sin_x_, cos_x) = ::modia_runtime::math::sin_cos(x);");
         let g = find("let g_y = ::modia_runtime::math::user_fn::<T, _, _>(g, (y,));");

@@ -9,6 +9,8 @@
 //! array, loads the states and parameters it reads, evaluates its steps,
 //! stores its results into the output array itself and returns the values
 //! that later parts read. Smaller models keep their single function.
+//! `derivatives_vjp` is split the same way (see `vjp.rs`): the parts'
+//! forward values, then one reverse function per part, last part first.
 
 use super::{Generator, Signal, index};
 use crate::slots::Step;
@@ -30,6 +32,34 @@ const PART_ALIASES: usize = 500;
 pub(super) enum Value {
     Var(usize),
     Der(usize),
+}
+
+impl Value {
+    /// The value as a leaf of expressions.
+    pub(super) fn expr(self) -> Expr {
+        match self {
+            Value::Var(v) => Expr::Var(v),
+            Value::Der(v) => Expr::Der(v),
+        }
+    }
+}
+
+/// One part of a split function.
+pub(super) struct Part<'s> {
+    /// Its steps, in order.
+    pub steps: &'s [Step],
+    /// The values of earlier parts that it reads, by local name.
+    pub inputs: Vec<Value>,
+    /// The values it computes that later parts read, in order.
+    pub outputs: Vec<Value>,
+    /// Every value it computes, in order.
+    pub defines: Vec<Value>,
+    /// The states its steps read (with repetitions).
+    pub states: Vec<usize>,
+    /// The parameters its steps read (as expressions, for `load_params`).
+    pub params: Vec<Expr>,
+    /// Its doc comment: which steps it evaluates.
+    pub doc: String,
 }
 
 /// What one step reads and computes.
@@ -101,20 +131,11 @@ impl Generator<'_> {
         io
     }
 
-    /// The statements of a split function body: one nested function per
-    /// part of `steps`, then their calls in order. `output` names the output
-    /// array (`&mut [T; n_out]`), `store` gives a computed value's position
-    /// in it, if it is stored.
-    pub(super) fn split(
-        &self,
-        function: &str,
-        steps: &[Step],
-        output: &Ident,
-        n_out: usize,
-        store: &dyn Fn(Value) -> Option<usize>,
-    ) -> TokenStream {
-        let parts: Vec<&[Step]> = steps.chunks(PART_STEPS).collect();
-        let ios: Vec<Vec<StepIo>> = parts
+    /// `steps` cut into parts of [`PART_STEPS`], each with the values of
+    /// earlier parts that it reads and those that later parts read from it.
+    pub(super) fn parts<'s>(&self, steps: &'s [Step]) -> Vec<Part<'s>> {
+        let chunks: Vec<&[Step]> = steps.chunks(PART_STEPS).collect();
+        let ios: Vec<Vec<StepIo>> = chunks
             .iter()
             .map(|p| p.iter().map(|s| self.step_io(s)).collect())
             .collect();
@@ -133,6 +154,58 @@ impl Generator<'_> {
                 }
             }
         }
+        let first = |k: usize| k * PART_STEPS + 1;
+        (chunks.iter().zip(ios).enumerate())
+            .map(|(k, (steps, part))| {
+                let mut inputs: Vec<Value> = Vec::new();
+                let mut states: Vec<usize> = Vec::new();
+                let mut params: Vec<Expr> = Vec::new();
+                for io in &part {
+                    for &r in &io.reads {
+                        if producer.get(&r).is_some_and(|&p| p < k) && !inputs.contains(&r) {
+                            inputs.push(r);
+                        }
+                    }
+                    states.extend(&io.states);
+                    params.extend(io.params.iter().cloned());
+                }
+                inputs.sort_by_key(|&v| self.value_local(v).to_string());
+                let defines: Vec<Value> = part.iter().flat_map(|io| io.defines.clone()).collect();
+                let outputs = (defines.iter().copied())
+                    .filter(|d| last_reader.get(d).is_some_and(|&r| r > k))
+                    .collect();
+                Part {
+                    steps,
+                    inputs,
+                    outputs,
+                    defines,
+                    states,
+                    params,
+                    doc: format!(
+                        " Steps {} to {} of {}.",
+                        first(k),
+                        first(k) + steps.len() - 1,
+                        chunks.iter().map(|p| p.len()).sum::<usize>()
+                    ),
+                }
+            })
+            .collect()
+    }
+
+    /// The statements of a split function body: one nested function per
+    /// part of `steps`, then their calls in order. `output` names the output
+    /// array (`&mut [T; n_out]`), `store` gives a computed value's position
+    /// in it, if it is stored. The calls bind the values that later parts
+    /// read to their locals; a part that stores nothing and computes nothing
+    /// that a later part reads is left out.
+    pub(super) fn split(
+        &self,
+        function: &str,
+        steps: &[Step],
+        output: &Ident,
+        n_out: usize,
+        store: &dyn Fn(Value) -> Option<usize>,
+    ) -> TokenStream {
         let (n_x, n_p, n_out) = (
             index(self.causal.states.len()),
             index(self.model.params.len()),
@@ -140,50 +213,33 @@ impl Generator<'_> {
         );
         let mut functions = Vec::new();
         let mut calls = Vec::new();
-        for (k, (steps, part)) in parts.iter().zip(&ios).enumerate() {
+        for (k, part) in self.parts(steps).iter().enumerate() {
             let name = format_ident!("{function}_part_{}", k + 1);
-            let mut inputs: Vec<Value> = Vec::new();
-            let mut states: Vec<usize> = Vec::new();
-            let mut params: Vec<&Expr> = Vec::new();
-            for io in part {
-                for &r in &io.reads {
-                    if producer.get(&r).is_some_and(|&p| p < k) && !inputs.contains(&r) {
-                        inputs.push(r);
-                    }
-                }
-                states.extend(&io.states);
-                params.extend(&io.params);
-            }
-            inputs.sort_by_key(|&v| self.value_local(v).to_string());
-            let outputs: Vec<Value> = part
-                .iter()
-                .flat_map(|io| &io.defines)
-                .copied()
-                .filter(|d| last_reader.get(d).is_some_and(|&r| r > k))
+            let stores: Vec<TokenStream> = (part.defines.iter())
+                .filter_map(|&d| {
+                    let (local, at) = (self.value_local(d), index(store(d)?));
+                    Some(quote!(#output[#at] = #local;))
+                })
                 .collect();
-            let stores = part.iter().flat_map(|io| &io.defines).filter_map(|&d| {
-                let (local, at) = (self.value_local(d), index(store(d)?));
-                Some(quote!(#output[#at] = #local;))
-            });
+            if stores.is_empty() && part.outputs.is_empty() {
+                // Nothing reads what it computes.
+                continue;
+            }
             let mut loaded = vec![false; self.causal.states.len()];
             let state_loads = self.causal.states.iter().enumerate().filter_map(|(i, &v)| {
-                if !states.contains(&v) || std::mem::replace(&mut loaded[i], true) {
+                if !part.states.contains(&v) || std::mem::replace(&mut loaded[i], true) {
                     return None;
                 }
                 let (local, i) = (&self.locals.vars[v], index(i));
                 Some(quote!(let #local = states[#i];))
             });
+            let params: Vec<&Expr> = part.params.iter().collect();
             let param_loads = self.load_params(&params);
-            let code = self.step_code(steps);
-            let input_locals: Vec<&Ident> = inputs.iter().map(|&v| self.value_local(v)).collect();
-            let output_locals: Vec<&Ident> = outputs.iter().map(|&v| self.value_local(v)).collect();
-            let (n_in, n_res) = (index(inputs.len()), index(outputs.len()));
-            let doc = format!(
-                " Steps {} to {} of {}.",
-                k * PART_STEPS + 1,
-                k * PART_STEPS + steps.len(),
-                parts.iter().map(|p| p.len()).sum::<usize>()
-            );
+            let code = self.step_code(part.steps);
+            let input_locals = self.value_locals(&part.inputs);
+            let output_locals = self.value_locals(&part.outputs);
+            let (n_in, n_res) = (index(part.inputs.len()), index(part.outputs.len()));
+            let doc = &part.doc;
             functions.push(quote! {
                 #[doc = #doc]
                 #[inline(never)]
@@ -205,6 +261,11 @@ impl Generator<'_> {
             });
         }
         quote!(#(#functions)* #(#calls)*)
+    }
+
+    /// The locals of `values`.
+    pub(super) fn value_locals(&self, values: &[Value]) -> Vec<&Ident> {
+        values.iter().map(|&v| self.value_local(v)).collect()
     }
 
     /// The alias copies of a split `observe`, in parts, each reading its

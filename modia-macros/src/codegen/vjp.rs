@@ -38,20 +38,185 @@ enum Item<'s, 'e> {
     Reverse(&'s Statement),
 }
 
+/// The two sweeps of a run of steps.
+struct Sweep {
+    /// The forward sweep: the steps' code in `f64`, sharing sub-expressions
+    /// with the reverse.
+    forward: Vec<TokenStream>,
+    /// The reverse sweep, after the seeds' adjoints are defined.
+    reverse: Vec<TokenStream>,
+    /// The locals of the seeds' adjoints, which the caller defines
+    /// (mutable) between the sweeps.
+    seeds: Vec<Ident>,
+    /// Every leaf that the reverse sweep accumulates an adjoint for outside
+    /// the argument arrays, with its local.
+    adjoints: Vec<(Expr, Ident)>,
+}
+
+impl Sweep {
+    /// The local of `leaf`'s adjoint, if anything adds to it.
+    fn adjoint(&self, leaf: &Expr) -> Option<&Ident> {
+        self.adjoints
+            .iter()
+            .find(|(l, _)| l == leaf)
+            .map(|(_, a)| a)
+    }
+}
+
 impl Generator<'_> {
     /// The generated `derivatives_vjp`, or `None` where the default (forward
-    /// mode) stays: split models and user functions of more than eight arguments.
+    /// mode) stays: slots whose physics holds a torn loop and user
+    /// functions of more than eight arguments. A model whose `derivatives`
+    /// is split into parts gets one reverse function per part.
     pub(super) fn derivatives_vjp(&self) -> Option<TokenStream> {
         let steps = self.derivative_steps();
-        if steps.len() > super::split::SPLIT_ABOVE {
-            return None;
+        let body = if steps.len() > super::split::SPLIT_ABOVE {
+            self.split_vjp(&steps)?
+        } else {
+            let seeds: Vec<Expr> = self.causal.states.iter().map(|&v| Expr::Der(v)).collect();
+            let sweep = self.sweep(&steps, &seeds)?;
+            let seeds_code = sweep.seeds.iter().enumerate().map(|(k, name)| {
+                let k = index(k);
+                quote!(let mut #name = ders_bar[#k];)
+            });
+            let loads = self.loads(&steps);
+            let (forward, reverse) = (&sweep.forward, &sweep.reverse);
+            quote! {
+                #loads
+                #(#forward)*
+                #(#seeds_code)*
+                #(#reverse)*
+            }
+        };
+        let (n_x, n_p) = (
+            index(self.causal.states.len()),
+            index(self.model.params.len()),
+        );
+        Some(quote! {
+            fn derivatives_vjp<S: ::modia_runtime::Slots>(
+                &self, time: f64, states: &[f64], params: &[f64], slots: &S,
+                ders_bar: &[f64], states_bar: &mut [f64], params_bar: &mut [f64],
+            ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                type T = f64;
+                let states: &[T; #n_x] = ::modia_runtime::model::fixed(states, "states")?;
+                let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::model::split_parameters(params, slots)?;
+                let ders_bar: &[T; #n_x] = ::modia_runtime::model::fixed(ders_bar, "derivative adjoints")?;
+                let states_bar: &mut [T; #n_x] = ::modia_runtime::model::fixed_mut(states_bar, "state adjoints")?;
+                let (params_bar, weights_bar): (&mut [T; #n_p], &mut [T]) = ::modia_runtime::model::split_parameters_mut(params_bar, slots)?;
+                #body
+                Ok(())
+            }
+        })
+    }
+
+    /// The body of a split model's `derivatives_vjp`: the forward parts of
+    /// `derivatives` in `f64` (binding the values that later parts read),
+    /// then, last part first, one reverse function per part that evaluates
+    /// its steps again, seeds the adjoints of the state derivatives it
+    /// computes (`ders_bar`) and of its values that later parts read (what
+    /// their reverse returned), and returns the adjoints of the values of
+    /// earlier parts that it reads.
+    fn split_vjp(&self, steps: &[Step]) -> Option<TokenStream> {
+        let parts = self.parts(steps);
+        let later: Vec<super::split::Value> =
+            parts.iter().flat_map(|p| p.outputs.clone()).collect();
+        let slot =
+            |v: &super::split::Value| index(later.iter().position(|l| l == v).expect("read later"));
+        let state = |v: &super::split::Value| match v {
+            super::split::Value::Der(v) => self.causal.states.iter().position(|s| s == v),
+            super::split::Value::Var(_) => None,
+        };
+        let mut fresh = self.locals.fresh();
+        let (unused, bar, returned) = (
+            fresh.name("unused"),
+            fresh.name("bar"),
+            fresh.name("earlier_bar"),
+        );
+        let (earlier, later_bar) = (fresh.name("earlier"), fresh.name("later_bar"));
+        let forward = self.split("derivatives_vjp_forward", steps, &unused, 0, &|_| None);
+        let (n_x, n_p, n_later) = (
+            index(self.causal.states.len()),
+            index(self.model.params.len()),
+            index(later.len()),
+        );
+        let mut reverse = Vec::new();
+        for (k, part) in parts.iter().enumerate().rev() {
+            let seeds: Vec<&super::split::Value> = (part.defines.iter())
+                .filter(|d| state(d).is_some() || part.outputs.contains(d))
+                .collect();
+            let leaves: Vec<Expr> = seeds.iter().map(|v| v.expr()).collect();
+            let sweep = self.sweep(part.steps, &leaves)?;
+            let seeds_code = seeds.iter().zip(&sweep.seeds).map(|(v, name)| {
+                let from_ders = state(v).map(|k| {
+                    let k = index(k);
+                    quote!(ders_bar[#k])
+                });
+                let from_later = part.outputs.iter().position(|o| o == *v).map(|j| {
+                    let j = index(j);
+                    quote!(#later_bar[#j])
+                });
+                let terms = from_ders.into_iter().chain(from_later);
+                quote!(let mut #name = 0.0 #(+ #terms)*;)
+            });
+            let inputs_bar = part.inputs.iter().map(|v| match sweep.adjoint(&v.expr()) {
+                Some(a) => quote!(#a),
+                None => quote!(0.0),
+            });
+            let input_locals = self.value_locals(&part.inputs);
+            let name = format_ident!("derivatives_vjp_part_{}", k + 1);
+            let (n_in, n_out) = (index(part.inputs.len()), index(part.outputs.len()));
+            let (doc, loads) = (&part.doc, self.loads(part.steps));
+            let (forward, reverse_code) = (&sweep.forward, &sweep.reverse);
+            let outputs_bar = part.outputs.iter().map(|o| {
+                let at = slot(o);
+                quote!(#bar[#at])
+            });
+            let accumulate = part.inputs.iter().enumerate().map(|(j, v)| {
+                let (at, j) = (slot(v), index(j));
+                quote!(#bar[#at] += #returned[#j];)
+            });
+            reverse.push(quote! {
+                #[doc = #doc]
+                #[inline(never)]
+                #[allow(clippy::too_many_arguments)]
+                fn #name<S: ::modia_runtime::Slots>(
+                    time: f64, states: &[f64; #n_x], params: &[f64; #n_p], weights: &[f64], slots: &S,
+                    ders_bar: &[f64; #n_x], states_bar: &mut [f64; #n_x], params_bar: &mut [f64; #n_p],
+                    weights_bar: &mut [f64], #earlier: [f64; #n_in], #later_bar: [f64; #n_out],
+                ) -> ::core::result::Result<[f64; #n_in], ::modia_runtime::ModelError> {
+                    type T = f64;
+                    let [#(#input_locals),*] = #earlier;
+                    #loads
+                    #(#forward)*
+                    #(#seeds_code)*
+                    #(#reverse_code)*
+                    Ok([#(#inputs_bar),*])
+                }
+                let #returned = #name(
+                    time, states, params, weights, slots, ders_bar, states_bar, params_bar,
+                    weights_bar, [#(#input_locals),*], [#(#outputs_bar),*],
+                )?;
+                #(#accumulate)*
+            });
         }
+        Some(quote! {
+            let #unused: &mut [T; 0] = &mut [];
+            #forward
+            let mut #bar = [0.0; #n_later];
+            #(#reverse)*
+        })
+    }
+
+    /// The forward and reverse sweeps of `steps`, whose outputs are the
+    /// leaves `seeds`; `None` where a slot's physics holds a torn loop or a
+    /// user function takes more than eight arguments.
+    fn sweep(&self, steps: &[Step], seeds: &[Expr]) -> Option<Sweep> {
         let mut units: Vec<Unit> = Vec::new();
         let mut forward: Vec<Forward> = Vec::new();
         // The forward sweep: per step, the pass's view and the code (`None`
         // for an assignment, emitted with the shared locals).
         let mut layout: Vec<Option<TokenStream>> = Vec::new();
-        for step in &steps {
+        for step in steps {
             match *step {
                 Step::Block(b) => match &self.causal.blocks[b] {
                     Block::Explicit { var, solution, .. } => {
@@ -123,8 +288,7 @@ impl Generator<'_> {
         }) {
             return None;
         }
-        let seeds: Vec<Expr> = self.causal.states.iter().map(|&v| Expr::Der(v)).collect();
-        let rev = reverse(&forward, &seeds, FIRST);
+        let rev = reverse(&forward, seeds, FIRST);
         let names = self.reverse_names(&rev, &units);
 
         // Forward assignments and reverse statements, with units in between.
@@ -147,45 +311,32 @@ impl Generator<'_> {
                 }
             }
         }
-        let seeds_code = self.causal.states.iter().enumerate().map(|(k, _)| {
-            let (name, k) = (&names[k], index(k));
-            quote!(let mut #name = ders_bar[#k];)
-        });
         let split_at = items.len();
         items.extend(rev.statements.iter().map(Item::Reverse));
         let code = self.sequence(&items, &names, &units);
         // Interleave: the forward items with the units' code, then the reverse.
         let mut forward_items = code[..split_at].iter();
-        let body_forward = pieces.iter().map(|p| match p {
-            Some(code) => code.clone(),
-            None => forward_items
-                .next()
-                .expect("one item per assignment")
-                .clone(),
-        });
-        let body_reverse = &code[split_at..];
-        let loads = self.loads(&steps);
-        let (n_x, n_p) = (
-            index(self.causal.states.len()),
-            index(self.model.params.len()),
-        );
-        Some(quote! {
-            fn derivatives_vjp<S: ::modia_runtime::Slots>(
-                &self, time: f64, states: &[f64], params: &[f64], slots: &S,
-                ders_bar: &[f64], states_bar: &mut [f64], params_bar: &mut [f64],
-            ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                type T = f64;
-                let states: &[T; #n_x] = ::modia_runtime::model::fixed(states, "states")?;
-                let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::model::split_parameters(params, slots)?;
-                let ders_bar: &[T; #n_x] = ::modia_runtime::model::fixed(ders_bar, "derivative adjoints")?;
-                let states_bar: &mut [T; #n_x] = ::modia_runtime::model::fixed_mut(states_bar, "state adjoints")?;
-                let (params_bar, weights_bar): (&mut [T; #n_p], &mut [T]) = ::modia_runtime::model::split_parameters_mut(params_bar, slots)?;
-                #loads
-                #(#body_forward)*
-                #(#seeds_code)*
-                #(#body_reverse)*
-                Ok(())
-            }
+        let forward = pieces
+            .iter()
+            .map(|p| match p {
+                Some(code) => code.clone(),
+                None => forward_items
+                    .next()
+                    .expect("one item per assignment")
+                    .clone(),
+            })
+            .collect();
+        let adjoints = (rev.locals.iter().zip(&names))
+            .filter_map(|(l, name)| match l {
+                Local::Adjoint(leaf) => Some((leaf.clone(), name.clone())),
+                _ => None,
+            })
+            .collect();
+        Some(Sweep {
+            forward,
+            reverse: code[split_at..].to_vec(),
+            seeds: names[..seeds.len()].to_vec(),
+            adjoints,
         })
     }
 
@@ -604,6 +755,7 @@ fn renumber_def(d: &cse::Def, n: usize) -> cse::Def {
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::line_of;
     use super::*;
     use crate::syntax::ModelBlock;
 
@@ -624,13 +776,7 @@ mod tests {
         let src = vjp_source(
             "model M { param k = 2; var x(init = 1), y(init = 0), u; equations { u = sin(x) * k + if time < 1 { exp(y) } else { x / y }; der(x) = u * y; der(y) = -x + g(u, y); } }",
         );
-        let lines: Vec<&str> = src.lines().map(str::trim).collect();
-        let find = |line: &str| {
-            lines
-                .iter()
-                .position(|l| *l == line)
-                .unwrap_or_else(|| panic!("no `{line}` in\n{src}"))
-        };
+        let find = |line: &str| line_of(&src, line);
         // The cosine the reverse needs comes with the forward sine.
         let pair = find("let (sin_x, cos_x) = ::modia_runtime::math::sin_cos(x);");
         let seed = find("let mut der_x_bar = ders_bar[0];");
@@ -646,5 +792,45 @@ mod tests {
         find(
             "states_bar[1] += if ::modia_runtime::math::value(time) < 1.0 { u_bar * (::modia_runtime::math::exp(y)) } else { <T>::from(0.0) };",
         );
+    }
+
+    /// `x' = a_250` with `a_1 = sin(x)`, `a_k = a_(k−1)·x`: 251 steps, split
+    /// into three parts of which each reads the last value of the one before.
+    #[test]
+    fn a_split_model_reverses_its_parts_last_first_passing_adjoints_back() {
+        let n = 250;
+        let vars: Vec<String> = (1..=n).map(|k| format!("a{k}")).collect();
+        let equations: String = (2..=n)
+            .map(|k| format!("a{k} = a{} * x; ", k - 1))
+            .collect();
+        let src = vjp_source(&format!(
+            "model M {{ var x(init = 1), {}; equations {{ a1 = sin(x); {equations} der(x) = a{n}; }} }}",
+            vars.join(", ")
+        ));
+        let find = |line: &str| line_of(&src, line);
+        // The forward parts bind the values that later parts read; the
+        // last, which computes none, is left to its reverse.
+        let forward = find(
+            "let [a200] = derivatives_vjp_forward_part_2(time, states, params, weights, slots, unused, [a100])?;",
+        );
+        assert!(!src.contains("derivatives_vjp_forward_part_3("), "{src}");
+        // Last part first, each seeded with the adjoints of what the later
+        // ones read and handing back those of what it reads.
+        let call = |k: usize, earlier: &str, later: &str| {
+            find(&format!(
+                "let earlier_bar = derivatives_vjp_part_{k}(time, states, params, weights, slots, ders_bar, states_bar, params_bar, weights_bar, {earlier}, {later})?;"
+            ))
+        };
+        let third = call(3, "[a200]", "[]");
+        let second = call(2, "[a100]", "[bar[1]]");
+        let first = call(1, "[]", "[bar[0]]");
+        assert!(forward < third && third < second && second < first, "{src}");
+        assert_eq!(find("bar[1] += earlier_bar[0];"), third + 1);
+        assert_eq!(find("bar[0] += earlier_bar[0];"), second + 1);
+        find("let mut der_x_bar = 0.0 + ders_bar[0];");
+        find("Ok([a200_bar])");
+        find("let mut a200_bar = 0.0 + later_bar[0];");
+        find("Ok([a100_bar])");
+        find("Ok([])");
     }
 }
