@@ -1,12 +1,17 @@
 //! The generated reverse-mode code (`Model::derivatives_vjp`) of every
 //! built-in function and of slots outside loops against vector–Jacobian
-//! products computed independently in forward mode (the loops are checked
-//! in `loops.rs` and `slot_loops.rs`, every other test model in its file).
+//! products computed independently in forward mode, and the library
+//! components that no other test model uses (the loops are checked in
+//! `loops.rs` and `slot_loops.rs`, every other test model in its file).
 
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
 
 use modia_runtime::ann::{Activation, Mlp, Residual};
+use modia_runtime::library::electrical::{
+    Capacitor, ConstantCurrent, Ground, Inductor, Resistor, SineVoltage,
+};
+use modia_runtime::library::{blocks, rotational, translational};
 use modia_runtime::{Scalar, model};
 
 /// `a · tanh(b) + b²`, a user function for the macro to treat as opaque.
@@ -46,6 +51,63 @@ model! {
     }
 }
 
+model! {
+    /// The electrical components the other tests leave out: a sine source
+    /// drives a series resistor and inductor into a capacitor that a
+    /// constant current discharges.
+    pub model RlcCircuit {
+        source: SineVoltage(V = 2.0, f = 0.7, phase = 0.3, offset = 0.1);
+        load: ConstantCurrent(I = 0.05);
+        R: Resistor(R = 3.0);
+        L: Inductor(L = 0.4, i(init = 0.1));
+        C: Capacitor(C = 0.2, v(init = 0.5));
+        ground: Ground;
+        connect(source.p, R.p);
+        connect(R.n, L.p);
+        connect(L.n, C.p, load.p);
+        connect(C.n, load.n, source.n, ground.p);
+    }
+
+    /// A sine torque from a signal block drives a small inertia, an ideal
+    /// gear and a large inertia on a damped spring (index reduction joins
+    /// the two inertias).
+    pub model GearDrive {
+        signal: blocks::Sine(amplitude = 3.0, f = 0.5, phase = 0.2, start_time = 0.3);
+        motor: rotational::Torque;
+        J1: rotational::Inertia(J = 0.01);
+        gear: rotational::IdealGear(ratio = 4.0);
+        J2: rotational::Inertia(J = 2.0, phi(init = 0.1), w(init = 0.2));
+        spring: rotational::Spring(c = 5.0, phi_rel0 = 0.05);
+        damper: rotational::Damper(d = 0.3);
+        fixed: rotational::Fixed;
+        connect(signal.y, motor.tau);
+        connect(motor.flange, J1.flange_a);
+        connect(J1.flange_b, gear.flange_a);
+        connect(gear.flange_b, J2.flange_a);
+        connect(J2.flange_b, spring.flange_b, damper.flange_b);
+        connect(spring.flange_a, damper.flange_a, fixed.flange);
+    }
+
+    /// A step through a gain and a first-order lag pushes a mass on a
+    /// spring; an integrator sums the push.
+    pub model LaggedPush {
+        step: blocks::Step(height = 2.0, offset = 0.5, start_time = 0.4);
+        gain: blocks::Gain(k = 1.5);
+        lag: blocks::FirstOrder(k = 0.8, T = 0.3, x(init = 0.2));
+        sum: blocks::Integrator(k = 2.0, x(init = 0.1));
+        push: translational::Force;
+        mass: translational::Mass(m = 1.5, s(init = 0.1), v(init = 0.3));
+        spring: translational::Spring(c = 4.0, s_rel0 = 0.2);
+        wall: translational::Fixed;
+        connect(step.y, gain.u);
+        connect(gain.y, lag.u);
+        connect(lag.y, push.f, sum.u);
+        connect(push.flange, mass.flange_b);
+        connect(mass.flange_a, spring.flange_b);
+        connect(spring.flange_a, wall.flange);
+    }
+}
+
 #[test]
 fn builtins_ifs_and_user_functions_match_dual_numbers() {
     vjp_check::check(&Builtins, &(), true, 1);
@@ -57,4 +119,11 @@ fn slots_by_network_physics_and_residual_match_dual_numbers() {
     vjp_check::check(&Loads, &(), true, 4);
     vjp_check::check(&Loads, &(mlp.clone(),), true, 6);
     vjp_check::check(&Loads, &(Residual(mlp),), true, 7);
+}
+
+#[test]
+fn the_library_components_left_to_this_file_match_dual_numbers() {
+    vjp_check::check(&RlcCircuit, &(), true, 8);
+    vjp_check::check(&GearDrive, &(), true, 9);
+    vjp_check::check(&LaggedPush, &(), true, 10);
 }
