@@ -204,18 +204,18 @@ impl Model for Failing {
 /// random points (the check the integration tests run on theirs).
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&Linear, &(), true, 1);
-    vjp_check::check(&Oscillator, &(), true, 2);
-    vjp_check::check(&Growth, &(), true, 3);
-    vjp_check::check(&Kinked, &(), true, 4);
-    vjp_check::check(&Switched, &(), true, 5);
-    vjp_check::check(&KinkedUnannounced, &(), true, 6);
-    vjp_check::check(&Blowup, &(), true, 7);
-    vjp_check::check(&Forced, &(), true, 8);
-    vjp_check::check(&Riccati, &(), true, 9);
-    vjp_check::check(&Scaled, &(), true, 10);
-    vjp_check::check(&Robertson, &(), true, 11);
-    vjp_check::check(&VanDerPol, &(), true, 12);
-    vjp_check::check(&Prothero, &(), true, 13);
-    vjp_check::check(&Chain, &(), true, 14);
+    vjp_check::check(&Linear, &(), 1);
+    vjp_check::check(&Oscillator, &(), 2);
+    vjp_check::check(&Growth, &(), 3);
+    vjp_check::check(&Kinked, &(), 4);
+    vjp_check::check(&Switched, &(), 5);
+    vjp_check::check(&KinkedUnannounced, &(), 6);
+    vjp_check::check(&Blowup, &(), 7);
+    vjp_check::check(&Forced, &(), 8);
+    vjp_check::check(&Riccati, &(), 9);
+    vjp_check::check(&Scaled, &(), 10);
+    vjp_check::check(&Robertson, &(), 11);
+    vjp_check::check(&VanDerPol, &(), 12);
+    vjp_check::check(&Prothero, &(), 13);
+    vjp_check::check(&Chain, &(), 14);
 }

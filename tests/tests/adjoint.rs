@@ -95,6 +95,6 @@ fn slots_in_series_are_differentiated_as_forward_mode_does() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&Chained, &(), true, 1);
-    vjp_check::check(&Chained, &(net(2, 1), Residual(net(3, 2))), true, 2);
+    vjp_check::check(&Chained, &(), 1);
+    vjp_check::check(&Chained, &(net(2, 1), Residual(net(3, 2))), 2);
 }

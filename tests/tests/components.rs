@@ -279,10 +279,10 @@ fn a_replaced_equation_of_a_base_from_another_crate_changes_the_result_as_predic
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&FilterCircuit, &(), true, 1);
-    vjp_check::check(&FilterCircuit2, &(), true, 2);
-    vjp_check::check(&HeatRod, &(), true, 3);
-    vjp_check::check(&SpringMass, &(), true, 4);
-    vjp_check::check(&Torsion, &(), true, 5);
-    vjp_check::check(&PushedOscillator, &(), true, 7);
+    vjp_check::check(&FilterCircuit, &(), 1);
+    vjp_check::check(&FilterCircuit2, &(), 2);
+    vjp_check::check(&HeatRod, &(), 3);
+    vjp_check::check(&SpringMass, &(), 4);
+    vjp_check::check(&Torsion, &(), 5);
+    vjp_check::check(&PushedOscillator, &(), 7);
 }

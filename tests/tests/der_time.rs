@@ -59,6 +59,6 @@ fn der_of_time_is_one_after_index_reduction() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&DerTime, &(), true, 1);
-    vjp_check::check(&DerTimeConstraint, &(), true, 2);
+    vjp_check::check(&DerTime, &(), 1);
+    vjp_check::check(&DerTimeConstraint, &(), 2);
 }

@@ -181,7 +181,7 @@ fn derivatives_work_in_dual_numbers() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&FirstOrder, &(), true, 1);
-    vjp_check::check(&FirstOrderSine, &(), true, 2);
-    vjp_check::check(&Affine, &(), true, 3);
+    vjp_check::check(&FirstOrder, &(), 1);
+    vjp_check::check(&FirstOrderSine, &(), 2);
+    vjp_check::check(&Affine, &(), 3);
 }

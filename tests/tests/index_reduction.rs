@@ -439,13 +439,13 @@ fn an_alias_keeps_an_init_its_representative_has_already_and_it_is_checked() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&TwoInertiasAndIdealGear, &(), true, 1);
-    vjp_check::check(&GearInitOnPhi1, &(), true, 2);
-    vjp_check::check(&AliasedInits, &(), true, 3);
-    vjp_check::check(&GearInitOnBoth, &(), true, 4);
-    vjp_check::check(&InitOnAlgebraic, &(), true, 5);
-    vjp_check::check(&CartesianPendulum, &(), true, 6);
-    vjp_check::check(&LenPendulum, &(), true, 7);
-    vjp_check::check(&AnglePendulum, &(), true, 8);
-    vjp_check::check(&SingularLRRL, &(), true, 9);
+    vjp_check::check(&TwoInertiasAndIdealGear, &(), 1);
+    vjp_check::check(&GearInitOnPhi1, &(), 2);
+    vjp_check::check(&AliasedInits, &(), 3);
+    vjp_check::check(&GearInitOnBoth, &(), 4);
+    vjp_check::check(&InitOnAlgebraic, &(), 5);
+    vjp_check::check(&CartesianPendulum, &(), 6);
+    vjp_check::check(&LenPendulum, &(), 7);
+    vjp_check::check(&AnglePendulum, &(), 8);
+    vjp_check::check(&SingularLRRL, &(), 9);
 }

@@ -154,9 +154,9 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     let net = Mlp::new(&[5, 8, 2], &[Activation::Tanh, Activation::Softplus])
         .unwrap()
         .with_seed(3);
-    vjp_check::check(&Braking, &(), true, 1);
-    vjp_check::check(&BrakingGreyBox, &(), true, 2);
-    vjp_check::check(&BrakingGreyBox, &(net.clone(),), true, 3);
-    vjp_check::check(&BrakingDerivedInputs, &(net.clone(),), true, 4);
-    vjp_check::check(&BrakingGreyBoxAgain, &(net,), true, 5);
+    vjp_check::check(&Braking, &(), 1);
+    vjp_check::check(&BrakingGreyBox, &(), 2);
+    vjp_check::check(&BrakingGreyBox, &(net.clone(),), 3);
+    vjp_check::check(&BrakingDerivedInputs, &(net.clone(),), 4);
+    vjp_check::check(&BrakingGreyBoxAgain, &(net,), 5);
 }

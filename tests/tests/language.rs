@@ -76,6 +76,6 @@ fn powers_bind_tightest_and_log_is_natural() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&Accreting, &(), true, 1);
-    vjp_check::check(&Powers, &(), true, 2);
+    vjp_check::check(&Accreting, &(), 1);
+    vjp_check::check(&Powers, &(), 2);
 }

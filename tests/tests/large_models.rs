@@ -353,7 +353,7 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     .unwrap();
     // The reverse sweep is split into parts as `derivatives` is.
     assert!(Ladder::SOURCE.contains("fn derivatives_vjp_part_2"));
-    vjp_check::check(&Ladder, &(), true, 1);
-    vjp_check::check(&ProbedLadder, &(), true, 2);
-    vjp_check::check(&ProbedLadder, &(net,), true, 3);
+    vjp_check::check(&Ladder, &(), 1);
+    vjp_check::check(&ProbedLadder, &(), 2);
+    vjp_check::check(&ProbedLadder, &(net,), 3);
 }

@@ -258,6 +258,6 @@ fn generated_loop_code_reads_as_a_torn_block() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&Bridge, &(), true, 1);
-    vjp_check::check(&DiodeCircuit, &(), true, 2);
+    vjp_check::check(&Bridge, &(), 1);
+    vjp_check::check(&DiodeCircuit, &(), 2);
 }

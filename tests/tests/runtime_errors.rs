@@ -370,9 +370,9 @@ fn a_nan_gradient_entry_is_an_error_naming_its_direction() {
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity]).unwrap();
-    vjp_check::check(&Domain, &(), true, 1);
-    vjp_check::check(&Stiff, &(), true, 2);
-    vjp_check::check(&Ramp, &(), true, 3);
-    vjp_check::check(&Rate, &(), true, 4);
-    vjp_check::check(&Rate, &(net,), true, 5);
+    vjp_check::check(&Domain, &(), 1);
+    vjp_check::check(&Stiff, &(), 2);
+    vjp_check::check(&Ramp, &(), 3);
+    vjp_check::check(&Rate, &(), 4);
+    vjp_check::check(&Rate, &(net,), 5);
 }

@@ -304,13 +304,13 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
             .unwrap()
             .with_seed(inputs as u64)
     };
-    vjp_check::check(&DiodePlain, &(), true, 1);
-    vjp_check::check(&DiodeSlot, &(), true, 2);
-    vjp_check::check(&DiodeSlot, &(diode_net(),), true, 3);
-    vjp_check::check(&CoupledPlain, &(), true, 4);
-    vjp_check::check(&Coupled, &(), true, 5);
+    vjp_check::check(&DiodePlain, &(), 1);
+    vjp_check::check(&DiodeSlot, &(), 2);
+    vjp_check::check(&DiodeSlot, &(diode_net(),), 3);
+    vjp_check::check(&CoupledPlain, &(), 4);
+    vjp_check::check(&Coupled, &(), 5);
     let inputs = |slot| Coupled.structure().slot(slot).unwrap().inputs.len();
-    vjp_check::check(&Coupled, &(net(inputs("f")), net(inputs("g"))), true, 6);
-    vjp_check::check(&Feedback, &(), true, 7);
-    vjp_check::check(&Feedback, &(net(2),), true, 8);
+    vjp_check::check(&Coupled, &(net(inputs("f")), net(inputs("g"))), 6);
+    vjp_check::check(&Feedback, &(), 7);
+    vjp_check::check(&Feedback, &(net(2),), 8);
 }

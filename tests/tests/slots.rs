@@ -145,9 +145,9 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     let net = Mlp::new(&[2, 4, 1], &[Activation::Tanh, Activation::Identity])
         .unwrap()
         .with_seed(5);
-    vjp_check::check(&DampedPlain, &(), true, 1);
-    vjp_check::check(&Damped, &(), true, 2);
-    vjp_check::check(&Damped, &(Linear,), true, 3);
-    vjp_check::check(&Damped, &(net.clone(),), true, 4);
-    vjp_check::check(&Damped, &(Residual(net),), true, 5);
+    vjp_check::check(&DampedPlain, &(), 1);
+    vjp_check::check(&Damped, &(), 2);
+    vjp_check::check(&Damped, &(Linear,), 3);
+    vjp_check::check(&Damped, &(net.clone(),), 4);
+    vjp_check::check(&Damped, &(Residual(net),), 5);
 }

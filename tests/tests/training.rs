@@ -201,6 +201,6 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
 /// dual-number vector–Jacobian product to 1e-12 at random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    vjp_check::check(&Decay, &(), true, 1);
-    vjp_check::check(&Decay, &(network(),), true, 2);
+    vjp_check::check(&Decay, &(), 1);
+    vjp_check::check(&Decay, &(network(),), 2);
 }

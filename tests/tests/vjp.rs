@@ -110,20 +110,20 @@ model! {
 
 #[test]
 fn builtins_ifs_and_user_functions_match_dual_numbers() {
-    vjp_check::check(&Builtins, &(), true, 1);
+    vjp_check::check(&Builtins, &(), 1);
 }
 
 #[test]
 fn slots_by_network_physics_and_residual_match_dual_numbers() {
     let mlp = Mlp::new(&[3, 5, 2], &[Activation::Tanh, Activation::Identity]).unwrap();
-    vjp_check::check(&Loads, &(), true, 4);
-    vjp_check::check(&Loads, &(mlp.clone(),), true, 6);
-    vjp_check::check(&Loads, &(Residual(mlp),), true, 7);
+    vjp_check::check(&Loads, &(), 4);
+    vjp_check::check(&Loads, &(mlp.clone(),), 6);
+    vjp_check::check(&Loads, &(Residual(mlp),), 7);
 }
 
 #[test]
 fn the_library_components_left_to_this_file_match_dual_numbers() {
-    vjp_check::check(&RlcCircuit, &(), true, 8);
-    vjp_check::check(&GearDrive, &(), true, 9);
-    vjp_check::check(&LaggedPush, &(), true, 10);
+    vjp_check::check(&RlcCircuit, &(), 8);
+    vjp_check::check(&GearDrive, &(), 9);
+    vjp_check::check(&LaggedPush, &(), 10);
 }

@@ -68,27 +68,30 @@ fn dual_vjp<M: Model, S: Slots>(
 
 /// Asserts that `m.derivatives_vjp` with `slots` equals the dual-number
 /// vector–Jacobian product to 1e-12 relative to its largest entry (at
-/// least 1, the size of what the adjoints held before) at four random points for times in `[0, 1)`: states,
+/// least 1, the size of what the adjoints held before) at four random
+/// points for times in `[0, 1)`: states,
 /// physical parameters and slot weights each moved around the model's
 /// defaults (its initial state, resolved parameters, the slots' initial
 /// weights), `v̄` in `[-1, 1)`, the adjoints added to what they held.
 ///
 /// A point where `derivatives` itself is not finite (outside the domain of
-/// a `sqrt`, past a model's blow-up) is drawn again. `generated` says
-/// whether `m` must have the macro's reverse sweep (else the forward-mode
-/// default is what is checked).
-pub fn check<M: Model, S: Slots>(m: &M, slots: &S, generated: bool, seed: u64) {
-    assert_eq!(
-        M::SOURCE.contains("fn derivatives_vjp"),
-        generated,
-        "{}: whether the reverse sweep is generated",
-        M::NAME
-    );
+/// a `sqrt`, past a model's blow-up) is drawn again. `m` must have the
+/// macro's reverse sweep, not the forward-mode default.
+pub fn check<M: Model, S: Slots>(m: &M, slots: &S, seed: u64) {
+    check_around(m, slots, &slots.initial_weights(), seed);
+}
+
+/// [`check`] with the slot weights drawn around `weights` (trained ones,
+/// say) instead of the slots' initial weights.
+pub fn check_around<M: Model, S: Slots>(m: &M, slots: &S, weights: &[f64], seed: u64) {
+    // The generated reverse sweep, not the forward-mode default.
+    assert!(M::SOURCE.contains("fn derivatives_vjp"), "{}", M::NAME);
     let mut p0 = vec![0.0; M::PARAMETERS.len()];
     m.resolve_parameters(&vec![None; p0.len()], &mut p0);
     let mut x0 = vec![0.0; M::STATES.len()];
     m.initial_state(&p0, &mut x0);
-    p0.extend(slots.initial_weights());
+    assert_eq!(weights.len(), slots.weight_count(), "{}: weights", M::NAME);
+    p0.extend(weights);
     let mut rng = Lcg(seed);
     let (mut checked, mut drawn) = (0, 0);
     while checked < 4 {
