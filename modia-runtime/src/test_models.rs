@@ -5,6 +5,9 @@
 
 use crate::{Model, ModelError, Scalar, Slots, Structure};
 
+#[path = "../../tests/tests/common/vjp_check.rs"]
+mod vjp_check;
+
 /// A small deterministic generator of uniform numbers in [0, 1).
 pub struct Lcg(pub u64);
 
@@ -230,4 +233,25 @@ impl Model for Failing {
         static FAILING: Structure = Structure::states_only(&["x"]);
         &FAILING
     }
+}
+
+/// The generated reverse sweep of every model here but the hand-written
+/// [`Failing`] equals the dual-number vector–Jacobian product to 1e-12 at
+/// random points (the check the integration tests run on theirs).
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Linear, &(), 1);
+    vjp_check::check(&Oscillator, &(), 2);
+    vjp_check::check(&Growth, &(), 3);
+    vjp_check::check(&Kinked, &(), 4);
+    vjp_check::check(&Switched, &(), 5);
+    vjp_check::check(&KinkedUnannounced, &(), 6);
+    vjp_check::check(&Blowup, &(), 7);
+    vjp_check::check(&Forced, &(), 8);
+    vjp_check::check(&Riccati, &(), 9);
+    vjp_check::check(&Scaled, &(), 10);
+    vjp_check::check(&Robertson, &(), 11);
+    vjp_check::check(&VanDerPol, &(), 12);
+    vjp_check::check(&Prothero, &(), 13);
+    vjp_check::check(&Chain, &(), 14);
 }

@@ -1,6 +1,9 @@
 //! Algebraic loops through the whole pipeline: tearing, linear loops solved
 //! directly, nonlinear loops by Newton with exact dual derivatives.
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::nonlinear::{newton_stats, reset_newton_stats};
 use modia_runtime::num_dual::Dual64;
 use modia_runtime::{BlockKind, Model, Options, Scalar, Simulation, model, solve};
@@ -277,4 +280,12 @@ fn a_singular_iteration_matrix_is_named_with_the_point() {
         text.contains("has a singular iteration matrix at a = 0: its equations do not determine `a` there; give `a` a `start` value away from this point"),
         "{text}"
     );
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Bridge, &(), 1);
+    vjp_check::check(&DiodeCircuit, &(), 2);
 }

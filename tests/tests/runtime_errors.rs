@@ -2,6 +2,9 @@
 //! time, the variable and the cause: never `Ok` with NaN inside, never a
 //! panic (issue 10, defects 7, 12 and 13).
 
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
 use modia_runtime::ann::{Activation, Mlp, Scaling};
 use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
 use modia_runtime::trajectory::Trajectory;
@@ -345,4 +348,16 @@ fn a_nan_gradient_entry_is_an_error_naming_its_direction() {
             "{e}"
         );
     }
+}
+
+/// The generated reverse sweep of every model of this file equals the
+/// dual-number vector–Jacobian product to 1e-12 at random points.
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity]).unwrap();
+    vjp_check::check(&Domain, &(), 1);
+    vjp_check::check(&Stiff, &(), 2);
+    vjp_check::check(&Ramp, &(), 3);
+    vjp_check::check(&Rate, &(), 4);
+    vjp_check::check(&Rate, &(net,), 5);
 }
