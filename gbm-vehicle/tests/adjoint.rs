@@ -62,17 +62,25 @@ fn the_weight_and_parameter_gradient_is_forward_modes_on_the_same_steps() {
         let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap())
             .and(Wrt::params(&["m", "h", "I_z"]))
             .and(Wrt::init(&["xdot", "omega_F"]));
-        for rtol in [1e-6, 1e-8] {
-            let opts =
-                options(&Maneuver::P1, rtol, rtol * 1e-3, 0.05).error_norm(ErrorNorm::ValuesOnly);
-            let (a, f) = both(&sim, &opts, &wrt, &loss);
-            assert_eq!(a.gradient.len(), 232 + 3 + 2);
-            // Both the loss of the f64 solve (the adjoint's own forward
-            // solve in Dual64 took other steps: 1.5e-10 apart at rtol 1e-6).
-            assert_eq!(a.value, f.value);
-            let d = relative_difference(&a.gradient, &f.gradient);
-            assert!(d < 1e-9, "rtol {rtol}: adjoint and forward differ by {d:e}");
-        }
+        let values_only =
+            options(&Maneuver::P1, 1e-6, 1e-9, 0.05).error_norm(ErrorNorm::ValuesOnly);
+        // On the same (fixed) steps the two are one derivative, to rounding.
+        let fixed = values_only.clone().adaptive(false).initial_step(0.01);
+        let (a, f) = both(&sim, &fixed, &wrt, &loss);
+        assert_eq!(a.gradient.len(), 232 + 3 + 2);
+        assert_eq!(a.value, f.value);
+        let d = relative_difference(&a.gradient, &f.gradient);
+        assert!(
+            d < 1e-10,
+            "fixed steps: adjoint and forward differ by {d:e}"
+        );
+        // Adaptive: forward mode's dual passes round their values a little
+        // differently from the f64 solve, so their step sizes differ in the
+        // last digits (seen: 2.8e-9 apart).
+        let (a, f) = both(&sim, &values_only, &wrt, &loss);
+        assert_eq!(a.value, f.value);
+        let d = relative_difference(&a.gradient, &f.gradient);
+        assert!(d < 1e-7, "adaptive: adjoint and forward differ by {d:e}");
     }
 }
 

@@ -245,40 +245,31 @@ fn a_given_input_fed_by_the_output_closes_a_loop_that_newton_solves() {
 }
 
 #[test]
-fn the_adjoint_runs_through_loops_with_the_physics_and_refuses_a_network_there() {
+fn the_adjoint_runs_through_loops_with_the_physics_and_with_a_network_there() {
     use modia_runtime::ErrorNorm;
     let loss = CheckpointMse::new(&["vC"], vec![0.1, 0.3], vec![vec![0.5]; 2]).unwrap();
     let opts = Options::default()
         .rtol(1e-6)
         .error_norm(ErrorNorm::ValuesOnly);
-    let physics = Simulation::new(DiodeSlot);
-    let prob = physics.problem(0.0, 0.3, &opts).unwrap();
-    let wrt = Wrt::params(&["R", "C", "Is"]);
-    let adjoint = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap();
-    let forward = prob
-        .gradient(&loss, &wrt, Method::Forward { width: 4 })
-        .unwrap();
-    for (a, f) in adjoint.gradient.iter().zip(&forward.gradient) {
-        assert!(
-            (a - f).abs() <= 1e-9 * f.abs(),
-            "adjoint {a} vs forward {f}"
-        );
-    }
-
+    let agree = |sim: &Simulation<DiodeSlot, _>, wrt: &Wrt| {
+        let prob = sim.problem(0.0, 0.3, &opts).unwrap();
+        let adjoint = prob.gradient(&loss, wrt, Method::Adjoint).unwrap();
+        let forward = prob
+            .gradient(&loss, wrt, Method::Forward { width: 8 })
+            .unwrap();
+        assert!(adjoint.gradient.iter().any(|a| *a != 0.0));
+        for (a, f) in adjoint.gradient.iter().zip(&forward.gradient) {
+            assert!(
+                (a - f).abs() <= 1e-9 * f.abs().max(1e-12),
+                "adjoint {a} vs forward {f}"
+            );
+        }
+    };
+    agree(&Simulation::new(DiodeSlot), &Wrt::params(&["R", "C", "Is"]));
+    // A network with weights inside the loop: the generated reverse sweep
+    // takes it by the implicit function theorem.
     let sim = Simulation::with_slots(DiodeSlot, (diode_net(),)).unwrap();
-    let prob = sim.problem(0.0, 0.3, &opts).unwrap();
-    let wrt = Wrt::param_range(sim.slot_weights("diode").unwrap());
-    let err = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap_err();
-    // Auto knows the adjoint cannot run it and goes forward.
-    assert!(matches!(
-        prob.resolve(Method::Auto, &wrt).unwrap(),
-        Method::Forward { .. }
-    ));
-    assert!(
-        err.to_string()
-            .contains("slot `diode` of model DiodeSlot lies in an algebraic loop"),
-        "{err}"
-    );
+    agree(&sim, &Wrt::param_range(sim.slot_weights("diode").unwrap()));
 }
 
 /// The generated reverse sweep of every model of this file equals the

@@ -53,19 +53,19 @@ use nalgebra::DMatrix;
 /// * **Forward** with `d` directions: `⌈⌈d / N⌉ / threads⌉ · s · (15 + N) / 10`,
 ///   passes of `N` = [`chunk_width`] lanes (8 or 16) in parallel on rayon's
 ///   threads.
-/// * **Adjoint**: `s · (1.5 + ⌈L / 16⌉ · 3.1 + w)`: the forward solve in
-///   `Dual64`, then per stage of the backward sweep `⌈L / 16⌉` evaluations of
-///   16 lanes, where `L` = states + outputs of slots with weights + physical
-///   parameters asked for, and `w = 1` for the backpropagation through the
-///   slots when the directions include slot weights (0 otherwise). For the
-///   grey-box vehicle (8 states, 232 weights, 2 outputs) this gives 8.4, the
-///   adjoint's measured 8.4× its primal solve.
+/// * **Adjoint**: `tape + sweep`. The taped forward pass is the `f64`
+///   primal (`tape = 1`) with [`ErrorNorm::ValuesOnly`] or Rodas4; with
+///   [`ErrorNorm::WithPartials`] and an explicit method it runs in `Dual64`
+///   (`tape = 1.5 s`) and the primal that gives the value runs beside it (+1
+///   on a single thread). The backward sweep pulls each stage back through
+///   the generated `Model::derivatives_vjp`, about three right-hand sides:
+///   `sweep = 3 s` for Tsit5 and RK4, `6 s` for Rodas4 (two VJPs per stage
+///   for its second-order terms, and transposed solves), whatever the
+///   number of directions.
 ///
-/// `Auto` takes the cheaper, Forward on a tie, and Forward whenever the
-/// adjoint cannot run the problem: a solver other than Tsit5, or a slot
-/// with weights inside an algebraic loop. So few parameters go forward
-/// (3 directions on one state: 3.5 against 6.9) and a network's weights go
-/// adjoint (232 weights on 2 threads: 37 against 8.4), unless there are
+/// `Auto` takes the cheaper, Forward on a tie. So few parameters go forward
+/// (3 directions on one state: 3.45 against 6.75) and a network's weights go
+/// adjoint (232 weights on 2 threads: 37 against 6.75), unless there are
 /// enough threads to run the forward passes side by side.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Method {
@@ -75,12 +75,9 @@ pub enum Method {
         /// Directions per pass.
         width: usize,
     },
-    /// The discrete adjoint of Tsit5 ([`super::adjoint`]): one forward
-    /// solve and one backward sweep, whatever the number of directions,
-    /// with the `f64` solve whose loss is the value beside it on another
-    /// thread (the adjoint's forward solve runs in `Dual64` and may take
-    /// other steps; its loss differs from the value by
-    /// [`Gradient::value_spread`]).
+    /// The discrete adjoint of the options' solver ([`super::adjoint`]):
+    /// one taped forward solve and one backward sweep, whatever the number
+    /// of directions; the value is the loss of the `f64` solve.
     Adjoint,
     /// Whichever the cost model above makes cheaper; [`Gradient::method`]
     /// says which ran.
@@ -106,11 +103,15 @@ pub struct SensitivityProblem<'a, M, S> {
     options: Options,
 }
 
-/// The lanes of a 16-lane evaluation as a cost: `(15 + 16) / 10`.
-const WIDE_EVALUATION: f64 = 3.1;
-
 /// The relative cost of a right-hand side in `Dual64`.
 const DUAL_EVALUATION: f64 = 1.5;
+
+/// The cost of the adjoint's backward sweep through an explicit method, in
+/// solves: one generated VJP per stage, about three right-hand sides.
+const EXPLICIT_SWEEP: f64 = 3.0;
+
+/// The same through Rodas4.
+const RODAS4_SWEEP: f64 = 6.0;
 
 impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
     /// The problem of `model` with `slots` at parameters `p` and initial
@@ -234,13 +235,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         };
         let forward =
             pass_rounds(dirs.len(), width, threads) as f64 * steps * (15 + width) as f64 / 10.0;
-        let adjoint = self
-            .adjoint_lanes(dirs)
-            .map(|(lanes, weights)| {
-                let backprop = if weights { 1.0 } else { 0.0 };
-                steps * (DUAL_EVALUATION + lanes.div_ceil(16) as f64 * WIDE_EVALUATION + backprop)
-            })
-            .unwrap_or(f64::INFINITY);
+        let adjoint = self.adjoint_cost(threads);
         if adjoint < forward {
             Method::Adjoint
         } else {
@@ -248,33 +243,18 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         }
     }
 
-    /// The lanes `L` of the adjoint's evaluations for `dirs` and whether
-    /// they include slot weights; `None` when the adjoint cannot run the
-    /// problem (a solver other than Tsit5, a slot with weights in an
-    /// algebraic loop).
-    fn adjoint_lanes(&self, dirs: &[Direction]) -> Option<(usize, bool)> {
-        if !matches!(self.options.solver, Solver::Tsit5) {
-            return None;
-        }
-        let n_phys = M::PARAMETERS.len();
-        let mut outputs = 0;
-        for (k, info) in self.model.structure().slots.iter().enumerate() {
-            let shape = self.slots.shape(k)?;
-            if shape.weights > 0 {
-                if info.algebraic_loop.is_some() {
-                    return None;
-                }
-                outputs += shape.outputs;
-            }
-        }
-        let physical = dirs
-            .iter()
-            .filter(|d| matches!(d, Direction::Param(i) if *i < n_phys))
-            .count();
-        let weights = dirs
-            .iter()
-            .any(|d| matches!(d, Direction::Param(i) if *i >= n_phys));
-        Some((M::STATES.len() + outputs + physical, weights))
+    /// The adjoint's cost in the model of [`Method`] on `threads` threads.
+    fn adjoint_cost(&self, threads: usize) -> f64 {
+        let rodas4 = matches!(self.options.solver, Solver::Rodas4);
+        let probe = self.options.error_norm == ErrorNorm::WithPartials && !rodas4;
+        let (steps, tape, primal) = if probe {
+            let beside = if threads < 2 { 1.0 } else { 0.0 };
+            (1.5, 1.5 * DUAL_EVALUATION, beside)
+        } else {
+            (1.0, 1.0, 0.0)
+        };
+        let sweep = if rodas4 { RODAS4_SWEEP } else { EXPLICIT_SWEEP };
+        tape + primal + steps * sweep
     }
 
     /// The states at the save times of the options (given times:
@@ -512,28 +492,35 @@ mod tests {
                 .unwrap()
                 .install(|| prob.resolve(Method::Auto, &wrt).unwrap())
         };
-        // Forward: 1 pass of 8, 1.5·23/10 = 3.45; adjoint 1.5·(1.5 + 3.1) = 6.9.
+        // Forward: 1 pass of 8, 1.5·23/10 = 3.45; adjoint 1.5·1.5 + 1.5·3 =
+        // 6.75 (+1 for the primal on one thread).
         assert_eq!(in_pool(1), Method::Forward { width: 8 });
         assert_eq!(in_pool(2), Method::Forward { width: 8 });
+        assert_eq!(prob.adjoint_cost(2), 6.75);
+        assert_eq!(prob.adjoint_cost(1), 7.75);
         let g = prob
             .gradient(&oscillator_loss(), &Wrt::init(&["v"]), Method::Auto)
             .unwrap();
         assert_eq!(g.method, Method::Forward { width: 1 });
-        // The adjoint runs Tsit5 only: other solvers go forward.
-        let rk4 = sim
-            .problem(
-                0.0,
-                2.0,
-                &Options::default().solver(Solver::Rk4 { dt: 0.01 }),
-            )
-            .unwrap();
-        assert_eq!(
-            rk4.cheapest(&[Direction::Param(0); 64], 1),
-            Method::Forward { width: 16 }
-        );
         // With many directions on one thread the adjoint is cheaper
-        // (forward: 4 rounds of 16, 4·1.5·3.1 = 18.6).
+        // (forward: 4 rounds of 16, 4·1.5·3.1 = 18.6), for every solver.
         assert_eq!(prob.cheapest(&[Direction::Init(0); 64], 1), Method::Adjoint);
+        for solver in [Solver::Rk4 { dt: 0.01 }, Solver::Rodas4] {
+            let other = sim
+                .problem(0.0, 2.0, &Options::default().solver(solver))
+                .unwrap();
+            assert_eq!(
+                other.cheapest(&[Direction::Param(0); 64], 1),
+                Method::Adjoint
+            );
+            let few = other.cheapest(&[Direction::Param(0); 2], 1);
+            assert!(matches!(few, Method::Forward { .. }), "{few:?}");
+        }
+        // Rodas4 tapes the f64 primal and sweeps twice per stage: 1 + 6.
+        let rodas4 = sim
+            .problem(0.0, 2.0, &Options::default().solver(Solver::Rodas4))
+            .unwrap();
+        assert_eq!(rodas4.adjoint_cost(1), 7.0);
         let e = prob
             .gradient(&oscillator_loss(), &wrt, Method::Forward { width: 3 })
             .unwrap_err();
