@@ -247,12 +247,16 @@ fn a_given_input_fed_by_the_output_closes_a_loop_that_newton_solves() {
 #[test]
 fn the_adjoint_runs_through_loops_with_the_physics_and_with_a_network_there() {
     use modia_runtime::ErrorNorm;
-    let loss = CheckpointMse::new(&["vC"], vec![0.1, 0.3], vec![vec![0.5]; 2]).unwrap();
     let opts = Options::default()
         .rtol(1e-6)
         .error_norm(ErrorNorm::ValuesOnly);
-    let agree = |sim: &Simulation<DiodeSlot, _>, wrt: &Wrt| {
-        let prob = sim.problem(0.0, 0.3, &opts).unwrap();
+    fn agree<S: modia_runtime::Slots + Sync>(
+        sim: &Simulation<DiodeSlot, S>,
+        wrt: &Wrt,
+        opts: &Options,
+    ) {
+        let loss = CheckpointMse::new(&["vC"], vec![0.1, 0.3], vec![vec![0.5]; 2]).unwrap();
+        let prob = sim.problem(0.0, 0.3, opts).unwrap();
         let adjoint = prob.gradient(&loss, wrt, Method::Adjoint).unwrap();
         let forward = prob
             .gradient(&loss, wrt, Method::Forward { width: 8 })
@@ -264,12 +268,20 @@ fn the_adjoint_runs_through_loops_with_the_physics_and_with_a_network_there() {
                 "adjoint {a} vs forward {f}"
             );
         }
-    };
-    agree(&Simulation::new(DiodeSlot), &Wrt::params(&["R", "C", "Is"]));
+    }
+    agree(
+        &Simulation::new(DiodeSlot),
+        &Wrt::params(&["R", "C", "Is"]),
+        &opts,
+    );
     // A network with weights inside the loop: the generated reverse sweep
     // takes it by the implicit function theorem.
     let sim = Simulation::with_slots(DiodeSlot, (diode_net(),)).unwrap();
-    agree(&sim, &Wrt::param_range(sim.slot_weights("diode").unwrap()));
+    agree(
+        &sim,
+        &Wrt::param_range(sim.slot_weights("diode").unwrap()),
+        &opts,
+    );
 }
 
 /// The generated reverse sweep of every model of this file equals the
