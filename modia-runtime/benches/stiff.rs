@@ -5,9 +5,7 @@
 //! primal solve).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use modia_runtime::sensitivity::adjoint::adjoint_gradient;
-use modia_runtime::sensitivity::gradient::{CheckpointMse, Wrt};
-use modia_runtime::{Options, Solver, model, solve};
+use modia_runtime::{CheckpointMse, Method, Options, Simulation, Solver, Wrt, model, solve};
 use std::hint::black_box;
 
 model! {
@@ -46,22 +44,14 @@ fn bench_robertson(c: &mut Criterion) {
         Err(e) => println!("Tsit5 to t = 40: {e}"),
     }
     // The loss: squared deviations of y(1e4) from values near the solution.
-    let loss = CheckpointMse::new(vec![1e4], vec![0, 1, 2], vec![vec![0.02, 8e-8, 0.98]])
+    let loss = CheckpointMse::new(&["y1", "y2", "y3"], vec![1e4], vec![vec![0.02, 8e-8, 0.98]])
         .expect("a valid loss");
     let wrt = Wrt::params(&["k1", "k2", "k3"]);
+    let sim = Simulation::new(Robertson);
+    let prob = sim.problem(0.0, 1e4, &opts).expect("a valid span");
     let adjoint = || {
-        adjoint_gradient(
-            &Robertson,
-            &(),
-            black_box(&p),
-            &[None; 3],
-            0.0,
-            1e4,
-            &opts,
-            &wrt,
-            &loss,
-        )
-        .expect("the adjoint runs")
+        prob.gradient(&loss, &wrt, Method::Adjoint)
+            .expect("the adjoint runs")
     };
     let g = adjoint();
     println!(
