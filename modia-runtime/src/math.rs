@@ -287,6 +287,11 @@ pub fn user_fn<T, A, F: UserFn<T, A>>(f: F, args: A) -> T {
 /// the generated reverse sweep ([`crate::Model::derivatives_vjp`]) calls
 /// it, since a user function's body is opaque to the macro.
 #[doc(hidden)]
+#[diagnostic::on_unimplemented(
+    message = "`{Self}` cannot be differentiated in a model's equations: it is not generic over the scalar type",
+    label = "called in an equation here",
+    note = "the reverse-mode code of a model takes a user function's partials in dual numbers, so it must be generic: `fn f<T: Scalar>(x: T, ..) -> T`, with `use modia_runtime::Scalar;`"
+)]
 pub trait UserFnGradient<Args, const K: usize> {
     /// `[∂f/∂a₁, …, ∂f/∂a_K]` at `args`.
     fn gradient(&self, args: Args) -> [f64; K];
