@@ -157,6 +157,10 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Braking, &(), 1);
     vjp_check::check(&BrakingGreyBox, &(), 2);
     vjp_check::check(&BrakingGreyBox, &(net.clone(),), 3);
-    vjp_check::check(&BrakingDerivedInputs, &(net.clone(),), 4);
+    // Its derived inputs are six (m, g, h, c, v, l).
+    let six = Mlp::new(&[6, 8, 2], &[Activation::Tanh, Activation::Softplus])
+        .unwrap()
+        .with_seed(4);
+    vjp_check::check(&BrakingDerivedInputs, &(six,), 4);
     vjp_check::check(&BrakingGreyBoxAgain, &(net,), 5);
 }
