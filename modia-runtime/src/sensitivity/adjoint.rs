@@ -89,6 +89,7 @@
 //! rounding (the recomputed steps are the forward's to the bit). With
 //! `k ≈ √steps` both parts are `O(√steps)`.
 
+use super::forward::Passes;
 use super::gradient::{
     Direction, Gradient, GradientError, Loss, Wrt, check_init, finished, loss_options, prepare,
     underflow_in,
@@ -104,25 +105,27 @@ use rand::{RngExt, SeedableRng};
 /// `t1` with respect to `wrt`, by the discrete adjoint of the options'
 /// solver.
 ///
-/// Arguments as for the forward mode's `gradient`. The loss sees the states
+/// The problem's solves (`passes`) with `opts`, as forward mode takes them. The loss sees the states
 /// at its checkpoints (or the options' save points) and the final state;
 /// its trajectory has no dense output. [`Gradient::passes`] counts the
 /// forward solves (2 with [`ErrorNorm::WithPartials`] and an explicit
 /// method: the primal for the value and the taped one; 1 otherwise), and
 /// [`Gradient::stats`] adds the sweep's right-hand sides to their work; see
 /// the [module docs](self) for what is differentiated.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn adjoint_gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
-    model: &M,
-    slots: &S,
-    p: &[f64],
-    init: &[Option<f64>],
-    t0: f64,
-    t1: f64,
+    passes: &Passes<'_, M, S>,
     opts: &Options,
     wrt: &Wrt,
     loss: &L,
 ) -> Result<Gradient, GradientError> {
+    let Passes {
+        model,
+        slots,
+        p,
+        init,
+        t0,
+        t1,
+    } = *passes;
     let dirs = prepare::<M>(p, wrt)?;
     check_init::<M>(init)?;
     let o = loss_options::<M, L>(opts, loss, t0, t1)?;
@@ -416,7 +419,15 @@ mod tests {
         loss: &Everything,
     ) -> Gradient {
         let opts = opts.error_norm(ErrorNorm::ValuesOnly);
-        let a = adjoint_gradient(model, slots, p, init, 0.0, t1, &opts, wrt, loss).unwrap();
+        let passes = Passes {
+            model,
+            slots,
+            p,
+            init,
+            t0: 0.0,
+            t1,
+        };
+        let a = adjoint_gradient(&passes, &opts, wrt, loss).unwrap();
         let f = gradient(model, slots, p, init, 0.0, t1, &opts, wrt, loss).unwrap();
         assert_eq!(a.directions, f.directions);
         assert!((a.value - f.value).abs() <= 1e-12 * f.value.abs());
@@ -672,18 +683,15 @@ mod tests {
         assert!(g.gradient[1] != 0.0);
         // A given initial value cuts that path: then ∂/∂b is zero.
         let given = Options::default();
-        let a = adjoint_gradient(
-            &Scaled,
-            &(),
-            &[0.8, 1.5],
-            &[Some(2.0)],
-            0.0,
-            1.0,
-            &given,
-            &Wrt::all_params(),
-            &loss,
-        )
-        .unwrap();
+        let passes = Passes {
+            model: &Scaled,
+            slots: &(),
+            p: &[0.8, 1.5],
+            init: &[Some(2.0)],
+            t0: 0.0,
+            t1: 1.0,
+        };
+        let a = adjoint_gradient(&passes, &given, &Wrt::all_params(), &loss).unwrap();
         assert_eq!(a.gradient[1], 0.0);
     }
 
@@ -699,7 +707,15 @@ mod tests {
         let opts = Options::default().rtol(1e-6).atol(1e-16);
         let wrt = Wrt::params(&["a"]);
         let forward = gradient(&Forced, &(), &p, &[None], 0.0, 1.0, &opts, &wrt, &loss);
-        let adjoint = adjoint_gradient(&Forced, &(), &p, &[None], 0.0, 1.0, &opts, &wrt, &loss);
+        let passes = Passes {
+            model: &Forced,
+            slots: &(),
+            p: &p,
+            init: &[None],
+            t0: 0.0,
+            t1: 1.0,
+        };
+        let adjoint = adjoint_gradient(&passes, &opts, &wrt, &loss);
         for (e, pass) in [
             (
                 forward.unwrap_err(),

@@ -178,17 +178,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         match self.resolve(method, wrt)? {
             Method::Forward { width } => gradient_of_width(&passes, opts, wrt, loss, width),
             // `resolve` gives Forward or Adjoint.
-            Method::Adjoint | Method::Auto => {
-                let Passes {
-                    model,
-                    slots,
-                    p,
-                    init,
-                    t0,
-                    t1,
-                } = passes;
-                adjoint_gradient(model, slots, p, init, t0, t1, opts, wrt, loss)
-            }
+            Method::Adjoint | Method::Auto => adjoint_gradient(&passes, opts, wrt, loss),
         }
     }
 
