@@ -25,6 +25,7 @@ pub mod ann;
 mod autodiff;
 pub mod dense;
 pub mod error;
+pub mod events;
 pub mod files;
 #[doc = include_str!("../../docs/language.md")]
 pub mod language {}
@@ -52,6 +53,7 @@ pub mod trajectory;
 mod test_models;
 
 pub use error::SimError;
+pub use events::Events;
 pub use model::{Model, ModelError};
 pub use modia_macros::model;
 pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};

@@ -5,6 +5,7 @@
 //! trait, so a hand-written model (for a benchmark or a test) works the same.
 
 use crate::Scalar;
+use crate::events::Events;
 use crate::slots::Slots;
 use crate::structure::Structure;
 use std::fmt;
@@ -145,6 +146,10 @@ pub trait Model {
     const VARIABLES: &'static [&'static str];
     /// The generated Rust source of this model, pretty-printed.
     const SOURCE: &'static str;
+    /// The model's relations, `when` clauses and clocks, by index into
+    /// [`Model::STATES`] and [`Model::VARIABLES`] (see [`crate::events`]);
+    /// none by default.
+    const EVENTS: Events = Events::NONE;
 
     /// Computes the flat parameter vector from the values a user set.
     ///
