@@ -130,6 +130,12 @@ impl<T: Scalar> DenseOutput<T> {
         );
     }
 
+    /// The state jumps at the last boundary (an event): the next step
+    /// starts from `y`, and the interpolant there is the right value.
+    pub(crate) fn jump(&mut self, y: &[T]) {
+        self.y_end.copy_from_slice(y);
+    }
+
     /// The real parts (see [`crate::Trajectory::values`]).
     pub(crate) fn values(&self) -> DenseOutput<f64> {
         let real = |v: &[T]| v.iter().map(Scalar::value).collect();

@@ -145,6 +145,39 @@ pub enum SimError {
         /// End of the solved span.
         t1: f64,
     },
+    /// A relation switched again and again within a vanishing time: the
+    /// model chatters there (Zeno behaviour: a bouncing ball coming to
+    /// rest, Coulomb friction `sign(v)` at `v = 0` under a force smaller
+    /// than the friction). Integrating on would take ever smaller steps or
+    /// let the ball fall through the floor, so the solve stops.
+    Chattering {
+        /// Time of the last switch.
+        t: f64,
+        /// The relation as written in the model.
+        relation: &'static str,
+        /// How many times in a row it switched on within `within` of the last time.
+        switches: usize,
+        /// The interval (seconds of model time) below which switches count as chattering.
+        within: f64,
+    },
+    /// The event iteration at one instant did not settle: relations or
+    /// `when` clauses kept changing after
+    /// [`crate::events::MAX_EVENT_PASSES`] passes.
+    EventIteration {
+        /// Time of the event.
+        t: f64,
+        /// The relations and `when` conditions that changed in the last pass.
+        conditions: Vec<&'static str>,
+    },
+    /// A relation reached zero without crossing it (its rate was zero at
+    /// the located event), so the event time has no derivative with
+    /// respect to the parameters: the sensitivities are undefined there.
+    GrazingEvent {
+        /// Time of the event.
+        t: f64,
+        /// The relation as written in the model.
+        relation: &'static str,
+    },
     /// The model's equations failed at time `t` (for example an algebraic loop
     /// that did not converge) and no smaller step avoided it.
     Model {
@@ -219,6 +252,29 @@ impl fmt::Display for SimError {
                 num(*t),
                 num(*t0),
                 num(*t1)
+            ),
+            SimError::Chattering {
+                t,
+                relation,
+                switches,
+                within,
+            } => write!(
+                f,
+                "the relation `{relation}` switched {switches} times in a row within {} of each other, the last at t = {}: the model chatters there (Zeno behaviour, such as a bouncing ball coming to rest or `sign(v)` friction holding a mass at v = 0); model the state it settles in (a `discrete` mode that holds the body at rest) or end the simulation before this time",
+                num(*within),
+                num(*t)
+            ),
+            SimError::EventIteration { t, conditions } => write!(
+                f,
+                "the event iteration at t = {} did not settle after {} passes: {} kept changing (the `when` clauses and relations switch each other on and off)",
+                num(*t),
+                crate::events::MAX_EVENT_PASSES,
+                conditions.join(", ")
+            ),
+            SimError::GrazingEvent { t, relation } => write!(
+                f,
+                "the relation `{relation}` touched zero without crossing at t = {}: the time of this event has no derivative, so the sensitivities are undefined there (move a parameter or the span slightly)",
+                num(*t)
             ),
             SimError::Model { t, source } => {
                 write!(f, "model evaluation failed at t = {}: {source}", num(*t))

@@ -68,7 +68,7 @@ pub use slots::{Constant, Slot, SlotShape, Slots, Weights};
 pub use solution::Solution;
 pub use solvers::solve;
 pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
-pub use trajectory::{Stats, Trajectory};
+pub use trajectory::{Event, Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.
 pub use num_dual;

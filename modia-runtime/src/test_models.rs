@@ -255,3 +255,83 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Prothero, &(), 13);
     vjp_check::check(&Chain, &(), 14);
 }
+
+/// A bouncing ball, `h' = v`, `v' = −g`, `when h < 0 { reinit(v, −e·pre(v)) }`
+/// from `h(0) = h0` at rest, written by hand as `model!` compiles it (the
+/// runtime's event handling is tested on it apart from the compiler): the
+/// mode of `h < 0` is a third state, its difference and the reinit value
+/// are observed signals.
+#[derive(Debug, Clone, Copy)]
+pub struct Ball;
+
+impl Model for Ball {
+    const NAME: &'static str = "Ball";
+    const STATES: &'static [&'static str] = &["h", "v", "$mode[h < 0]"];
+    const PARAMETERS: &'static [&'static str] = &["g", "e", "h0"];
+    const VARIABLES: &'static [&'static str] = &[
+        "h",
+        "v",
+        "$mode[h < 0]",
+        "$difference[h < 0]",
+        "$value[reinit(v)]",
+        "der(h)",
+        "der(v)",
+        "der($mode[h < 0])",
+    ];
+    const SOURCE: &'static str = "hand-written bouncing ball";
+    const EVENTS: crate::Events = crate::Events {
+        relations: &[crate::events::Relation {
+            text: "h < 0",
+            op: crate::events::Compare::Lt,
+            difference: 3,
+            mode: 2,
+        }],
+        whens: &[crate::events::When {
+            text: "h < 0",
+            condition: &[crate::events::Term::Relation(0)],
+            actions: &[crate::events::Assign { state: 1, value: 4 }],
+        }],
+        samples: &[],
+        discrete: &[],
+    };
+    fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]) {
+        for (k, default) in [9.81, 0.8, 1.0].into_iter().enumerate() {
+            p[k] = given[k].unwrap_or(default);
+        }
+    }
+    fn initial_state<T: Scalar>(&self, p: &[T], x0: &mut [T]) {
+        x0[0] = p[2];
+        x0[1] = T::zero();
+        x0[2] = T::zero();
+    }
+    fn derivatives<T: Scalar, S: Slots>(
+        &self,
+        _t: T,
+        x: &[T],
+        p: &[T],
+        _s: &S,
+        dx: &mut [T],
+    ) -> Result<(), ModelError> {
+        dx[0] = x[1];
+        dx[1] = -p[0];
+        dx[2] = T::zero();
+        Ok(())
+    }
+    fn observe<T: Scalar, S: Slots>(
+        &self,
+        t: T,
+        x: &[T],
+        p: &[T],
+        s: &S,
+        out: &mut [T],
+    ) -> Result<(), ModelError> {
+        out[..3].copy_from_slice(&x[..3]);
+        out[3] = x[0];
+        out[4] = -(p[1] * x[1]);
+        self.derivatives(t, x, p, s, &mut out[5..])
+    }
+    fn structure(&self) -> &'static Structure {
+        static BALL: Structure = Structure::states_only(&["h", "v", "$mode[h < 0]"]);
+        &BALL
+    }
+}

@@ -58,6 +58,25 @@ impl std::ops::Add for Stats {
     }
 }
 
+/// One event of a solve: when, why, and the state on both sides of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event<T> {
+    /// Its time.
+    pub t: f64,
+    /// The relation whose crossing was located there (an index into
+    /// [`crate::Events::relations`]); `None` for the initial and terminal
+    /// events and for events at stops (clock ticks, time events).
+    pub trigger: Option<usize>,
+    /// The conditions of the `when` clauses that fired, as written.
+    pub fired: Vec<&'static str>,
+    /// The relations that switched, as written.
+    pub switched: Vec<&'static str>,
+    /// The state just before the event (the left limit).
+    pub left: Vec<T>,
+    /// The state just after it, from which the solve went on.
+    pub right: Vec<T>,
+}
+
 /// States of a solve at its save points, in the scalar type of the solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory<T> {
@@ -68,6 +87,7 @@ pub struct Trajectory<T> {
     x_final: Vec<T>,
     stats: Stats,
     dense: Option<DenseOutput<T>>,
+    events: Vec<Event<T>>,
 }
 
 impl<T: Scalar> Trajectory<T> {
@@ -80,6 +100,7 @@ impl<T: Scalar> Trajectory<T> {
         x_final: Vec<T>,
         stats: Stats,
         dense: Option<DenseOutput<T>>,
+        events: Vec<Event<T>>,
     ) -> Self {
         debug_assert_eq!(x.len(), t.len() * n);
         Trajectory {
@@ -90,7 +111,15 @@ impl<T: Scalar> Trajectory<T> {
             x_final,
             stats,
             dense,
+            events,
         }
+    }
+
+    /// The events of the solve, in time order (none for a model without
+    /// events). When every step is saved, an event's time appears twice
+    /// among the save points: with the left and then with the right value.
+    pub fn events(&self) -> &[Event<T>] {
+        &self.events
     }
 
     /// Number of states.
@@ -161,6 +190,16 @@ impl<T: Scalar> Trajectory<T> {
             x_final: real(&self.x_final),
             stats: self.stats,
             dense: self.dense.as_ref().map(DenseOutput::values),
+            events: (self.events.iter())
+                .map(|e| Event {
+                    t: e.t,
+                    trigger: e.trigger,
+                    fired: e.fired.clone(),
+                    switched: e.switched.clone(),
+                    left: real(&e.left),
+                    right: real(&e.right),
+                })
+                .collect(),
         }
     }
 

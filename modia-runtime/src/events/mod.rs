@@ -20,6 +20,14 @@
 //! `observe` and no other generated code; in dual numbers the same
 //! iteration carries the sensitivities across the event.
 
+pub(crate) mod iterate;
+pub(crate) mod jump;
+pub(crate) mod locate;
+
+/// Passes of the event iteration at one instant before it is an error
+/// ([`crate::SimError::EventIteration`]).
+pub const MAX_EVENT_PASSES: usize = iterate::MAX_PASSES;
+
 /// The events of a model: empty for a model without relations on
 /// variables, `when` clauses or clocks (see [`crate::Model::EVENTS`]).
 #[derive(Debug, Clone, Copy, PartialEq)]

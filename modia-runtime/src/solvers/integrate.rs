@@ -10,6 +10,7 @@
 //! a stop (`if t < 0.5 {..} else {..}`, or `<=`) is integrated piece by piece.
 
 use super::controller::PiController;
+use super::hybrid::Hybrid;
 use super::initial_step::initial_step;
 use super::method::{Method, StepTimes};
 use super::norm::{dominant_partial, error_norm};
@@ -19,7 +20,8 @@ use super::rhs::{Failure, Rhs, is_finite};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
-use crate::trajectory::{Stats, Trajectory};
+use crate::events::iterate::Instant;
+use crate::trajectory::{Event, Stats, Trajectory};
 use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, Solver};
 
 /// Solves `x' = f(t, x, p)` of `model` from `x(t0) = x0` to `t1`.
@@ -53,6 +55,10 @@ pub(crate) trait Observer<T: Scalar> {
     /// Called after each accepted step from `y` (the method still holds
     /// the step's stages).
     fn accepted<Me: Method<T>>(&mut self, method: &Me, st: &StepTimes, y: &[T]);
+
+    /// Called after each event (after the accepted step that ends on it,
+    /// or before the first step for the initial event).
+    fn event(&mut self, _event: &Event<T>) {}
 }
 
 impl<T: Scalar> Observer<T> for () {
@@ -105,13 +111,27 @@ pub(crate) fn solve_observed<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
         });
     }
     let p_values: Vec<f64> = p.iter().map(|v| v.value()).collect();
-    let plan = opts.plan(t0, t1, n, &model.time_events(&p_values))?;
+    let mut stops = model.time_events(&p_values);
+    let mut x0 = x0.to_vec();
+    let mut hybrid = Hybrid::new(model, slots, p, t0, t1);
+    let mut initial = None;
+    if let Some(h) = &mut hybrid {
+        let (ticks, event) = h.start(t0, t1, &mut x0)?;
+        stops.extend(ticks);
+        initial = event;
+    }
+    if let Some(event) = &initial {
+        obs.event(event);
+    }
+    let plan = opts.plan(t0, t1, n, &stops)?;
     let mut rhs = Rhs::new(model, slots, p);
     let run = Run {
         model,
         slots,
-        x0,
+        x0: &x0,
         plan: &plan,
+        hybrid,
+        initial,
     };
     match (opts.solver, plan.fixed_dt) {
         (Solver::Tsit5, None) => run.adaptive::<Tsit5<T>, _>(&mut rhs, obs),
@@ -151,15 +171,20 @@ fn min_step(t: f64, span: f64) -> f64 {
 struct Run<'r, M, S, T> {
     model: &'r M,
     slots: &'r S,
+    /// The initial state after the initial event.
     x0: &'r [T],
     plan: &'r Plan,
+    /// The model's events, if it has any.
+    hybrid: Option<Hybrid<'r, M, S, T>>,
+    /// The initial event, if it changed anything.
+    initial: Option<Event<T>>,
 }
 
 impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
     /// Adaptive loop (Tsit5, Rodas4): PI control, FSAL, stops, rejection of
     /// non-finite stages by step reduction.
     fn adaptive<Me: Method<T>, O: Observer<T>>(
-        &self,
+        self,
         rhs: &mut Rhs<'_, M, S, T>,
         obs: &mut O,
     ) -> Result<Trajectory<T>, SimError> {
@@ -168,7 +193,9 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             slots,
             x0,
             plan,
-        } = *self;
+            mut hybrid,
+            initial,
+        } = self;
         let n = x0.len();
         let (t0, t1) = (plan.t0, plan.t1);
         let span = t1 - t0;
@@ -176,7 +203,7 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
         let mut y = x0.to_vec();
         let mut y_new = vec![T::zero(); n];
         let mut err = vec![T::zero(); n];
-        let mut rec = Recorder::start::<Me>(plan, &y);
+        let mut rec = Recorder::start::<Me>(plan, &y, initial);
         let newton = crate::nonlinear::newton_stats();
         rhs.eval(t0, &y, method.first_derivative_mut())
             .map_err(Failure::into_error::<M>)?;
@@ -239,14 +266,14 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 });
             }
             let next_stop = plan.stops[stop];
-            let lands = t + 1.01 * h >= next_stop;
-            let (h_step, t_new, t_end) = if lands {
+            let mut lands = t + 1.01 * h >= next_stop;
+            let (mut h_step, mut t_new, mut t_end) = if lands {
                 (next_stop - t, next_stop, below(next_stop))
             } else {
                 (h, t + h, t + h)
             };
             failure = None;
-            let t_end = t_end.max(t);
+            t_end = t_end.max(t);
             let e = match method.step(rhs, t, h_step, t_end, &y, &mut y_new, Some(&mut err)) {
                 Ok(()) => error_norm(&err, &y, &y_new, &plan.atol, plan.rtol, plan.error_norm),
                 Err(f) => {
@@ -261,6 +288,16 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 if method.stability_limited(h_step, &y_new) {
                     stability_limited += 1;
                 }
+                let mut trigger = None;
+                if let Some(hy) = &mut hybrid
+                    && let Some((k, h_event)) =
+                        hy.retake(&mut method, rhs, t, h_step, &y, &mut y_new)?
+                {
+                    trigger = Some(k);
+                    if h_event < h_step {
+                        (h_step, t_new, t_end, lands) = (h_event, t + h_event, t + h_event, false);
+                    }
+                }
                 rec.step(&method, t, h_step, t_new, &y, &y_new);
                 let st = StepTimes {
                     t,
@@ -272,6 +309,7 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 obs.accepted(&method, &st, &y);
                 std::mem::swap(&mut y, &mut y_new);
                 t = t_new;
+                let event = after_step(&mut hybrid, t, &mut y, trigger, lands, &mut rec, obs)?;
                 if lands {
                     stop += 1;
                     if t < t1 {
@@ -281,6 +319,16 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                     fresh = Some(above(t));
                     // A step shortened to land keeps the size proposed before.
                     h = if h_step < h { h_next.max(h) } else { h_next };
+                    if event {
+                        ctrl = PiController::new(Me::EMBEDDED_ORDER + 1);
+                    }
+                } else if event {
+                    // Restart after the event: no FSAL, a fresh controller.
+                    rhs.eval(t, &y, method.first_derivative_mut())
+                        .map_err(Failure::into_error::<M>)?;
+                    fresh = Some(t);
+                    ctrl = PiController::new(Me::EMBEDDED_ORDER + 1);
+                    h = h_next;
                 } else {
                     method.reuse_last();
                     fresh = Some(t);
@@ -291,6 +339,7 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 h = h_next;
             }
         }
+        terminal(&mut hybrid, t, &mut y, &mut rec, obs)?;
         stats.derivative_evaluations = rhs.evaluations;
         (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
         stats.add_newton_since(newton);
@@ -301,7 +350,7 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
     /// grid restarted at each stop, the last step before a stop shortened to
     /// land on it.
     fn fixed<Me: Method<T>, O: Observer<T>>(
-        &self,
+        self,
         rhs: &mut Rhs<'_, M, S, T>,
         dt: f64,
         obs: &mut O,
@@ -311,13 +360,15 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             slots,
             x0,
             plan,
-        } = *self;
+            mut hybrid,
+            initial,
+        } = self;
         let n = x0.len();
         let (t0, t1) = (plan.t0, plan.t1);
         let mut method = Me::with_states(n);
         let mut y = x0.to_vec();
         let mut y_new = vec![T::zero(); n];
-        let mut rec = Recorder::start::<Me>(plan, &y);
+        let mut rec = Recorder::start::<Me>(plan, &y, initial);
         let newton = crate::nonlinear::newton_stats();
         rhs.eval(t0, &y, method.first_derivative_mut())
             .map_err(Failure::into_error::<M>)?;
@@ -337,13 +388,13 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             }
             let next_stop = plan.stops[stop];
             let grid = base + (k + 1) as f64 * dt;
-            let lands = grid >= next_stop - 1e-9 * dt;
-            let (t_new, t_end) = if lands {
+            let mut lands = grid >= next_stop - 1e-9 * dt;
+            let (mut t_new, mut t_end) = if lands {
                 (next_stop, below(next_stop).max(t))
             } else {
                 (grid, grid)
             };
-            let h = t_new - t;
+            let mut h = t_new - t;
             if h <= 0.0 {
                 return Err(SimError::StepSizeUnderflow {
                     t,
@@ -362,6 +413,16 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 return Err(Failure::NonFinite { t: t_new, state }.into_error::<M>());
             }
             stats.accepted_steps += 1;
+            let mut trigger = None;
+            if let Some(hy) = &mut hybrid
+                && let Some((relation, h_event)) =
+                    hy.retake(&mut method, rhs, t, h, &y, &mut y_new)?
+            {
+                trigger = Some(relation);
+                if h_event < h {
+                    (h, t_new, t_end, lands) = (h_event, t + h_event, t + h_event, false);
+                }
+            }
             rec.step(&method, t, h, t_new, &y, &y_new);
             let st = StepTimes {
                 t,
@@ -373,7 +434,14 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
             obs.accepted(&method, &st, &y);
             std::mem::swap(&mut y, &mut y_new);
             t = t_new;
-            if lands {
+            let event = after_step(&mut hybrid, t, &mut y, trigger, lands, &mut rec, obs)?;
+            if event && !lands {
+                // The grid restarts at the event, without FSAL.
+                (base, k) = (t, 0);
+                t_first = t;
+                rhs.eval(t, &y, method.first_derivative_mut())
+                    .map_err(Failure::into_error::<M>)?;
+            } else if lands {
                 stop += 1;
                 (base, k) = (t, 0);
                 t_first = above(t);
@@ -387,11 +455,55 @@ impl<M: Model, S: Slots, T: Scalar> Run<'_, M, S, T> {
                 method.reuse_last();
             }
         }
+        terminal(&mut hybrid, t, &mut y, &mut rec, obs)?;
         stats.derivative_evaluations = rhs.evaluations;
         (stats.jacobian_evaluations, stats.lu_factorizations) = method.linear_algebra_stats();
         stats.add_newton_since(newton);
         Ok(rec.finish(t, &y, stats))
     }
+}
+
+/// The event at the end of an accepted step (now at `(t, y)`), if the step
+/// located the change of relation `trigger` or landed on a stop: recorded
+/// and shown to `obs`. Returns whether one happened.
+fn after_step<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
+    hybrid: &mut Option<Hybrid<'_, M, S, T>>,
+    t: f64,
+    y: &mut [T],
+    trigger: Option<usize>,
+    lands: bool,
+    rec: &mut Recorder<T>,
+    obs: &mut O,
+) -> Result<bool, SimError> {
+    let Some(hy) = hybrid else {
+        return Ok(false);
+    };
+    if trigger.is_none() && !lands {
+        return Ok(false);
+    }
+    let Some(event) = hy.event(t, y, trigger, Instant::During)? else {
+        return Ok(false);
+    };
+    obs.event(&event);
+    rec.event(event);
+    Ok(true)
+}
+
+/// The terminal event at the end of the solve, if the model has one.
+fn terminal<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
+    hybrid: &mut Option<Hybrid<'_, M, S, T>>,
+    t: f64,
+    y: &mut [T],
+    rec: &mut Recorder<T>,
+    obs: &mut O,
+) -> Result<(), SimError> {
+    if let Some(hy) = hybrid
+        && let Some(event) = hy.terminal(t, y)?
+    {
+        obs.event(&event);
+        rec.event(event);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@
 
 pub(crate) mod controller;
 pub(crate) mod explicit;
+pub(crate) mod hybrid;
 pub(crate) mod initial_step;
 pub(crate) mod integrate;
 pub(crate) mod method;

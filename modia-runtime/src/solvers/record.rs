@@ -6,7 +6,7 @@ use super::method::Method;
 use super::plan::Plan;
 use crate::Scalar;
 use crate::dense::DenseOutput;
-use crate::trajectory::{Stats, Trajectory};
+use crate::trajectory::{Event, Stats, Trajectory};
 
 /// Collects the result while the integrator loop runs.
 pub(crate) struct Recorder<T> {
@@ -17,11 +17,13 @@ pub(crate) struct Recorder<T> {
     x: Vec<T>,
     dense: Option<DenseOutput<T>>,
     buf: Vec<T>,
+    events: Vec<Event<T>>,
 }
 
 impl<T: Scalar> Recorder<T> {
     /// Starts recording at `(t0, y0)`: saves `t0` if it is a save point.
-    pub fn start<Me: Method<T>>(plan: &Plan, y0: &[T]) -> Self {
+    /// `y0` is the state after the `initial` event, if there was one.
+    pub fn start<Me: Method<T>>(plan: &Plan, y0: &[T], initial: Option<Event<T>>) -> Self {
         let n = y0.len();
         let mut r = Recorder {
             n,
@@ -30,6 +32,7 @@ impl<T: Scalar> Recorder<T> {
             x: Vec::new(),
             dense: plan.dense.then(|| DenseOutput::new(Me::DENSE, plan.t0, y0)),
             buf: vec![T::zero(); n],
+            events: initial.into_iter().collect(),
         };
         match &mut r.save {
             None => {
@@ -85,6 +88,20 @@ impl<T: Scalar> Recorder<T> {
         }
     }
 
+    /// Records an event at the end of the last step: when every step is
+    /// saved, its right value is saved too (at the same time, after the
+    /// left one); the dense output continues from it.
+    pub fn event(&mut self, event: Event<T>) {
+        if let Some(d) = &mut self.dense {
+            d.jump(&event.right);
+        }
+        if self.save.is_none() && self.t.last() == Some(&event.t) {
+            self.t.push(event.t);
+            self.x.extend_from_slice(&event.right);
+        }
+        self.events.push(event);
+    }
+
     /// The trajectory, ending at `(t_final, y_final)`.
     pub fn finish(self, t_final: f64, y_final: &[T], stats: Stats) -> Trajectory<T> {
         Trajectory::new(
@@ -95,6 +112,7 @@ impl<T: Scalar> Recorder<T> {
             y_final.to_vec(),
             stats,
             self.dense,
+            self.events,
         )
     }
 }
