@@ -3,8 +3,22 @@
 //! adjoint transposes.
 
 use super::iterate::{Clocks, Instant, Outcome, iterate};
+use crate::autodiff::forward_vjp;
 use crate::{Model, Scalar, SimError, Slots};
 use num_dual::Dual64;
+
+/// What re-running the jump of an event needs besides its time, state and
+/// trigger: the kind of instant, the clocks and how far ahead relations
+/// are judged (see [`iterate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Replay {
+    /// The kind of instant.
+    pub instant: Instant,
+    /// The clocks of the solve.
+    pub clocks: Clocks,
+    /// The lead of the relations, in model time.
+    pub lead: f64,
+}
 
 /// Maps the state `x` just before an event at `tau` to the state just
 /// after it (in place), by the event iteration.
@@ -28,11 +42,14 @@ pub(crate) fn jump<M: Model, S: Slots, T: Scalar>(
     tau: f64,
     x: &mut [T],
     trigger: Option<usize>,
-    instant: Instant,
-    clocks: &Clocks,
-    lead: f64,
+    replay: &Replay,
     out: &mut Vec<T>,
 ) -> Result<Outcome, SimError> {
+    let Replay {
+        instant,
+        ref clocks,
+        lead,
+    } = *replay;
     let Some(k) = trigger.filter(|_| T::PARTIALS > 0) else {
         return iterate(model, slots, p, T::from(tau), x, instant, clocks, lead, out);
     };
@@ -90,4 +107,31 @@ pub(crate) fn jump<M: Model, S: Slots, T: Scalar>(
         *x -= *f * dtau;
     }
     Ok(outcome)
+}
+
+/// The adjoint of an event: `x̄⁻ = (∂x⁺/∂x⁻)ᵀ·x̄⁺` into `y_bar` (which
+/// holds `x̄⁺` on entry) and `p̄ += (∂x⁺/∂p)ᵀ·x̄⁺`, for the event of the
+/// solve at `tau` from the state `left`, by forward mode over [`jump`]
+/// (so with the same jump conditions). Events are few, so chunks of dual
+/// numbers over states and parameters are cheap enough.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn jump_vjp<M: Model, S: Slots>(
+    model: &M,
+    slots: &S,
+    p: &[f64],
+    tau: f64,
+    left: &[f64],
+    trigger: Option<usize>,
+    replay: &Replay,
+    y_bar: &mut [f64],
+    p_bar: &mut [f64],
+) -> Result<(), SimError> {
+    let mut x_bar = vec![0.0; left.len()];
+    forward_vjp((left, p), y_bar, (&mut x_bar, p_bar), |x, p, right| {
+        right.copy_from_slice(x);
+        let mut out = Vec::new();
+        jump(model, slots, p, tau, right, trigger, replay, &mut out).map(|_| ())
+    })?;
+    y_bar.copy_from_slice(&x_bar);
+    Ok(())
 }

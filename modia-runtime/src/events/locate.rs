@@ -18,10 +18,10 @@ pub(crate) struct End {
 ///
 /// `difference(θ)` evaluates the difference. Illinois steps (regula falsi
 /// with the retained end's value halved when it is kept twice) converge
-/// superlinearly on a smooth difference; a bisection step is taken
-/// whenever the interpolated point would not shrink the bracket by a
-/// fifth, so at most about `log₂(1/tol)·5` evaluations are made whatever
-/// the function. Returns the end on the changed side.
+/// superlinearly on a smooth difference; after three steps in a row that
+/// did not halve the bracket a bisection step is taken, so at most about
+/// `4·log₂(1/tol)` evaluations are made whatever the function. Returns
+/// the end on the changed side.
 pub(crate) fn first_change<E>(
     op: Compare,
     was: bool,
@@ -32,20 +32,17 @@ pub(crate) fn first_change<E>(
 ) -> Result<End, E> {
     let changed = |d: f64| op.holds(d) != was;
     debug_assert!(!changed(lo.difference) && changed(hi.difference));
-    // Which end was kept by the last step: -1 lo, +1 hi, 0 none.
+    // Which end the last step kept: -1 lo, +1 hi, 0 none.
     let mut kept = 0i8;
     let (mut f_lo, mut f_hi) = (lo.difference, hi.difference);
     let mut stalled = 0;
     while hi.theta - lo.theta > tol {
         let width = hi.theta - lo.theta;
-        let secant = if f_hi != f_lo {
-            hi.theta - f_hi * width / (f_hi - f_lo)
-        } else {
-            f64::NAN
-        };
-        let inside = secant > lo.theta + 0.01 * width && secant < hi.theta - 0.01 * width;
-        let theta = if inside && stalled < 2 {
-            secant
+        let secant = hi.theta - f_hi * width / (f_hi - f_lo);
+        let theta = if secant.is_finite() && stalled < 3 {
+            // Never closer to an end than half the tolerance, so that a
+            // root next to an end is bracketed from both sides.
+            secant.clamp(lo.theta + 0.5 * tol, hi.theta - 0.5 * tol)
         } else {
             0.5 * (lo.theta + hi.theta)
         };
@@ -69,7 +66,7 @@ pub(crate) fn first_change<E>(
             }
             kept = 1;
         }
-        stalled = if hi.theta - lo.theta > 0.8 * width {
+        stalled = if hi.theta - lo.theta > 0.5 * width {
             stalled + 1
         } else {
             0

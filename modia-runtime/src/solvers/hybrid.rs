@@ -6,7 +6,7 @@
 use super::method::Method;
 use super::rhs::{Failure, Rhs};
 use crate::events::iterate::{Clocks, Instant, Outcome};
-use crate::events::jump::jump;
+use crate::events::jump::{Replay, jump};
 use crate::events::locate::{End, first_change};
 use crate::trajectory::Event;
 use crate::{Model, Scalar, SimError, Slots};
@@ -90,7 +90,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         instant: Instant,
     ) -> Result<Option<Event<T>>, SimError> {
         let left = y.to_vec();
-        let lead = self.lead();
+        let replay = self.replay(instant);
         let outcome = jump(
             self.model,
             self.slots,
@@ -98,9 +98,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
             t,
             y,
             trigger,
-            instant,
-            &self.clocks,
-            lead,
+            &replay,
             &mut self.out,
         )?;
         if outcome.is_empty() {
@@ -130,6 +128,15 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
     /// the resolution of a located event.
     fn lead(&self) -> f64 {
         2.0 * EVENT_RESOLUTION * self.scale
+    }
+
+    /// What re-running an event at an `instant` of this solve needs.
+    pub(crate) fn replay(&self, instant: Instant) -> Replay {
+        Replay {
+            instant,
+            clocks: self.clocks.clone(),
+            lead: self.lead(),
+        }
     }
 
     /// The terminal event at `t1`, if a clause reads `terminal()`.
@@ -408,6 +415,71 @@ mod tests {
                     assert!(t < zeno && zeno - t < 1e-5, "{t} vs {zeno}");
                 }
                 other => panic!("{:?}: {other:?}", opts.solver),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod sensitivity_tests {
+    use crate::test_models::Ball;
+    use crate::{CheckpointMse, Method, Options, Scalar, Simulation, Solver, Wrt};
+    use num_dual::DualSVec64;
+
+    /// The closed form of the ball's height at `t`, generic over the number
+    /// type: first impact at `√(2h0/g)`, then flights of `2·u_k/g` with
+    /// `u_k = e^k·g·t1` the speed after impact `k`.
+    fn height<D: Scalar>(e: D, h0: D, g: D, t: f64) -> D {
+        let t1 = (h0 * 2.0 / g).sqrt();
+        if t < t1.value() {
+            return h0 - g * 0.5 * t * t;
+        }
+        let (mut at, mut u) = (t1, e * g * t1);
+        while (at + u * 2.0 / g).value() < t {
+            at += u * 2.0 / g;
+            u *= e;
+        }
+        let s = -at + t;
+        u * s - g * 0.5 * s * s
+    }
+
+    /// The height of the ball at a time between its fifth and sixth
+    /// impact, squared, differentiated with respect to the restitution
+    /// `e`, the drop height `h0` and `g` across the five events (whose
+    /// times move with them), by forward mode and by the adjoint with each
+    /// solver, against the derivative of the closed form to 1e-8.
+    #[test]
+    fn gradients_through_bounces_are_those_of_the_closed_form() {
+        let t_star = 3.0;
+        let loss = CheckpointMse::new(&["h"], vec![t_star], vec![vec![0.0]]).unwrap();
+        let wrt = Wrt::params(&["e", "h0", "g"]);
+        let seed = |v: f64, k: usize| {
+            let mut d = [0.0; 3];
+            d[k] = 1.0;
+            DualSVec64::<3>::with_partials(v, &d)
+        };
+        let h = height(seed(0.8, 0), seed(1.0, 1), seed(9.81, 2), t_star);
+        let exact: Vec<f64> = (0..3).map(|k| (h * h).partial(k)).collect();
+        let sim = Simulation::new(Ball);
+        for opts in [
+            Options::default().rtol(1e-10).atol(1e-12),
+            Options::default()
+                .rtol(1e-10)
+                .atol(1e-12)
+                .solver(Solver::Rodas4),
+            Options::default().solver(Solver::Rk4 { dt: 1e-3 }),
+        ] {
+            let prob = sim.problem(0.0, 3.2, &opts).unwrap();
+            for method in [Method::Forward { width: 4 }, Method::Adjoint] {
+                let g = prob.gradient(&loss, &wrt, method).unwrap();
+                assert!((g.value - h.value().powi(2)).abs() < 1e-10);
+                for (k, (a, b)) in g.gradient.iter().zip(&exact).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-8 * b.abs(),
+                        "{:?} {method:?} direction {k}: {a} vs {b}",
+                        opts.solver
+                    );
+                }
             }
         }
     }

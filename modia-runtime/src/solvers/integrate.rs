@@ -21,6 +21,7 @@ use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
 use crate::events::iterate::Instant;
+use crate::events::jump::Replay;
 use crate::trajectory::{Event, Stats, Trajectory};
 use crate::{ErrorNorm, Model, Options, Scalar, SimError, Slots, Solver};
 
@@ -57,8 +58,9 @@ pub(crate) trait Observer<T: Scalar> {
     fn accepted<Me: Method<T>>(&mut self, method: &Me, st: &StepTimes, y: &[T]);
 
     /// Called after each event (after the accepted step that ends on it,
-    /// or before the first step for the initial event).
-    fn event(&mut self, _event: &Event<T>) {}
+    /// or before the first step for the initial event), with what
+    /// re-running its jump needs.
+    fn event(&mut self, _event: &Event<T>, _replay: &Replay) {}
 }
 
 impl<T: Scalar> Observer<T> for () {
@@ -118,10 +120,10 @@ pub(crate) fn solve_observed<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
     if let Some(h) = &mut hybrid {
         let (ticks, event) = h.start(t0, t1, &mut x0)?;
         stops.extend(ticks);
+        if let Some(event) = &event {
+            obs.event(event, &h.replay(Instant::Initial));
+        }
         initial = event;
-    }
-    if let Some(event) = &initial {
-        obs.event(event);
     }
     let plan = opts.plan(t0, t1, n, &stops)?;
     let mut rhs = Rhs::new(model, slots, p);
@@ -484,7 +486,7 @@ fn after_step<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
     let Some(event) = hy.event(t, y, trigger, Instant::During)? else {
         return Ok(false);
     };
-    obs.event(&event);
+    obs.event(&event, &hy.replay(Instant::During));
     rec.event(event);
     Ok(true)
 }
@@ -500,7 +502,7 @@ fn terminal<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
     if let Some(hy) = hybrid
         && let Some(event) = hy.terminal(t, y)?
     {
-        obs.event(&event);
+        obs.event(&event, &hy.replay(Instant::Terminal));
         rec.event(event);
     }
     Ok(())

@@ -34,7 +34,9 @@ use super::rhs::{Failure, Rhs};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
+use crate::events::jump::{Replay, jump_vjp};
 use crate::linalg::add;
+use crate::trajectory::Event;
 use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Slots, Solver};
 
@@ -222,6 +224,31 @@ impl<'a, M: Model, S: Slots> Pullback<'a, M, S> {
     }
 }
 
+impl<T> Taped<T> {
+    /// Pulls the adjoint of the state after the event (`y_bar`) back to
+    /// the state before it, adding to the parameters' adjoint.
+    fn pull_back<M: Model, S: Slots>(
+        &self,
+        model: &M,
+        slots: &S,
+        p: &[f64],
+        y_bar: &mut [f64],
+        p_bar: &mut [f64],
+    ) -> Result<(), SimError> {
+        jump_vjp(
+            model,
+            slots,
+            p,
+            self.t,
+            &self.left,
+            self.trigger,
+            &self.replay,
+            y_bar,
+            p_bar,
+        )
+    }
+}
+
 /// Which method a recording's steps belong to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -240,6 +267,22 @@ struct Taping<T> {
     checkpoints: Vec<T>,
     /// Every step's tape (without checkpoints).
     tapes: Vec<f64>,
+    /// The events, in order.
+    events: Vec<Taped<T>>,
+}
+
+/// An event of the taped solve.
+#[derive(Debug, Clone)]
+struct Taped<T> {
+    /// Accepted steps before it: it sits at the end of step `steps − 1`.
+    steps: usize,
+    t: f64,
+    trigger: Option<usize>,
+    /// The real parts of the state before it.
+    left: Vec<f64>,
+    /// The state after it, from which the solve went on.
+    right: Vec<T>,
+    replay: Replay,
 }
 
 impl<T: Scalar> Observer<T> for Taping<T> {
@@ -250,6 +293,17 @@ impl<T: Scalar> Observer<T> for Taping<T> {
             Some(_) => {}
         }
         self.log.push(*st);
+    }
+
+    fn event(&mut self, event: &Event<T>, replay: &Replay) {
+        self.events.push(Taped {
+            steps: self.log.len(),
+            t: event.t,
+            trigger: event.trigger,
+            left: event.left.iter().map(Scalar::value).collect(),
+            right: event.right.clone(),
+            replay: replay.clone(),
+        });
     }
 }
 
@@ -299,6 +353,7 @@ pub(crate) fn record<M: Model, S: Slots, T: Scalar>(
         log: Vec::new(),
         checkpoints: Vec::new(),
         tapes: Vec::new(),
+        events: Vec::new(),
     };
     let trajectory = solve_observed(model, slots, p, x0, t0, t1, opts, &mut taping)?;
     Ok(Recording {
@@ -354,6 +409,7 @@ impl<T: Scalar> Recording<T> {
         let segment = self.taping.every.unwrap_or(steps.max(1));
         let mut recomputed = Vec::new();
         let mut evaluations = 0;
+        let mut events = self.taping.events.iter().rev().peekable();
         let mut stored_steps = 0;
         let mut end = steps;
         while end > 0 {
@@ -367,7 +423,7 @@ impl<T: Scalar> Recording<T> {
                     evaluations += self.recompute::<Me, M, S>(
                         model,
                         slots,
-                        &log[start..end],
+                        (start, &log[start..end]),
                         y,
                         &mut recomputed,
                     )?;
@@ -377,6 +433,21 @@ impl<T: Scalar> Recording<T> {
             stored_steps = stored_steps.max(tapes.len() / len.max(1));
             for step in (start..end).rev() {
                 let st = &log[step];
+                while let Some(event) = events.next_if(|e| e.steps == step + 1) {
+                    // Every step saved: the right value is saved after the left one.
+                    if next_save >= 2
+                        && times[next_save - 1] == event.t
+                        && times[next_save - 2] == event.t
+                    {
+                        next_save -= 1;
+                        add(
+                            &mut y_bar,
+                            &saved_bar[next_save * n..(next_save + 1) * n],
+                            1.0,
+                        );
+                    }
+                    event.pull_back(model, slots, p, &mut y_bar, &mut pb.p_bar)?;
+                }
                 let mut saves = Vec::new();
                 while next_save > 0 && times[next_save - 1] > st.t {
                     next_save -= 1;
@@ -393,7 +464,7 @@ impl<T: Scalar> Recording<T> {
             }
             end = start;
         }
-        // Save points at the start.
+        // Save points at the start, which hold the state after the initial event.
         while next_save > 0 {
             next_save -= 1;
             add(
@@ -401,6 +472,9 @@ impl<T: Scalar> Recording<T> {
                 &saved_bar[next_save * n..(next_save + 1) * n],
                 1.0,
             );
+        }
+        if let Some(initial) = events.next() {
+            initial.pull_back(model, slots, p, &mut y_bar, &mut pb.p_bar)?;
         }
         Ok(Adjoints {
             x0_bar: y_bar,
@@ -410,13 +484,15 @@ impl<T: Scalar> Recording<T> {
         })
     }
 
-    /// Retakes the logged steps `log` from the state `y` with the forward
-    /// solve's parameters, appending their tapes; returns the evaluations.
+    /// Retakes the logged steps `log` (the first of which is step `first`)
+    /// from the state `y` with the forward solve's parameters, appending
+    /// their tapes and going on after an event from its right value;
+    /// returns the evaluations.
     fn recompute<Me: Method<T>, M: Model, S: Slots>(
         &self,
         model: &M,
         slots: &S,
-        log: &[StepTimes],
+        (first, log): (usize, &[StepTimes]),
         y: &[T],
         tapes: &mut Vec<f64>,
     ) -> Result<usize, SimError> {
@@ -425,7 +501,13 @@ impl<T: Scalar> Recording<T> {
         let mut method = Me::with_states(n);
         let mut y = y.to_vec();
         let mut y_new = vec![T::zero(); n];
-        for st in log {
+        let mut events = self
+            .taping
+            .events
+            .iter()
+            .filter(|e| e.steps > first)
+            .peekable();
+        for (step, st) in (first..).zip(log) {
             let fail = Failure::into_error::<M>;
             rhs.eval(st.t_first, &y, method.first_derivative_mut())
                 .map_err(fail)?;
@@ -437,6 +519,9 @@ impl<T: Scalar> Recording<T> {
                 .map_err(fail)?;
             method.record(&y, tapes);
             std::mem::swap(&mut y, &mut y_new);
+            if let Some(event) = events.next_if(|e| e.steps == step + 1) {
+                y.copy_from_slice(&event.right);
+            }
         }
         Ok(rhs.evaluations)
     }
