@@ -233,13 +233,14 @@ fn check_nesting(flat: &flatten::FlatModel) -> syn::Result<()> {
 /// on the model as written (before alias elimination), in the modeler's terms.
 fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro2::TokenStream> {
     let mut timer = PassTimer::new(&library.entries[k].def.name);
-    let flat = flatten::flatten_entry(library, k)?;
+    let flat = flatten::lower_events(flatten::flatten_entry(library, k)?)?;
     check_nesting(&flat)?;
     timer.pass("flatten");
     let flat = flatten::eliminate_aliases(flat);
     timer.pass("aliases");
     compile_flat(&flat).map_err(|err| {
         let as_written = flatten::flatten_entry(library, k).and_then(|f| {
+            let f = flatten::lower_events(f)?;
             let tags = slots::collect_tags(&f)?;
             structure::causalize(&f, &slots::units(&f, &tags))
         });

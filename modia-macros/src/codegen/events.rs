@@ -1,11 +1,13 @@
 //! `Model::time_events`: the times at which an `if` condition comparing
 //! `time` with an expression of parameters changes, so that the solver
-//! steps onto them exactly (piecewise inputs without user tstops).
+//! steps onto them exactly (piecewise inputs without user tstops); and
+//! `Model::EVENTS`, the state events that `flatten::lower_events` made.
 
 use super::expr::Emitter;
 use super::index;
 use super::names::Locals;
-use crate::flatten::FlatModel;
+use crate::flatten::{EventTerm, FlatModel};
+use crate::symbolic::CmpOp;
 use crate::symbolic::{Cond, Expr};
 use proc_macro2::TokenStream;
 use quote::quote;
@@ -80,6 +82,102 @@ pub fn time_events(model: &FlatModel, locals: &Locals) -> TokenStream {
             ::std::vec![#(#values),*]
         }
     }
+}
+
+/// `const EVENTS`, with every name of the model's event table turned into
+/// its index in `states` (`STATES`) or `variables` (`VARIABLES`); nothing
+/// for a model without events (the trait's default has none). A `reinit`
+/// of a variable that causalization did not make a state is an error at
+/// the statement.
+pub fn events_const(
+    model: &FlatModel,
+    states: &[&str],
+    variables: &[String],
+) -> syn::Result<TokenStream> {
+    let table = &model.events;
+    if table.is_empty() {
+        return Ok(quote!());
+    }
+    let state = |name: &str| states.iter().position(|s| *s == name).map(index);
+    let variable = |name: &str| {
+        let k = variables.iter().position(|s| s == name);
+        index(k.expect("every signal of the event table is observed"))
+    };
+    let mode = |name: &str| state(name).expect("a mode is a state");
+    let relations = table.relations.iter().map(|r| {
+        let (text, difference, mode) = (&r.text, variable(&r.difference), mode(&r.mode));
+        let op = match r.op {
+            CmpOp::Lt => quote!(Lt),
+            CmpOp::Le => quote!(Le),
+            CmpOp::Gt => quote!(Gt),
+            CmpOp::Ge => quote!(Ge),
+            CmpOp::Eq => quote!(Eq),
+            CmpOp::Ne => quote!(Ne),
+        };
+        quote!(::modia_runtime::events::Relation {
+            text: #text,
+            op: ::modia_runtime::events::Compare::#op,
+            difference: #difference,
+            mode: #mode,
+        })
+    });
+    let mut errors = crate::diag::Errors::default();
+    let whens: Vec<TokenStream> = table
+        .whens
+        .iter()
+        .map(|w| {
+            let terms = w.condition.iter().map(|t| match t {
+                EventTerm::Relation(k) => {
+                    let k = index(*k);
+                    quote!(Relation(#k))
+                }
+                EventTerm::Sample(k) => {
+                    let k = index(*k);
+                    quote!(Sample(#k))
+                }
+                EventTerm::Initial => quote!(Initial),
+                EventTerm::Terminal => quote!(Terminal),
+                EventTerm::And => quote!(And),
+                EventTerm::Or => quote!(Or),
+                EventTerm::Not => quote!(Not),
+            });
+            let actions: Vec<TokenStream> = w
+                .actions
+                .iter()
+                .filter_map(|a| {
+                    let Some(target) = state(&a.state) else {
+                        errors.spanned(
+                            &a.tokens,
+                            format!("`reinit({})`: `{}` is not a state of the model (the equations determine it from the states, so it cannot jump on its own); `reinit` a variable whose `der()` the model uses", a.state, a.state),
+                        );
+                        return None;
+                    };
+                    let value = variable(&a.value);
+                    Some(quote!(::modia_runtime::events::Assign { state: #target, value: #value }))
+                })
+                .collect();
+            let text = &w.text;
+            quote!(::modia_runtime::events::When {
+                text: #text,
+                condition: &[#(::modia_runtime::events::Term::#terms),*],
+                actions: &[#(#actions),*],
+            })
+        })
+        .collect();
+    errors.take()?;
+    let samples = table.samples.iter().map(|s| {
+        let (text, start, interval) = (&s.text, variable(&s.start), variable(&s.interval));
+        quote!(::modia_runtime::events::Sample { text: #text, start: #start, interval: #interval })
+    });
+    let discrete = table.discrete.iter().map(|d| mode(d));
+    Ok(quote! {
+        const EVENTS: ::modia_runtime::Events = ::modia_runtime::Events {
+            relations: &[#(#relations),*],
+            whens: &[#(#whens),*],
+            samples: &[#(#samples),*],
+            discrete: &[#(#discrete),*],
+        };
+    })
 }
 
 #[cfg(test)]

@@ -139,6 +139,7 @@ impl<'a> Generator<'a> {
         let derivatives = self.derivatives();
         let vjp = self.derivatives_vjp();
         let observe = self.observe();
+        let events = events::events_const(self.model, &states, &variables)?;
         Ok(vec![
             quote!(const NAME: &'static str = #name;),
             quote!(const STATES: &'static [&'static str] = &[#(#states),*];),
@@ -151,6 +152,7 @@ impl<'a> Generator<'a> {
             vjp.unwrap_or_default(),
             observe,
             events::time_events(self.model, &self.locals),
+            events,
             quote! {
                 fn structure(&self) -> &'static ::modia_runtime::Structure {
                     static STRUCTURE: ::modia_runtime::Structure = #structure;

@@ -134,8 +134,27 @@ pub fn alias_value(value: &crate::symbolic::Expr, locals: &Locals) -> proc_macro
 
 /// A hierarchical name as a Rust identifier.
 fn sanitize(name: &str) -> String {
-    // `der(C.v)`, a dummy derivative of index reduction, becomes `der_C_v`.
-    name.replace(['.', '('], "_").replace(')', "")
+    // `der(C.v)`, a dummy derivative of index reduction, becomes `der_C_v`,
+    // and `$mode[C.v < 0]`, a variable of the events pass, `mode_C_v_0`:
+    // every run of other characters is one `_`, none at either end (a raw
+    // identifier keeps its `r#`).
+    if name.starts_with("r#") {
+        return name.to_owned();
+    }
+    let mut out = String::with_capacity(name.len());
+    for part in name
+        .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .filter(|p| !p.is_empty())
+    {
+        if !out.is_empty() {
+            out.push('_');
+        }
+        out.push_str(part);
+    }
+    if out.starts_with(|c: char| c.is_ascii_digit()) || out.is_empty() {
+        out.insert(0, '_');
+    }
+    out
 }
 
 #[cfg(test)]

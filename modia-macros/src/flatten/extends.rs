@@ -3,7 +3,9 @@
 
 use super::library::Library;
 use crate::diag::Errors;
-use crate::syntax::{Component, Connect, DefKind, Equation, Modification, ParamDecl, Tag, VarDecl};
+use crate::syntax::{
+    Component, Connect, DefKind, Equation, Modification, ParamDecl, Tag, VarDecl, WhenClause,
+};
 use syn::{Attribute, Ident};
 
 /// A definition with everything it inherits, in one namespace.
@@ -22,6 +24,8 @@ pub struct Merged<'a> {
     pub connects: Vec<&'a Connect>,
     /// Equations, an inherited equation replaced in place.
     pub equations: Vec<MergedEquation<'a>>,
+    /// `when` clauses: the bases' first, then the own.
+    pub whens: Vec<&'a WhenClause>,
     /// Modifications of `extends` clauses, lowest priority first (a more
     /// derived model's modification overrides its base's).
     pub mods: Vec<&'a Modification>,
@@ -63,6 +67,7 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         components: Vec::new(),
         connects: Vec::new(),
         equations: Vec::new(),
+        whens: Vec::new(),
         mods: Vec::new(),
     };
     for ext in &def.extends {
@@ -85,6 +90,7 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         merged.components.extend(inherited.components);
         merged.connects.extend(inherited.connects);
         merged.equations.extend(inherited.equations);
+        merged.whens.extend(inherited.whens);
         merged.mods.extend(inherited.mods);
         merged.mods.extend(&ext.mods);
     }
@@ -113,6 +119,7 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         .components
         .extend(def.components.iter().map(|c| (k, c)));
     merged.connects.extend(&def.connects);
+    merged.whens.extend(&def.whens);
     merged
 }
 

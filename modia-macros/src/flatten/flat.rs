@@ -1,6 +1,7 @@
 //! The flat model: parameters, variables and equations, all by index.
 
-use crate::symbolic::{DerivativeRule, Expr};
+use crate::symbolic::{CmpOp, DerivativeRule, Expr};
+use crate::syntax::Assignment;
 use proc_macro2::{Span, TokenStream};
 use syn::{Attribute, Ident, Visibility};
 
@@ -30,6 +31,153 @@ pub struct FlatModel {
     /// the model as written (alias elimination renumbers the variables and
     /// leaves this empty).
     pub connection_sets: Vec<ConnectionSet>,
+    /// The `when` clauses as written, which [`super::lower_events`] turns
+    /// into variables, equations and [`FlatModel::events`] (and empties).
+    pub whens: Vec<FlatWhen>,
+    /// The relations, clauses, clocks and discrete states of the model,
+    /// made by [`super::lower_events`].
+    pub events: EventTable,
+}
+
+/// A `when` clause with its names resolved.
+#[derive(Debug, Clone)]
+pub struct FlatWhen {
+    /// The condition as written, for messages and the runtime's reports.
+    pub text: String,
+    /// The condition.
+    pub cond: WhenCond,
+    /// The statements, in source order.
+    pub actions: Vec<FlatAction>,
+    /// Where diagnostics about the clause point.
+    pub tokens: TokenStream,
+}
+
+/// The condition of a `when` clause.
+#[derive(Debug, Clone)]
+pub enum WhenCond {
+    /// `a op b`.
+    Relation(CmpOp, Expr, Expr),
+    /// `sample(start, interval)`.
+    Sample {
+        /// The first tick.
+        start: Expr,
+        /// The time between ticks.
+        interval: Expr,
+        /// The call as written.
+        text: String,
+        /// The call's tokens, for diagnostics.
+        tokens: TokenStream,
+    },
+    /// `initial()`.
+    Initial,
+    /// `terminal()`.
+    Terminal,
+    /// `a && b`.
+    And(Box<WhenCond>, Box<WhenCond>),
+    /// `a || b`.
+    Or(Box<WhenCond>, Box<WhenCond>),
+    /// `!a`.
+    Not(Box<WhenCond>),
+}
+
+/// One statement of a `when` clause: `reinit(x, value)` or `n = value`.
+#[derive(Debug, Clone)]
+pub struct FlatAction {
+    /// `reinit` or an assignment of a discrete variable.
+    pub kind: Assignment,
+    /// The assigned variable.
+    pub target: usize,
+    /// The new value (`pre(v)` in it is still marked).
+    pub value: Expr,
+    /// The statement's tokens, for diagnostics.
+    pub tokens: TokenStream,
+}
+
+/// What `Model::EVENTS` lists, with variables named rather than numbered:
+/// alias elimination and index reduction renumber the variables, and the
+/// names are what `STATES` and `VARIABLES` list in the end.
+#[derive(Debug, Clone, Default)]
+pub struct EventTable {
+    /// The relations frozen between events, in order of appearance.
+    pub relations: Vec<EventRelation>,
+    /// The `when` clauses, in source order.
+    pub whens: Vec<EventWhen>,
+    /// The clocks of the `when` conditions.
+    pub samples: Vec<EventSample>,
+    /// The `discrete` variables, in declaration order.
+    pub discrete: Vec<String>,
+}
+
+impl EventTable {
+    /// Whether the model has no relations, clauses or discrete variables.
+    pub fn is_empty(&self) -> bool {
+        self.relations.is_empty() && self.whens.is_empty() && self.discrete.is_empty()
+    }
+}
+
+/// A relation `a op b`, frozen in its mode between events.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventRelation {
+    /// The relation as the flat model prints it (`h < 0`).
+    pub text: String,
+    /// The comparison.
+    pub op: CmpOp,
+    /// The variable holding `a - b`.
+    pub difference: String,
+    /// The state holding the relation's value (`1` true, `0` false).
+    pub mode: String,
+}
+
+/// A `when` clause: its condition in postfix order and its assignments.
+#[derive(Debug, Clone)]
+pub struct EventWhen {
+    /// The condition as written.
+    pub text: String,
+    /// The condition in postfix order.
+    pub condition: Vec<EventTerm>,
+    /// The assignments, in source order.
+    pub actions: Vec<EventAction>,
+}
+
+/// One term of a postfix `when` condition (as `modia_runtime::events::Term`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EventTerm {
+    /// Relation `k` of [`EventTable::relations`].
+    Relation(usize),
+    /// Clock `k` of [`EventTable::samples`].
+    Sample(usize),
+    /// `initial()`.
+    Initial,
+    /// `terminal()`.
+    Terminal,
+    /// `&&` of the two values on top.
+    And,
+    /// `||` of the two values on top.
+    Or,
+    /// `!` of the value on top.
+    Not,
+}
+
+/// One assignment of a `when` clause.
+#[derive(Debug, Clone)]
+pub struct EventAction {
+    /// The assigned state (a continuous state or a discrete variable).
+    pub state: String,
+    /// The variable holding the new value.
+    pub value: String,
+    /// The statement, where "not a state" errors point.
+    pub tokens: TokenStream,
+}
+
+/// A clock `sample(start, interval)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EventSample {
+    /// The call as written.
+    pub text: String,
+    /// The variable holding `start`.
+    pub start: String,
+    /// The variable holding `interval`.
+    pub interval: String,
 }
 
 /// Connectors joined by `connect` into one set.
@@ -77,6 +225,8 @@ pub struct FlatVar {
     pub init: Option<Expr>,
     /// `start`: a guess for iterations.
     pub start: Option<Expr>,
+    /// Declared `discrete var`: changed only by `when` clauses.
+    pub discrete: bool,
 }
 
 /// One scalar equation `lhs = rhs`.
@@ -101,6 +251,14 @@ impl FlatModel {
         let vars: Vec<String> = self.vars.iter().map(|v| v.name.clone()).collect();
         let params: Vec<String> = self.params.iter().map(|p| p.name.clone()).collect();
         super::print::print_expr(e, &vars, &params)
+    }
+
+    /// The relation `a op b` as readable text with this model's names.
+    pub fn print_relation(&self, op: CmpOp, a: &Expr, b: &Expr) -> String {
+        let vars: Vec<String> = self.vars.iter().map(|v| v.name.clone()).collect();
+        let params: Vec<String> = self.params.iter().map(|p| p.name.clone()).collect();
+        let relation = crate::symbolic::Cond::Cmp(op, a.clone(), b.clone());
+        super::print::print_cond(&relation, &vars, &params)
     }
 
     /// Whether variable `v` appears differentiated anywhere, i.e. is a state.

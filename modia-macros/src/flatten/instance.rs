@@ -6,7 +6,7 @@
 use super::extends::merge;
 use super::library::Library;
 use crate::diag::Errors;
-use crate::syntax::{Component, Connect, DefKind, Equation, Modification, VarKind};
+use crate::syntax::{Component, Connect, DefKind, Equation, Modification, VarKind, WhenClause};
 use proc_macro2::{Span, TokenStream};
 use std::collections::HashMap;
 use std::rc::Rc;
@@ -54,6 +54,8 @@ pub struct VarInst<'a> {
     pub init: Option<Value<'a>>,
     /// `start`, as declared or modified.
     pub start: Option<Value<'a>>,
+    /// Declared `discrete var`.
+    pub discrete: bool,
     /// The instance that declares it.
     pub owner: Rc<Site>,
 }
@@ -69,6 +71,17 @@ pub struct EqInst<'a> {
     /// What diagnostics underline: the equation itself, or the declaration
     /// of the top-level component it comes from.
     pub tokens: &'a TokenStream,
+}
+
+/// A `when` clause of the instance tree.
+pub struct WhenInst<'a> {
+    /// The clause as written.
+    pub when: &'a WhenClause,
+    /// The instance it belongs to.
+    pub site: Rc<Site>,
+    /// The declaration of the top-level component it comes from, which
+    /// diagnostics underline instead of the clause (as for equations).
+    pub anchor: Option<&'a TokenStream>,
 }
 
 /// A port: an instance of a connector.
@@ -94,6 +107,8 @@ pub struct Instances<'a> {
     pub vars: Vec<VarInst<'a>>,
     /// Equations in tree order.
     pub equations: Vec<EqInst<'a>>,
+    /// `when` clauses in tree order.
+    pub whens: Vec<WhenInst<'a>>,
     /// Ports in tree order.
     pub connectors: Vec<ConnectorInst<'a>>,
     /// `connect` statements with the instance they are written in.
@@ -224,6 +239,7 @@ impl<'a> Walker<'_, 'a, '_> {
                 ident: &v.name,
                 init,
                 start,
+                discrete: v.discrete,
                 owner: site.clone(),
             });
         }
@@ -234,6 +250,13 @@ impl<'a> Walker<'_, 'a, '_> {
                 tags: m.tags.clone(),
                 site: site.clone(),
                 tokens: tokens_of(&m.eq.tokens),
+            });
+        }
+        for &when in &merged.whens {
+            self.out.whens.push(WhenInst {
+                when,
+                site: site.clone(),
+                anchor: anchor.map(|c| &c.tokens),
             });
         }
         for c in &merged.connects {

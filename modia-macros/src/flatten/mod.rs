@@ -5,6 +5,7 @@
 
 mod alias;
 mod connect;
+mod events;
 mod export;
 mod extends;
 mod flat;
@@ -15,8 +16,9 @@ mod print;
 mod resolve;
 
 pub use alias::eliminate_aliases;
+pub use events::lower_events;
 pub use export::{callback_call, component_type, exports};
-pub use flat::{ConnectionSet, FlatModel};
+pub use flat::{ConnectionSet, EventTerm, FlatModel};
 pub use library::Library;
 pub use params::parameter_order;
 #[cfg(test)]

@@ -13,6 +13,15 @@ pub fn print_expr(e: &Expr, var_names: &[String], param_names: &[String]) -> Str
     .expr(e, 0)
 }
 
+/// Writes the condition `c` as [`print_expr`] writes expressions.
+pub fn print_cond(c: &Cond, var_names: &[String], param_names: &[String]) -> String {
+    Printer {
+        var_names,
+        param_names,
+    }
+    .cond(c)
+}
+
 struct Printer<'a> {
     var_names: &'a [String],
     param_names: &'a [String],

@@ -1,8 +1,8 @@
 //! Name resolution and checking of expressions: `syn::Expr` → [`Expr`].
 
 use super::connect::connection_equations;
-use super::flat::{FlatEquation, FlatModel, FlatParam, FlatVar};
-use super::instance::{Instances, Site, Value, instantiate};
+use super::flat::{FlatAction, FlatEquation, FlatModel, FlatParam, FlatVar, FlatWhen, WhenCond};
+use super::instance::{Instances, Site, Value, WhenInst, instantiate};
 use super::library::Library;
 use super::print::print_expr;
 use crate::diag::Errors;
@@ -52,6 +52,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
                 span: v.span,
                 init: attr(&v.init),
                 start: attr(&v.start),
+                discrete: v.discrete,
             }
         })
         .collect();
@@ -81,6 +82,17 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             }
         })
         .collect();
+    let whens = inst
+        .whens
+        .iter()
+        .map(|w| {
+            let s = Scope {
+                rules: &lib.derivatives,
+                ..Scope::new(names, components, Context::Equation, &w.site)
+            };
+            s.when_clause(w, &mut errors)
+        })
+        .collect();
     let (connections, connection_sets) = connection_equations(&inst, &mut errors);
     equations.extend(connections.into_iter().map(|c| FlatEquation {
         lhs: c.lhs,
@@ -100,6 +112,8 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         aliases: Vec::new(),
         derivatives: lib.derivatives.clone(),
         connection_sets,
+        whens,
+        events: Default::default(),
     };
     let var_names: Vec<String> = model.vars.iter().map(|v| v.name.clone()).collect();
     let param_names: Vec<String> = model.params.iter().map(|p| p.name.clone()).collect();
@@ -666,23 +680,174 @@ impl<'a> Scope<'a> {
                         Box::new(self.cond(&b.right)?),
                     ))
                 };
-                let cmp = |op| -> syn::Result<Cond> {
-                    Ok(Cond::Cmp(op, self.lower(&b.left)?, self.lower(&b.right)?))
-                };
-                match b.op {
-                    syn::BinOp::And(_) => both(Cond::And),
-                    syn::BinOp::Or(_) => both(Cond::Or),
-                    syn::BinOp::Lt(_) => cmp(CmpOp::Lt),
-                    syn::BinOp::Le(_) => cmp(CmpOp::Le),
-                    syn::BinOp::Gt(_) => cmp(CmpOp::Gt),
-                    syn::BinOp::Ge(_) => cmp(CmpOp::Ge),
-                    syn::BinOp::Eq(_) => cmp(CmpOp::Eq),
-                    syn::BinOp::Ne(_) => cmp(CmpOp::Ne),
+                match (b.op, comparison(&b.op)) {
+                    (syn::BinOp::And(_), _) => both(Cond::And),
+                    (syn::BinOp::Or(_), _) => both(Cond::Or),
+                    (_, Some(op)) => Ok(Cond::Cmp(op, self.lower(&b.left)?, self.lower(&b.right)?)),
                     _ => Err(condition_error(e)),
                 }
             }
+            // `noEvent(c)`: every operand of its relations is marked, so
+            // that `lower_events` leaves them literal.
+            syn::Expr::Call(call)
+                if call_name(call).as_deref() == Some("noEvent") && call.args.len() == 1 =>
+            {
+                let syn::Expr::Path(func) = &*call.func else {
+                    unreachable!("a named call")
+                };
+                let mark = |e: Expr| Expr::User(func.path.clone(), vec![e]);
+                Ok(map_comparisons(self.cond(&call.args[0])?, &mark))
+            }
             _ => Err(condition_error(e)),
         }
+    }
+
+    /// A `when` clause: its condition, and each statement's target and value.
+    fn when_clause(&self, w: &WhenInst, errors: &mut Errors) -> FlatWhen {
+        let clause = w.when;
+        let tokens = |own: &proc_macro2::TokenStream| w.anchor.unwrap_or(own).clone();
+        let cond = self.when_cond(&clause.cond).unwrap_or_else(|err| {
+            errors.push(err);
+            WhenCond::Initial
+        });
+        let actions = clause
+            .body
+            .iter()
+            .filter_map(|st| {
+                let target = match dotted_name(&st.target).map(|n| (self.lookup(&n), n)) {
+                    Some((Some(Name::Var(i)), _)) => i,
+                    Some((Some(Name::Param(_)), n)) => {
+                        errors.spanned(
+                            &st.target,
+                            format!("`{n}` is a parameter, which is constant; a `when` clause assigns discrete variables and `reinit`s states"),
+                        );
+                        return None;
+                    }
+                    Some((None, n)) => {
+                        errors.spanned(&st.target, self.unknown(&n));
+                        return None;
+                    }
+                    None => {
+                        errors.spanned(
+                            &st.target,
+                            "expected the name of a variable: a `when` clause assigns discrete variables (`n = value;`) and `reinit`s states (`reinit(x, value);`)",
+                        );
+                        return None;
+                    }
+                };
+                Some(FlatAction {
+                    kind: st.kind,
+                    target,
+                    value: self.expr(&st.value, errors),
+                    tokens: tokens(&st.tokens),
+                })
+            })
+            .collect();
+        FlatWhen {
+            text: written(&clause.cond),
+            cond,
+            actions,
+            tokens: tokens(&clause.tokens),
+        }
+    }
+
+    fn when_cond(&self, e: &syn::Expr) -> syn::Result<WhenCond> {
+        crate::stack::deep(|| self.when_cond_one(e))
+    }
+
+    fn when_cond_one(&self, e: &syn::Expr) -> syn::Result<WhenCond> {
+        let when_error = || {
+            syn::Error::new_spanned(
+                e,
+                "expected the condition of a `when`: a comparison (`< <= > >= == !=`), `sample(start, interval)`, `initial()` or `terminal()`, combined with `&&`, `||` or `!`",
+            )
+        };
+        match e {
+            syn::Expr::Paren(p) => self.when_cond(&p.expr),
+            syn::Expr::Group(g) => self.when_cond(&g.expr),
+            syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => {
+                Ok(WhenCond::Not(Box::new(self.when_cond(&u.expr)?)))
+            }
+            syn::Expr::Binary(b) => {
+                let both = |f: fn(Box<WhenCond>, Box<WhenCond>) -> WhenCond| {
+                    Ok(f(
+                        Box::new(self.when_cond(&b.left)?),
+                        Box::new(self.when_cond(&b.right)?),
+                    ))
+                };
+                match (b.op, comparison(&b.op)) {
+                    (syn::BinOp::And(_), _) => both(WhenCond::And),
+                    (syn::BinOp::Or(_), _) => both(WhenCond::Or),
+                    (_, Some(op)) => Ok(WhenCond::Relation(
+                        op,
+                        self.lower(&b.left)?,
+                        self.lower(&b.right)?,
+                    )),
+                    _ => Err(when_error()),
+                }
+            }
+            syn::Expr::Call(call) => {
+                let arity = |n: usize, usage: &str| {
+                    if call.args.len() == n {
+                        Ok(())
+                    } else {
+                        Err(syn::Error::new_spanned(call, format!("expected `{usage}`")))
+                    }
+                };
+                match call_name(call).as_deref() {
+                    Some("initial") => arity(0, "initial()").map(|()| WhenCond::Initial),
+                    Some("terminal") => arity(0, "terminal()").map(|()| WhenCond::Terminal),
+                    Some("sample") => {
+                        arity(2, "sample(start, interval)")?;
+                        Ok(WhenCond::Sample {
+                            start: self.lower(&call.args[0])?,
+                            interval: self.lower(&call.args[1])?,
+                            text: written(e),
+                            tokens: call.to_token_stream(),
+                        })
+                    }
+                    _ => Err(when_error()),
+                }
+            }
+            _ => Err(when_error()),
+        }
+    }
+}
+
+/// The comparison that `op` writes, if it is one.
+fn comparison(op: &syn::BinOp) -> Option<CmpOp> {
+    match op {
+        syn::BinOp::Lt(_) => Some(CmpOp::Lt),
+        syn::BinOp::Le(_) => Some(CmpOp::Le),
+        syn::BinOp::Gt(_) => Some(CmpOp::Gt),
+        syn::BinOp::Ge(_) => Some(CmpOp::Ge),
+        syn::BinOp::Eq(_) => Some(CmpOp::Eq),
+        syn::BinOp::Ne(_) => Some(CmpOp::Ne),
+        _ => None,
+    }
+}
+
+/// The name of a function called by a plain identifier (`sample(..)`).
+fn call_name(call: &syn::ExprCall) -> Option<String> {
+    match &*call.func {
+        syn::Expr::Path(p) if p.qself.is_none() => p.path.get_ident().map(|i| i.to_string()),
+        _ => None,
+    }
+}
+
+/// `c` with `f` applied to both operands of each of its comparisons.
+fn map_comparisons(c: Cond, f: &impl Fn(Expr) -> Expr) -> Cond {
+    match c {
+        Cond::Cmp(op, a, b) => Cond::Cmp(op, f(a), f(b)),
+        Cond::And(a, b) => Cond::And(
+            Box::new(map_comparisons(*a, f)),
+            Box::new(map_comparisons(*b, f)),
+        ),
+        Cond::Or(a, b) => Cond::Or(
+            Box::new(map_comparisons(*a, f)),
+            Box::new(map_comparisons(*b, f)),
+        ),
+        Cond::Not(a) => Cond::Not(Box::new(map_comparisons(*a, f))),
     }
 }
 

@@ -89,6 +89,8 @@ pub struct ModelDef {
     pub connects: Vec<Connect>,
     /// Equations of all `equations { }` sections, in source order.
     pub equations: Vec<Equation>,
+    /// `when` clauses of all `equations { }` sections, in source order.
+    pub whens: Vec<WhenClause>,
     /// Names of inherited equations that `remove a, b;` drops.
     pub removes: Vec<Ident>,
     /// `#[replace_with_ann(..)] tag a, b;` items: attributes attached to
@@ -180,6 +182,8 @@ pub struct VarDecl {
     pub name: Ident,
     /// Plain, potential or flow.
     pub kind: VarKind,
+    /// Declared `discrete var`: piecewise constant, assigned only in `when`.
+    pub discrete: bool,
     /// Attributes given in parentheses.
     pub attrs: Vec<VarAttr>,
 }
@@ -223,4 +227,39 @@ impl Equation {
             .find(|a| a.path().is_ident(key))
             .and_then(|a| a.parse_args::<Ident>().ok())
     }
+}
+
+/// `when condition { statements }` among the equations: statements that
+/// run once each time `condition` becomes true.
+#[derive(Debug)]
+pub struct WhenClause {
+    /// The condition: relations, `sample(start, interval)`, `initial()`,
+    /// `terminal()`, combined with `&&`, `||` and `!`.
+    pub cond: Expr,
+    /// The statements, in source order.
+    pub body: Vec<WhenStatement>,
+    /// The clause's tokens up to its body, for diagnostics.
+    pub tokens: TokenStream,
+}
+
+/// What a statement of a `when` clause assigns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Assignment {
+    /// `reinit(x, value);`: a new value for the state `x`.
+    Reinit,
+    /// `n = value;`: a new value for the discrete variable `n`.
+    Discrete,
+}
+
+/// One statement of a `when` clause.
+#[derive(Debug)]
+pub struct WhenStatement {
+    /// `reinit` or an assignment.
+    pub kind: Assignment,
+    /// The assigned variable as written (`v`, `c.n`).
+    pub target: Expr,
+    /// The new value.
+    pub value: Expr,
+    /// The statement's tokens, for diagnostics.
+    pub tokens: TokenStream,
 }

@@ -9,8 +9,8 @@ mod parse;
 mod precedence;
 
 pub use ast::{
-    Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef, Modification,
-    ParamDecl, Tag, VarDecl, VarKind,
+    Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef,
+    Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause,
 };
 pub use check::check;
 pub use precedence::reassociate;

@@ -1,8 +1,9 @@
 //! `syn::Parse` implementations of the surface language.
 
 use super::ast::{
-    Component, Connect, DefKind, DerivativeDecl, Equation, Extends, Import, KeyedDef, ModelBlock,
-    ModelDef, Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind,
+    Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, Extends, Import, KeyedDef,
+    ModelBlock, ModelDef, Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind, WhenClause,
+    WhenStatement,
 };
 use proc_macro2::TokenStream;
 use syn::ext::IdentExt;
@@ -28,6 +29,8 @@ mod kw {
     syn::custom_keyword!(import);
     syn::custom_keyword!(def);
     syn::custom_keyword!(derivative);
+    syn::custom_keyword!(discrete);
+    syn::custom_keyword!(when);
 }
 
 impl Parse for ModelBlock {
@@ -127,6 +130,7 @@ impl Parse for ModelDef {
             components: Vec::new(),
             connects: Vec::new(),
             equations: Vec::new(),
+            whens: Vec::new(),
             removes: Vec::new(),
             tags: Vec::new(),
             tokens: TokenStream::new(),
@@ -199,6 +203,20 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         body.parse::<kw::var>()?;
         def.vars.extend(comma_list::<VarDecl>(body)?);
         body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::discrete) {
+        body.parse::<kw::discrete>()?;
+        body.parse::<kw::var>().map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                "expected `var` after `discrete`: `discrete var n(init = 0);`",
+            )
+        })?;
+        def.vars
+            .extend(comma_list::<VarDecl>(body)?.into_iter().map(|v| VarDecl {
+                discrete: true,
+                ..v
+            }));
+        body.parse::<Token![;]>()?;
     } else if lookahead.peek(kw::extends) {
         body.parse::<kw::extends>()?;
         let base = body.call(Path::parse_mod_style)?;
@@ -220,6 +238,8 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         while !eqs.is_empty() {
             if eqs.peek(kw::connect) && eqs.peek2(syn::token::Paren) {
                 def.connects.push(eqs.parse()?);
+            } else if eqs.peek(kw::when) && !eqs.peek2(Token![=]) {
+                def.whens.push(eqs.parse()?);
             } else {
                 def.equations.push(eqs.parse()?);
             }
@@ -423,6 +443,7 @@ impl Parse for VarDecl {
         Ok(VarDecl {
             name,
             kind: VarKind::Plain,
+            discrete: false,
             attrs,
         })
     }
@@ -460,6 +481,69 @@ impl Parse for Equation {
             other => Err(syn::Error::new_spanned(
                 other,
                 "expected an equation `left = right;`",
+            )),
+        }
+    }
+}
+
+impl Parse for WhenClause {
+    /// `when cond { reinit(x, e); n = e; ... }`
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let begin = input.cursor();
+        input.parse::<kw::when>()?;
+        let cond = Expr::parse_without_eager_brace(input)?;
+        let tokens = tokens_between(begin, input);
+        if !input.peek(syn::token::Brace) {
+            return Err(input.error(
+                "expected `{ .. }` after the condition of `when`, with `reinit(x, value);` and `n = value;` statements",
+            ));
+        }
+        let inner;
+        braced!(inner in input);
+        let mut body = Vec::new();
+        while !inner.is_empty() {
+            if inner.peek(kw::when) && !inner.peek2(Token![=]) {
+                return Err(inner.error(
+                    "a `when` clause cannot be nested in another `when`; write the clauses one after the other, combining conditions with `&&`",
+                ));
+            }
+            body.push(inner.parse()?);
+        }
+        Ok(WhenClause { cond, body, tokens })
+    }
+}
+
+impl Parse for WhenStatement {
+    /// `reinit(x, value);` or `n = value;`
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let begin = input.cursor();
+        let expr: Expr = input.parse()?;
+        let tokens = tokens_between(begin, input);
+        input.parse::<Token![;]>()?;
+        let reinit = |call: &syn::ExprCall| matches!(&*call.func, Expr::Path(p) if p.path.is_ident("reinit"));
+        match expr {
+            Expr::Assign(a) => Ok(WhenStatement {
+                kind: Assignment::Discrete,
+                target: *a.left,
+                value: *a.right,
+                tokens,
+            }),
+            Expr::Call(call) if reinit(&call) && call.args.len() == 2 => {
+                let mut args = call.args.into_iter();
+                Ok(WhenStatement {
+                    kind: Assignment::Reinit,
+                    target: args.next().expect("two arguments"),
+                    value: args.next().expect("two arguments"),
+                    tokens,
+                })
+            }
+            Expr::Call(call) if reinit(&call) => Err(syn::Error::new_spanned(
+                call,
+                "`reinit` takes 2 arguments: the state and its new value, `reinit(x, value)`",
+            )),
+            other => Err(syn::Error::new_spanned(
+                other,
+                "expected `reinit(x, value);` or an assignment `n = value;` of a discrete variable in a `when` clause",
             )),
         }
     }
