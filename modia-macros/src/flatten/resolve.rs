@@ -932,10 +932,12 @@ fn written(e: &syn::Expr) -> String {
     let text = e.to_token_stream().to_string();
     let mut out = String::with_capacity(text.len());
     for (k, ch) in text.char_indices() {
-        let call = ch == ' '
-            && text[k + 1..].starts_with('(')
-            && out.ends_with(|c: char| c.is_alphanumeric() || c == '_');
-        if !call {
+        let rest = &text[k + 1..];
+        let call =
+            rest.starts_with('(') && out.ends_with(|c: char| c.is_alphanumeric() || c == '_');
+        // `f(a , b)` and `! a` as written: `f(a, b)`, `!a` (but `a != b`).
+        let tight = rest.starts_with(',') || (out.ends_with('!') && !rest.starts_with('='));
+        if !(ch == ' ' && (call || tight)) {
             out.push(ch);
         }
     }

@@ -22,6 +22,12 @@ pub enum Place {
 /// The functions that only the event language gives a meaning.
 const MARKERS: [&str; 5] = ["pre", "noEvent", "sample", "initial", "terminal"];
 
+/// Whether `e` is `noEvent(..)` (the flattener marks both operands of a
+/// relation written inside `noEvent` so).
+fn is_no_event(e: &Expr) -> bool {
+    matches!(e, Expr::User(path, _) if path.is_ident("noEvent"))
+}
+
 /// Whether `e` depends on a variable or derivative (not only on `time`,
 /// parameters and constants).
 fn varies(e: &Expr) -> bool {
@@ -43,8 +49,11 @@ fn as_branches(
     Some(match (f, args) {
         (Func::Abs, [e]) => pick(CmpOp::Ge, e, &zero, e.clone(), e.clone().neg()),
         (Func::Sign, [e]) => {
-            let negative = pick(CmpOp::Lt, e, &zero, Expr::Const(-1.0), zero.clone());
-            pick(CmpOp::Gt, e, &zero, Expr::Const(1.0), negative)
+            let (positive, negative) = (cmp(CmpOp::Gt, e, &zero), cmp(CmpOp::Lt, e, &zero));
+            let branch = |c: Cond, then: f64, other: Expr| {
+                Expr::If(Box::new(c), Box::new(Expr::Const(then)), Box::new(other))
+            };
+            branch(positive, 1.0, branch(negative, -1.0, zero))
         }
         (Func::Min, [a, b]) => pick(CmpOp::Le, a, b, a.clone(), b.clone()),
         (Func::Max, [a, b]) => pick(CmpOp::Ge, a, b, a.clone(), b.clone()),
@@ -77,7 +86,7 @@ impl Lowering {
                 let args = all(args, self, place);
                 let frozen = if place == Place::Equation && args.iter().any(varies) {
                     as_branches(*f, &args, &mut |op, a, b| {
-                        self.freeze(Cond::Cmp(op, a.clone(), b.clone()), tokens)
+                        self.freeze(op, a.clone(), b.clone(), tokens)
                     })
                 } else {
                     None
@@ -85,10 +94,7 @@ impl Lowering {
                 frozen.unwrap_or_else(|| Expr::Call(*f, args))
             }
             Expr::If(c, a, b) => {
-                let mut c = self.rewrite_cond(c, place, tokens);
-                if place == Place::Equation {
-                    c = self.freeze(c, tokens);
-                }
+                let c = self.condition(c, place, tokens);
                 Expr::If(
                     Box::new(c),
                     Box::new(self.rewrite(a, place, tokens)),
@@ -111,43 +117,47 @@ impl Lowering {
         }
     }
 
-    /// `c` with each relation on variables replaced by `mode > 0.5`.
-    fn freeze(&mut self, c: Cond, tokens: &TokenStream) -> Cond {
-        match c {
-            Cond::Cmp(op, a, b) if varies(&a) || varies(&b) => {
-                let k = self.relation(op, a, b, tokens);
-                Cond::Cmp(CmpOp::Gt, Expr::Var(self.relations[k].3), Expr::Const(0.5))
-            }
-            Cond::Cmp(..) => c,
-            Cond::And(a, b) => Cond::And(
-                Box::new(self.freeze(*a, tokens)),
-                Box::new(self.freeze(*b, tokens)),
-            ),
-            Cond::Or(a, b) => Cond::Or(
-                Box::new(self.freeze(*a, tokens)),
-                Box::new(self.freeze(*b, tokens)),
-            ),
-            Cond::Not(a) => Cond::Not(Box::new(self.freeze(*a, tokens))),
+    /// `a op b` as it reads in an equation: `mode > 0.5` of its relation
+    /// if `a` or `b` depends on a variable, else as it is.
+    fn freeze(&mut self, op: CmpOp, a: Expr, b: Expr, tokens: &TokenStream) -> Cond {
+        if !(varies(&a) || varies(&b)) {
+            return Cond::Cmp(op, a, b);
         }
+        let k = self.relation(op, a, b, tokens);
+        Cond::Cmp(CmpOp::Gt, Expr::Var(self.relations[k].3), Expr::Const(0.5))
     }
 
-    /// The operands of every comparison of `c` rewritten for `place`.
-    fn rewrite_cond(&mut self, c: &Cond, place: Place, tokens: &TokenStream) -> Cond {
+    /// The condition `c` of an `if` rewritten for `place`, its relations
+    /// frozen in an equation unless they are marked by `noEvent`.
+    fn condition(&mut self, c: &Cond, place: Place, tokens: &TokenStream) -> Cond {
+        let both = |a: &Cond, b: &Cond, this: &mut Self| {
+            (
+                Box::new(this.condition(a, place, tokens)),
+                Box::new(this.condition(b, place, tokens)),
+            )
+        };
         match c {
-            Cond::Cmp(op, a, b) => Cond::Cmp(
-                *op,
-                self.rewrite(a, place, tokens),
-                self.rewrite(b, place, tokens),
-            ),
-            Cond::And(a, b) => Cond::And(
-                Box::new(self.rewrite_cond(a, place, tokens)),
-                Box::new(self.rewrite_cond(b, place, tokens)),
-            ),
-            Cond::Or(a, b) => Cond::Or(
-                Box::new(self.rewrite_cond(a, place, tokens)),
-                Box::new(self.rewrite_cond(b, place, tokens)),
-            ),
-            Cond::Not(a) => Cond::Not(Box::new(self.rewrite_cond(a, place, tokens))),
+            Cond::Cmp(op, a, b) => {
+                let literal = place != Place::Equation || is_no_event(a) || is_no_event(b);
+                let (a, b) = (
+                    self.rewrite(a, place, tokens),
+                    self.rewrite(b, place, tokens),
+                );
+                if literal {
+                    Cond::Cmp(*op, a, b)
+                } else {
+                    self.freeze(*op, a, b, tokens)
+                }
+            }
+            Cond::And(a, b) => {
+                let (a, b) = both(a, b, self);
+                Cond::And(a, b)
+            }
+            Cond::Or(a, b) => {
+                let (a, b) = both(a, b, self);
+                Cond::Or(a, b)
+            }
+            Cond::Not(a) => Cond::Not(Box::new(self.condition(a, place, tokens))),
         }
     }
 
