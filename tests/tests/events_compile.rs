@@ -33,6 +33,21 @@ model! {
             when sample(0, Ts) { n = pre(n) + 1; }
         }
     }
+
+    /// Two masses whose positions a kinked constraint ties together
+    /// (`x2 = |x1|`): index reduction differentiates the constraint's `if`
+    /// twice, and both derivatives read the one mode.
+    pub model Kinked {
+        param m1 = 1.0, m2 = 2.0, k = 3.0;
+        var x1(init = 0.5), v1(init = 0.0), x2, v2, f;
+        equations {
+            der(x1) = v1;
+            der(x2) = v2;
+            m1 * der(v1) = -f - k * x1;
+            m2 * der(v2) = f;
+            x2 = abs(x1);
+        }
+    }
 }
 
 fn params<M: Model>(m: &M) -> Vec<f64> {
@@ -155,5 +170,29 @@ fn the_sampled_model_reads_its_modes_and_observes_its_signals() {
         assert_eq!(out[ev.samples[0].interval], 0.1);
         // n = pre(n) + 1 from n = 3.
         assert_eq!(out[ev.whens[0].actions[0].value], 4.0);
+    }
+}
+
+#[test]
+fn index_reduction_differentiates_through_a_frozen_kink() {
+    let ev = Kinked::EVENTS;
+    assert_eq!(ev.relations.len(), 1);
+    assert_eq!(ev.relations[0].text, "x1 >= 0");
+    let mode = ev.relations[0].mode;
+    let (x1, v1) = (index(Kinked::STATES, "x1"), index(Kinked::STATES, "v1"));
+    // With the mode 1, x2 = x1 and the masses move as one: a1 = -k·x1/(m1 + m2);
+    // with 0, x2 = -x1 and a2 = -a1: a1 = -k·x1/(m1 - m2).
+    for (m, a1) in [(1.0, -3.0 * 0.5 / 3.0), (0.0, -3.0 * 0.5 / (1.0 - 2.0))] {
+        let mut x = vec![0.0; Kinked::STATES.len()];
+        x[x1] = 0.5;
+        x[v1] = 0.25;
+        x[mode] = m;
+        let mut dx = vec![f64::NAN; Kinked::STATES.len()];
+        Kinked
+            .derivatives(0.0, &x, &params(&Kinked), &(), &mut dx)
+            .unwrap();
+        assert_eq!(dx[x1], 0.25);
+        assert!((dx[v1] - a1).abs() < 1e-14, "mode {m}: {} vs {a1}", dx[v1]);
+        assert_eq!(dx[mode], 0.0);
     }
 }

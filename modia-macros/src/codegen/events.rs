@@ -148,7 +148,7 @@ pub fn events_const(
                     let Some(target) = state(&a.state) else {
                         errors.spanned(
                             &a.tokens,
-                            format!("`reinit({})`: `{}` is not a state of the model (the equations determine it from the states, so it cannot jump on its own); `reinit` a variable whose `der()` the model uses", a.state, a.state),
+                            format!("`reinit({}, ..)`: `{}` is not a state of the model (the equations determine it from the states, so it cannot jump on its own); `reinit` a variable whose `der()` the model uses", a.state, a.state),
                         );
                         return None;
                     };

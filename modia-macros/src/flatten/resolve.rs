@@ -698,6 +698,18 @@ impl<'a> Scope<'a> {
                 let mark = |e: Expr| Expr::User(func.path.clone(), vec![e]);
                 Ok(map_comparisons(self.cond(&call.args[0])?, &mark))
             }
+            syn::Expr::Call(call)
+                if matches!(
+                    call_name(call).as_deref(),
+                    Some("initial" | "terminal" | "sample")
+                ) =>
+            {
+                let name = call_name(call).expect("matched");
+                Err(syn::Error::new_spanned(
+                    call,
+                    super::events::only_in_when(&name),
+                ))
+            }
             _ => Err(condition_error(e)),
         }
     }

@@ -23,6 +23,7 @@ use crate::diag::Errors;
 use crate::symbolic::{CmpOp, Expr};
 use proc_macro2::TokenStream;
 use rewrite::Place;
+pub(super) use rewrite::only_in_when;
 
 /// `model` with its events lowered: no `when` clauses, `pre`, `noEvent`
 /// or relations on variables left in its equations, and

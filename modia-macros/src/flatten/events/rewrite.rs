@@ -22,6 +22,18 @@ pub enum Place {
 /// The functions that only the event language gives a meaning.
 const MARKERS: [&str; 5] = ["pre", "noEvent", "sample", "initial", "terminal"];
 
+/// Why `sample`, `initial` or `terminal` (`name`) is misplaced.
+pub(in crate::flatten) fn only_in_when(name: &str) -> String {
+    let call = if name == "sample" {
+        "sample(start, interval)"
+    } else {
+        &format!("{name}()")
+    };
+    format!(
+        "`{call}` can only be used in the condition of a `when` clause (`when {call} {{ .. }}`)"
+    )
+}
+
 /// Whether `e` is `noEvent(..)` (the flattener marks both operands of a
 /// relation written inside `noEvent` so).
 fn is_no_event(e: &Expr) -> bool {
@@ -203,10 +215,7 @@ impl Lowering {
                 Expr::Const(0.0)
             }
             _ => {
-                self.errors.spanned(
-                    path,
-                    format!("`{name}()` can only be used in the condition of a `when` clause (`when {name}(..) {{ .. }}`)"),
-                );
+                self.errors.spanned(path, only_in_when(name));
                 Expr::Const(0.0)
             }
         }

@@ -236,12 +236,17 @@ fn one_variable_is_assigned_once_and_clocks_take_parameters() {
     let msgs = messages(
         "model M { var x(init = 0); equations { der(x) = if initial() { 1 } else { 0 }; } }",
     );
-    assert!(msgs[0].starts_with("expected a condition"), "{msgs:?}");
+    assert_eq!(
+        msgs,
+        [
+            "`initial()` can only be used in the condition of a `when` clause (`when initial() { .. }`)"
+        ]
+    );
     let msgs = messages("model M { var x(init = 0); equations { der(x) = sample(0, 1); } }");
     assert_eq!(
         msgs,
         [
-            "`sample()` can only be used in the condition of a `when` clause (`when sample(..) { .. }`)"
+            "`sample(start, interval)` can only be used in the condition of a `when` clause (`when sample(start, interval) { .. }`)"
         ]
     );
 }
