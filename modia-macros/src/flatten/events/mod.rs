@@ -120,7 +120,9 @@ impl Lowering {
                 &eq.tokens,
                 format!("`der({name})`: `{name}` is a discrete variable, which is constant between events (its derivative is 0) and changes only where a `when` clause assigns it (`when cond {{ {name} = value; }}`)"),
             );
-        } else if let Some(v) = discrete(&eq.lhs).filter(|_| matches!(eq.lhs, Expr::Var(_))) {
+        } else if let Expr::Var(v) = eq.lhs
+            && self.model.vars[v].discrete
+        {
             let name = &self.model.vars[v].name;
             self.errors.spanned(
                 &eq.tokens,
