@@ -662,56 +662,50 @@ impl<'a> Scope<'a> {
         ))
     }
 
+    /// The condition of an `if`: relations combined with `&&`, `||`, `!`,
+    /// and `noEvent(..)` of such a condition.
     fn cond(&self, e: &syn::Expr) -> syn::Result<Cond> {
-        crate::stack::deep(|| self.cond_one(e))
-    }
-
-    fn cond_one(&self, e: &syn::Expr) -> syn::Result<Cond> {
-        match e {
-            syn::Expr::Paren(p) => self.cond(&p.expr),
-            syn::Expr::Group(g) => self.cond(&g.expr),
-            syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => {
-                Ok(Cond::Not(Box::new(self.cond(&u.expr)?)))
-            }
-            syn::Expr::Binary(b) => {
-                let both = |f: fn(Box<Cond>, Box<Cond>) -> Cond| -> syn::Result<Cond> {
-                    Ok(f(
-                        Box::new(self.cond(&b.left)?),
-                        Box::new(self.cond(&b.right)?),
-                    ))
-                };
-                match (b.op, comparison(&b.op)) {
-                    (syn::BinOp::And(_), _) => both(Cond::And),
-                    (syn::BinOp::Or(_), _) => both(Cond::Or),
-                    (_, Some(op)) => Ok(Cond::Cmp(op, self.lower(&b.left)?, self.lower(&b.right)?)),
-                    _ => Err(condition_error(e)),
-                }
-            }
+        let call = |call: &syn::ExprCall, e: &syn::Expr| match call_name(call).as_deref() {
             // `noEvent(c)`: every operand of its relations is marked, so
             // that `lower_events` leaves them literal.
-            syn::Expr::Call(call)
-                if call_name(call).as_deref() == Some("noEvent") && call.args.len() == 1 =>
-            {
+            Some("noEvent") if call.args.len() == 1 => {
                 let syn::Expr::Path(func) = &*call.func else {
                     unreachable!("a named call")
                 };
                 let mark = |e: Expr| Expr::User(func.path.clone(), vec![e]);
                 Ok(map_comparisons(self.cond(&call.args[0])?, &mark))
             }
-            syn::Expr::Call(call)
-                if matches!(
-                    call_name(call).as_deref(),
-                    Some("initial" | "terminal" | "sample")
-                ) =>
-            {
-                let name = call_name(call).expect("matched");
-                Err(syn::Error::new_spanned(
-                    call,
-                    super::events::only_in_when(&name),
-                ))
-            }
+            Some(name @ ("initial" | "terminal" | "sample")) => Err(syn::Error::new_spanned(
+                call,
+                super::events::only_in_when(name),
+            )),
             _ => Err(condition_error(e)),
-        }
+        };
+        self.logic(e, &call, &condition_error)
+    }
+
+    /// A condition: comparisons (lowered), `&&`, `||`, `!` and parentheses
+    /// walked here, calls left to `call`, anything else an error `error`.
+    fn logic<C: Logic>(
+        &self,
+        e: &syn::Expr,
+        call: &dyn Fn(&syn::ExprCall, &syn::Expr) -> syn::Result<C>,
+        error: &dyn Fn(&syn::Expr) -> syn::Error,
+    ) -> syn::Result<C> {
+        let logic = |e: &syn::Expr| self.logic(e, call, error);
+        crate::stack::deep(|| match e {
+            syn::Expr::Paren(p) => logic(&p.expr),
+            syn::Expr::Group(g) => logic(&g.expr),
+            syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => Ok(C::not(logic(&u.expr)?)),
+            syn::Expr::Binary(b) => match (b.op, comparison(&b.op)) {
+                (syn::BinOp::And(_), _) => Ok(C::and(logic(&b.left)?, logic(&b.right)?)),
+                (syn::BinOp::Or(_), _) => Ok(C::or(logic(&b.left)?, logic(&b.right)?)),
+                (_, Some(op)) => Ok(C::relation(op, self.lower(&b.left)?, self.lower(&b.right)?)),
+                _ => Err(error(e)),
+            },
+            syn::Expr::Call(c) => call(c, e),
+            _ => Err(error(e)),
+        })
     }
 
     /// A `when` clause: its condition, and each statement's target and value.
@@ -763,66 +757,78 @@ impl<'a> Scope<'a> {
         }
     }
 
+    /// The condition of a `when`: relations, clocks, `initial()` and
+    /// `terminal()`, combined with `&&`, `||`, `!`.
     fn when_cond(&self, e: &syn::Expr) -> syn::Result<WhenCond> {
-        crate::stack::deep(|| self.when_cond_one(e))
-    }
-
-    fn when_cond_one(&self, e: &syn::Expr) -> syn::Result<WhenCond> {
-        let when_error = || {
+        let error = |e: &syn::Expr| {
             syn::Error::new_spanned(
                 e,
                 "expected the condition of a `when`: a comparison (`< <= > >= == !=`), `sample(start, interval)`, `initial()` or `terminal()`, combined with `&&`, `||` or `!`",
             )
         };
-        match e {
-            syn::Expr::Paren(p) => self.when_cond(&p.expr),
-            syn::Expr::Group(g) => self.when_cond(&g.expr),
-            syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Not(_)) => {
-                Ok(WhenCond::Not(Box::new(self.when_cond(&u.expr)?)))
-            }
-            syn::Expr::Binary(b) => {
-                let both = |f: fn(Box<WhenCond>, Box<WhenCond>) -> WhenCond| {
-                    Ok(f(
-                        Box::new(self.when_cond(&b.left)?),
-                        Box::new(self.when_cond(&b.right)?),
-                    ))
-                };
-                match (b.op, comparison(&b.op)) {
-                    (syn::BinOp::And(_), _) => both(WhenCond::And),
-                    (syn::BinOp::Or(_), _) => both(WhenCond::Or),
-                    (_, Some(op)) => Ok(WhenCond::Relation(
-                        op,
-                        self.lower(&b.left)?,
-                        self.lower(&b.right)?,
-                    )),
-                    _ => Err(when_error()),
+        let call = |call: &syn::ExprCall, e: &syn::Expr| {
+            let arity = |n: usize, usage: &str| {
+                if call.args.len() == n {
+                    Ok(())
+                } else {
+                    Err(syn::Error::new_spanned(call, format!("expected `{usage}`")))
                 }
-            }
-            syn::Expr::Call(call) => {
-                let arity = |n: usize, usage: &str| {
-                    if call.args.len() == n {
-                        Ok(())
-                    } else {
-                        Err(syn::Error::new_spanned(call, format!("expected `{usage}`")))
-                    }
-                };
-                match call_name(call).as_deref() {
-                    Some("initial") => arity(0, "initial()").map(|()| WhenCond::Initial),
-                    Some("terminal") => arity(0, "terminal()").map(|()| WhenCond::Terminal),
-                    Some("sample") => {
-                        arity(2, "sample(start, interval)")?;
-                        Ok(WhenCond::Sample {
-                            start: self.lower(&call.args[0])?,
-                            interval: self.lower(&call.args[1])?,
-                            text: written(e),
-                            tokens: call.to_token_stream(),
-                        })
-                    }
-                    _ => Err(when_error()),
+            };
+            match call_name(call).as_deref() {
+                Some("initial") => arity(0, "initial()").map(|()| WhenCond::Initial),
+                Some("terminal") => arity(0, "terminal()").map(|()| WhenCond::Terminal),
+                Some("sample") => {
+                    arity(2, "sample(start, interval)")?;
+                    Ok(WhenCond::Sample {
+                        start: self.lower(&call.args[0])?,
+                        interval: self.lower(&call.args[1])?,
+                        text: written(e),
+                        tokens: call.to_token_stream(),
+                    })
                 }
+                _ => Err(error(e)),
             }
-            _ => Err(when_error()),
-        }
+        };
+        self.logic(e, &call, &error)
+    }
+}
+
+/// The two kinds of conditions, built alike: `Cond` of an `if` and
+/// `WhenCond` of a `when`.
+trait Logic: Sized {
+    fn relation(op: CmpOp, a: Expr, b: Expr) -> Self;
+    fn and(a: Self, b: Self) -> Self;
+    fn or(a: Self, b: Self) -> Self;
+    fn not(a: Self) -> Self;
+}
+
+impl Logic for Cond {
+    fn relation(op: CmpOp, a: Expr, b: Expr) -> Self {
+        Cond::Cmp(op, a, b)
+    }
+    fn and(a: Self, b: Self) -> Self {
+        Cond::And(Box::new(a), Box::new(b))
+    }
+    fn or(a: Self, b: Self) -> Self {
+        Cond::Or(Box::new(a), Box::new(b))
+    }
+    fn not(a: Self) -> Self {
+        Cond::Not(Box::new(a))
+    }
+}
+
+impl Logic for WhenCond {
+    fn relation(op: CmpOp, a: Expr, b: Expr) -> Self {
+        WhenCond::Relation(op, a, b)
+    }
+    fn and(a: Self, b: Self) -> Self {
+        WhenCond::And(Box::new(a), Box::new(b))
+    }
+    fn or(a: Self, b: Self) -> Self {
+        WhenCond::Or(Box::new(a), Box::new(b))
+    }
+    fn not(a: Self) -> Self {
+        WhenCond::Not(Box::new(a))
     }
 }
 
