@@ -126,10 +126,14 @@ impl Solution {
         parameters: Vec<f64>,
         trajectory: Trajectory<f64>,
     ) -> Result<Solution, SimError> {
-        let mut names: Vec<&'static str> = M::VARIABLES.to_vec();
+        // The compiler's own signals for events (modes, differences,
+        // assigned values: `$…`) are not results.
+        let listed = |name: &&str| !name.starts_with('$');
+        let mut names: Vec<&'static str> = M::VARIABLES.iter().copied().filter(listed).collect();
         let mut sources: Vec<Source> = M::VARIABLES
             .iter()
             .enumerate()
+            .filter(|(_, name)| listed(name))
             .map(|(v, name)| Source {
                 variable: Some(v),
                 state: M::STATES.iter().position(|s| s == name),
@@ -137,7 +141,7 @@ impl Solution {
             .collect();
         // A state missing from VARIABLES is still a result.
         for (i, s) in M::STATES.iter().enumerate() {
-            if !names.contains(s) {
+            if listed(s) && !names.contains(s) {
                 names.push(s);
                 sources.push(Source {
                     variable: None,
@@ -190,6 +194,13 @@ impl Solution {
             trajectory,
             observer,
         })
+    }
+
+    /// The events of the run, in time order, each with the state on both
+    /// sides (see [`crate::Event`]); at each, every-step saving keeps two
+    /// save points of the same time, left and right value.
+    pub fn events(&self) -> &[crate::Event<f64>] {
+        self.trajectory.events()
     }
 
     /// The save times.

@@ -1,0 +1,126 @@
+//! Simulations with events (issue 12), written in the modeling language and
+//! checked against closed forms: the bouncing ball, a clocked counter.
+
+use modia_runtime::{CheckpointMse, Method, Options, Simulation, Solver, Wrt, model};
+
+model! {
+    /// The bouncing ball of the issue.
+    pub model Ball {
+        param g = 9.81, e = 0.8, h0 = 1.0;
+        var h(init = h0), v(init = 0.0);
+        equations {
+            der(h) = v;
+            der(v) = -g;
+            when h < 0 { reinit(v, -e * pre(v)); }
+        }
+    }
+
+    /// A counter on a clock: `n` counts the ticks of `sample(Ts, Ts)`, and
+    /// `x` integrates it (`x' = n`).
+    pub model Counter {
+        param Ts = 0.1;
+        discrete var n(init = 0.0);
+        var x(init = 0.0);
+        equations {
+            der(x) = n;
+            when sample(Ts, Ts) { n = pre(n) + 1; }
+        }
+    }
+}
+
+/// The ball's impacts (time, speed after) by the closed form.
+fn impacts(g: f64, e: f64, h0: f64, count: usize) -> Vec<(f64, f64)> {
+    let t1 = (2.0 * h0 / g).sqrt();
+    let mut out = vec![(t1, e * g * t1)];
+    for k in 1..count {
+        let (t, u) = out[k - 1];
+        out.push((t + 2.0 * u / g, e * u));
+    }
+    out
+}
+
+/// Ten bounces of the compiled ball with each solver: impact times and
+/// speeds as the closed form's to 1e-9, and the apexes `h0·e^(2k)` from
+/// the solution between save points; the compiler's internal signals are
+/// not among the results.
+#[test]
+fn the_compiled_ball_bounces_as_the_closed_form() {
+    let exact = impacts(9.81, 0.8, 1.0, 10);
+    let end = exact[9].0 + 1.5 * exact[9].1 / 9.81;
+    for opts in [
+        Options::default().rtol(1e-8),
+        Options::default().rtol(1e-8).solver(Solver::Rodas4),
+        Options::default().solver(Solver::Rk4 { dt: 1e-2 }),
+    ] {
+        let sol = Simulation::new(Ball).simulate(0.0, end, &opts).unwrap();
+        assert!(
+            sol.names().iter().all(|n| !n.starts_with('$')),
+            "{:?}",
+            sol.names()
+        );
+        let impacts: Vec<_> = sol
+            .events()
+            .iter()
+            .filter(|e| e.fired == ["h < 0"])
+            .collect();
+        assert_eq!(impacts.len(), 10, "{:?}", opts.solver);
+        for (k, (event, &(t, u))) in impacts.iter().zip(&exact).enumerate() {
+            assert!((event.t - t).abs() < 1e-9, "impact {k}");
+            assert!((event.right[1] - u).abs() < 1e-9, "speed {k}");
+            let apex = sol.at("h", t + u / 9.81).unwrap();
+            assert!((apex - 0.64f64.powi(k as i32 + 1)).abs() < 1e-9, "apex {k}");
+        }
+    }
+}
+
+/// The gradient of the height at t = 3 s (after five bounces), squared,
+/// with respect to `e`, `h0` and `g` by forward mode and the adjoint,
+/// against central differences of the closed form.
+#[test]
+fn gradients_of_the_compiled_ball_cross_its_bounces() {
+    let height = |g: f64, e: f64, h0: f64| {
+        let i = impacts(g, e, h0, 8);
+        let (at, u) = *i.iter().rev().find(|(t, _)| *t < 3.0).unwrap();
+        let s = 3.0 - at;
+        (u * s - 0.5 * g * s * s).powi(2)
+    };
+    let fd = |k: usize| {
+        let base = [9.81, 0.8, 1.0];
+        let d = 1e-6 * base[k];
+        let (mut up, mut down) = (base, base);
+        up[k] += d;
+        down[k] -= d;
+        (height(up[0], up[1], up[2]) - height(down[0], down[1], down[2])) / (2.0 * d)
+    };
+    let exact = [fd(0), fd(1), fd(2)];
+    let loss = CheckpointMse::new(&["h"], vec![3.0], vec![vec![0.0]]).unwrap();
+    let sim = Simulation::new(Ball);
+    let prob = sim
+        .problem(0.0, 3.2, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    for method in [Method::Forward { width: 4 }, Method::Adjoint] {
+        let g = prob
+            .gradient(&loss, &Wrt::params(&["g", "e", "h0"]), method)
+            .unwrap();
+        for (a, b) in g.gradient.iter().zip(&exact) {
+            assert!((a - b).abs() < 1e-6 * b.abs(), "{method:?}: {a} vs {b}");
+        }
+    }
+}
+
+/// The clocked counter: `n` steps up at every tick `k·Ts`, so
+/// `x(t) = Ts·Σ_{k ≤ t/Ts} (t − k·Ts)` exactly, with one event per tick.
+#[test]
+fn a_clock_ticks_a_counter() {
+    let sol = Simulation::new(Counter)
+        .simulate(0.0, 1.05, &Options::default())
+        .unwrap();
+    assert_eq!(sol.events().len(), 10);
+    for (k, e) in sol.events().iter().enumerate() {
+        assert!((e.t - 0.1 * (k + 1) as f64).abs() < 1e-15);
+        assert_eq!(e.right[0] - e.left[0], 1.0);
+    }
+    let x_exact: f64 = (1..=10).map(|k| 1.05 - 0.1 * k as f64).sum();
+    assert!((sol["x"].last().unwrap() - x_exact).abs() < 1e-12);
+    assert_eq!(*sol["n"].last().unwrap(), 10.0);
+}
