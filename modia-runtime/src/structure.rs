@@ -23,6 +23,9 @@ pub struct Structure {
     /// declaration order. Their equations are not in [`Structure::equations`];
     /// the observer still reports each under its own name.
     pub aliases: &'static [AliasInfo],
+    /// The relations, `when` clauses, clocks and discrete variables (the
+    /// model's [`crate::Model::EVENTS`]).
+    pub events: crate::Events,
 }
 
 /// A variable removed by alias elimination and what it is computed from.
@@ -126,6 +129,7 @@ impl Structure {
             dummy_derivatives: &[],
             slots: &[],
             aliases: &[],
+            events: crate::Events::NONE,
         }
     }
 
@@ -236,6 +240,43 @@ impl fmt::Display for Structure {
         }
         for slot in self.slots {
             write!(f, "{slot}")?;
+        }
+        self.write_events(f)
+    }
+}
+
+impl Structure {
+    /// The events section of the report: zero crossings, `when` clauses
+    /// with what they assign, clocks and discrete variables.
+    fn write_events(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let events = &self.events;
+        if events.is_empty() {
+            return Ok(());
+        }
+        let state = |i: usize| self.states.get(i).copied().unwrap_or("?");
+        writeln!(f, "zero crossings (relations frozen between events):")?;
+        for (k, r) in events.relations.iter().enumerate() {
+            let located = if r.op.crosses() { "" } else { " (evaluated at events only)" };
+            writeln!(f, "  [{k}] {}{located}", r.text)?;
+        }
+        if !events.whens.is_empty() {
+            writeln!(f, "when clauses:")?;
+        }
+        for (w, when) in events.whens.iter().enumerate() {
+            let actions: Vec<String> = (when.actions.iter())
+                .map(|a| match events.discrete.contains(&a.state) {
+                    true => format!("{} = ..", state(a.state)),
+                    false => format!("reinit({}, ..)", state(a.state)),
+                })
+                .collect();
+            writeln!(f, "  [{w}] when {}: {}", when.text, actions.join("; "))?;
+        }
+        for s in events.samples {
+            writeln!(f, "clock: {}", s.text)?;
+        }
+        if !events.discrete.is_empty() {
+            let names: Vec<&str> = events.discrete.iter().map(|&i| state(i)).collect();
+            writeln!(f, "discrete variables: {}", names.join(", "))?;
         }
         Ok(())
     }

@@ -92,6 +92,7 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
         let value = model.print(&alias.value);
         quote!(::modia_runtime::AliasInfo { name: #name, value: #value })
     });
+    let model_name = &model.name;
     quote! {
         ::modia_runtime::Structure {
             equations: &[#(#equations),*],
@@ -100,6 +101,7 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             dummy_derivatives: &[#(#dummies),*],
             slots: &[#(#slots),*],
             aliases: &[#(#aliases),*],
+            events: <#model_name as ::modia_runtime::Model>::EVENTS,
         }
     }
 }
