@@ -1,7 +1,7 @@
 //! Simulations with events (issue 12), written in the modeling language and
 //! checked against closed forms: the bouncing ball, a clocked counter.
 
-use modia_runtime::{CheckpointMse, Method, Options, Simulation, Solver, Wrt, model};
+use modia_runtime::{CheckpointMse, Method, Options, SimError, Simulation, Solver, Wrt, model};
 
 model! {
     /// The bouncing ball of the issue.
@@ -12,6 +12,32 @@ model! {
             der(h) = v;
             der(v) = -g;
             when h < 0 { reinit(v, -e * pre(v)); }
+        }
+    }
+
+    /// Two clauses that keep firing each other: `a` copies `b` when they
+    /// differ, `b` flips when they agree (after `x` passes 1).
+    pub model Restless {
+        discrete var a(init = 0.0), b(init = 0.0);
+        var x(init = 0.0);
+        equations {
+            der(x) = 1;
+            when a - b > 0.5 || b - a > 0.5 { a = pre(b); }
+            when x > 1 && a - b < 0.5 && b - a < 0.5 { b = 1 - pre(b); }
+        }
+    }
+
+    /// Three crossings of one linear ramp, which the solver steps over in
+    /// one step: each clause stamps its time; `terminal()` copies `x`.
+    pub model Stamps {
+        discrete var t1(init = -1.0), t2(init = -1.0), t3(init = -1.0), last(init = -1.0);
+        var x(init = 0.0);
+        equations {
+            der(x) = 2;
+            when x > 0.6 { t1 = time; }
+            when x > 1.2 { t2 = time; }
+            when 1.8 < x { t3 = time; }
+            when terminal() { last = x; }
         }
     }
 
@@ -123,4 +149,40 @@ fn a_clock_ticks_a_counter() {
     let x_exact: f64 = (1..=10).map(|k| 1.05 - 0.1 * k as f64).sum();
     assert!((sol["x"].last().unwrap() - x_exact).abs() < 1e-12);
     assert_eq!(*sol["n"].last().unwrap(), 10.0);
+}
+
+/// Clauses that fire each other forever are an error at the event's time
+/// that names what kept changing, after the bounded number of passes.
+#[test]
+fn an_event_iteration_that_does_not_settle_is_an_error() {
+    match Simulation::new(Restless).simulate(0.0, 2.0, &Options::default()) {
+        Err(SimError::EventIteration { t, conditions }) => {
+            assert!((t - 1.0).abs() < 1e-11, "{t}");
+            assert!(!conditions.is_empty());
+            assert!(conditions.iter().all(|c| c.contains("a - b") || c.contains("b - a")), "{conditions:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Three crossings inside what would be one step are found in time order,
+/// each at its own time to 1e-12 (x = 2t crosses 0.6, 1.2, 1.8 at 0.3,
+/// 0.6, 0.9), with every solver; the terminal clause runs at t1.
+#[test]
+fn crossings_inside_one_step_are_handled_in_time_order() {
+    for opts in [
+        Options::default(),
+        Options::default().solver(Solver::Rodas4),
+        Options::default().solver(Solver::Rk4 { dt: 0.5 }),
+    ] {
+        let sol = Simulation::new(Stamps).simulate(0.0, 1.0, &opts).unwrap();
+        let fin = |name: &str| *sol[name].last().unwrap();
+        for (name, t) in [("t1", 0.3), ("t2", 0.6), ("t3", 0.9)] {
+            assert!((fin(name) - t).abs() < 1e-12, "{:?} {name} = {}", opts.solver, fin(name));
+        }
+        let times: Vec<f64> = sol.events().iter().map(|e| e.t).collect();
+        assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
+        assert_eq!(sol.events().last().unwrap().fired, ["terminal()"]);
+        assert!((fin("last") - 2.0).abs() < 1e-12);
+    }
 }
