@@ -148,6 +148,30 @@ fn rates<M: Model, S: Slots, T: Scalar>(
     Ok(out.iter().map(|d| d.eps).collect())
 }
 
+/// The relation that chatters at an instant, if the pass that just
+/// switched the relations `switched` (to the values `new`) brought the
+/// state `x` back to one of the states `seen` at the start of the passes
+/// before: the iteration would cycle forever. Which happens where the
+/// rates on both sides of a relation point back at it (Coulomb friction
+/// `sign(v)` at rest under a force below the friction), so that each pass
+/// undoes the one before. The relation named is the first one the pass
+/// switched on (or the first it switched at all).
+fn cycling<T: Scalar>(
+    seen: &[Vec<f64>],
+    x: &[T],
+    switched: &[usize],
+    new: &[bool],
+) -> Option<usize> {
+    let back = seen
+        .iter()
+        .any(|s| s.iter().zip(x).all(|(a, b)| *a == b.value()));
+    if !back {
+        return None;
+    }
+    let on = switched.iter().copied().find(|&k| new[k]);
+    on.or_else(|| switched.first().copied())
+}
+
 /// Runs the event iteration of `model` at time `t` on the state `x` (modes,
 /// discrete variables and `reinit`ed states change in place).
 ///
@@ -164,7 +188,9 @@ fn rates<M: Model, S: Slots, T: Scalar>(
 /// without firing the clauses that read them (their previous value is
 /// taken to be the new one). Passes repeat until one changes nothing, at
 /// most [`MAX_PASSES`]; then [`SimError::EventIteration`] names what kept
-/// changing. Decisions are taken on the real parts, so in dual numbers the
+/// changing. A pass that brings the state back to where an earlier pass
+/// started would repeat forever: that is chattering at this instant,
+/// [`SimError::Chattering`] naming the relation (see [`cycling`]). Decisions are taken on the real parts, so in dual numbers the
 /// same passes carry the derivatives.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
@@ -185,7 +211,12 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
     let n_rel = events.relations.len();
     let (mut old, mut new) = (vec![false; n_rel], vec![false; n_rel]);
     let mut assignments: Vec<(usize, T)> = Vec::new();
+    // The state at the start of each pass (real parts), to recognise a cycle.
+    let mut seen: Vec<Vec<f64>> = Vec::new();
+    // How often each relation switched in this iteration.
+    let mut switches = vec![0usize; n_rel];
     for pass in 0..MAX_PASSES {
+        seen.push(x.iter().map(Scalar::value).collect());
         model
             .observe(t, x, p, slots, out)
             .map_err(|source| SimError::Model { t: time, source })?;
@@ -226,6 +257,7 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
         }
         for &k in &switched {
             let r = &events.relations[k];
+            switches[k] += 1;
             x[r.mode] = T::from(if new[k] { 1.0 } else { 0.0 });
             if !outcome.switched.contains(&k) {
                 outcome.switched.push(k);
@@ -238,6 +270,14 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
             x[state] = value;
         }
         outcome.fired.extend(fired_now.iter().copied());
+        if let Some(k) = cycling(&seen, x, &switched, &new) {
+            return Err(SimError::Chattering {
+                t: time,
+                relation: events.relations[k].text,
+                switches: switches[k],
+                within: lead,
+            });
+        }
         if pass + 1 == MAX_PASSES {
             let mut conditions: Vec<&'static str> =
                 switched.iter().map(|&k| events.relations[k].text).collect();

@@ -24,6 +24,14 @@ const CHATTER_SWITCHES: usize = 4;
 /// time scale a model resolves.
 const CHATTER_WITHIN: f64 = 1e-9;
 
+/// Interior points of each step, evenly spaced, at which the relations
+/// that hold at the step's end what they held at its start are looked at
+/// on the dense output: a relation may change and change back inside one
+/// step (a relation on `time` while the state rests, so that the step
+/// grows without bound). A change shorter than a quarter step can still
+/// go unseen; `max_step` bounds the steps for such models.
+const INTERIOR_POINTS: usize = 3;
+
 /// The event handling of one solve.
 pub(crate) struct Hybrid<'a, M, S, T> {
     model: &'a M,
@@ -200,7 +208,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         y: &[T],
         y_new: &mut [T],
     ) -> Result<Option<(usize, f64)>, SimError> {
-        let Some((k, theta)) = self.first_change(method, t, h, y, y_new)? else {
+        let Some((k, theta, theta_seen)) = self.first_change(method, t, h, y, y_new)? else {
             return Ok(None);
         };
         if theta >= 1.0 {
@@ -210,14 +218,54 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         method
             .step(rhs, t, h_event, t + h_event, y, y_new, None)
             .map_err(Failure::into_error::<M>)?;
-        let h_final = self.settle(method, rhs, k, t, (h_event, h), y, y_new)?;
-        Ok(Some((k, h_final)))
+        let settled = self.settle(method, rhs, k, t, (h_event, theta_seen * h), y, y_new)?;
+        Ok(Some((k, settled)))
+    }
+
+    /// The relations whose value at the end of the accepted step from
+    /// `(t, y)` to `(t + h, y_new)`, or else at one of its
+    /// [`INTERIOR_POINTS`] on the dense output, differs from what its mode
+    /// says: each with the first such point (its step fraction and
+    /// difference).
+    fn changes<Me: Method<T>>(
+        &mut self,
+        method: &Me,
+        t: f64,
+        h: f64,
+        y: &[T],
+        y_new: &[T],
+    ) -> Result<Vec<(usize, End)>, SimError> {
+        let relations = M::EVENTS.relations;
+        let crossing: Vec<usize> = (0..relations.len())
+            .filter(|&k| relations[k].op.crosses())
+            .collect();
+        let mut changed: Vec<(usize, End)> = Vec::new();
+        let mut x = vec![T::zero(); y.len()];
+        for i in 1..=INTERIOR_POINTS + 1 {
+            let theta = i as f64 / (INTERIOR_POINTS + 1) as f64;
+            if i <= INTERIOR_POINTS {
+                method.interpolate(theta, h, y, y_new, &mut x);
+                self.differences(t + theta * h, &x)?;
+            } else {
+                self.differences(t + h, y_new)?;
+            }
+            for &k in &crossing {
+                let r = &relations[k];
+                let difference = self.out_real[r.difference];
+                let differs = r.op.holds(difference) != (y[r.mode].value() > 0.5);
+                if differs && changed.iter().all(|&(j, _)| j != k) {
+                    changed.push((k, End { theta, difference }));
+                }
+            }
+        }
+        Ok(changed)
     }
 
     /// The relation whose value changed first inside the accepted step from
-    /// `(t, y)` to `(t + h, y_new)`, and the fraction of the step where it
-    /// did (on the method's dense output, to the event resolution), or
-    /// `None` if every relation holds at the end what its mode says.
+    /// `(t, y)` to `(t + h, y_new)`, the fraction of the step where it did
+    /// (on the method's dense output, to the event resolution) and the
+    /// fraction where the change was seen (see [`Hybrid::changes`]), or
+    /// `None` if every relation holds what its mode says there.
     fn first_change<Me: Method<T>>(
         &mut self,
         method: &Me,
@@ -225,16 +273,9 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         h: f64,
         y: &[T],
         y_new: &[T],
-    ) -> Result<Option<(usize, f64)>, SimError> {
-        self.differences(t + h, y_new)?;
+    ) -> Result<Option<(usize, f64, f64)>, SimError> {
         let relations = M::EVENTS.relations;
-        let changed: Vec<(usize, f64)> = relations
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.op.crosses())
-            .filter(|(_, r)| r.op.holds(self.out_real[r.difference]) != (y[r.mode].value() > 0.5))
-            .map(|(k, r)| (k, self.out_real[r.difference]))
-            .collect();
+        let changed = self.changes(method, t, h, y, y_new)?;
         if changed.is_empty() {
             return Ok(None);
         }
@@ -245,9 +286,9 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
             .collect();
         let tol = EVENT_RESOLUTION * self.scale / h;
         let mut x = vec![T::zero(); y.len()];
-        let mut first: Option<(usize, f64)> = None;
+        let mut first: Option<(usize, f64, f64)> = None;
         let lead = (self.lead() / h).min(1.0);
-        for (&(k, d_end), &d_start) in changed.iter().zip(&at_start) {
+        for (&(k, hi), &d_start) in changed.iter().zip(&at_start) {
             let r = &relations[k];
             let was = y[r.mode].value() > 0.5;
             let mut lo = End {
@@ -264,21 +305,17 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
                     difference: self.out_real[r.difference],
                 };
                 if r.op.holds(lo.difference) != was {
-                    return Ok(Some((k, lead)));
+                    return Ok(Some((k, lead, hi.theta)));
                 }
             }
-            let hi = End {
-                theta: 1.0,
-                difference: d_end,
-            };
-            let hi_theta = first.map_or(1.0, |(_, th)| th);
+            let hi_theta = first.map_or(1.0, |(_, th, _)| th);
             let end = first_change(r.op, was, lo, hi, tol, |theta| {
                 method.interpolate(theta, h, y, y_new, &mut x);
                 self.differences(t + theta * h, &x)?;
                 Ok::<f64, SimError>(self.out_real[r.difference])
             })?;
             if end.theta < hi_theta {
-                first = Some((k, end.theta));
+                first = Some((k, end.theta, hi.theta));
             }
         }
         Ok(first)
@@ -288,8 +325,11 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
     /// relation `k` (size `h_event`, into `y_new`): makes sure the retaken
     /// step shows the change, which the dense output only approximates. If
     /// it does not, retakes the step further, by the same root finder on
-    /// the retaken steps' differences between `h_event` and the full step
-    /// `h` (which did show it). Returns the final step size.
+    /// the retaken steps' differences between `h_event` and the step `h`
+    /// to where the change was seen. A change seen at the full step is
+    /// shown by it; one seen inside it on the dense output, if the step to
+    /// there does not show it either, was not in the steps: the step is
+    /// kept at `h_event`, as an ordinary step. Returns the final step size.
     #[allow(clippy::too_many_arguments)]
     fn settle<Me: Method<T>>(
         &mut self,
@@ -320,6 +360,12 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
             theta: 1.0,
             difference: self.out_real[r.difference],
         };
+        if r.op.holds(hi.difference) == was {
+            method
+                .step(rhs, t, h_event, t + h_event, y, y_new, None)
+                .map_err(Failure::into_error::<M>)?;
+            return Ok(h_event);
+        }
         let tol = EVENT_RESOLUTION * self.scale / h;
         let end = first_change(r.op, was, lo, hi, tol, |theta| {
             method
