@@ -100,7 +100,6 @@ impl<T: Scalar> Trajectory<T> {
         x_final: Vec<T>,
         stats: Stats,
         dense: Option<DenseOutput<T>>,
-        events: Vec<Event<T>>,
     ) -> Self {
         debug_assert_eq!(x.len(), t.len() * n);
         Trajectory {
@@ -111,8 +110,14 @@ impl<T: Scalar> Trajectory<T> {
             x_final,
             stats,
             dense,
-            events,
+            events: Vec::new(),
         }
+    }
+
+    /// The trajectory with the events of its solve.
+    pub(crate) fn with_events(mut self, events: Vec<Event<T>>) -> Self {
+        self.events = events;
+        self
     }
 
     /// The events of the solve, in time order (none for a model without

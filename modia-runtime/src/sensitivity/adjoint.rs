@@ -204,7 +204,6 @@ fn state_adjoints<L: Loss>(
         constant(traj.final_state()),
         traj.stats(),
         None,
-        Vec::new(),
     );
     for start in (0..total).step_by(LANES) {
         let end = total.min(start + LANES);

@@ -112,7 +112,7 @@ impl<T: Scalar> Recorder<T> {
             y_final.to_vec(),
             stats,
             self.dense,
-            self.events,
         )
+        .with_events(self.events)
     }
 }
