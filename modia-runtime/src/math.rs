@@ -3,7 +3,8 @@
 //! Generated code calls these by path (`::modia_runtime::math::sin(x)`), so it
 //! needs no trait imports in the user's scope. Branching functions (`abs`,
 //! `sign`, `min`, `max`) decide on real parts and pass derivative parts
-//! through the chosen branch.
+//! through the chosen branch; the piecewise constant ones (`sign`, `floor`,
+//! `ceil`) have zero derivative parts.
 //!
 //! Every function is finite wherever its true value and slope are finite,
 //! for every [`Scalar`]: where num-dual's rule overflows in an intermediate
@@ -177,6 +178,22 @@ pub fn sign<T: Scalar>(x: T) -> T {
     } else {
         0.0
     })
+}
+
+/// The largest integer not above the real part (with zero derivative); in
+/// an equation, `model!` makes its jumps events (`floor(x)` reads a
+/// discrete state), so this is what `noEvent(floor(x))` and `when`
+/// clauses evaluate.
+#[inline(always)]
+pub fn floor<T: Scalar>(x: T) -> T {
+    T::from(x.value().floor())
+}
+
+/// The smallest integer not below the real part (with zero derivative);
+/// events as for [`floor`].
+#[inline(always)]
+pub fn ceil<T: Scalar>(x: T) -> T {
+    T::from(x.value().ceil())
 }
 
 /// The smaller of two numbers by real part (the first on a tie).
@@ -574,6 +591,12 @@ mod tests {
         assert_eq!(abs(d(3.0)), Dual64::new(3.0, 1.0));
         assert_eq!(sign(d(-0.1)), Dual64::new(-1.0, 0.0));
         assert_eq!(sign(0.0), 0.0);
+        assert_eq!(floor(Dual64::new(-1.5, 3.0)), Dual64::new(-2.0, 0.0));
+        assert_eq!(ceil(Dual64::new(-1.5, 3.0)), Dual64::new(-1.0, 0.0));
+        assert_eq!(
+            (floor(2.0), ceil(2.0), floor(2.5), ceil(2.5)),
+            (2.0, 2.0, 2.0, 3.0)
+        );
         assert_eq!(min(d(1.0), Dual64::new(0.5, 7.0)), Dual64::new(0.5, 7.0));
         assert_eq!(max(d(1.0), Dual64::new(0.5, 7.0)), d(1.0));
     }

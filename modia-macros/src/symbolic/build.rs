@@ -62,6 +62,8 @@ pub fn eval(e: &Expr, leaf: &impl Fn(&Expr) -> f64) -> f64 {
                         0.0
                     }
                 }
+                Func::Floor => a.floor(),
+                Func::Ceil => a.ceil(),
                 // As `modia_runtime::math`: the first on a tie.
                 Func::Min => {
                     let b = second();

@@ -108,7 +108,8 @@ fn derivative_of(
                 Func::Ln => div(da, a.clone()),
                 Func::Sqrt => div(da, mul(c(2.0), e.clone())),
                 Func::Abs => mul(call(Func::Sign, a), da),
-                Func::Sign => c(0.0),
+                // Piecewise constant: their jumps are events.
+                Func::Sign | Func::Floor | Func::Ceil => c(0.0),
                 Func::Atan2 => {
                     // atan2(y, x)' = (x y' − y x') / (x² + y²)
                     let (y, x) = (a, &args[1]);

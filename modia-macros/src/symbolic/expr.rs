@@ -96,6 +96,8 @@ pub enum Func {
     Sqrt,
     Abs,
     Sign,
+    Floor,
+    Ceil,
     Min,
     Max,
     Pow,
@@ -103,7 +105,7 @@ pub enum Func {
 
 impl Func {
     /// Every built-in function with its name and number of arguments.
-    pub const ALL: [(Func, &'static str, usize); 18] = [
+    pub const ALL: [(Func, &'static str, usize); 20] = [
         (Func::Sin, "sin", 1),
         (Func::Cos, "cos", 1),
         (Func::Tan, "tan", 1),
@@ -119,6 +121,8 @@ impl Func {
         (Func::Sqrt, "sqrt", 1),
         (Func::Abs, "abs", 1),
         (Func::Sign, "sign", 1),
+        (Func::Floor, "floor", 1),
+        (Func::Ceil, "ceil", 1),
         (Func::Min, "min", 2),
         (Func::Max, "max", 2),
         (Func::Pow, "pow", 2),

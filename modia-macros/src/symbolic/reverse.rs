@@ -457,7 +457,7 @@ impl Pass {
                 Box::new(a.clone().neg()),
                 Box::new(a),
             ),
-            Func::Sign => return,
+            Func::Sign | Func::Floor | Func::Ceil => return,
             Func::Atan2 => {
                 // atan2(y, x): ȳ += ā·x / (x² + y²), x̄ −= ā·y / (x² + y²).
                 let (y, x) = (&args[0], &args[1]);

@@ -1,7 +1,8 @@
 //! Events: the pass that turns the event language of a flat model
-//! (relations on variables, `abs`/`sign`/`min`/`max`, `noEvent`, `pre`,
-//! `discrete` variables and `when` clauses) into ordinary variables and
-//! equations plus the [`EventTable`] that `Model::EVENTS` is made of.
+//! (relations on variables, `abs`/`sign`/`min`/`max`, `floor`/`ceil`,
+//! `noEvent`, `pre`, `discrete` variables and `when` clauses) into ordinary
+//! variables and equations plus the [`EventTable`] that `Model::EVENTS` is
+//! made of.
 //!
 //! - A discrete variable `d` gets the equation `der(d) = 0`, so
 //!   causalization makes it a state that the solvers keep constant.
@@ -9,6 +10,9 @@
 //!   *mode* `$mode[a ⋚ b]` (a state with `der = 0`, `1` while the relation
 //!   holds), and its *difference* `$difference[a ⋚ b] = a - b` is a new
 //!   observed variable whose sign change the runtime locates.
+//! - `floor(e)` and `ceil(e)` of a varying `e` read a discrete state
+//!   `$floor[e]` (`$ceil[e]`) that an implicit `when` clause keeps equal to
+//!   the integer ([`rounding`]).
 //! - A `when` clause's condition becomes postfix terms over relations and
 //!   clocks, and each statement's value a new observed variable
 //!   `$value[..]`, which the runtime reads before it assigns.
@@ -16,6 +20,7 @@
 //! The runtime sets every mode at the initial event; until then it is `0`.
 
 mod rewrite;
+mod rounding;
 mod when;
 
 use super::flat::{EventTable, FlatEquation, FlatModel, FlatVar};
@@ -38,12 +43,14 @@ pub fn lower_events(mut model: FlatModel) -> syn::Result<FlatModel> {
         readable,
         table: EventTable::default(),
         relations: Vec::new(),
+        rounded: Vec::new(),
         added: Vec::new(),
         errors: Errors::default(),
     };
     let equations: Vec<FlatEquation> = equations.into_iter().map(|eq| pass.equation(eq)).collect();
     pass.discrete_states();
     pass.whens(&whens);
+    pass.rounding_clauses();
     let Lowering {
         mut model,
         table,
@@ -68,6 +75,9 @@ struct Lowering {
     /// Each relation of `table.relations` as compared, to share one mode
     /// between relations that are the same, with its mode's variable.
     relations: Vec<(CmpOp, Expr, Expr, usize)>,
+    /// The calls of `floor` and `ceil` made discrete states, whose
+    /// clauses follow the user's.
+    rounded: Vec<rounding::Rounded>,
     /// The equations of the new variables.
     added: Vec<FlatEquation>,
     errors: Errors,

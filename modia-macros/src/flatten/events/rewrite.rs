@@ -1,9 +1,9 @@
 //! Rewriting expressions for events: `pre(v)` becomes `v`, `noEvent(e)`
 //! becomes `e` compiled literally, `abs`/`sign`/`min`/`max` of variables
-//! become `if`s on relations, and relations on variables in `if`
-//! conditions read their modes.
+//! become `if`s on relations, `floor`/`ceil` of variables read discrete
+//! states, and relations on variables in `if` conditions read their modes.
 
-use super::Lowering;
+use super::{Lowering, rounding};
 use crate::symbolic::{CmpOp, Cond, Expr, Func};
 use proc_macro2::TokenStream;
 
@@ -96,6 +96,11 @@ impl Lowering {
             },
             Expr::Call(f, args) => {
                 let args = all(args, self, place);
+                if place == Place::Equation
+                    && let Some(arg) = rounding::event_argument(*f, &args)
+                {
+                    return self.rounded(*f, arg.clone(), tokens);
+                }
                 let frozen = if place == Place::Equation && args.iter().any(varies) {
                     as_branches(*f, &args, &mut |op, a, b| {
                         self.freeze(op, a.clone(), b.clone(), tokens)

@@ -250,3 +250,98 @@ fn one_variable_is_assigned_once_and_clocks_take_parameters() {
         ]
     );
 }
+
+#[test]
+fn floor_of_a_variable_reads_a_discrete_state_that_an_implicit_clause_sets() {
+    let m = lowered(
+        "model M { var x(init = 0.5), y, z(init = 0);
+           equations { der(x) = 1; y = floor(x); der(z) = floor(x) + floor(2 * x); } }",
+    )
+    .unwrap();
+    assert_eq!(
+        equations(&m),
+        [
+            "der(x) = 1",
+            "y = $floor[x]",
+            "der(z) = $floor[x] + $floor[2 * x]",
+            "der($mode[x < $floor[x]]) = 0",
+            "$difference[x < $floor[x]] = x - $floor[x]",
+            "der($mode[x >= $floor[x] + 1]) = 0",
+            "$difference[x >= $floor[x] + 1] = x - ($floor[x] + 1)",
+            "der($floor[x]) = 0",
+            "$value[$floor[x]] = floor(x)",
+            "der($mode[2 * x < $floor[2 * x]]) = 0",
+            "$difference[2 * x < $floor[2 * x]] = 2 * x - $floor[2 * x]",
+            "der($mode[2 * x >= $floor[2 * x] + 1]) = 0",
+            "$difference[2 * x >= $floor[2 * x] + 1] = 2 * x - ($floor[2 * x] + 1)",
+            "der($floor[2 * x]) = 0",
+            "$value[$floor[2 * x]] = floor(2 * x)",
+        ],
+        "equal calls share one state"
+    );
+    assert_eq!(m.vars[3].name, "$floor[x]");
+    assert_eq!(m.vars[3].init, Some(Expr::Const(0.0)));
+    assert_eq!(m.events.discrete, ["$floor[x]", "$floor[2 * x]"]);
+    let w = &m.events.whens[0];
+    assert_eq!(w.text, "initial() || x < $floor[x] || x >= $floor[x] + 1");
+    use EventTerm::*;
+    assert_eq!(w.condition, [Initial, Relation(0), Or, Relation(1), Or]);
+    assert_eq!(
+        (w.actions[0].state.as_str(), w.actions[0].value.as_str()),
+        ("$floor[x]", "$value[$floor[x]]")
+    );
+    assert_eq!(
+        m.events.whens[1].condition,
+        [Initial, Relation(2), Or, Relation(3), Or]
+    );
+}
+
+#[test]
+fn ceil_of_time_is_a_discrete_state_whose_clause_follows_the_users() {
+    let m = lowered(
+        "model M { discrete var n; var x(init = 0);
+           equations { der(x) = ceil(time - x); when x > 1 { n = ceil(x); } } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(eqs[0], "der(x) = $ceil[time - x]");
+    assert!(
+        eqs.contains(&"$value[n] = ceil(x)".to_owned()),
+        "literal in a clause: {eqs:?}"
+    );
+    assert!(eqs.contains(&"$value[$ceil[time - x]] = ceil(time - x)".to_owned()));
+    assert_eq!(
+        relations(&m),
+        [
+            "x > 1",
+            "time - x <= $ceil[time - x] - 1",
+            "time - x > $ceil[time - x]"
+        ]
+    );
+    assert_eq!(m.events.discrete, ["n", "$ceil[time - x]"]);
+    assert_eq!(m.events.whens[0].text, "x > 1");
+    assert_eq!(
+        m.events.whens[1].text,
+        "initial() || time - x <= $ceil[time - x] - 1 || time - x > $ceil[time - x]"
+    );
+}
+
+#[test]
+fn floor_and_ceil_in_no_event_or_of_parameters_stay_literal() {
+    let m = lowered(
+        "model M { param p = 2.5; var x(init = 0), a, b, c;
+           equations { der(x) = 1; a = noEvent(floor(x) + ceil(x)); b = floor(p) * ceil(2 * p); c = noEvent(if floor(x) > 1 { 1 } else { 0 }); } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(
+        eqs,
+        [
+            "der(x) = 1",
+            "a = floor(x) + ceil(x)",
+            "b = floor(p) * ceil(2 * p)",
+            "c = if floor(x) > 1 { 1 } else { 0 }"
+        ]
+    );
+    assert!(m.events.is_empty());
+}
