@@ -1,10 +1,13 @@
 //! `floor(e)` and `ceil(e)` of expressions that vary: as in Modelica, each
 //! is a discrete state `k = $floor[e]` (`$ceil[e]`), constant between
-//! events, which an implicit `when` clause sets to the integer when `e`
-//! leaves the interval on which that integer is right:
+//! events, which implicit `when` clauses set to the integer at the start
+//! and whenever `e` leaves the interval on which that integer is right:
 //!
 //! - `floor`: `when initial() || e < k || e >= k + 1 { k = noEvent(floor(e)); }`
 //! - `ceil`: `when initial() || e <= k - 1 || e > k { k = noEvent(ceil(e)); }`
+//!
+//! (each as two clauses, `when initial()` and `when` the relations, which
+//! assign the same value).
 //!
 //! The runtime locates the relations on `e − k` like any other and assigns
 //! the new integer from the values before the event. Equal calls share one
@@ -60,7 +63,7 @@ impl Lowering {
     }
 
     /// For every rounded call: `der(k) = 0`, its place among the discrete
-    /// variables, and its clause (after the user's clauses, whose indices
+    /// variables, and its clauses (after the user's clauses, whose indices
     /// stay those of the source).
     pub(super) fn rounding_clauses(&mut self) {
         for r in std::mem::take(&mut self.rounded) {
@@ -70,32 +73,33 @@ impl Lowering {
                 Func::Floor => ((CmpOp::Lt, k.clone()), (CmpOp::Ge, shifted(BinOp::Add))),
                 _ => ((CmpOp::Le, shifted(BinOp::Sub)), (CmpOp::Gt, k.clone())),
             };
-            let mut texts = vec!["initial()".to_owned()];
-            let mut condition = vec![EventTerm::Initial];
-            for (op, bound) in [below, above] {
-                texts.push(self.model.print_relation(op, &r.arg, &bound));
-                condition.push(EventTerm::Relation(self.relation(
-                    op,
-                    r.arg.clone(),
-                    bound,
-                    &r.tokens,
-                )));
-                condition.push(EventTerm::Or);
-            }
+            let [(lower_text, lower), (upper_text, upper)] = [below, above].map(|(op, bound)| {
+                let k = self.relation(op, r.arg.clone(), bound, &r.tokens);
+                (self.table.relations[k].text.clone(), EventTerm::Relation(k))
+            });
             let name = self.model.vars[r.state].name.clone();
             self.constant_in_time(r.state, r.tokens.clone());
             self.table.discrete.push(name.clone());
             let literal = Expr::Call(r.func, vec![r.arg]);
             let value = self.signal(format!("$value[{name}]"), literal, &r.tokens);
-            self.table.whens.push(EventWhen {
-                text: texts.join(" || "),
+            let clause = |text: String, condition: Vec<EventTerm>| EventWhen {
+                text,
                 condition,
                 actions: vec![EventAction {
-                    state: name,
-                    value,
-                    tokens: r.tokens,
+                    state: name.clone(),
+                    value: value.clone(),
+                    tokens: r.tokens.clone(),
                 }],
-            });
+            };
+            // Two clauses, not one `initial() || ..`: the runtime takes the
+            // relations at the initial instant to have held before it, so a
+            // relation true from the start would hide the `initial()` edge.
+            let initial = clause("initial()".to_owned(), vec![EventTerm::Initial]);
+            let leaving = clause(
+                format!("{lower_text} || {upper_text}"),
+                vec![lower, upper, EventTerm::Or],
+            );
+            self.table.whens.extend([initial, leaving]);
         }
     }
 }

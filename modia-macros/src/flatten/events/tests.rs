@@ -282,22 +282,43 @@ fn floor_of_a_variable_reads_a_discrete_state_that_an_implicit_clause_sets() {
     assert_eq!(m.vars[3].name, "$floor[x]");
     assert_eq!(m.vars[3].init, Some(Expr::Const(0.0)));
     assert_eq!(m.events.discrete, ["$floor[x]", "$floor[2 * x]"]);
-    let w = &m.events.whens[0];
-    assert_eq!(w.text, "initial() || x < $floor[x] || x >= $floor[x] + 1");
     use EventTerm::*;
-    assert_eq!(w.condition, [Initial, Relation(0), Or, Relation(1), Or]);
+    let texts: Vec<&str> = m.events.whens.iter().map(|w| w.text.as_str()).collect();
     assert_eq!(
-        (w.actions[0].state.as_str(), w.actions[0].value.as_str()),
-        ("$floor[x]", "$value[$floor[x]]")
+        texts,
+        [
+            "initial()",
+            "x < $floor[x] || x >= $floor[x] + 1",
+            "initial()",
+            "2 * x < $floor[2 * x] || 2 * x >= $floor[2 * x] + 1"
+        ]
     );
+    let conditions: Vec<&[EventTerm]> = m.events.whens.iter().map(|w| &w.condition[..]).collect();
     assert_eq!(
-        m.events.whens[1].condition,
-        [Initial, Relation(2), Or, Relation(3), Or]
+        conditions,
+        [
+            &[Initial][..],
+            &[Relation(0), Relation(1), Or],
+            &[Initial],
+            &[Relation(2), Relation(3), Or]
+        ]
     );
+    for (w, name) in
+        m.events
+            .whens
+            .iter()
+            .zip(["$floor[x]", "$floor[x]", "$floor[2 * x]", "$floor[2 * x]"])
+    {
+        assert_eq!(w.actions.len(), 1);
+        assert_eq!(
+            (w.actions[0].state.as_str(), w.actions[0].value.as_str()),
+            (name, format!("$value[{name}]").as_str())
+        );
+    }
 }
 
 #[test]
-fn ceil_of_time_is_a_discrete_state_whose_clause_follows_the_users() {
+fn ceil_of_time_is_a_discrete_state_whose_clauses_follow_the_users() {
     let m = lowered(
         "model M { discrete var n; var x(init = 0);
            equations { der(x) = ceil(time - x); when x > 1 { n = ceil(x); } } }",
@@ -320,9 +341,10 @@ fn ceil_of_time_is_a_discrete_state_whose_clause_follows_the_users() {
     );
     assert_eq!(m.events.discrete, ["n", "$ceil[time - x]"]);
     assert_eq!(m.events.whens[0].text, "x > 1");
+    assert_eq!(m.events.whens[1].text, "initial()");
     assert_eq!(
-        m.events.whens[1].text,
-        "initial() || time - x <= $ceil[time - x] - 1 || time - x > $ceil[time - x]"
+        m.events.whens[2].text,
+        "time - x <= $ceil[time - x] - 1 || time - x > $ceil[time - x]"
     );
 }
 
