@@ -41,9 +41,9 @@ mod syntax;
 /// and unary minus as in Modelica: `R * i^2` is `R·i²`, `-x^2` is `-(x²)`;
 /// `a ^ b ^ c` must be parenthesized), the built-in functions (`sin`, `cos`,
 /// `tan`, `asin`, `acos`, `atan`, `atan2`, `sinh`, `cosh`, `tanh`, `exp`,
-/// `log` or `ln` for the natural logarithm, `sqrt`, `abs`, `sign`, `min`,
-/// `max`, `pow`, `powi`), user functions, `if c { a } else { b }` and
-/// `der(..)`. `der()` of an expression is differentiated symbolically:
+/// `log` or `ln` for the natural logarithm, `sqrt`, `abs`, `sign`, `floor`,
+/// `ceil`, `min`, `max`, `pow`, `powi`; `floor` and `ceil` of variables make
+/// events), user functions, `if c { a } else { b }` and `der(..)`. `der()` of an expression is differentiated symbolically:
 /// `der(m * v) = F` is `der(m)·v + m·der(v) = F`.
 ///
 /// # Varying a base model equation by equation
