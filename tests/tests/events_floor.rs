@@ -17,6 +17,16 @@ model! {
         }
     }
 
+    /// `x` falls from the integer 3: `floor(x)` is 2 from the start on.
+    pub model Falling {
+        var x(init = 3.0), y, z(init = 0.0);
+        equations {
+            der(x) = -1;
+            y = floor(x);
+            der(z) = floor(x);
+        }
+    }
+
     /// `u` falls from `u0` with slope `a`; `w` integrates `ceil(u)`.
     pub model Ceil {
         param a = 1.0, u0 = 3.5;
@@ -90,6 +100,30 @@ fn floor_steps_at_the_integers_and_integrates_exactly() {
         let z = *sol["z"].last().unwrap();
         assert!((z - 5.1).abs() < 1e-10, "{:?}: {z}", opts.solver);
         assert!((z - floor_integral(1.0, 0.5)).abs() < 1e-10);
+    }
+}
+
+/// `floor(x)` of `x = 3 − t`, which starts on an integer and leaves it
+/// downwards, is 2 on (0, 1), 1 on (1, 2) and 0 after: the runtime judges
+/// `x < $floor[x]` by where `x` is heading, and the clause steps the
+/// integer down although `floor(3)` is 3. So `z(2.5) = 2 + 1 + 0`.
+#[test]
+fn floor_leaving_an_integer_downwards_steps_down_at_once() {
+    for opts in solvers() {
+        let sol = Simulation::new(Falling).simulate(0.0, 2.5, &opts).unwrap();
+        for (t, y) in [(0.0, 2.0), (0.5, 2.0), (1.5, 1.0), (2.4, 0.0)] {
+            assert_eq!(sol.at("y", t).unwrap(), y, "{:?}: y({t})", opts.solver);
+        }
+        let times: Vec<f64> = located::<Falling>(&sol, "$floor[x]")
+            .iter()
+            .map(|e| e.0)
+            .collect();
+        assert_eq!(times.len(), 2, "{:?}: {times:?}", opts.solver);
+        for (t, exact) in times.iter().zip([1.0, 2.0]) {
+            assert!((t - exact).abs() < 1e-11, "{:?}: {t}", opts.solver);
+        }
+        let z = *sol["z"].last().unwrap();
+        assert!((z - 3.0).abs() < 1e-10, "{:?}: {z}", opts.solver);
     }
 }
 

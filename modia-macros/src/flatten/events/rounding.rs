@@ -1,17 +1,22 @@
 //! `floor(e)` and `ceil(e)` of expressions that vary: as in Modelica, each
 //! is a discrete state `k = $floor[e]` (`$ceil[e]`), constant between
 //! events, which implicit `when` clauses set to the integer at the start
-//! and whenever `e` leaves the interval on which that integer is right:
+//! and whenever `e` leaves the interval on which that integer is right.
+//! For `floor` (`e` in `[k, k + 1)`):
 //!
-//! - `floor`: `when initial() || e < k || e >= k + 1 { k = noEvent(floor(e)); }`
-//! - `ceil`: `when initial() || e <= k - 1 || e > k { k = noEvent(ceil(e)); }`
+//! ```text
+//! when initial()    { k = floor(e); }
+//! when e < k        { k = min(floor(e), k - 1); }
+//! when e >= k + 1   { k = max(floor(e), k + 1); }
+//! ```
 //!
-//! (each as two clauses, `when initial()` and `when` the relations, which
-//! assign the same value).
-//!
-//! The runtime locates the relations on `e − k` like any other and assigns
-//! the new integer from the values before the event. Equal calls share one
-//! state.
+//! and for `ceil` (`e` in `(k - 1, k]`) the same with `ceil`, `e <= k - 1`
+//! and `e > k`. The runtime locates the relations on `e − k` like any
+//! other. It judges a relation whose difference is within its resolution of
+//! zero by where the difference is heading, so at an integer (from the
+//! start, or at an event of another relation) a clause may fire while
+//! `floor(e)` still gives the old integer: the `min` and `max` step past it
+//! then, in the direction the relation says. Equal calls share one state.
 
 use super::Lowering;
 use crate::flatten::flat::{EventAction, EventTerm, EventWhen};
@@ -73,33 +78,35 @@ impl Lowering {
                 Func::Floor => ((CmpOp::Lt, k.clone()), (CmpOp::Ge, shifted(BinOp::Add))),
                 _ => ((CmpOp::Le, shifted(BinOp::Sub)), (CmpOp::Gt, k.clone())),
             };
-            let [(lower_text, lower), (upper_text, upper)] = [below, above].map(|(op, bound)| {
-                let k = self.relation(op, r.arg.clone(), bound, &r.tokens);
-                (self.table.relations[k].text.clone(), EventTerm::Relation(k))
-            });
             let name = self.model.vars[r.state].name.clone();
             self.constant_in_time(r.state, r.tokens.clone());
             self.table.discrete.push(name.clone());
-            let literal = Expr::Call(r.func, vec![r.arg]);
-            let value = self.signal(format!("$value[{name}]"), literal, &r.tokens);
-            let clause = |text: String, condition: Vec<EventTerm>| EventWhen {
-                text,
-                condition,
-                actions: vec![EventAction {
-                    state: name.clone(),
-                    value: value.clone(),
-                    tokens: r.tokens.clone(),
-                }],
-            };
-            // Two clauses, not one `initial() || ..`: the runtime takes the
-            // relations at the initial instant to have held before it, so a
-            // relation true from the start would hide the `initial()` edge.
-            let initial = clause("initial()".to_owned(), vec![EventTerm::Initial]);
-            let leaving = clause(
-                format!("{lower_text} || {upper_text}"),
-                vec![lower, upper, EventTerm::Or],
-            );
-            self.table.whens.extend([initial, leaving]);
+            let literal = Expr::Call(r.func, vec![r.arg.clone()]);
+            let step = |f: Func, op: BinOp| Expr::Call(f, vec![literal.clone(), shifted(op)]);
+            let clauses = [
+                (None, "", literal.clone()),
+                (Some(below), ".down", step(Func::Min, BinOp::Sub)),
+                (Some(above), ".up", step(Func::Max, BinOp::Add)),
+            ];
+            for (relation, suffix, value) in clauses {
+                let (text, condition) = match relation {
+                    None => ("initial()".to_owned(), EventTerm::Initial),
+                    Some((op, bound)) => {
+                        let k = self.relation(op, r.arg.clone(), bound, &r.tokens);
+                        (self.table.relations[k].text.clone(), EventTerm::Relation(k))
+                    }
+                };
+                let value = self.signal(format!("$value[{name}]{suffix}"), value, &r.tokens);
+                self.table.whens.push(EventWhen {
+                    text,
+                    condition: vec![condition],
+                    actions: vec![EventAction {
+                        state: name.clone(),
+                        value,
+                        tokens: r.tokens.clone(),
+                    }],
+                });
+            }
         }
     }
 }

@@ -252,69 +252,77 @@ fn one_variable_is_assigned_once_and_clocks_take_parameters() {
 }
 
 #[test]
-fn floor_of_a_variable_reads_a_discrete_state_that_an_implicit_clause_sets() {
+fn floor_of_a_variable_reads_a_discrete_state_that_implicit_clauses_set() {
     let m = lowered(
         "model M { var x(init = 0.5), y, z(init = 0);
            equations { der(x) = 1; y = floor(x); der(z) = floor(x) + floor(2 * x); } }",
     )
     .unwrap();
+    let eqs = equations(&m);
     assert_eq!(
-        equations(&m),
+        eqs[..11],
         [
             "der(x) = 1",
             "y = $floor[x]",
             "der(z) = $floor[x] + $floor[2 * x]",
-            "der($mode[x < $floor[x]]) = 0",
-            "$difference[x < $floor[x]] = x - $floor[x]",
-            "der($mode[x >= $floor[x] + 1]) = 0",
-            "$difference[x >= $floor[x] + 1] = x - ($floor[x] + 1)",
             "der($floor[x]) = 0",
             "$value[$floor[x]] = floor(x)",
-            "der($mode[2 * x < $floor[2 * x]]) = 0",
-            "$difference[2 * x < $floor[2 * x]] = 2 * x - $floor[2 * x]",
-            "der($mode[2 * x >= $floor[2 * x] + 1]) = 0",
-            "$difference[2 * x >= $floor[2 * x] + 1] = 2 * x - ($floor[2 * x] + 1)",
-            "der($floor[2 * x]) = 0",
-            "$value[$floor[2 * x]] = floor(2 * x)",
+            "der($mode[x < $floor[x]]) = 0",
+            "$difference[x < $floor[x]] = x - $floor[x]",
+            "$value[$floor[x]].down = min(floor(x), $floor[x] - 1)",
+            "der($mode[x >= $floor[x] + 1]) = 0",
+            "$difference[x >= $floor[x] + 1] = x - ($floor[x] + 1)",
+            "$value[$floor[x]].up = max(floor(x), $floor[x] + 1)",
         ],
-        "equal calls share one state"
+    );
+    assert_eq!(eqs.len(), 19, "equal calls share one state: {eqs:?}");
+    assert!(
+        eqs.contains(&"$value[$floor[2 * x]].up = max(floor(2 * x), $floor[2 * x] + 1)".to_owned())
     );
     assert_eq!(m.vars[3].name, "$floor[x]");
     assert_eq!(m.vars[3].init, Some(Expr::Const(0.0)));
     assert_eq!(m.events.discrete, ["$floor[x]", "$floor[2 * x]"]);
     use EventTerm::*;
-    let texts: Vec<&str> = m.events.whens.iter().map(|w| w.text.as_str()).collect();
+    let clauses: Vec<(&str, &[EventTerm], &str, &str)> = m
+        .events
+        .whens
+        .iter()
+        .map(|w| {
+            assert_eq!(w.actions.len(), 1);
+            let a = &w.actions[0];
+            (
+                w.text.as_str(),
+                &w.condition[..],
+                a.state.as_str(),
+                a.value.as_str(),
+            )
+        })
+        .collect();
     assert_eq!(
-        texts,
+        clauses[..3],
         [
-            "initial()",
-            "x < $floor[x] || x >= $floor[x] + 1",
-            "initial()",
-            "2 * x < $floor[2 * x] || 2 * x >= $floor[2 * x] + 1"
+            (
+                "initial()",
+                &[Initial][..],
+                "$floor[x]",
+                "$value[$floor[x]]"
+            ),
+            (
+                "x < $floor[x]",
+                &[Relation(0)],
+                "$floor[x]",
+                "$value[$floor[x]].down"
+            ),
+            (
+                "x >= $floor[x] + 1",
+                &[Relation(1)],
+                "$floor[x]",
+                "$value[$floor[x]].up"
+            ),
         ]
     );
-    let conditions: Vec<&[EventTerm]> = m.events.whens.iter().map(|w| &w.condition[..]).collect();
-    assert_eq!(
-        conditions,
-        [
-            &[Initial][..],
-            &[Relation(0), Relation(1), Or],
-            &[Initial],
-            &[Relation(2), Relation(3), Or]
-        ]
-    );
-    for (w, name) in
-        m.events
-            .whens
-            .iter()
-            .zip(["$floor[x]", "$floor[x]", "$floor[2 * x]", "$floor[2 * x]"])
-    {
-        assert_eq!(w.actions.len(), 1);
-        assert_eq!(
-            (w.actions[0].state.as_str(), w.actions[0].value.as_str()),
-            (name, format!("$value[{name}]").as_str())
-        );
-    }
+    assert_eq!(clauses.len(), 6);
+    assert_eq!(clauses[5].0, "2 * x >= $floor[2 * x] + 1");
 }
 
 #[test]
@@ -340,12 +348,22 @@ fn ceil_of_time_is_a_discrete_state_whose_clauses_follow_the_users() {
         ]
     );
     assert_eq!(m.events.discrete, ["n", "$ceil[time - x]"]);
-    assert_eq!(m.events.whens[0].text, "x > 1");
-    assert_eq!(m.events.whens[1].text, "initial()");
+    let texts: Vec<&str> = m.events.whens.iter().map(|w| w.text.as_str()).collect();
     assert_eq!(
-        m.events.whens[2].text,
-        "time - x <= $ceil[time - x] - 1 || time - x > $ceil[time - x]"
+        texts,
+        [
+            "x > 1",
+            "initial()",
+            "time - x <= $ceil[time - x] - 1",
+            "time - x > $ceil[time - x]"
+        ]
     );
+    assert!(eqs.contains(
+        &"$value[$ceil[time - x]].down = min(ceil(time - x), $ceil[time - x] - 1)".to_owned()
+    ));
+    assert!(eqs.contains(
+        &"$value[$ceil[time - x]].up = max(ceil(time - x), $ceil[time - x] + 1)".to_owned()
+    ));
 }
 
 #[test]
