@@ -68,39 +68,68 @@ fn solvers() -> [Options; 3] {
     ]
 }
 
-/// The located events of a solution (not the initial one): their times,
-/// and the value of state `name` on each side.
-fn located<M: Model>(sol: &modia_runtime::Solution, name: &str) -> Vec<(f64, f64, f64)> {
-    let k = M::STATES.iter().position(|s| *s == name).unwrap();
-    sol.events()
-        .iter()
-        .filter(|e| e.trigger.is_some())
-        .map(|e| (e.t, e.left[k], e.right[k]))
-        .collect()
+/// What a simulation of a model with one rounded call must show.
+struct Steps<'a> {
+    /// The end of the simulation.
+    t1: f64,
+    /// The discrete state of the call (`$floor[x]`).
+    state: &'a str,
+    /// Each located event: its exact time, the integer before and after.
+    jumps: &'a [(f64, f64, f64)],
+    /// The signal equal to the call, and its values at some times.
+    signal: (&'a str, &'a [(f64, f64)]),
+    /// The state integrating the call, and its value at `t1`.
+    integral: (&'a str, f64),
 }
 
-/// `y = floor(x)` with `x = 0.5 + t` steps to 1, 2, 3 at t = 0.5, 1.5, 2.5
-/// (to 1e-11: events are located to 1e-12 of the span, 3.2e-12 here, and
-/// judged a lead of twice that later), and
-/// `z(T) = 0·0.5 + 1·1 + 2·1 + 3·0.7` to 1e-10, with every solver.
+/// Simulates `model` with every solver and checks `want`: the event times
+/// to 1e-11 (events are located to 1e-12 of the span and judged a lead of
+/// twice that later), the integers on both sides and the signal exactly,
+/// the integral to 1e-10.
+fn check_steps<M: Model + Clone + Send + Sync + 'static>(model: M, want: &Steps) {
+    let k = M::STATES.iter().position(|s| *s == want.state).unwrap();
+    for opts in solvers() {
+        let solver = opts.solver;
+        let sol = Simulation::new(model.clone())
+            .simulate(0.0, want.t1, &opts)
+            .unwrap();
+        let located: Vec<(f64, f64, f64)> = (sol.events().iter())
+            .filter(|e| e.trigger.is_some())
+            .map(|e| (e.t, e.left[k], e.right[k]))
+            .collect();
+        assert_eq!(located.len(), want.jumps.len(), "{solver:?}: {located:?}");
+        for (&(t, left, right), &(exact, before, after)) in located.iter().zip(want.jumps) {
+            assert!((t - exact).abs() < 1e-11, "{solver:?}: {t} vs {exact}");
+            assert_eq!((left, right), (before, after), "{solver:?} at {t}");
+        }
+        let (name, values) = want.signal;
+        for &(t, v) in values {
+            assert_eq!(sol.at(name, t).unwrap(), v, "{solver:?}: {name}({t})");
+        }
+        let (name, exact) = want.integral;
+        let got = *sol[name].last().unwrap();
+        assert!((got - exact).abs() < 1e-10, "{solver:?}: {name} = {got}");
+    }
+}
+
+/// `y = floor(x)` with `x = 0.5 + t` steps to 1, 2, 3 at t = 0.5, 1.5, 2.5,
+/// and `z(T) = 0·0.5 + 1·1 + 2·1 + 3·0.7`, the closed form's.
 #[test]
 fn floor_steps_at_the_integers_and_integrates_exactly() {
-    for opts in solvers() {
-        let sol = Simulation::new(Floor).simulate(0.0, T, &opts).unwrap();
-        let events = located::<Floor>(&sol, "$floor[x]");
-        assert_eq!(events.len(), 3, "{:?}: {events:?}", opts.solver);
-        for (j, &(t, left, right)) in events.iter().enumerate() {
-            let exact = j as f64 + 0.5;
-            assert!((t - exact).abs() < 1e-11, "{:?}: {t}", opts.solver);
-            assert_eq!((left, right), (j as f64, j as f64 + 1.0));
-        }
-        for (t, y) in [(0.0, 0.0), (0.4, 0.0), (1.0, 1.0), (2.0, 2.0), (3.1, 3.0)] {
-            assert_eq!(sol.at("y", t).unwrap(), y, "y({t})");
-        }
-        let z = *sol["z"].last().unwrap();
-        assert!((z - 5.1).abs() < 1e-10, "{:?}: {z}", opts.solver);
-        assert!((z - floor_integral(1.0, 0.5)).abs() < 1e-10);
-    }
+    assert!((floor_integral(1.0, 0.5) - 5.1).abs() < 1e-15);
+    check_steps(
+        Floor,
+        &Steps {
+            t1: T,
+            state: "$floor[x]",
+            jumps: &[(0.5, 0.0, 1.0), (1.5, 1.0, 2.0), (2.5, 2.0, 3.0)],
+            signal: (
+                "y",
+                &[(0.0, 0.0), (0.4, 0.0), (1.0, 1.0), (2.0, 2.0), (3.1, 3.0)],
+            ),
+            integral: ("z", 5.1),
+        },
+    );
 }
 
 /// `floor(x)` of `x = 3 − t`, which starts on an integer and leaves it
@@ -109,94 +138,86 @@ fn floor_steps_at_the_integers_and_integrates_exactly() {
 /// integer down although `floor(3)` is 3. So `z(2.5) = 2 + 1 + 0`.
 #[test]
 fn floor_leaving_an_integer_downwards_steps_down_at_once() {
-    for opts in solvers() {
-        let sol = Simulation::new(Falling).simulate(0.0, 2.5, &opts).unwrap();
-        for (t, y) in [(0.0, 2.0), (0.5, 2.0), (1.5, 1.0), (2.4, 0.0)] {
-            assert_eq!(sol.at("y", t).unwrap(), y, "{:?}: y({t})", opts.solver);
-        }
-        let times: Vec<f64> = located::<Falling>(&sol, "$floor[x]")
-            .iter()
-            .map(|e| e.0)
-            .collect();
-        assert_eq!(times.len(), 2, "{:?}: {times:?}", opts.solver);
-        for (t, exact) in times.iter().zip([1.0, 2.0]) {
-            assert!((t - exact).abs() < 1e-11, "{:?}: {t}", opts.solver);
-        }
-        let z = *sol["z"].last().unwrap();
-        assert!((z - 3.0).abs() < 1e-10, "{:?}: {z}", opts.solver);
-    }
+    check_steps(
+        Falling,
+        &Steps {
+            t1: 2.5,
+            state: "$floor[x]",
+            jumps: &[(1.0, 2.0, 1.0), (2.0, 1.0, 0.0)],
+            signal: ("y", &[(0.0, 2.0), (0.5, 2.0), (1.5, 1.0), (2.4, 0.0)]),
+            integral: ("z", 3.0),
+        },
+    );
 }
 
 /// `c = ceil(u)` with `u = 3.5 − t` steps down to 3, 2, 1 at t = 0.5, 1.5,
-/// 2.5 (to 1e-11; there `u` is an integer, and `ceil(u) = u`), and
-/// `w(T) = 4·0.5 + 3·1 + 2·1 + 1·0.7` to 1e-10, with every solver.
+/// 2.5 (there `u` is an integer, and `ceil(u) = u`), and
+/// `w(T) = 4·0.5 + 3·1 + 2·1 + 1·0.7`, the closed form's.
 #[test]
 fn ceil_steps_at_the_integers_and_integrates_exactly() {
-    for opts in solvers() {
-        let sol = Simulation::new(Ceil).simulate(0.0, T, &opts).unwrap();
-        let events = located::<Ceil>(&sol, "$ceil[u]");
-        assert_eq!(events.len(), 3, "{:?}: {events:?}", opts.solver);
-        for (j, &(t, left, right)) in events.iter().enumerate() {
-            let exact = j as f64 + 0.5;
-            assert!((t - exact).abs() < 1e-11, "{:?}: {t}", opts.solver);
-            assert_eq!((left, right), (4.0 - j as f64, 3.0 - j as f64));
+    assert!((ceil_integral(1.0, 3.5) - 7.7).abs() < 1e-15);
+    check_steps(
+        Ceil,
+        &Steps {
+            t1: T,
+            state: "$ceil[u]",
+            jumps: &[(0.5, 4.0, 3.0), (1.5, 3.0, 2.0), (2.5, 2.0, 1.0)],
+            signal: (
+                "c",
+                &[(0.0, 4.0), (0.4, 4.0), (1.0, 3.0), (2.0, 2.0), (3.1, 1.0)],
+            ),
+            integral: ("w", 7.7),
+        },
+    );
+}
+
+/// The gradient of `integral(T)` of `model` with respect to the initial
+/// value of `state` and the slope `a`, by forward mode and the adjoint,
+/// against `exact` (and its value against `value`) to 1e-8.
+fn check_gradient<M: Model + Sync>(
+    model: M,
+    integral: &str,
+    state: &str,
+    value: f64,
+    exact: [f64; 2],
+) {
+    let opts = Options::default().rtol(1e-10).atol(1e-12);
+    let sim = Simulation::new(model);
+    let prob = sim.problem(0.0, T, &opts).unwrap();
+    let wrt = Wrt::init(&[state]).and(Wrt::params(&["a"]));
+    for method in [Method::Forward { width: 2 }, Method::Adjoint] {
+        let g = prob
+            .gradient(&FinalValue::new(integral), &wrt, method)
+            .unwrap();
+        assert!((g.value - value).abs() < 1e-10, "{integral}: {}", g.value);
+        for (got, want) in g.gradient.iter().zip(exact) {
+            assert!(
+                (got - want).abs() < 1e-8,
+                "{integral}, {method:?}: {got} vs {want}"
+            );
         }
-        for (t, c) in [(0.0, 4.0), (0.4, 4.0), (1.0, 3.0), (2.0, 2.0), (3.1, 1.0)] {
-            assert_eq!(sol.at("c", t).unwrap(), c, "c({t})");
-        }
-        let w = *sol["w"].last().unwrap();
-        assert!((w - 7.7).abs() < 1e-10, "{:?}: {w}", opts.solver);
-        assert!((w - ceil_integral(1.0, 3.5)).abs() < 1e-10);
     }
 }
 
-/// The gradient of the integral at `T` with respect to the slope `a` and
-/// the initial value, by forward mode and the adjoint, against the closed
-/// form's (`∂z/∂x0 = 3/a`, `∂z/∂a = (6 − 3x0)/a²`; `∂w/∂u0 = 3/a`,
+/// The gradients of the integrals at `T` against the closed forms'
+/// (`∂z/∂x0 = 3/a`, `∂z/∂a = (6 − 3x0)/a²`; `∂w/∂u0 = 3/a`,
 /// `∂w/∂a = −(3u0 − 6)/a²`): the whole gradient comes from the event times,
 /// since `floor` and `ceil` themselves have zero slope.
 #[test]
 fn gradients_pass_through_the_steps_as_the_closed_form() {
-    let opts = Options::default().rtol(1e-10).atol(1e-12);
-    let (a, start) = (1.0, [0.5, 3.5]);
-    let exact = [
-        [3.0 / a, (6.0 - 3.0 * start[0]) / (a * a)],
-        [3.0 / a, -(3.0 * start[1] - 6.0) / (a * a)],
-    ];
-    let floor = Simulation::new(Floor);
-    let ceil = Simulation::new(Ceil);
-    for method in [Method::Forward { width: 2 }, Method::Adjoint] {
-        let g = floor
-            .problem(0.0, T, &opts)
-            .unwrap()
-            .gradient(
-                &FinalValue::new("z"),
-                &Wrt::init(&["x"]).and(Wrt::params(&["a"])),
-                method,
-            )
-            .unwrap();
-        assert!((g.value - floor_integral(a, start[0])).abs() < 1e-10);
-        for (got, want) in g.gradient.iter().zip(exact[0]) {
-            assert!(
-                (got - want).abs() < 1e-8,
-                "floor, {method:?}: {got} vs {want}"
-            );
-        }
-        let g = ceil
-            .problem(0.0, T, &opts)
-            .unwrap()
-            .gradient(
-                &FinalValue::new("w"),
-                &Wrt::init(&["u"]).and(Wrt::params(&["a"])),
-                method,
-            )
-            .unwrap();
-        assert!((g.value - ceil_integral(a, start[1])).abs() < 1e-10);
-        for (got, want) in g.gradient.iter().zip(exact[1]) {
-            assert!(
-                (got - want).abs() < 1e-8,
-                "ceil, {method:?}: {got} vs {want}"
-            );
-        }
-    }
+    let (a, x0, u0) = (1.0, 0.5, 3.5);
+    check_gradient(
+        Floor,
+        "z",
+        "x",
+        floor_integral(a, x0),
+        [3.0 / a, (6.0 - 3.0 * x0) / (a * a)],
+    );
+    check_gradient(
+        Ceil,
+        "w",
+        "u",
+        ceil_integral(a, u0),
+        [3.0 / a, -(3.0 * u0 - 6.0) / (a * a)],
+    );
 }
