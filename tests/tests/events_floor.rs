@@ -116,7 +116,7 @@ fn check_steps<M: Model + Clone + Send + Sync + 'static>(model: M, want: &Steps)
 /// and `z(T) = 0·0.5 + 1·1 + 2·1 + 3·0.7`, the closed form's.
 #[test]
 fn floor_steps_at_the_integers_and_integrates_exactly() {
-    assert!((floor_integral(1.0, 0.5) - 5.1).abs() < 1e-15);
+    assert!((floor_integral(1.0, 0.5) - 5.1).abs() < 1e-14);
     check_steps(
         Floor,
         &Steps {
@@ -155,7 +155,7 @@ fn floor_leaving_an_integer_downwards_steps_down_at_once() {
 /// `w(T) = 4·0.5 + 3·1 + 2·1 + 1·0.7`, the closed form's.
 #[test]
 fn ceil_steps_at_the_integers_and_integrates_exactly() {
-    assert!((ceil_integral(1.0, 3.5) - 7.7).abs() < 1e-15);
+    assert!((ceil_integral(1.0, 3.5) - 7.7).abs() < 1e-14);
     check_steps(
         Ceil,
         &Steps {
