@@ -250,3 +250,138 @@ fn one_variable_is_assigned_once_and_clocks_take_parameters() {
         ]
     );
 }
+
+#[test]
+fn floor_of_a_variable_reads_a_discrete_state_that_implicit_clauses_set() {
+    let m = lowered(
+        "model M { var x(init = 0.5), y, z(init = 0);
+           equations { der(x) = 1; y = floor(x); der(z) = floor(x) + floor(2 * x); } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(
+        eqs[..11],
+        [
+            "der(x) = 1",
+            "y = $floor[x]",
+            "der(z) = $floor[x] + $floor[2 * x]",
+            "der($floor[x]) = 0",
+            "$value[$floor[x]] = floor(x)",
+            "der($mode[x < $floor[x]]) = 0",
+            "$difference[x < $floor[x]] = x - $floor[x]",
+            "$value[$floor[x]].down = min(floor(x), $floor[x] - 1)",
+            "der($mode[x >= $floor[x] + 1]) = 0",
+            "$difference[x >= $floor[x] + 1] = x - ($floor[x] + 1)",
+            "$value[$floor[x]].up = max(floor(x), $floor[x] + 1)",
+        ],
+    );
+    assert_eq!(eqs.len(), 19, "equal calls share one state: {eqs:?}");
+    assert!(
+        eqs.contains(&"$value[$floor[2 * x]].up = max(floor(2 * x), $floor[2 * x] + 1)".to_owned())
+    );
+    assert_eq!(m.vars[3].name, "$floor[x]");
+    assert_eq!(m.vars[3].init, Some(Expr::Const(0.0)));
+    assert_eq!(m.events.discrete, ["$floor[x]", "$floor[2 * x]"]);
+    use EventTerm::*;
+    let clauses: Vec<(&str, &[EventTerm], &str, &str)> = m
+        .events
+        .whens
+        .iter()
+        .map(|w| {
+            assert_eq!(w.actions.len(), 1);
+            let a = &w.actions[0];
+            (
+                w.text.as_str(),
+                &w.condition[..],
+                a.state.as_str(),
+                a.value.as_str(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        clauses[..3],
+        [
+            (
+                "initial()",
+                &[Initial][..],
+                "$floor[x]",
+                "$value[$floor[x]]"
+            ),
+            (
+                "x < $floor[x]",
+                &[Relation(0)],
+                "$floor[x]",
+                "$value[$floor[x]].down"
+            ),
+            (
+                "x >= $floor[x] + 1",
+                &[Relation(1)],
+                "$floor[x]",
+                "$value[$floor[x]].up"
+            ),
+        ]
+    );
+    assert_eq!(clauses.len(), 6);
+    assert_eq!(clauses[5].0, "2 * x >= $floor[2 * x] + 1");
+}
+
+#[test]
+fn ceil_of_time_is_a_discrete_state_whose_clauses_follow_the_users() {
+    let m = lowered(
+        "model M { discrete var n; var x(init = 0);
+           equations { der(x) = ceil(time - x); when x > 1 { n = ceil(x); } } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(eqs[0], "der(x) = $ceil[time - x]");
+    assert!(
+        eqs.contains(&"$value[n] = ceil(x)".to_owned()),
+        "literal in a clause: {eqs:?}"
+    );
+    assert!(eqs.contains(&"$value[$ceil[time - x]] = ceil(time - x)".to_owned()));
+    assert_eq!(
+        relations(&m),
+        [
+            "x > 1",
+            "time - x <= $ceil[time - x] - 1",
+            "time - x > $ceil[time - x]"
+        ]
+    );
+    assert_eq!(m.events.discrete, ["n", "$ceil[time - x]"]);
+    let texts: Vec<&str> = m.events.whens.iter().map(|w| w.text.as_str()).collect();
+    assert_eq!(
+        texts,
+        [
+            "x > 1",
+            "initial()",
+            "time - x <= $ceil[time - x] - 1",
+            "time - x > $ceil[time - x]"
+        ]
+    );
+    assert!(eqs.contains(
+        &"$value[$ceil[time - x]].down = min(ceil(time - x), $ceil[time - x] - 1)".to_owned()
+    ));
+    assert!(eqs.contains(
+        &"$value[$ceil[time - x]].up = max(ceil(time - x), $ceil[time - x] + 1)".to_owned()
+    ));
+}
+
+#[test]
+fn floor_and_ceil_in_no_event_or_of_parameters_stay_literal() {
+    let m = lowered(
+        "model M { param p = 2.5; var x(init = 0), a, b, c;
+           equations { der(x) = 1; a = noEvent(floor(x) + ceil(x)); b = floor(p) * ceil(2 * p); c = noEvent(if floor(x) > 1 { 1 } else { 0 }); } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(
+        eqs,
+        [
+            "der(x) = 1",
+            "a = floor(x) + ceil(x)",
+            "b = floor(p) * ceil(2 * p)",
+            "c = if floor(x) > 1 { 1 } else { 0 }"
+        ]
+    );
+    assert!(m.events.is_empty());
+}
