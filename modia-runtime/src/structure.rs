@@ -256,7 +256,11 @@ impl Structure {
         let state = |i: usize| self.states.get(i).copied().unwrap_or("?");
         writeln!(f, "zero crossings (relations frozen between events):")?;
         for (k, r) in events.relations.iter().enumerate() {
-            let located = if r.op.crosses() { "" } else { " (evaluated at events only)" };
+            let located = if r.op.crosses() {
+                ""
+            } else {
+                " (evaluated at events only)"
+            };
             writeln!(f, "  [{k}] {}{located}", r.text)?;
         }
         if !events.whens.is_empty() {

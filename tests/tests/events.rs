@@ -159,7 +159,12 @@ fn an_event_iteration_that_does_not_settle_is_an_error() {
         Err(SimError::EventIteration { t, conditions }) => {
             assert!((t - 1.0).abs() < 1e-11, "{t}");
             assert!(!conditions.is_empty());
-            assert!(conditions.iter().all(|c| c.contains("a - b") || c.contains("b - a")), "{conditions:?}");
+            assert!(
+                conditions
+                    .iter()
+                    .all(|c| c.contains("a - b") || c.contains("b - a")),
+                "{conditions:?}"
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -178,7 +183,12 @@ fn crossings_inside_one_step_are_handled_in_time_order() {
         let sol = Simulation::new(Stamps).simulate(0.0, 1.0, &opts).unwrap();
         let fin = |name: &str| *sol[name].last().unwrap();
         for (name, t) in [("t1", 0.3), ("t2", 0.6), ("t3", 0.9)] {
-            assert!((fin(name) - t).abs() < 1e-12, "{:?} {name} = {}", opts.solver, fin(name));
+            assert!(
+                (fin(name) - t).abs() < 1e-12,
+                "{:?} {name} = {}",
+                opts.solver,
+                fin(name)
+            );
         }
         let times: Vec<f64> = sol.events().iter().map(|e| e.t).collect();
         assert!(times.windows(2).all(|w| w[0] <= w[1]), "{times:?}");
