@@ -166,7 +166,11 @@ pub enum SimError {
     EventIteration {
         /// Time of the event.
         t: f64,
-        /// The relations and `when` conditions that changed in the last pass.
+        /// The passes run: fewer than the bound where the iteration came
+        /// back to a state it had left (it would cycle forever).
+        passes: usize,
+        /// The relations and `when` conditions that changed in the passes
+        /// of the cycle, or in the last pass.
         conditions: Vec<&'static str>,
     },
     /// A relation reached zero without crossing it (its rate was zero at
@@ -264,12 +268,20 @@ impl fmt::Display for SimError {
                 num(*within),
                 num(*t)
             ),
-            SimError::EventIteration { t, conditions } => write!(
+            SimError::EventIteration {
+                t,
+                passes,
+                conditions,
+            } => write!(
                 f,
-                "the event iteration at t = {} did not settle after {} passes: {} kept changing (the `when` clauses and relations switch each other on and off)",
+                "the event iteration at t = {} did not settle: after {passes} passes {} kept changing (the `when` clauses and relations switch each other on and off{})",
                 num(*t),
-                crate::events::MAX_EVENT_PASSES,
-                conditions.join(", ")
+                conditions.join(", "),
+                if *passes < crate::events::MAX_EVENT_PASSES {
+                    ", and came back to a state they had left"
+                } else {
+                    ""
+                }
             ),
             SimError::GrazingEvent { t, relation } => write!(
                 f,

@@ -27,6 +27,18 @@ model! {
         }
     }
 
+    /// Clauses on a relation that holds from the start: only the one that
+    /// also reads `initial()` fires, once, at the start (as in Modelica).
+    pub model Starts {
+        discrete var n(init = 0.0), m(init = 0.0);
+        var x(init = 1.0);
+        equations {
+            der(x) = 1;
+            when initial() || x > 0.5 { n = pre(n) + 1; }
+            when x > 0.5 { m = pre(m) + 1; }
+        }
+    }
+
     /// Three crossings of one linear ramp, which the solver steps over in
     /// one step: each clause stamps its time; `terminal()` copies `x`.
     pub model Stamps {
@@ -152,11 +164,20 @@ fn a_clock_ticks_a_counter() {
 }
 
 /// Clauses that fire each other forever are an error at the event's time
-/// that names what kept changing, after the bounded number of passes.
+/// that names what kept changing, seen as soon as the passes come back to a
+/// state they had left.
 #[test]
 fn an_event_iteration_that_does_not_settle_is_an_error() {
     match Simulation::new(Restless).simulate(0.0, 2.0, &Options::default()) {
-        Err(SimError::EventIteration { t, conditions }) => {
+        Err(SimError::EventIteration {
+            t,
+            passes,
+            conditions,
+        }) => {
+            assert!(
+                passes < 10,
+                "the cycle of four passes is seen at once: {passes}"
+            );
             assert!((t - 1.0).abs() < 1e-11, "{t}");
             assert!(!conditions.is_empty());
             assert!(
@@ -168,6 +189,17 @@ fn an_event_iteration_that_does_not_settle_is_an_error() {
         }
         other => panic!("{other:?}"),
     }
+}
+
+/// `when initial() || c` fires at the start even where `c` holds from the
+/// start; `when c` does not (no rising edge).
+#[test]
+fn initial_fires_a_clause_whose_other_condition_holds_from_the_start() {
+    let sol = Simulation::new(Starts)
+        .simulate(0.0, 1.0, &Options::default())
+        .unwrap();
+    assert!(sol["n"].iter().all(|&n| n == 1.0), "{:?}", &sol["n"]);
+    assert!(sol["m"].iter().all(|&m| m == 0.0), "{:?}", &sol["m"]);
 }
 
 /// Three crossings inside what would be one step are found in time order,

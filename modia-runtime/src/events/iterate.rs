@@ -148,28 +148,12 @@ fn rates<M: Model, S: Slots, T: Scalar>(
     Ok(out.iter().map(|d| d.eps).collect())
 }
 
-/// The relation that chatters at an instant, if the pass that just
-/// switched the relations `switched` (to the values `new`) brought the
-/// state `x` back to one of the states `seen` at the start of the passes
-/// before: the iteration would cycle forever. Which happens where the
-/// rates on both sides of a relation point back at it (Coulomb friction
-/// `sign(v)` at rest under a force below the friction), so that each pass
-/// undoes the one before. The relation named is the first one the pass
-/// switched on (or the first it switched at all).
-fn cycling<T: Scalar>(
-    seen: &[Vec<f64>],
-    x: &[T],
-    switched: &[usize],
-    new: &[bool],
-) -> Option<usize> {
-    let back = seen
-        .iter()
-        .any(|s| s.iter().zip(x).all(|(a, b)| *a == b.value()));
-    if !back {
-        return None;
-    }
-    let on = switched.iter().copied().find(|&k| new[k]);
-    on.or_else(|| switched.first().copied())
+/// The pass at whose start the iteration stood where it stands now (the
+/// state `x` equal to one of the states `seen` at the start of the passes
+/// before), if any: from there the passes would repeat forever.
+fn cycle_start<T: Scalar>(seen: &[Vec<f64>], x: &[T]) -> Option<usize> {
+    seen.iter()
+        .position(|s| s.iter().zip(x).all(|(a, b)| *a == b.value()))
 }
 
 /// Runs the event iteration of `model` at time `t` on the state `x` (modes,
@@ -189,9 +173,14 @@ fn cycling<T: Scalar>(
 /// taken to be the new one). Passes repeat until one changes nothing, at
 /// most [`MAX_PASSES`]; then [`SimError::EventIteration`] names what kept
 /// changing. A pass that brings the state back to where an earlier pass
-/// started would repeat forever: that is chattering at this instant,
-/// [`SimError::Chattering`] naming the relation (see [`cycling`]). Decisions are taken on the real parts, so in dual numbers the
-/// same passes carry the derivatives.
+/// started would repeat forever, and is an error at once: where only
+/// relations switched in the passes of the cycle (the rates on both sides
+/// of a relation point back at it, as Coulomb friction `sign(v)` at rest
+/// under a force below the friction), that is chattering at this instant,
+/// [`SimError::Chattering`] naming the first relation switched on; where
+/// clauses fired, [`SimError::EventIteration`] names the relations and
+/// clauses of the cycle. Decisions are taken on the real parts, so in dual
+/// numbers the same passes carry the derivatives.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
     model: &M,
@@ -215,6 +204,8 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
     let mut seen: Vec<Vec<f64>> = Vec::new();
     // How often each relation switched in this iteration.
     let mut switches = vec![0usize; n_rel];
+    // What each pass switched and fired, to name the passes of a cycle.
+    let mut passes: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
     for pass in 0..MAX_PASSES {
         seen.push(x.iter().map(Scalar::value).collect());
         model
@@ -239,7 +230,11 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
         assignments.clear();
         let mut fired_now = Vec::new();
         for (w, when) in events.whens.iter().enumerate() {
-            let before = holds(when.condition, |k| old[k], |_| false, None);
+            // At the start a clause that reads `initial()` was off before
+            // (`initial() || c` fires even where `c` holds from the start).
+            let before = !(now == Some(Instant::Initial)
+                && when.condition.contains(&Term::Initial))
+                && holds(when.condition, |k| old[k], |_| false, None);
             let after = holds(when.condition, |k| new[k], clock, now);
             if after && !before {
                 fired_now.push(w);
@@ -270,7 +265,22 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
             x[state] = value;
         }
         outcome.fired.extend(fired_now.iter().copied());
-        if let Some(k) = cycling(&seen, x, &switched, &new) {
+        // The start of this pass itself does not count: a pass that fired
+        // clauses without changing the state settles in the next.
+        let cycle = cycle_start(&seen[..pass], x);
+        passes.push((switched, fired_now));
+        let last = pass + 1 == MAX_PASSES;
+        if cycle.is_none() && !last {
+            continue;
+        }
+        let named = &passes[cycle.unwrap_or(pass)..];
+        if cycle.is_some() && named.iter().all(|(_, fired)| fired.is_empty()) {
+            let (switched, _) = &passes[pass];
+            let k = switched
+                .iter()
+                .copied()
+                .find(|&k| x[events.relations[k].mode].value() > 0.5)
+                .unwrap_or(switched[0]);
             return Err(SimError::Chattering {
                 t: time,
                 relation: events.relations[k].text,
@@ -278,15 +288,20 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
                 within: lead,
             });
         }
-        if pass + 1 == MAX_PASSES {
-            let mut conditions: Vec<&'static str> =
-                switched.iter().map(|&k| events.relations[k].text).collect();
-            conditions.extend(fired_now.iter().map(|&w| events.whens[w].text));
-            return Err(SimError::EventIteration {
-                t: time,
-                conditions,
-            });
+        let mut conditions: Vec<&'static str> = Vec::new();
+        for (switched, fired) in named {
+            let texts = switched.iter().map(|&k| events.relations[k].text);
+            for text in texts.chain(fired.iter().map(|&w| events.whens[w].text)) {
+                if !conditions.contains(&text) {
+                    conditions.push(text);
+                }
+            }
         }
+        return Err(SimError::EventIteration {
+            t: time,
+            passes: pass + 1,
+            conditions,
+        });
     }
     unreachable!("the last pass returns")
 }
