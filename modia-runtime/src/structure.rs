@@ -254,7 +254,9 @@ impl Structure {
             return Ok(());
         }
         let state = |i: usize| self.states.get(i).copied().unwrap_or("?");
-        writeln!(f, "zero crossings (relations frozen between events):")?;
+        if !events.relations.is_empty() {
+            writeln!(f, "zero crossings (relations frozen between events):")?;
+        }
         for (k, r) in events.relations.iter().enumerate() {
             let located = if r.op.crosses() {
                 ""

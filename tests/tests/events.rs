@@ -1,7 +1,9 @@
 //! Simulations with events (issue 12), written in the modeling language and
 //! checked against closed forms: the bouncing ball, a clocked counter.
 
-use modia_runtime::{CheckpointMse, Method, Options, SimError, Simulation, Solver, Wrt, model};
+use modia_runtime::{
+    CheckpointMse, Method, Model, Options, SimError, Simulation, Solver, Wrt, model,
+};
 
 model! {
     /// The bouncing ball of the issue.
@@ -36,6 +38,18 @@ model! {
             der(x) = 1;
             when initial() || x > 0.5 { n = pre(n) + 1; }
             when x > 0.5 { m = pre(m) + 1; }
+        }
+    }
+
+    /// A square wave from a relation on a function of time: a state event
+    /// at each zero of the sine (not a time event: the times are not
+    /// written as `time ⋚ p`).
+    pub model Square {
+        param f = 1.0;
+        var x(init = 0.0), u;
+        equations {
+            u = if sin(2 * 3.141592653589793 * f * time) > 0 { 1 } else { -1 };
+            der(x) = u;
         }
     }
 
@@ -202,6 +216,28 @@ fn initial_fires_a_clause_whose_other_condition_holds_from_the_start() {
     assert!(sol["m"].iter().all(|&m| m == 0.0), "{:?}", &sol["m"]);
 }
 
+/// The square wave integrates exactly: x(2.25) = 0.25, with an event at
+/// each half period and every solver.
+#[test]
+fn a_relation_on_a_function_of_time_switches_at_located_events() {
+    for opts in [
+        Options::default(),
+        Options::default().solver(Solver::Rodas4),
+        Options::default().solver(Solver::Rk4 { dt: 0.1 }),
+    ] {
+        let sol = Simulation::new(Square).simulate(0.0, 2.25, &opts).unwrap();
+        // The first event is the start, where the relation takes its value
+        // (the sine leaves 0 upwards).
+        let times: Vec<f64> = sol.events().iter().map(|e| e.t).collect();
+        assert_eq!(times.len(), 5, "{:?}: {times:?}", opts.solver);
+        for (k, t) in times.iter().enumerate() {
+            assert!((t - 0.5 * k as f64).abs() < 1e-11, "{t}");
+        }
+        let x = *sol["x"].last().unwrap();
+        assert!((x - 0.25).abs() < 1e-10, "{:?}: {x}", opts.solver);
+    }
+}
+
 /// Three crossings inside what would be one step are found in time order,
 /// each at its own time to 1e-12 (x = 2t crosses 0.6, 1.2, 1.8 at 0.3,
 /// 0.6, 0.9), with every solver; the terminal clause runs at t1.
@@ -227,4 +263,31 @@ fn crossings_inside_one_step_are_handled_in_time_order() {
         assert_eq!(sol.events().last().unwrap().fired, ["terminal()"]);
         assert!((fin("last") - 2.0).abs() < 1e-12);
     }
+}
+
+/// The structure report lists the zero crossings, the `when` clauses with
+/// what they assign, the clocks and the discrete variables; `SOURCE` shows
+/// the generated crossing function and the events' table.
+#[test]
+fn the_structure_report_and_source_show_the_events() {
+    let ball = Ball.structure().to_string();
+    assert!(
+        ball.contains(
+            "zero crossings (relations frozen between events):\n  [0] h < 0\nwhen clauses:\n  [0] when h < 0: reinit(v, ..)\n"
+        ),
+        "{ball}"
+    );
+    assert!(
+        !ball.contains("clock") && !ball.contains("discrete"),
+        "{ball}"
+    );
+    let counter = Counter.structure().to_string();
+    assert!(
+        counter.contains("when clauses:\n  [0] when sample(Ts, Ts): n = ..\nclock: sample(Ts, Ts)\ndiscrete variables: n\n"),
+        "{counter}"
+    );
+    assert!(!counter.contains("zero crossings"), "{counter}");
+    assert!(Ball::SOURCE.contains("let difference_h_0 = h;"));
+    assert!(Ball::SOURCE.contains("const EVENTS: ::modia_runtime::Events"));
+    assert!(Ball::SOURCE.contains("text: \"h < 0\""));
 }

@@ -1,10 +1,13 @@
 //! Issue 10, defect 1: a sum of 10⁵ terms and expressions nested 10³ deep
 //! compile through the real `model!` macro, and rustc compiles what it
 //! generates. The models are written by `build.rs`. On the development
-//! machine (2 cores) rustc takes 3 min 43 s and peaks at 9.0 GB for this
-//! file (1 min 47 s and the same peak without debug info): the macro
-//! takes about 4 s of it, the rest is rustc's monomorphization and LLVM on
-//! `observe` with its 10⁵ products (type checking alone: 30 s and 2 GB).
+//! machine (2 cores, test profile: opt-level 2, line tables) this file
+//! took 7 min 8 s to build while the event code (the observation in dual
+//! numbers of the event iteration) was instantiated for every model, and
+//! 2 min 28 s (with modia-macros and modia-runtime rebuilt) once
+//! `events::continuous_never_here!` left it out of models without events;
+//! LLVM is most of it (142 s of 166 s at opt-level 0), on `observe` with
+//! its 10⁵ products.
 //! Before, rustc overflowed its stack at 1250 terms.
 
 use modia_runtime::{Options, Simulation, model};

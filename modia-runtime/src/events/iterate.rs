@@ -3,7 +3,7 @@
 //! changes (Modelica's event iteration, with `pre` the values before each
 //! pass).
 
-use super::{Events, Term};
+use super::{Events, Term, continuous_never_here};
 use crate::{Model, Scalar, SimError, Slots};
 use num_dual::Dual64;
 
@@ -193,6 +193,7 @@ pub(crate) fn iterate<M: Model, S: Slots, T: Scalar>(
     lead: f64,
     out: &mut Vec<T>,
 ) -> Result<Outcome, SimError> {
+    continuous_never_here!(M);
     let events = &M::EVENTS;
     let time = t.value();
     out.resize(M::VARIABLES.len(), T::zero());

@@ -2,6 +2,7 @@
 //! conditions: what forward mode applies in dual numbers and what the
 //! adjoint transposes.
 
+use super::continuous_never_here;
 use super::iterate::{Clocks, Instant, Outcome, iterate};
 use crate::autodiff::forward_vjp;
 use crate::{Model, Scalar, SimError, Slots};
@@ -45,6 +46,7 @@ pub(crate) fn jump<M: Model, S: Slots, T: Scalar>(
     replay: &Replay,
     out: &mut Vec<T>,
 ) -> Result<Outcome, SimError> {
+    continuous_never_here!(M);
     let Replay {
         instant,
         ref clocks,
@@ -126,6 +128,7 @@ pub(crate) fn jump_vjp<M: Model, S: Slots>(
     y_bar: &mut [f64],
     p_bar: &mut [f64],
 ) -> Result<(), SimError> {
+    continuous_never_here!(M);
     let mut x_bar = vec![0.0; left.len()];
     forward_vjp((left, p), y_bar, (&mut x_bar, p_bar), |x, p, right| {
         right.copy_from_slice(x);

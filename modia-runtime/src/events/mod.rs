@@ -43,6 +43,22 @@ pub struct Events {
     pub discrete: &'static [usize],
 }
 
+/// The first statement of every entry point of the event code, for the
+/// model type `M`: for a model without events (`M::EVENTS` empty, known at
+/// compile time) what follows is unreachable (`Hybrid::new` gives `None`),
+/// and because the branch is on a constant, rustc does not instantiate it,
+/// so that a large continuous model does not also compile its observation
+/// in dual numbers (the event iteration's rates) and its jump conditions.
+/// A macro, not a function: only a constant in the body itself prunes it.
+macro_rules! continuous_never_here {
+    ($m:ty) => {
+        if const { <$m as $crate::Model>::EVENTS.is_empty() } {
+            unreachable!("the event code of a model without events ran")
+        }
+    };
+}
+pub(crate) use continuous_never_here;
+
 impl Events {
     /// No events: a purely continuous model.
     pub const NONE: Events = Events {
@@ -53,7 +69,7 @@ impl Events {
     };
 
     /// Whether the model has no events at all.
-    pub fn is_empty(&self) -> bool {
+    pub const fn is_empty(&self) -> bool {
         self.relations.is_empty() && self.whens.is_empty() && self.samples.is_empty()
     }
 }

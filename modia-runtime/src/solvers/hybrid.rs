@@ -5,6 +5,7 @@
 
 use super::method::Method;
 use super::rhs::{Failure, Rhs};
+use crate::events::continuous_never_here;
 use crate::events::iterate::{Clocks, Instant, Outcome};
 use crate::events::jump::{Replay, jump};
 use crate::events::locate::{End, first_change};
@@ -78,6 +79,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         t1: f64,
         y: &mut [T],
     ) -> Result<(Vec<f64>, Option<Event<T>>), SimError> {
+        continuous_never_here!(M);
         self.out.resize(M::VARIABLES.len(), T::zero());
         self.model
             .observe(T::from(t0), y, self.p, self.slots, &mut self.out)
@@ -97,6 +99,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         trigger: Option<usize>,
         instant: Instant,
     ) -> Result<Option<Event<T>>, SimError> {
+        continuous_never_here!(M);
         let left = y.to_vec();
         let replay = self.replay(instant);
         let outcome = jump(
@@ -149,6 +152,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
 
     /// The terminal event at `t1`, if a clause reads `terminal()`.
     pub(crate) fn terminal(&mut self, t1: f64, y: &mut [T]) -> Result<Option<Event<T>>, SimError> {
+        continuous_never_here!(M);
         let reads = M::EVENTS
             .whens
             .iter()
@@ -208,6 +212,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         y: &[T],
         y_new: &mut [T],
     ) -> Result<Option<(usize, f64)>, SimError> {
+        continuous_never_here!(M);
         let Some((k, theta, theta_seen)) = self.first_change(method, t, h, y, y_new)? else {
             return Ok(None);
         };

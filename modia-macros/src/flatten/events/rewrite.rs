@@ -40,10 +40,21 @@ fn is_no_event(e: &Expr) -> bool {
     matches!(e, Expr::User(path, _) if path.is_ident("noEvent"))
 }
 
-/// Whether `e` depends on a variable or derivative (not only on `time`,
-/// parameters and constants).
+/// Whether `e` changes during a solve: it depends on a variable, a
+/// derivative or `time` (not only on parameters and constants).
 fn varies(e: &Expr) -> bool {
-    e.any(&|s| matches!(s, Expr::Var(_) | Expr::Der(_)))
+    e.any(&|s| matches!(s, Expr::Var(_) | Expr::Der(_) | Expr::Time))
+}
+
+/// Whether `a ⋚ b` is a time event: `time` itself on one side, parameters
+/// and constants on the other (the solver steps onto those times, see
+/// `codegen::events::event_times`); every other relation that varies is a
+/// state event, `sin(w * time) > 0` included.
+fn is_time_event(a: &Expr, b: &Expr) -> bool {
+    match (a, b) {
+        (Expr::Time, e) | (e, Expr::Time) => !varies(e),
+        _ => false,
+    }
 }
 
 /// `abs`, `sign`, `min`, `max` of `args` as `if`s on relations (`abs(e)`
@@ -135,9 +146,9 @@ impl Lowering {
     }
 
     /// `a op b` as it reads in an equation: `mode > 0.5` of its relation
-    /// if `a` or `b` depends on a variable, else as it is.
+    /// if `a` or `b` varies and it is not a time event, else as it is.
     fn freeze(&mut self, op: CmpOp, a: Expr, b: Expr, tokens: &TokenStream) -> Cond {
-        if !(varies(&a) || varies(&b)) {
+        if !(varies(&a) || varies(&b)) || is_time_event(&a, &b) {
             return Cond::Cmp(op, a, b);
         }
         let k = self.relation(op, a, b, tokens);

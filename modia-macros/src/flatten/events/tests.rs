@@ -128,6 +128,27 @@ fn abs_sign_min_max_of_variables_become_ifs_on_relations() {
 }
 
 #[test]
+fn relations_on_functions_of_time_are_state_events_and_time_itself_a_time_event() {
+    let m = lowered(
+        "model M { param w = 2, t0 = 1; var x(init = 0), u, a, b;
+           equations { der(x) = u; u = if sin(w * time) > 0 { 1 } else { -1 };
+                       a = if time >= t0 { 1 } else { 0 }; b = abs(time - t0); } }",
+    )
+    .unwrap();
+    let eqs = equations(&m);
+    assert_eq!(
+        eqs[1],
+        "u = if $mode[sin(w * time) > 0] > 0.5 { 1 } else { -1 }"
+    );
+    assert_eq!(eqs[2], "a = if time >= t0 { 1 } else { 0 }", "a time event");
+    assert_eq!(
+        eqs[3],
+        "b = if $mode[time - t0 >= 0] > 0.5 { time - t0 } else { -(time - t0) }"
+    );
+    assert_eq!(relations(&m), ["sin(w * time) > 0", "time - t0 >= 0"]);
+}
+
+#[test]
 fn when_conditions_are_postfix_over_relations_and_clocks() {
     let m = lowered(
         "model M { param T = 0.1; discrete var n(init = 1); var h(init = 1);
