@@ -21,6 +21,9 @@
 // (the component library is written in the modeling language).
 extern crate self as modia_runtime;
 
+#[doc(hidden)]
+pub mod __private;
+
 pub mod ann;
 mod autodiff;
 pub mod dense;
@@ -31,9 +34,9 @@ pub mod files;
 pub mod language {}
 pub mod library;
 mod linalg;
-pub mod math;
-pub mod model;
-pub mod nonlinear;
+mod math;
+mod model;
+mod nonlinear;
 pub mod options;
 pub mod parameters;
 #[cfg(feature = "plot")]
@@ -54,8 +57,9 @@ mod test_models;
 
 pub use error::SimError;
 pub use events::Events;
-pub use model::{Model, ModelError};
+pub use model::{INIT_TOLERANCE, Model, ModelError};
 pub use modia_macros::model;
+pub use nonlinear::{NewtonStats, newton_stats, reset_newton_stats};
 pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
 pub use parameters::SavedParameters;
 pub use scalar::Scalar;

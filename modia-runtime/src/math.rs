@@ -1,7 +1,7 @@
 //! The built-in functions of the modeling language, generic over [`Scalar`].
 //!
-//! Generated code calls these by path (`::modia_runtime::math::sin(x)`), so it
-//! needs no trait imports in the user's scope. Branching functions (`abs`,
+//! Generated code calls these by path (`::modia_runtime::__private::sin(x)`,
+//! see [`crate::__private`]), so it needs no trait imports in the user's scope. Branching functions (`abs`,
 //! `sign`, `min`, `max`) decide on real parts and pass derivative parts
 //! through the chosen branch; the piecewise constant ones (`sign`, `floor`,
 //! `ceil`) have zero derivative parts.

@@ -67,11 +67,11 @@ crate::model! {
         }
     }
 
-    /// [`Kinked`] without the time event: the condition does not compare
-    /// `time` itself, so the solver has to find the jump.
+    /// [`Kinked`] without any event: the condition is compared literally
+    /// (`noEvent`), so the step control has to find the jump.
     pub model KinkedUnannounced {
         var x(init = 0.0);
-        equations { der(x) = if time - 0.5 < 0.0 { 1.0 } else { -1.0 }; }
+        equations { der(x) = noEvent(if time - 0.5 < 0.0 { 1.0 } else { -1.0 }); }
     }
 
     /// `a' = −a`, `b' = sqrt(0.5 − t)`: the derivative of `b` is NaN past 0.5.

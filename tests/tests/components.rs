@@ -176,7 +176,7 @@ fn filter_circuit_structure_has_its_connections_eliminated_as_aliases() {
             l.trim_start().starts_with("let ")
                 && !l.contains("params[")
                 && !l.contains("states[")
-                && !l.contains("::modia_runtime::model::")
+                && !l.contains("::modia_runtime::__private::")
         })
         .count();
     println!("{derivatives}");

@@ -4,9 +4,9 @@
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
 
-use modia_runtime::nonlinear::{newton_stats, reset_newton_stats};
 use modia_runtime::num_dual::Dual64;
 use modia_runtime::{BlockKind, Model, Options, Scalar, Simulation, model, solve};
+use modia_runtime::{newton_stats, reset_newton_stats};
 
 model! {
     /// A Wheatstone bridge (R1..R4) whose detector branch, R5 in series
@@ -243,7 +243,7 @@ fn generated_loop_code_reads_as_a_torn_block() {
     let src = DiodeCircuit::SOURCE;
     assert!(src.contains("nonlinear loop (block"), "{src}");
     assert!(
-        src.contains("::modia_runtime::nonlinear::TornBlock<T, 1,"),
+        src.contains("::modia_runtime::__private::TornBlock<T, 1,"),
         "{src}"
     );
     assert!(src.contains("solve_nonlinear"), "{src}");

@@ -73,7 +73,7 @@ impl Emitter<'_> {
             Expr::Call(f, args) => self.builtin(*f, args),
             Expr::Powi(a, n) => {
                 let a = self.scalar(a);
-                scalar(quote!(::modia_runtime::math::powi(#a, #n)))
+                scalar(quote!(::modia_runtime::__private::powi(#a, #n)))
             }
             // Through `math::user_fn` (for one to eight arguments, as it
             // takes them), so that a function that is not generic over the
@@ -83,7 +83,9 @@ impl Emitter<'_> {
                 let ty = &self.ty;
                 // rustc reports the unmet bound at the inferred function type.
                 let f = syn::Token![_](syn::spanned::Spanned::span(path));
-                scalar(quote!(::modia_runtime::math::user_fn::<#ty, _, #f>(#path, (#(#args,)*))))
+                scalar(
+                    quote!(::modia_runtime::__private::user_fn::<#ty, _, #f>(#path, (#(#args,)*))),
+                )
             }
             Expr::User(path, args) => {
                 let args = args.iter().map(|a| self.scalar(a));
@@ -154,10 +156,10 @@ impl Emitter<'_> {
             let exponent = self.emit(&args[1]);
             let tokens = if exponent.constant {
                 let n = exponent.tokens;
-                quote!(::modia_runtime::math::powf(#base, #n))
+                quote!(::modia_runtime::__private::powf(#base, #n))
             } else {
                 let n = exponent.tokens;
-                quote!(::modia_runtime::math::pow(#base, #n))
+                quote!(::modia_runtime::__private::pow(#base, #n))
             };
             return Code {
                 tokens,
@@ -167,7 +169,7 @@ impl Emitter<'_> {
         let name = Ident::new(f.name(), Span::call_site());
         let args = args.iter().map(|a| self.scalar(a));
         Code {
-            tokens: quote!(::modia_runtime::math::#name(#(#args),*)),
+            tokens: quote!(::modia_runtime::__private::#name(#(#args),*)),
             constant: false,
         }
     }
@@ -186,7 +188,7 @@ impl Emitter<'_> {
                     if code.constant {
                         wrap(&t)
                     } else {
-                        quote!(::modia_runtime::math::value(#t))
+                        quote!(::modia_runtime::__private::value(#t))
                     }
                 };
                 let (a, b) = (side(a), side(b));
@@ -290,14 +292,17 @@ mod tests {
         );
         assert_eq!(
             s,
-            "if :: modia_runtime :: math :: value (time) < 1.0 { :: modia_runtime :: math :: sin (x) } else { < T > :: from ((- 2.0)) }"
+            "if :: modia_runtime :: __private :: value (time) < 1.0 { :: modia_runtime :: __private :: sin (x) } else { < T > :: from ((- 2.0)) }"
         );
         let s = emit_rhs(
             "model M { var x; equations { der(x) = pow(x, 2.5) + pow(2, x); } }",
             quote!(T),
         );
-        assert!(s.contains("math :: powf (x , 2.5)"), "{s}");
-        assert!(s.contains("math :: pow (< T > :: from (2.0) , x)"), "{s}");
+        assert!(s.contains("__private :: powf (x , 2.5)"), "{s}");
+        assert!(
+            s.contains("__private :: pow (< T > :: from (2.0) , x)"),
+            "{s}"
+        );
     }
 
     /// A nest of ifs is one block of exits, each taken on its condition or
@@ -312,13 +317,13 @@ mod tests {
         );
         let src = format!("model M {{ var x; equations {{ der(x) = {nest}; }} }}");
         let s = emit_rhs(&src, quote!(T));
-        let exit = "if :: modia_runtime :: math :: value (time) < 1.0 { break 'modia_if0 < T > :: from (2.0) ; }";
+        let exit = "if :: modia_runtime :: __private :: value (time) < 1.0 { break 'modia_if0 < T > :: from (2.0) ; }";
         assert_eq!(s, format!("'modia_if0 : {{ {} x }}", [exit; 16].join(" ")));
         let nested = format!(
             "model M {{ var x; equations {{ der(x) = if time > 3 {{ {nest} }} else {{ -x }}; }} }}"
         );
         let s = emit_rhs(&nested, quote!(f64));
-        let first = "'modia_if0 : { if ! (:: modia_runtime :: math :: value (time) > 3.0) { break 'modia_if0 - x ; }";
+        let first = "'modia_if0 : { if ! (:: modia_runtime :: __private :: value (time) > 3.0) { break 'modia_if0 - x ; }";
         assert!(s.starts_with(first), "{s}");
         assert_eq!(s.matches("break 'modia_if0 2.0 ;").count(), 16, "{s}");
     }

@@ -42,7 +42,7 @@ impl Generator<'_> {
         let emitter = self.emitter(quote!(f64));
         let checks = checked.iter().map(|(k, name, e)| {
             let (k, value) = (index(*k), emitter.scalar(e));
-            quote!(::modia_runtime::model::check_init(#name, #value, out[#k])?;)
+            quote!(::modia_runtime::__private::check_init(#name, #value, out[#k])?;)
         });
         let (n_out, n_p) = (index(signals.len()), index(self.model.params.len()));
         quote! {
@@ -52,7 +52,7 @@ impl Generator<'_> {
                 let mut out = [0.0f64; #n_out];
                 ::modia_runtime::Model::observe(self, t0, x0, params, slots, &mut out)?;
                 let (params, _): (&[f64; #n_p], &[f64]) =
-                    ::modia_runtime::model::split_parameters(params, slots)?;
+                    ::modia_runtime::__private::split_parameters(params, slots)?;
                 #(#loads)*
                 #(#checks)*
                 Ok(())

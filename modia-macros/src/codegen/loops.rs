@@ -211,7 +211,7 @@ impl Generator<'_> {
             (
                 quote! {
                     struct #ty;
-                    impl<T: ::modia_runtime::Scalar> ::modia_runtime::nonlinear::TornBlock<T, #n, #m, #i> for #ty {
+                    impl<T: ::modia_runtime::Scalar> ::modia_runtime::__private::TornBlock<T, #n, #m, #i> for #ty {
                         #constants
                         fn residuals<U: ::modia_runtime::Scalar>(
                             &self, time: U, known: &[U; #m], tear: &[U; #n], inner: &mut [U; #i],
@@ -237,7 +237,7 @@ impl Generator<'_> {
                             #body
                         }
                     }
-                    impl<S: ::modia_runtime::Slots, T: ::modia_runtime::Scalar> ::modia_runtime::nonlinear::TornBlock<T, #n, #m, #i> for #ty<'_, S, T> {
+                    impl<S: ::modia_runtime::Slots, T: ::modia_runtime::Scalar> ::modia_runtime::__private::TornBlock<T, #n, #m, #i> for #ty<'_, S, T> {
                         #constants
                         fn residuals<U: ::modia_runtime::Scalar>(
                             &self, time: U, known: &[U; #m], tear: &[U; #n], inner: &mut [U; #i],
@@ -263,7 +263,7 @@ impl Generator<'_> {
         TornParts {
             heading,
             solve: quote! {
-                let (tear, inner) = ::modia_runtime::nonlinear::#solver(&#value, time, &[#(#inputs),*])?;
+                let (tear, inner) = ::modia_runtime::__private::#solver(&#value, time, &[#(#inputs),*])?;
                 (#(#values,)*)
             },
             definition,

@@ -343,9 +343,9 @@ impl<'a> Generator<'a> {
             index(n_out),
         );
         quote! {
-            let states: &[T; #n_x] = ::modia_runtime::model::fixed(states, "states")?;
-            let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::model::split_parameters(params, slots)?;
-            let #output: &mut [T; #n_out] = ::modia_runtime::model::fixed_mut(#output, #what)?;
+            let states: &[T; #n_x] = ::modia_runtime::__private::fixed(states, "states")?;
+            let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::__private::split_parameters(params, slots)?;
+            let #output: &mut [T; #n_out] = ::modia_runtime::__private::fixed_mut(#output, #what)?;
         }
     }
 
@@ -594,7 +594,7 @@ fn def_code(def: &Def, emitter: &Emitter<'_>) -> TokenStream {
         }
         Def::SinCos { sin, cos, arg } => {
             let (s, c, arg) = (&shared[*sin], &shared[*cos], emitter.scalar(arg));
-            quote!(let (#s, #c) = ::modia_runtime::math::sin_cos(#arg);)
+            quote!(let (#s, #c) = ::modia_runtime::__private::sin_cos(#arg);)
         }
     }
 }
@@ -647,18 +647,18 @@ mod tests {
         );
         let find = |line: &str| line_of(&src, line);
         // The model's own `sin_x` keeps its name; the shared sine gets another.
-        let pair = find("let (sin_x_, cos_x) = ::modia_runtime::math::sin_cos(x);");
-        let g = find("let g_y = ::modia_runtime::math::user_fn::<T, _, _>(g, (y,));");
-        let e = find("let shared_1 = ::modia_runtime::math::exp(x * l);");
+        let pair = find("let (sin_x_, cos_x) = ::modia_runtime::__private::sin_cos(x);");
+        let g = find("let g_y = ::modia_runtime::__private::user_fn::<T, _, _>(g, (y,));");
+        let e = find("let shared_1 = ::modia_runtime::__private::exp(x * l);");
         let first = find("let sin_x = (sin_x_ * g_y) + shared_1;");
         assert!(pair < first && g < first && e < first, "{src}");
         find("let z = ((cos_x / g_y) - shared_1) + sin_x;");
         // Nothing is hoisted out of a branch.
         let der_y = find(
-            "let der_y = (-g_y) * (if ::modia_runtime::math::value(time) < 1.0 { ::modia_runtime::math::exp(x * l) } else { <T>::from(0.0) });",
+            "let der_y = (-g_y) * (if ::modia_runtime::__private::value(time) < 1.0 { ::modia_runtime::__private::exp(x * l) } else { <T>::from(0.0) });",
         );
         assert!(first < der_y, "{src}");
-        assert_eq!(src.matches("math::sin_cos").count(), 1, "{src}");
+        assert_eq!(src.matches("__private::sin_cos").count(), 1, "{src}");
         // The equation's text heads the code that evaluates it.
         let doc = find("/// sin_x = sin(x) * g(y) + exp(x * l)");
         assert!(doc < pair, "{src}");
@@ -676,7 +676,7 @@ mod tests {
             }",
         );
         assert!(
-            src.contains("let sin_x_ = ::modia_runtime::math::sin(x);"),
+            src.contains("let sin_x_ = ::modia_runtime::__private::sin(x);"),
             "{src}"
         );
         assert!(

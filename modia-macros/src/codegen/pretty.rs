@@ -423,12 +423,12 @@ mod tests {
                 fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
                     &self, time: T, states: &[T], ders: &mut [T],
                 ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                    let states: &[T; 2] = ::modia_runtime::model::fixed(states, "states")?;
+                    let states: &[T; 2] = ::modia_runtime::__private::fixed(states, "states")?;
                     #[doc = " der(x) = -x + 2"]
-                    let der_x = (-x) + <T>::from(2.0) * ::modia_runtime::math::sin(x);
-                    let y = if ::modia_runtime::math::value(time) < 1.0 { x } else { -y };
+                    let der_x = (-x) + <T>::from(2.0) * ::modia_runtime::__private::sin(x);
+                    let y = if ::modia_runtime::__private::value(time) < 1.0 { x } else { -y };
                     out[..2].copy_from_slice(states);
-                    let b: ::modia_runtime::nonlinear::TornBlock<T, 1, 2> = tear(&mut inner, !(a && b));
+                    let b: ::modia_runtime::__private::TornBlock<T, 1, 2> = tear(&mut inner, !(a && b));
                     ders[0] = der_x;
                     Ok(())
                 }
@@ -438,12 +438,12 @@ mod tests {
 impl ::modia_runtime::Model for M {
     const STATES: &'static [&'static str] = &["x", "y"];
     fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(&self, time: T, states: &[T], ders: &mut [T]) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-        let states: &[T; 2] = ::modia_runtime::model::fixed(states, "states")?;
+        let states: &[T; 2] = ::modia_runtime::__private::fixed(states, "states")?;
         /// der(x) = -x + 2
-        let der_x = (-x) + <T>::from(2.0) * ::modia_runtime::math::sin(x);
-        let y = if ::modia_runtime::math::value(time) < 1.0 { x } else { -y };
+        let der_x = (-x) + <T>::from(2.0) * ::modia_runtime::__private::sin(x);
+        let y = if ::modia_runtime::__private::value(time) < 1.0 { x } else { -y };
         out[..2].copy_from_slice(states);
-        let b: ::modia_runtime::nonlinear::TornBlock<T, 1, 2> = tear(&mut inner, !(a && b));
+        let b: ::modia_runtime::__private::TornBlock<T, 1, 2> = tear(&mut inner, !(a && b));
         ders[0] = der_x;
         Ok(())
     }

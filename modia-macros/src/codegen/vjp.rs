@@ -98,11 +98,11 @@ impl Generator<'_> {
                 ders_bar: &[f64], states_bar: &mut [f64], params_bar: &mut [f64],
             ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
                 type T = f64;
-                let states: &[T; #n_x] = ::modia_runtime::model::fixed(states, "states")?;
-                let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::model::split_parameters(params, slots)?;
-                let ders_bar: &[T; #n_x] = ::modia_runtime::model::fixed(ders_bar, "derivative adjoints")?;
-                let states_bar: &mut [T; #n_x] = ::modia_runtime::model::fixed_mut(states_bar, "state adjoints")?;
-                let (params_bar, weights_bar): (&mut [T; #n_p], &mut [T]) = ::modia_runtime::model::split_parameters_mut(params_bar, slots)?;
+                let states: &[T; #n_x] = ::modia_runtime::__private::fixed(states, "states")?;
+                let (params, weights): (&[T; #n_p], &[T]) = ::modia_runtime::__private::split_parameters(params, slots)?;
+                let ders_bar: &[T; #n_x] = ::modia_runtime::__private::fixed(ders_bar, "derivative adjoints")?;
+                let states_bar: &mut [T; #n_x] = ::modia_runtime::__private::fixed_mut(states_bar, "state adjoints")?;
+                let (params_bar, weights_bar): (&mut [T; #n_p], &mut [T]) = ::modia_runtime::__private::split_parameters_mut(params_bar, slots)?;
                 #body
                 Ok(())
             }
@@ -527,7 +527,7 @@ impl Generator<'_> {
                             None => quote!(_),
                         });
                         let call =
-                            quote!(::modia_runtime::math::user_fn_gradient(#path, (#(#values,)*)));
+                            quote!(::modia_runtime::__private::user_fn_gradient(#path, (#(#values,)*)));
                         let value = self.guard(guard.as_ref(), call, args.len(), &emitter);
                         quote!(#(#defs)* let [#(#bound),*] = #value;)
                     }
@@ -696,7 +696,7 @@ fn torn_reverse(
     };
     quote! {
         /// reverse of the loop by the implicit function theorem
-        let [#(#bound),*] = ::modia_runtime::nonlinear::torn_vjp(
+        let [#(#bound),*] = ::modia_runtime::__private::torn_vjp(
             &#value, time, &[#(#inputs),*], &[#(#tear),*], #weights,
             (&[#(#tear_bar),*], &[#(#inner_bar),*]), #weights_bar,
         )?;
@@ -778,19 +778,19 @@ mod tests {
         );
         let find = |line: &str| line_of(&src, line);
         // The cosine the reverse needs comes with the forward sine.
-        let pair = find("let (sin_x, cos_x) = ::modia_runtime::math::sin_cos(x);");
+        let pair = find("let (sin_x, cos_x) = ::modia_runtime::__private::sin_cos(x);");
         let seed = find("let mut der_x_bar = ders_bar[0];");
         assert!(pair < seed, "{src}");
         find("states_bar[0] += bar_1 * cos_x;");
         find("params_bar[0] += u_bar * sin_x;");
         // A user function's partials, by dual numbers.
-        find("let [d_g_1, d_g_2] = ::modia_runtime::math::user_fn_gradient(g, (u, y));");
+        find("let [d_g_1, d_g_2] = ::modia_runtime::__private::user_fn_gradient(g, (u, y));");
         // Each branch gets the adjoint only where it is taken.
         find(
-            "states_bar[0] += if !(::modia_runtime::math::value(time) < 1.0) { u_bar / y } else { <T>::from(0.0) };",
+            "states_bar[0] += if !(::modia_runtime::__private::value(time) < 1.0) { u_bar / y } else { <T>::from(0.0) };",
         );
         find(
-            "states_bar[1] += if ::modia_runtime::math::value(time) < 1.0 { u_bar * (::modia_runtime::math::exp(y)) } else { <T>::from(0.0) };",
+            "states_bar[1] += if ::modia_runtime::__private::value(time) < 1.0 { u_bar * (::modia_runtime::__private::exp(y)) } else { <T>::from(0.0) };",
         );
     }
 
