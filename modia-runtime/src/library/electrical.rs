@@ -65,4 +65,59 @@ crate::model! {
 
     /// The reference potential: `p.v = 0`.
     pub model Ground { p: Pin; equations { p.v = 0.0; } }
+
+    /// A voltage source driven by the signal `v` (V): the port voltage is `v.s`.
+    pub model SignalVoltage {
+        p: Pin;
+        n: Pin;
+        v: super::blocks::RealSignal;
+        var i;
+        equations { v.s = p.v - n.v; 0 = p.i + n.i; i = p.i; }
+    }
+
+    /// The exponential diode `i = Ids (e^(v/Vt) − 1) + v/R` (with `R` a
+    /// parallel leakage resistance); above `Maxexp · Vt` the exponential
+    /// continues as its tangent, so a large forward voltage cannot
+    /// overflow. Smooth: it makes no events.
+    pub model Diode {
+        extends OnePort;
+        param Ids = 1e-6, Vt = 0.04, Maxexp = 15.0, R = 1e8;
+        equations {
+            i = noEvent(if v / Vt > Maxexp {
+                Ids * (exp(Maxexp) * (1 + v / Vt - Maxexp) - 1)
+            } else {
+                Ids * (exp(v / Vt) - 1)
+            }) + v / R;
+        }
+    }
+
+    /// The ideal diode of the Modelica Standard Library: a resistance `Ron`
+    /// when conducting, a conductance `Goff` when blocking, with the knee
+    /// voltage `Vknee`. On the curve parameter `s` (current when on, voltage
+    /// when off): `v = s · (off ? 1 : Ron) + Vknee`, `i = s · (off ? Goff : 1)
+    /// + Goff · Vknee` with `off = s < 0`, a state event where it switches.
+    pub model IdealDiode {
+        extends OnePort;
+        param Ron = 1e-5, Goff = 1e-5, Vknee = 0.0;
+        var s;
+        equations {
+            v = s * (if s < 0 { 1.0 } else { Ron }) + Vknee;
+            i = s * (if s < 0 { Goff } else { 1.0 }) + Goff * Vknee;
+        }
+    }
+
+    /// An ideal switch, closed (resistance `Ron`) while the signal
+    /// `control` is above 0.5 and open (conductance `Goff`) otherwise, as
+    /// Modelica's `IdealClosingSwitch` with a real-valued control; the
+    /// control's crossings of 0.5 are state events.
+    pub model IdealSwitch {
+        extends OnePort;
+        control: super::blocks::RealSignal;
+        param Ron = 1e-5, Goff = 1e-5;
+        var s;
+        equations {
+            v = s * (if control.s > 0.5 { Ron } else { 1.0 });
+            i = s * (if control.s > 0.5 { 1.0 } else { Goff });
+        }
+    }
 }

@@ -6,7 +6,7 @@
 //!
 //! | module | connector | components |
 //! |---|---|---|
-//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, ConstantCurrent, Ground |
+//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, SignalVoltage, ConstantCurrent, Ground, Diode, IdealDiode, IdealSwitch (the last two switch at events) |
 //! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, IdealGear, Torque, Fixed |
 //! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, Force, Fixed |
 //! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, FixedTemperature |
