@@ -57,6 +57,42 @@ crate::model! {
         }
     }
 
+    /// `y = k`.
+    pub model Constant { y: RealSignal; param k = 1.0; equations { y.s = k; } }
+
+    /// `y = u1 - u2`: the control error of a feedback loop.
+    pub model Feedback {
+        u1: RealSignal;
+        u2: RealSignal;
+        y: RealSignal;
+        equations { y.s = u1.s - u2.s; }
+    }
+
+    /// `y = k1 * u1 + k2 * u2`.
+    pub model Add {
+        u1: RealSignal;
+        u2: RealSignal;
+        y: RealSignal;
+        param k1 = 1.0, k2 = 1.0;
+        equations { y.s = k1 * u1.s + k2 * u2.s; }
+    }
+
+    /// The PI controller `y = k (u + x / T)`, `der(x) = u` (Modelica's
+    /// `PI` with `k` and `T`); set the integral's start with `x(init = ..)`.
+    pub model PI {
+        extends SISO;
+        param k = 1.0, T = 1.0;
+        var x;
+        equations { der(x) = u.s; y.s = k * (u.s + x / T); }
+    }
+
+    /// `y = u` limited to `[uMin, uMax]`; the limits switch at state events.
+    pub model Limiter {
+        extends SISO;
+        param uMax = 1.0, uMin = -1.0;
+        equations { y.s = max(min(u.s, uMax), uMin); }
+    }
+
     /// `y = offset` before `start_time`, `offset + height` from then on.
     pub model Step {
         y: RealSignal;

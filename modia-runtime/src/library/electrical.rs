@@ -66,6 +66,17 @@ crate::model! {
     /// The reference potential: `p.v = 0`.
     pub model Ground { p: Pin; equations { p.v = 0.0; } }
 
+    /// The electro-mechanical converter of a DC machine: the back EMF
+    /// `v = k · w` with `w = der(flange.phi)`, and the torque `k · i` on the
+    /// rotational `flange` (as Modelica's `EMF`, fixed housing).
+    pub model EMF {
+        extends OnePort;
+        flange: super::rotational::Flange;
+        param k = 1.0;
+        var w;
+        equations { w = der(flange.phi); v = k * w; flange.tau = -k * i; }
+    }
+
     /// A voltage source driven by the signal `v` (V): the port voltage is `v.s`.
     pub model SignalVoltage {
         p: Pin;

@@ -6,11 +6,11 @@
 //!
 //! | module | connector | components |
 //! |---|---|---|
-//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, SignalVoltage, ConstantCurrent, Ground, Diode, IdealDiode, IdealSwitch (the last two switch at events) |
-//! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, IdealGear, Torque, Fixed |
+//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, SignalVoltage, ConstantCurrent, Ground, EMF, Diode, IdealDiode, IdealSwitch (the last two switch at events) |
+//! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, IdealGear, Torque, SpeedSensor, Fixed |
 //! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, Force, Fixed |
 //! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, FixedTemperature |
-//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Sine, Step |
+//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Constant, Feedback, Add, PI, Limiter (switching at events), Sine, Step |
 //!
 //! Each module shows one complete example. Results are read by
 //! hierarchical name: `sol["C.v"]`, `sol["R.p.i"]`, `sol["ground.p.i"]`;

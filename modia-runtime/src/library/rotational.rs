@@ -86,6 +86,14 @@ crate::model! {
         equations { flange.tau = -tau.s; }
     }
 
+    /// The angular velocity `w = der(flange.phi)` of `flange` as a signal
+    /// (no torque on the flange).
+    pub model SpeedSensor {
+        flange: Flange;
+        w: super::blocks::RealSignal;
+        equations { w.s = der(flange.phi); flange.tau = 0.0; }
+    }
+
     /// The housing: `flange.phi = phi0`.
     pub model Fixed { flange: Flange; param phi0 = 0.0; equations { flange.phi = phi0; } }
 }
