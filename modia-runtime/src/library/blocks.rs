@@ -68,6 +68,14 @@ crate::model! {
         equations { y.s = u1.s - u2.s; }
     }
 
+    /// `y = u1 * u2`.
+    pub model Product {
+        u1: RealSignal;
+        u2: RealSignal;
+        y: RealSignal;
+        equations { y.s = u1.s * u2.s; }
+    }
+
     /// `y = k1 * u1 + k2 * u2`.
     pub model Add {
         u1: RealSignal;
@@ -91,6 +99,20 @@ crate::model! {
         extends SISO;
         param uMax = 1.0, uMin = -1.0;
         equations { y.s = max(min(u.s, uMax), uMin); }
+    }
+
+    /// A ramp: `y = offset` before `start_time`, rising by `height` over
+    /// `duration`, then `offset + height`.
+    pub model Ramp {
+        y: RealSignal;
+        param height = 1.0, duration = 1.0, offset = 0.0, start_time = 0.0;
+        equations {
+            y.s = offset + if time < start_time { 0.0 } else if time < start_time + duration {
+                (time - start_time) * height / duration
+            } else {
+                height
+            };
+        }
     }
 
     /// `y = offset` before `start_time`, `offset + height` from then on.

@@ -44,6 +44,9 @@ crate::model! {
     /// An ideal resistor: `R * i = v`.
     pub model Resistor { extends OnePort; param R = 1.0; equations { R * i = v; } }
 
+    /// An ideal conductor: `i = G * v`.
+    pub model Conductor { extends OnePort; param G = 1.0; equations { i = G * v; } }
+
     /// An ideal capacitor: `C * der(v) = i`; set the initial voltage with `v(init = ..)`.
     pub model Capacitor { extends OnePort; param C = 1.0; equations { C * der(v) = i; } }
 
@@ -60,11 +63,63 @@ crate::model! {
         equations { v = offset + V * sin(6.283185307179586 * f * time + phase); }
     }
 
+    /// A voltage step: `v = offset` before `startTime`, `offset + V` from then on.
+    pub model StepVoltage {
+        extends OnePort;
+        param V = 1.0, offset = 0.0, startTime = 0.0;
+        equations { v = offset + if time < startTime { 0.0 } else { V }; }
+    }
+
     /// A constant current source: `i = I` from `p` to `n` through the source.
     pub model ConstantCurrent { extends OnePort; param I = 1.0; equations { i = I; } }
 
     /// The reference potential: `p.v = 0`.
     pub model Ground { p: Pin; equations { p.v = 0.0; } }
+
+    /// A current source driven by the signal `i` (A): the current from `p`
+    /// through the source to `n` is `i.s`.
+    pub model SignalCurrent {
+        p: Pin;
+        n: Pin;
+        i: super::blocks::RealSignal;
+        var v;
+        equations { v = p.v - n.v; 0 = p.i + n.i; p.i = i.s; }
+    }
+
+    /// The voltage `v = p.v - n.v` as a signal; no current flows into it.
+    pub model VoltageSensor {
+        p: Pin;
+        n: Pin;
+        v: super::blocks::RealSignal;
+        equations { p.i = 0.0; n.i = 0.0; v.s = p.v - n.v; }
+    }
+
+    /// The current `i` from `p` to `n` through the sensor as a signal; no
+    /// voltage drops across it.
+    pub model CurrentSensor {
+        p: Pin;
+        n: Pin;
+        i: super::blocks::RealSignal;
+        equations { p.v = n.v; 0 = p.i + n.i; i.s = p.i; }
+    }
+
+    /// The power `(pv.v - nv.v) · i` of the current `i` from `pc` to `nc`
+    /// through the sensor and the voltage between `pv` and `nv` (which draw
+    /// no current), as Modelica's `PowerSensor`.
+    pub model PowerSensor {
+        pc: Pin;
+        nc: Pin;
+        pv: Pin;
+        nv: Pin;
+        power: super::blocks::RealSignal;
+        equations {
+            pc.v = nc.v;
+            0 = pc.i + nc.i;
+            pv.i = 0.0;
+            nv.i = 0.0;
+            power.s = (pv.v - nv.v) * pc.i;
+        }
+    }
 
     /// The electro-mechanical converter of a DC machine: the back EMF
     /// `v = k · w` with `w = der(flange.phi)`, and the torque `k · i` on the

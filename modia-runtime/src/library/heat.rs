@@ -48,6 +48,41 @@ crate::model! {
         }
     }
 
+    /// Convection between a `solid` and a `fluid` with the coefficient
+    /// `Gc` (W/K, a signal): `Q_flow = Gc · (solid.T - fluid.T)` from solid to fluid.
+    pub model Convection {
+        solid: HeatPort;
+        fluid: HeatPort;
+        Gc: super::blocks::RealSignal;
+        var Q_flow, dT;
+        equations {
+            dT = solid.T - fluid.T;
+            solid.Q_flow = Q_flow;
+            fluid.Q_flow = -Q_flow;
+            Q_flow = Gc.s * dT;
+        }
+    }
+
+    /// A temperature from the signal `T` (K): `port.T = T.s`.
+    pub model PrescribedTemperature { port: HeatPort; T: super::blocks::RealSignal; equations { port.T = T.s; } }
+
+    /// A fixed heat flow `Q_flow` (W) into the component at `port`.
+    pub model FixedHeatFlow { port: HeatPort; param Q_flow = 1.0; equations { port.Q_flow = -Q_flow; } }
+
+    /// A heat flow from the signal `Q_flow` (W) into the component at `port`.
+    pub model PrescribedHeatFlow {
+        port: HeatPort;
+        Q_flow: super::blocks::RealSignal;
+        equations { port.Q_flow = -Q_flow.s; }
+    }
+
+    /// The temperature `T = port.T` as a signal (no heat flows into it).
+    pub model TemperatureSensor {
+        port: HeatPort;
+        T: super::blocks::RealSignal;
+        equations { T.s = port.T; port.Q_flow = 0.0; }
+    }
+
     /// A fixed temperature: `port.T = T`.
     pub model FixedTemperature { port: HeatPort; param T = 293.15; equations { port.T = T; } }
 }

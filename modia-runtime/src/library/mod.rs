@@ -6,11 +6,11 @@
 //!
 //! | module | connector | components |
 //! |---|---|---|
-//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Capacitor, Inductor, ConstantVoltage, SineVoltage, SignalVoltage, ConstantCurrent, Ground, EMF, Diode, IdealDiode, IdealSwitch (the last two switch at events) |
-//! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, IdealGear, Torque, SpeedSensor, Fixed |
-//! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, Force, Fixed |
-//! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, FixedTemperature |
-//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Constant, Feedback, Add, PI, Limiter (switching at events), Sine, Step |
+//! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Conductor, Capacitor, Inductor, ConstantVoltage, SineVoltage, StepVoltage, SignalVoltage, ConstantCurrent, SignalCurrent, Ground, EMF, Diode, IdealDiode, IdealSwitch (the last two switch at events), VoltageSensor, CurrentSensor, PowerSensor |
+//! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, SpringDamper, IdealGear, Torque, ConstantTorque, SpeedSensor, AngleSensor, TorqueSensor, Fixed |
+//! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, SpringDamper, Force, Fixed, PositionSensor, SpeedSensor |
+//! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, Convection, FixedTemperature, PrescribedTemperature, FixedHeatFlow, PrescribedHeatFlow, TemperatureSensor |
+//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Constant, Feedback, Add, Product, PI, Limiter (switching at events), Sine, Step, Ramp |
 //!
 //! Each module shows one complete example. Results are read by
 //! hierarchical name: `sol["C.v"]`, `sol["R.p.i"]`, `sol["ground.p.i"]`;

@@ -68,6 +68,17 @@ crate::model! {
         equations { w_rel = der(flange_b.phi) - der(flange_a.phi); tau = d * w_rel; }
     }
 
+    /// A spring and a damper in parallel: `tau = c (phi_rel - phi_rel0) + d w_rel`.
+    pub model SpringDamper {
+        extends Compliant;
+        param c = 1.0, d = 1.0, phi_rel0 = 0.0;
+        var w_rel;
+        equations {
+            w_rel = der(flange_b.phi) - der(flange_a.phi);
+            tau = c * (phi_rel - phi_rel0) + d * w_rel;
+        }
+    }
+
     /// An ideal gear without inertia: `flange_a.phi = ratio * flange_b.phi`.
     pub model IdealGear {
         flange_a: Flange;
@@ -84,6 +95,25 @@ crate::model! {
         flange: Flange;
         tau: super::blocks::RealSignal;
         equations { flange.tau = -tau.s; }
+    }
+
+    /// A constant torque `tau_constant` (N·m) driving `flange`.
+    pub model ConstantTorque { flange: Flange; param tau_constant = 1.0; equations { flange.tau = -tau_constant; } }
+
+    /// The angle `phi = flange.phi` as a signal (no torque on the flange).
+    pub model AngleSensor {
+        flange: Flange;
+        phi: super::blocks::RealSignal;
+        equations { phi.s = flange.phi; flange.tau = 0.0; }
+    }
+
+    /// The torque between the two flanges, `tau = flange_a.tau` (as
+    /// Modelica's `TorqueSensor`), as a signal; the flanges move together.
+    pub model TorqueSensor {
+        flange_a: Flange;
+        flange_b: Flange;
+        tau: super::blocks::RealSignal;
+        equations { flange_a.phi = flange_b.phi; 0 = flange_a.tau + flange_b.tau; tau.s = flange_a.tau; }
     }
 
     /// The angular velocity `w = der(flange.phi)` of `flange` as a signal

@@ -70,11 +70,33 @@ crate::model! {
         equations { v_rel = der(flange_b.s) - der(flange_a.s); #[name(law)] f = d * v_rel; }
     }
 
+    /// A spring and a damper in parallel: `f = c (s_rel - s_rel0) + d v_rel`.
+    pub model SpringDamper {
+        extends Compliant;
+        param c = 1.0, d = 1.0, s_rel0 = 0.0;
+        var v_rel;
+        equations { v_rel = der(flange_b.s) - der(flange_a.s); f = c * (s_rel - s_rel0) + d * v_rel; }
+    }
+
     /// A force from the signal `f` (N) driving `flange`.
     pub model Force {
         flange: Flange;
         f: super::blocks::RealSignal;
         equations { flange.f = -f.s; }
+    }
+
+    /// The position `s = flange.s` as a signal (no force on the flange).
+    pub model PositionSensor {
+        flange: Flange;
+        s: super::blocks::RealSignal;
+        equations { s.s = flange.s; flange.f = 0.0; }
+    }
+
+    /// The velocity `v = der(flange.s)` as a signal (no force on the flange).
+    pub model SpeedSensor {
+        flange: Flange;
+        v: super::blocks::RealSignal;
+        equations { v.s = der(flange.s); flange.f = 0.0; }
     }
 
     /// The housing: `flange.s = s0`.

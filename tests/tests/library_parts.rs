@@ -1,0 +1,200 @@
+//! Sources, sensors and passive parts of every library domain, each in a
+//! circuit of library parts against its closed-form solution.
+
+use modia_runtime::library::blocks::{Constant, Product, Ramp};
+use modia_runtime::library::electrical::{
+    Capacitor, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
+    VoltageSensor,
+};
+use modia_runtime::library::heat::{
+    Convection, FixedHeatFlow, HeatCapacitor, PrescribedHeatFlow, PrescribedTemperature,
+    TemperatureSensor,
+};
+use modia_runtime::library::{rotational, translational};
+use modia_runtime::{Options, Simulation, Solution, model};
+
+#[path = "common/vjp_check.rs"]
+mod vjp_check;
+
+model! {
+    /// A 5 V step at 0.2 s charging 1 mF through 0.01 S, with the
+    /// capacitor's voltage, the current and the source's power measured.
+    model StepRc {
+        source: StepVoltage(V = 5.0, startTime = 0.2);
+        ammeter: CurrentSensor;
+        G: Conductor(G = 0.01);
+        C: Capacitor(C = 1e-3, v(init = 0.0));
+        voltmeter: VoltageSensor;
+        wattmeter: PowerSensor;
+        ground: Ground;
+        connect(source.p, wattmeter.pc, wattmeter.pv);
+        connect(wattmeter.nc, ammeter.p);
+        connect(ammeter.n, G.p);
+        connect(G.n, C.p, voltmeter.p);
+        connect(C.n, voltmeter.n, source.n, wattmeter.nv, ground.p);
+    }
+
+    /// A ramp of current (0 to 2 A from 0.5 s to 1.5 s) into 0.5 F.
+    model RampCharge {
+        ramp: Ramp(height = 2.0, duration = 1.0, start_time = 0.5);
+        source: SignalCurrent;
+        C: Capacitor(C = 0.5, v(init = 0.0));
+        ground: Ground;
+        connect(ramp.y, source.i);
+        connect(source.n, C.p);
+        connect(source.p, C.n, ground.p);
+    }
+
+    /// A constant torque on an inertia held by a spring-damper, with the
+    /// angle and the torque at the housing measured.
+    model Twist {
+        drive: rotational::ConstantTorque(tau_constant = 2.0);
+        J: rotational::Inertia(J = 1.0, phi(init = 0.0), w(init = 0.0));
+        sd: rotational::SpringDamper(c = 4.0, d = 0.4);
+        torque: rotational::TorqueSensor;
+        angle: rotational::AngleSensor;
+        fixed: rotational::Fixed;
+        connect(drive.flange, J.flange_b, angle.flange);
+        connect(J.flange_a, sd.flange_b);
+        connect(sd.flange_a, torque.flange_b);
+        connect(torque.flange_a, fixed.flange);
+    }
+
+    /// A constant force on a mass held by a spring-damper, with position and
+    /// speed measured.
+    model Push {
+        level: Constant(k = 3.0);
+        force: translational::Force;
+        mass: translational::Mass(m = 2.0, s(init = 0.0), v(init = 0.0));
+        sd: translational::SpringDamper(c = 8.0, d = 1.6);
+        fixed: translational::Fixed;
+        position: translational::PositionSensor;
+        speed: translational::SpeedSensor;
+        connect(level.y, force.f);
+        connect(force.flange, mass.flange_b, position.flange, speed.flange);
+        connect(mass.flange_a, sd.flange_b);
+        connect(sd.flange_a, fixed.flange);
+    }
+
+    /// A body at 300 K in a 350 K fluid (2 W/K), heated by 10 W fixed and
+    /// 2 · 5 W prescribed: it settles at 360 K.
+    model Heating {
+        body: HeatCapacitor(C = 10.0, T(init = 300.0));
+        convection: Convection;
+        coefficient: Constant(k = 2.0);
+        fluid: PrescribedTemperature;
+        ambient: Constant(k = 350.0);
+        heater: FixedHeatFlow(Q_flow = 10.0);
+        pump: PrescribedHeatFlow;
+        power: Product;
+        a: Constant(k = 2.0);
+        b: Constant(k = 5.0);
+        thermometer: TemperatureSensor;
+        connect(body.port, convection.solid, heater.port, pump.port, thermometer.port);
+        connect(convection.fluid, fluid.port);
+        connect(coefficient.y, convection.Gc);
+        connect(ambient.y, fluid.T);
+        connect(a.y, power.u1);
+        connect(b.y, power.u2);
+        connect(power.y, pump.Q_flow);
+    }
+}
+
+fn solve<M: modia_runtime::Model + Clone + Send + Sync + 'static>(model: M, t1: f64) -> Solution {
+    let opts = Options::default()
+        .rtol(1e-10)
+        .atol(1e-12)
+        .saveat_every(0.05);
+    Simulation::new(model).simulate(0.0, t1, &opts).unwrap()
+}
+
+/// Checks `sol[name]` against `exact(t)` at every save point to `tol`.
+fn check(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
+    for (t, v) in sol.t().iter().zip(&sol[name]) {
+        let e = exact(*t);
+        assert!(
+            (v - e).abs() <= tol * (1.0 + e.abs()),
+            "{name} at {t}: {v} vs {e}"
+        );
+    }
+}
+
+#[test]
+fn step_voltage_conductor_and_the_three_sensors() {
+    let sol = solve(StepRc, 1.0);
+    let decay = |t: f64| {
+        if t < 0.2 {
+            0.0
+        } else {
+            (-(t - 0.2) / 0.1).exp()
+        }
+    };
+    let on = |t: f64| if t < 0.2 { 0.0 } else { 1.0 };
+    check(
+        &sol,
+        "voltmeter.v.s",
+        |t| 5.0 * on(t) * (1.0 - decay(t)),
+        1e-8,
+    );
+    check(&sol, "ammeter.i.s", |t| 0.05 * decay(t), 1e-8);
+    check(&sol, "wattmeter.power.s", |t| 0.25 * decay(t), 1e-8);
+}
+
+#[test]
+fn a_ramp_of_current_charges_a_capacitor_quadratically() {
+    let sol = solve(RampCharge, 2.0);
+    let v = |t: f64| match t {
+        t if t < 0.5 => 0.0,
+        t if t < 1.5 => 2.0 * (t - 0.5) * (t - 0.5),
+        t => 2.0 + 4.0 * (t - 1.5),
+    };
+    check(&sol, "C.v", v, 1e-9);
+}
+
+/// `x'' + 2δ x' + ω₀² x = a` from rest: the step response and its rate.
+fn step_response(delta: f64, w0: f64, a: f64) -> (impl Fn(f64) -> f64, impl Fn(f64) -> f64) {
+    let w = (w0 * w0 - delta * delta).sqrt();
+    let level = a / (w0 * w0);
+    let x = move |t: f64| {
+        level * (1.0 - (-delta * t).exp() * ((w * t).cos() + delta / w * (w * t).sin()))
+    };
+    let v = move |t: f64| level * (-delta * t).exp() * (w + delta * delta / w) * (w * t).sin();
+    (x, v)
+}
+
+#[test]
+fn constant_torque_spring_damper_and_the_rotational_sensors() {
+    let sol = solve(Twist, 3.0);
+    let (phi, w) = step_response(0.2, 2.0, 2.0);
+    check(&sol, "angle.phi.s", &phi, 1e-8);
+    // The sensor at the housing takes the spring-damper's torque back.
+    check(&sol, "torque.tau.s", |t| -(4.0 * phi(t) + 0.4 * w(t)), 1e-8);
+}
+
+#[test]
+fn force_spring_damper_and_the_translational_sensors() {
+    let sol = solve(Push, 3.0);
+    let (s, v) = step_response(0.4, 2.0, 1.5);
+    check(&sol, "position.s.s", &s, 1e-8);
+    check(&sol, "speed.v.s", &v, 1e-8);
+}
+
+#[test]
+fn convection_and_heat_flows_settle_the_body_at_its_balance() {
+    let sol = solve(Heating, 10.0);
+    check(
+        &sol,
+        "thermometer.T.s",
+        |t| 360.0 - 60.0 * (-0.2 * t).exp(),
+        1e-10,
+    );
+}
+
+#[test]
+fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&StepRc, &(), 1);
+    vjp_check::check(&RampCharge, &(), 2);
+    vjp_check::check(&Twist, &(), 3);
+    vjp_check::check(&Push, &(), 4);
+    vjp_check::check(&Heating, &(), 5);
+}
