@@ -1,7 +1,7 @@
 //! Sources, sensors and passive parts of every library domain, each in a
 //! circuit of library parts against its closed-form solution.
 
-use modia_runtime::library::blocks::{Constant, Product, Ramp};
+use modia_runtime::library::blocks::{Constant, Derivative, PID, Product, Ramp, SecondOrder};
 use modia_runtime::library::electrical::{
     Capacitor, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
     VoltageSensor,
@@ -100,6 +100,40 @@ model! {
     }
 }
 
+model! {
+    /// A unit ramp into a filtered derivative (k = 2, T = 0.1) and a unit
+    /// step into a second-order system (k = 3, w = 4, D = 0.25).
+    model Filters {
+        ramp: Ramp(height = 10.0, duration = 10.0);
+        derivative: Derivative(k = 2.0, T = 0.1, x(init = 0.0));
+        step: Constant(k = 1.0);
+        second: SecondOrder(k = 3.0, w = 4.0, D = 0.25, y_(init = 0.0), yd(init = 0.0));
+        connect(ramp.y, derivative.u);
+        connect(step.y, second.u);
+    }
+
+    /// A PID held at an error of 1 (set point 1, measurement 0) until its
+    /// output reaches the limit 4 at 0.5 s; then the anti-windup holds the
+    /// integral at a finite value.
+    model Windup {
+        set: Constant(k = 1.0);
+        measured: Constant(k = 0.0);
+        pid: PID(k = 2.0, Ti = 0.5, Td = 0.1, yMax = 4.0, yMin = -4.0, x_i(init = 0.0), x_d(init = 0.0));
+        connect(set.y, pid.u_s);
+        connect(measured.y, pid.u_m);
+    }
+
+    /// A PID on a ramping set point (slope 0.1) with the derivative acting
+    /// on it (wd = 1), far from its limits.
+    model Tracking {
+        set: Ramp(height = 1.0, duration = 10.0);
+        measured: Constant(k = 0.0);
+        pid: PID(k = 2.0, Ti = 0.5, Td = 0.2, Nd = 4.0, wd = 1.0, yMax = 100.0, yMin = -100.0, x_i(init = 0.0), x_d(init = 0.0));
+        connect(set.y, pid.u_s);
+        connect(measured.y, pid.u_m);
+    }
+}
+
 fn solve<M: modia_runtime::Model + Clone + Send + Sync + 'static>(model: M, t1: f64) -> Solution {
     let opts = Options::default()
         .rtol(1e-10)
@@ -191,7 +225,56 @@ fn convection_and_heat_flows_settle_the_body_at_its_balance() {
 }
 
 #[test]
+fn the_filtered_derivative_and_the_second_order_system() {
+    let sol = solve(Filters, 3.0);
+    // x' = (t - x)/T: x = t - T (1 - e^{-t/T}), y = k (1 - e^{-t/T}).
+    check(
+        &sol,
+        "derivative.y.s",
+        |t| 2.0 * (1.0 - (-t / 0.1).exp()),
+        1e-8,
+    );
+    let (y, _) = step_response(0.25 * 4.0, 4.0, 3.0 * 16.0);
+    check(&sol, "second.y.s", &y, 1e-8);
+}
+
+/// Unlimited, `v = k (1 + t / Ti)` reaches 4 at 0.5 s; limited, the
+/// integral follows `x' = (1 + (4 − v) / (k Ni)) / Ti`, linear, to its
+/// balance `Ni + yMax/k − 1 = 1.9`.
+#[test]
+fn the_pid_output_limit_and_its_anti_windup() {
+    let sol = solve(Windup, 3.0);
+    let b = 1.0 / (0.9 * 0.5);
+    let x_i = |t: f64| {
+        if t < 0.5 {
+            t / 0.5
+        } else {
+            1.9 - 0.9 * (-b * (t - 0.5)).exp()
+        }
+    };
+    check(&sol, "pid.x_i", x_i, 1e-8);
+    check(&sol, "pid.y.s", |t| (2.0 * (1.0 + x_i(t))).min(4.0), 1e-8);
+    assert!(sol.events().iter().any(|e| (e.t - 0.5).abs() < 1e-10));
+}
+
+/// On a set point `0.1 t` with `wd = 1`: the integral is `0.1 t² / (2 Ti)`
+/// and the derivative part `Td · 0.1 (1 − e^{−t Nd / Td})`.
+#[test]
+fn the_pid_derivative_acts_on_the_set_point() {
+    let sol = solve(Tracking, 3.0);
+    let v = |t: f64| {
+        let (p, i) = (0.1 * t, 0.1 * t * t / (2.0 * 0.5));
+        let d = 0.2 * 0.1 * (1.0 - (-t * 4.0 / 0.2).exp());
+        2.0 * (p + i + d)
+    };
+    check(&sol, "pid.y.s", v, 1e-8);
+}
+
+#[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Filters, &(), 6);
+    vjp_check::check(&Windup, &(), 7);
+    vjp_check::check(&Tracking, &(), 8);
     vjp_check::check(&StepRc, &(), 1);
     vjp_check::check(&RampCharge, &(), 2);
     vjp_check::check(&Twist, &(), 3);

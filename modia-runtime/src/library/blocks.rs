@@ -94,6 +94,47 @@ crate::model! {
         equations { der(x) = u.s; y.s = k * (u.s + x / T); }
     }
 
+    /// The filtered derivative `y ≈ k · du/dt`: `T der(x) = u - x`,
+    /// `y = (k / T) (u - x)` (Modelica's `Derivative`; `T` the filter time).
+    pub model Derivative {
+        extends SISO;
+        param k = 1.0, T = 0.01;
+        var x;
+        equations { T * der(x) = u.s - x; y.s = k / T * (u.s - x); }
+    }
+
+    /// The second-order system `y'' + 2 D w y' + w² y = k w² u` (Modelica's
+    /// `SecondOrder` with gain `k`, angular frequency `w` and damping `D`);
+    /// set the start with `y_(init = ..)`, `yd(init = ..)`.
+    pub model SecondOrder {
+        extends SISO;
+        param k = 1.0, w = 1.0, D = 1.0;
+        var y_, yd;
+        equations { der(y_) = yd; der(yd) = w * (w * (k * u.s - y_) - 2 * D * yd); y.s = y_; }
+    }
+
+    /// A PID controller with output limits and anti-windup, as Modelica's
+    /// `LimPID`: set point `u_s`, measurement `u_m`, output `y`;
+    /// `v = k (wp·u_s − u_m + x_i + D)` with the integral
+    /// `Ti der(x_i) = u_s − u_m + (y − v) / (k Ni)` (the last term bleeds
+    /// the integral while the output is limited), the filtered derivative
+    /// `D = Nd (wd·u_s − u_m − x_d)`, `(Td / Nd) der(x_d) = wd·u_s − u_m − x_d`,
+    /// and `y = v` limited to `[yMin, yMax]` (switching at state events).
+    pub model PID {
+        u_s: RealSignal;
+        u_m: RealSignal;
+        y: RealSignal;
+        param k = 1.0, Ti = 0.5, Td = 0.1, yMax = 1.0, yMin = -1.0;
+        param wp = 1.0, wd = 0.0, Ni = 0.9, Nd = 10.0;
+        var x_i, x_d, v;
+        equations {
+            Ti * der(x_i) = u_s.s - u_m.s + (y.s - v) / (k * Ni);
+            Td / Nd * der(x_d) = wd * u_s.s - u_m.s - x_d;
+            v = k * (wp * u_s.s - u_m.s + x_i + Nd * (wd * u_s.s - u_m.s - x_d));
+            y.s = max(min(v, yMax), yMin);
+        }
+    }
+
     /// `y = u` limited to `[uMin, uMax]`; the limits switch at state events.
     pub model Limiter {
         extends SISO;

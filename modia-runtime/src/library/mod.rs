@@ -10,7 +10,7 @@
 //! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, SpringDamper, IdealGear, Torque, ConstantTorque, SpeedSensor, AngleSensor, TorqueSensor, Fixed |
 //! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, SpringDamper, Force, Fixed, PositionSensor, SpeedSensor |
 //! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, Convection, FixedTemperature, PrescribedTemperature, FixedHeatFlow, PrescribedHeatFlow, TemperatureSensor |
-//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, Integrator, Gain, Constant, Feedback, Add, Product, PI, Limiter (switching at events), Sine, Step, Ramp |
+//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, SecondOrder, Integrator, Derivative, Gain, Constant, Feedback, Add, Product, PI, PID (limits, anti-windup), Limiter (PID and Limiter switch at events), Sine, Step, Ramp |
 //!
 //! Each module shows one complete example. Results are read by
 //! hierarchical name: `sol["C.v"]`, `sol["R.p.i"]`, `sol["ground.p.i"]`;
