@@ -134,6 +134,28 @@ model! {
     }
 }
 
+model! {
+    /// A flywheel at 2 rad/s braked by friction (τc = 1, τs = 1.5): it
+    /// stops at 2 s and stays.
+    model Coasting {
+        J: rotational::Inertia(J = 1.0, phi(init = 0.0), w(init = 2.0));
+        bearing: rotational::Friction(tau_c = 1.0, tau_s = 1.5);
+        connect(J.flange_b, bearing.flange_a);
+    }
+
+    /// A flywheel at rest under a torque ramp 0.5·t: stuck until the
+    /// torque passes τs = 1.5 at 3 s, then sliding against τc = 1.
+    model BreakAway {
+        ramp: Ramp(height = 5.0, duration = 10.0);
+        drive: rotational::Torque;
+        J: rotational::Inertia(J = 1.0, phi(init = 0.0), w(init = 0.0));
+        bearing: rotational::Friction(tau_c = 1.0, tau_s = 1.5);
+        connect(ramp.y, drive.tau);
+        connect(drive.flange, J.flange_a);
+        connect(J.flange_b, bearing.flange_a);
+    }
+}
+
 fn solve<M: modia_runtime::Model + Clone + Send + Sync + 'static>(model: M, t1: f64) -> Solution {
     let opts = Options::default()
         .rtol(1e-10)
@@ -145,6 +167,22 @@ fn solve<M: modia_runtime::Model + Clone + Send + Sync + 'static>(model: M, t1: 
 /// Checks `sol[name]` against `exact(t)` at every save point to `tol`.
 fn check(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
     for (t, v) in sol.t().iter().zip(&sol[name]) {
+        let e = exact(*t);
+        assert!(
+            (v - e).abs() <= tol * (1.0 + e.abs()),
+            "{name} at {t}: {v} vs {e}"
+        );
+    }
+}
+
+/// As [`check`], for a variable that jumps at events: save points at an
+/// event's time (which may hold the value before or after it) are skipped.
+fn check_between_events(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
+    let at_event = |t: f64| sol.events().iter().any(|e| (e.t - t).abs() < 1e-9);
+    for (t, v) in sol.t().iter().zip(&sol[name]) {
+        if at_event(*t) {
+            continue;
+        }
         let e = exact(*t);
         assert!(
             (v - e).abs() <= tol * (1.0 + e.abs()),
@@ -270,8 +308,54 @@ fn the_pid_derivative_acts_on_the_set_point() {
     check(&sol, "pid.y.s", v, 1e-8);
 }
 
+/// Sliding, `w = 2 − t`; stuck from 2 s on, held by no torque at all.
+#[test]
+fn friction_brakes_a_flywheel_to_rest_and_holds_it() {
+    let sol = solve(Coasting, 4.0);
+    check(&sol, "J.w", |t| (2.0 - t).max(0.0), 1e-9);
+    check(
+        &sol,
+        "J.phi",
+        |t| if t < 2.0 { 2.0 * t - t * t / 2.0 } else { 2.0 },
+        1e-9,
+    );
+    check_between_events(
+        &sol,
+        "bearing.mode",
+        |t| if t < 2.0 { 1.0 } else { 0.0 },
+        0.0,
+    );
+    let stop = sol.events().iter().find(|e| e.t > 0.0).unwrap();
+    assert!((stop.t - 2.0).abs() < 1e-10, "{}", stop.t);
+}
+
+/// Stuck while `0.5 t ≤ 1.5` (the bearing holds the ramp's torque), then
+/// `w = ∫₃ᵗ (0.5 s − 1) ds`.
+#[test]
+fn friction_holds_until_the_torque_breaks_it_away() {
+    let sol = solve(BreakAway, 5.0);
+    let w = |t: f64| {
+        if t < 3.0 {
+            0.0
+        } else {
+            0.25 * (t * t - 9.0) - (t - 3.0)
+        }
+    };
+    check(&sol, "J.w", w, 1e-9);
+    check_between_events(
+        &sol,
+        "bearing.tau",
+        |t| if t < 3.0 { 0.5 * t } else { 1.0 },
+        1e-9,
+    );
+    let start = sol.events().iter().find(|e| e.t > 0.0).unwrap();
+    assert!((start.t - 3.0).abs() < 1e-10, "{}", start.t);
+}
+
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Coasting, &(), 9);
+    vjp_check::check(&BreakAway, &(), 10);
     vjp_check::check(&Filters, &(), 6);
     vjp_check::check(&Windup, &(), 7);
     vjp_check::check(&Tracking, &(), 8);

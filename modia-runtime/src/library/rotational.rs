@@ -97,6 +97,43 @@ crate::model! {
         equations { flange.tau = -tau.s; }
     }
 
+    /// Bearing friction between two rigidly joined flanges: sliding, the
+    /// torque `tau_c · sign(w)`; stuck, whatever torque up to `tau_s` (the
+    /// static friction, at least `tau_c`) holds the flanges at rest. As
+    /// Modelica's friction elements it works on the curve parameter `sa`,
+    /// the torque while stuck and the acceleration while sliding, with the
+    /// discrete `mode` (`1` forward, `-1` backward, `0` stuck) switched at
+    /// events: sliding stops where `w` crosses zero, and a stuck bearing
+    /// breaks away where `|sa|` exceeds `tau_s` (in the event iteration, so
+    /// a reversal that the holding torque cannot stop continues at once).
+    /// `flange_a.tau + flange_b.tau = tau` is the friction torque taken.
+    pub model Friction {
+        flange_a: Flange;
+        flange_b: Flange;
+        param tau_c = 1.0, tau_s = 1.0;
+        discrete var mode(init = 0.0);
+        var phi, w, a, tau, sa;
+        equations {
+            phi = flange_a.phi;
+            phi = flange_b.phi;
+            w = der(phi);
+            a = der(w);
+            flange_a.tau + flange_b.tau = tau;
+            tau = if mode > 0.5 || mode < -0.5 { mode * tau_c } else { sa };
+            a = if mode > 0.5 || mode < -0.5 { sa } else { 0.0 };
+            // At the start the direction of `w`; sliding, stuck where `w`
+            // reverses; stuck, the direction of a torque beyond `tau_s`.
+            when initial() || (w < 0 && mode > 0.5) || (w > 0 && mode < -0.5)
+                || ((sa > tau_s || sa < -tau_s) && mode > -0.5 && mode < 0.5) {
+                mode = noEvent(if mode > 0.5 || mode < -0.5 {
+                    if mode * w < 0 { 0.0 } else { mode }
+                } else {
+                    if abs(sa) > tau_s { sign(sa) } else { sign(w) }
+                });
+            }
+        }
+    }
+
     /// A constant torque `tau_constant` (N·m) driving `flange`.
     pub model ConstantTorque { flange: Flange; param tau_constant = 1.0; equations { flange.tau = -tau_constant; } }
 
