@@ -1,7 +1,7 @@
 //! Sources, sensors and passive parts of every library domain, each in a
 //! circuit of library parts against its closed-form solution.
 
-use modia_runtime::library::blocks::{Constant, Derivative, PID, Product, Ramp, SecondOrder};
+use modia_runtime::library::blocks::{Constant, Derivative, PID, Product, Ramp, SecondOrder, Step};
 use modia_runtime::library::electrical::{
     Capacitor, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
     VoltageSensor,
@@ -153,6 +153,19 @@ model! {
         connect(ramp.y, drive.tau);
         connect(drive.flange, J.flange_a);
         connect(J.flange_b, bearing.flange_a);
+    }
+}
+
+model! {
+    /// A mass pushed by 1 N from rest at 0 into the stop at 0.5 (hit at
+    /// 1 s), held there until the force turns to −1 N at 3 s, then pushed
+    /// across into the stop at −0.5 (hit at 3 + √2 s), held there.
+    model Slider {
+        push: Step(offset = 1.0, height = -2.0, start_time = 3.0);
+        force: translational::Force;
+        mass: translational::Stop(m = 1.0, smax = 0.5, smin = -0.5, s(init = 0.0), v(init = 0.0));
+        connect(push.y, force.f);
+        connect(force.flange, mass.flange_a);
     }
 }
 
@@ -353,7 +366,38 @@ fn friction_holds_until_the_torque_breaks_it_away() {
 }
 
 #[test]
+fn a_mass_between_stops_hits_rests_and_leaves_on_time() {
+    let sol = solve(Slider, 6.0);
+    let hit = 3.0 + 2.0f64.sqrt();
+    let s = |t: f64| match t {
+        t if t < 1.0 => t * t / 2.0,
+        t if t < 3.0 => 0.5,
+        t if t < hit => 0.5 - (t - 3.0) * (t - 3.0) / 2.0,
+        _ => -0.5,
+    };
+    let v = |t: f64| match t {
+        t if t < 1.0 => t,
+        t if t < 3.0 => 0.0,
+        t if t < hit => -(t - 3.0),
+        _ => 0.0,
+    };
+    check(&sol, "mass.s", s, 1e-9);
+    check_between_events(&sol, "mass.v", v, 1e-9);
+    // The clause fires three times (a relation that only switches, as
+    // `s > smax` when the mass leaves the stop it rested on, is an event too).
+    let times: Vec<f64> = (sol.events().iter())
+        .filter(|e| !e.fired.is_empty())
+        .map(|e| e.t)
+        .collect();
+    assert_eq!(times.len(), 3, "{times:?}");
+    for (t, e) in times.iter().zip([1.0, 3.0, hit]) {
+        assert!((t - e).abs() < 1e-9, "{times:?}");
+    }
+}
+
+#[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
+    vjp_check::check(&Slider, &(), 11);
     vjp_check::check(&Coasting, &(), 9);
     vjp_check::check(&BreakAway, &(), 10);
     vjp_check::check(&Filters, &(), 6);

@@ -8,7 +8,7 @@
 //! |---|---|---|
 //! | [`electrical`] | `Pin` (`v`, `i`) | OnePort, Resistor, Conductor, Capacitor, Inductor, ConstantVoltage, SineVoltage, StepVoltage, SignalVoltage, ConstantCurrent, SignalCurrent, Ground, EMF, Diode, IdealDiode, IdealSwitch (the last two switch at events), VoltageSensor, CurrentSensor, PowerSensor |
 //! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, SpringDamper, IdealGear, Torque, ConstantTorque, SpeedSensor, AngleSensor, TorqueSensor, Friction (stuck/sliding, at events), Fixed |
-//! | [`translational`] | `Flange` (`s`, `f`) | Mass, Spring, Damper, SpringDamper, Force, Fixed, PositionSensor, SpeedSensor |
+//! | [`translational`] | `Flange` (`s`, `f`) | Mass, Stop (hard limits, at events), Spring, Damper, SpringDamper, Force, Fixed, PositionSensor, SpeedSensor |
 //! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, Convection, FixedTemperature, PrescribedTemperature, FixedHeatFlow, PrescribedHeatFlow, TemperatureSensor |
 //! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, SecondOrder, Integrator, Derivative, Gain, Constant, Feedback, Add, Product, PI, PID (limits, anti-windup), Limiter (PID and Limiter switch at events), Sine, Step, Ramp |
 //!

@@ -43,6 +43,36 @@ crate::model! {
         }
     }
 
+    /// A sliding mass between hard stops at `smin` and `smax`: free, `m a`
+    /// is the force of the flanges; at a stop, it rests there while the
+    /// force pushes it into the stop. Hitting a stop is inelastic (`v` is
+    /// reset to 0, a state event); it leaves where the force reverses. The
+    /// discrete `mode` is `1` at the upper stop, `-1` at the lower, `0`
+    /// free. Start it between the stops.
+    pub model Stop {
+        flange_a: Flange;
+        flange_b: Flange;
+        param m = 1.0, smax = 1.0, smin = -1.0;
+        discrete var mode(init = 0.0);
+        var s, v, a, f;
+        equations {
+            s = flange_a.s;
+            s = flange_b.s;
+            v = der(s);
+            a = der(v);
+            f = flange_a.f + flange_b.f;
+            m * a = if mode > 0.5 || mode < -0.5 { 0.0 } else { f };
+            // Free: a hit; at a stop: the force turning away from it.
+            when (s > smax && v > 0 && mode < 0.5) || (s < smin && v < 0 && mode > -0.5)
+                || (mode > 0.5 && f < 0) || (mode < -0.5 && f > 0) {
+                reinit(v, noEvent(if mode > 0.5 || mode < -0.5 { v } else { 0.0 }));
+                mode = noEvent(if mode > 0.5 || mode < -0.5 { 0.0 } else {
+                    if v > 0 { if f >= 0 { 1.0 } else { 0.0 } } else { if f <= 0 { -1.0 } else { 0.0 } }
+                });
+            }
+        }
+    }
+
     /// Two flanges with the relative position `s_rel = flange_b.s - flange_a.s`
     /// and the force `f` transmitted between them.
     pub partial model Compliant {
