@@ -7,6 +7,8 @@ use modia_runtime::library::electrical::{EMF, Ground, Inductor, Resistor, Signal
 use modia_runtime::library::rotational::{IdealGear, Inertia, SpeedSensor};
 use modia_runtime::{Options, Simulation, Solver, model};
 
+#[path = "common/event_times.rs"]
+mod event_times;
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
 
@@ -83,19 +85,8 @@ fn the_library_drive_is_the_hand_derived_ode() {
                 "{solver:?}: {i} vs {i1}"
             );
         }
-        let times = |s: &modia_runtime::Solution| -> Vec<f64> {
-            s.events()
-                .iter()
-                .map(|e| e.t)
-                .filter(|&t| t > 0.0)
-                .collect()
-        };
-        let (a, b) = (times(&lib), times(&ode));
-        assert!(!a.is_empty(), "the clip releases");
-        assert_eq!(a.len(), b.len(), "{a:?} vs {b:?}");
-        for (x, y) in a.iter().zip(&b) {
-            assert!((x - y).abs() < 1e-9, "{x} vs {y}");
-        }
+        // The clip releases at least once, where the hand-derived one does.
+        event_times::assert_same_event_times(&lib, &ode, 1, 1e-9);
         assert_eq!(lib["clip.y.s"][0], 12.0);
         // The PI removes the error: the load turns at 2 rad/s.
         let last = lib["speed.w.s"].last().unwrap();

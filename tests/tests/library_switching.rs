@@ -8,6 +8,8 @@ use modia_runtime::library::electrical::{
 };
 use modia_runtime::{Options, Simulation, Solver, model};
 
+#[path = "common/event_times.rs"]
+mod event_times;
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
 
@@ -91,22 +93,8 @@ fn the_ideal_diode_rectifies_as_the_hand_derived_circuit() {
                 "{solver:?}: {x} vs {y}"
             );
         }
-        // After the start: the hand-derived relation takes its value there
-        // (an initial event), the diode's curve parameter starts on its
-        // conducting side already.
-        let times = |s: &modia_runtime::Solution| -> Vec<f64> {
-            s.events()
-                .iter()
-                .map(|e| e.t)
-                .filter(|&t| t > 0.0)
-                .collect()
-        };
-        let (ta, tb) = (times(&lib), times(&ode));
-        assert_eq!(ta.len(), tb.len(), "{solver:?}: {ta:?} vs {tb:?}");
-        assert!(ta.len() >= 9, "{ta:?}");
-        for (x, y) in ta.iter().zip(&tb) {
-            assert!((x - y).abs() < 1e-9, "{solver:?}: {x} vs {y}");
-        }
+        // The diode turns on and off near each crest: 9 switches after the start.
+        event_times::assert_same_event_times(&lib, &ode, 9, 1e-9);
     }
 }
 
