@@ -177,9 +177,16 @@ fn solve<M: modia_runtime::Model + Clone + Send + Sync + 'static>(model: M, t1: 
     Simulation::new(model).simulate(0.0, t1, &opts).unwrap()
 }
 
-/// Checks `sol[name]` against `exact(t)` at every save point to `tol`.
-fn check(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
-    for (t, v) in sol.t().iter().zip(&sol[name]) {
+/// Checks `sol[name]` against `exact(t)` to `tol` at the save points `t`
+/// that `keep` accepts.
+fn check_where(
+    sol: &Solution,
+    name: &str,
+    exact: impl Fn(f64) -> f64,
+    tol: f64,
+    keep: impl Fn(f64) -> bool,
+) {
+    for (t, v) in sol.t().iter().zip(&sol[name]).filter(|(t, _)| keep(**t)) {
         let e = exact(*t);
         assert!(
             (v - e).abs() <= tol * (1.0 + e.abs()),
@@ -188,20 +195,16 @@ fn check(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
     }
 }
 
+/// Checks `sol[name]` against `exact(t)` at every save point to `tol`.
+fn check(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
+    check_where(sol, name, exact, tol, |_| true);
+}
+
 /// As [`check`], for a variable that jumps at events: save points at an
 /// event's time (which may hold the value before or after it) are skipped.
 fn check_between_events(sol: &Solution, name: &str, exact: impl Fn(f64) -> f64, tol: f64) {
-    let at_event = |t: f64| sol.events().iter().any(|e| (e.t - t).abs() < 1e-9);
-    for (t, v) in sol.t().iter().zip(&sol[name]) {
-        if at_event(*t) {
-            continue;
-        }
-        let e = exact(*t);
-        assert!(
-            (v - e).abs() <= tol * (1.0 + e.abs()),
-            "{name} at {t}: {v} vs {e}"
-        );
-    }
+    let away = |t: f64| sol.events().iter().all(|e| (e.t - t).abs() >= 1e-9);
+    check_where(sol, name, exact, tol, away);
 }
 
 #[test]

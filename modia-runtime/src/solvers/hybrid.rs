@@ -45,6 +45,11 @@ pub(crate) struct Hybrid<'a, M, S, T> {
     out: Vec<T>,
     out_real: Vec<f64>,
     x_real: Vec<f64>,
+    /// The relations located by their crossings (the others are judged at
+    /// events only), fixed for the model.
+    crossing: Vec<usize>,
+    /// A state on the dense output, reused by every step's checks.
+    x_dense: Vec<T>,
     /// Per relation: the time it last switched on, and how many times in a
     /// row it did so within the chattering interval.
     switched_on: Vec<(f64, usize)>,
@@ -66,6 +71,11 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
             out: Vec::new(),
             out_real: vec![0.0; M::VARIABLES.len()],
             x_real: Vec::new(),
+            crossing: (M::EVENTS.relations.iter().enumerate())
+                .filter(|(_, r)| r.op.crosses())
+                .map(|(k, _)| k)
+                .collect(),
+            x_dense: Vec::new(),
             switched_on: vec![(f64::NEG_INFINITY, 0); M::EVENTS.relations.len()],
         })
     }
@@ -241,11 +251,9 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
         y_new: &[T],
     ) -> Result<Vec<(usize, End)>, SimError> {
         let relations = M::EVENTS.relations;
-        let crossing: Vec<usize> = (0..relations.len())
-            .filter(|&k| relations[k].op.crosses())
-            .collect();
         let mut changed: Vec<(usize, End)> = Vec::new();
-        let mut x = vec![T::zero(); y.len()];
+        let mut x = std::mem::take(&mut self.x_dense);
+        x.resize(y.len(), T::zero());
         for i in 1..=INTERIOR_POINTS + 1 {
             let theta = i as f64 / (INTERIOR_POINTS + 1) as f64;
             if i <= INTERIOR_POINTS {
@@ -254,7 +262,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
             } else {
                 self.differences(t + h, y_new)?;
             }
-            for &k in &crossing {
+            for &k in &self.crossing {
                 let r = &relations[k];
                 let difference = self.out_real[r.difference];
                 let differs = r.op.holds(difference) != (y[r.mode].value() > 0.5);
@@ -263,6 +271,7 @@ impl<'a, M: Model, S: Slots, T: Scalar> Hybrid<'a, M, S, T> {
                 }
             }
         }
+        self.x_dense = x;
         Ok(changed)
     }
 
