@@ -88,6 +88,19 @@ pub struct Trajectory<T> {
     stats: Stats,
     dense: Option<DenseOutput<T>>,
     events: Vec<Event<T>>,
+    observed: Observed<T>,
+}
+
+/// Algebraic variables at the save points, for losses that read them
+/// ([`crate::Loss::observed`]): the sensitivity layer computes them with the
+/// model's `observe` after the solve, in the solve's scalar type, so their
+/// derivatives carry through.
+#[derive(Debug, Clone, PartialEq)]
+struct Observed<T> {
+    /// Indices into [`crate::Model::VARIABLES`].
+    variables: Vec<usize>,
+    /// `len()·variables.len()` values, save point after save point.
+    values: Vec<T>,
 }
 
 impl<T: Scalar> Trajectory<T> {
@@ -111,7 +124,38 @@ impl<T: Scalar> Trajectory<T> {
             stats,
             dense,
             events: Vec::new(),
+            observed: Observed {
+                variables: Vec::new(),
+                values: Vec::new(),
+            },
         }
+    }
+
+    /// Attaches the values of the model's variables `variables` (indices
+    /// into [`crate::Model::VARIABLES`]) at every save point,
+    /// `len()·variables.len()` of them, save point after save point.
+    pub(crate) fn attach_observed(&mut self, variables: Vec<usize>, values: Vec<T>) {
+        debug_assert_eq!(values.len(), self.t.len() * variables.len());
+        self.observed = Observed { variables, values };
+    }
+
+    /// The variables attached by the sensitivity layer for a loss that
+    /// reads algebraic variables (indices into [`crate::Model::VARIABLES`]);
+    /// empty otherwise.
+    pub fn observed_variables(&self) -> &[usize] {
+        &self.observed.variables
+    }
+
+    /// The attached variables at save point `k`, in the order of
+    /// [`Trajectory::observed_variables`].
+    pub fn observed(&self, k: usize) -> &[T] {
+        let m = self.observed.variables.len();
+        &self.observed.values[k * m..(k + 1) * m]
+    }
+
+    /// The attached variables at every save point, to be changed in place.
+    pub(crate) fn observed_mut(&mut self) -> &mut [T] {
+        &mut self.observed.values
     }
 
     /// The trajectory with the events of its solve.
@@ -205,6 +249,10 @@ impl<T: Scalar> Trajectory<T> {
                     right: real(&e.right),
                 })
                 .collect(),
+            observed: Observed {
+                variables: self.observed.variables.clone(),
+                values: real(&self.observed.values),
+            },
         }
     }
 

@@ -108,7 +108,7 @@ fn fits_stage_by_stage(method: Method) {
         .simulate(0.0, 3.0, &opts.clone().saveat(data().times().to_vec()))
         .unwrap();
     for (k, row) in data().targets().iter().enumerate() {
-        assert!((sol["x"][k] - row[0]).abs() < 0.011, "{k}: {}", sol["x"][k]);
+        assert!((sol["x"][k] - row[0].unwrap()).abs() < 0.011, "{k}: {}", sol["x"][k]);
     }
 }
 

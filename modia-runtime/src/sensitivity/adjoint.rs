@@ -90,6 +90,7 @@
 //! `k ≈ √steps` both parts are `O(√steps)`.
 
 use super::forward::Passes;
+use super::observed::{attach, pull_back, real_values};
 use super::gradient::{
     Direction, Gradient, GradientError, Loss, Wrt, check_init, finished, loss_options, prepare,
     underflow_in,
@@ -140,17 +141,24 @@ pub(crate) fn adjoint_gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
     // Rodas4 is L-stable: on the steps of the values it integrates the
     // sensitivities stably too, so its taped solve is the primal one.
     let probe = o.error_norm == ErrorNorm::WithPartials && o.solver != Solver::Rodas4;
+    let observed = loss.observed();
     let (value, gradient, pass_stats, sweep) = if !probe {
         let rec = problem.record::<f64>(&[], t0, t1, &o)?;
-        let value = loss.eval(rec.trajectory())?;
-        let (g, sweep) = problem.sweep(&rec, loss)?;
+        let traj = real_values(model, slots, p, rec.trajectory(), &observed)?;
+        let value = loss.eval(&traj)?;
+        let (g, sweep) = problem.sweep(&rec, &traj, loss)?;
         (value, g, vec![rec.trajectory().stats()], sweep)
     } else {
         // The primal, whose loss is the value, beside the taped pass.
         let x0 = problem.initial_state::<f64>(&[])?;
         let mut primal = None;
         let taped = rayon::in_place_scope(|scope| {
-            scope.spawn(|_| primal = Some(solve(model, slots, p, &x0, t0, t1, &o)));
+            scope.spawn(|_| {
+                primal = Some(solve(model, slots, p, &x0, t0, t1, &o).and_then(|mut traj| {
+                    attach(model, slots, p, &mut traj, &observed)?;
+                    Ok(traj)
+                }))
+            });
             let rec = problem
                 .record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)
                 .map_err(|e| {
@@ -161,7 +169,11 @@ pub(crate) fn adjoint_gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
                     );
                     underflow_in(e, &pass, |_| "that combination".into())
                 })?;
-            let (g, sweep) = problem.sweep(&rec, loss)?;
+            let (g, sweep) = problem.sweep(
+                &rec,
+                &real_values(model, slots, p, rec.trajectory(), &observed)?,
+                loss,
+            )?;
             Ok::<_, GradientError>((rec, g, sweep))
         });
         let primal = primal.expect("the scope ran the primal")?;
@@ -186,14 +198,26 @@ pub(crate) fn adjoint_gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
     })
 }
 
-/// `∂loss/∂x` at every saved point (`len·n` entries) and at the final state.
-fn state_adjoints<L: Loss>(
-    loss: &L,
-    traj: &Trajectory<f64>,
-) -> Result<(Vec<f64>, Vec<f64>), SimError> {
+/// The adjoints of a loss: `∂loss/∂x` at every saved point (`len·n`
+/// entries, save point after save point), at the final state, and of the
+/// attached observed variables (`len·m`).
+struct StateAdjoints {
+    saved: Vec<f64>,
+    last: Vec<f64>,
+    observed: Vec<f64>,
+}
+
+/// The adjoints of `loss` at `traj` (forward mode over the loss alone).
+fn state_adjoints<L: Loss>(loss: &L, traj: &Trajectory<f64>) -> Result<StateAdjoints, SimError> {
     let n = traj.n_states();
     let saved = traj.states();
-    let total = saved.len() + n;
+    let observed = traj.observed_variables().to_vec();
+    let mut y = Vec::with_capacity(traj.len() * observed.len());
+    for k in 0..traj.len() {
+        y.extend_from_slice(traj.observed(k));
+    }
+    let (len_x, len_y) = (saved.len(), y.len());
+    let total = len_x + n + len_y;
     let mut bar = vec![0.0; total];
     let constant = |v: &[f64]| v.iter().map(|&x| Lane::constant(x)).collect();
     let mut seeded = Trajectory::new(
@@ -205,6 +229,7 @@ fn state_adjoints<L: Loss>(
         traj.stats(),
         None,
     );
+    seeded.attach_observed(observed, constant(&y));
     for start in (0..total).step_by(LANES) {
         let end = total.min(start + LANES);
         for k in start..end {
@@ -219,14 +244,23 @@ fn state_adjoints<L: Loss>(
             *x = Lane::constant(x.re);
         }
     }
-    let final_bar = bar.split_off(saved.len());
-    Ok((bar, final_bar))
+    let observed = bar.split_off(len_x + n);
+    let last = bar.split_off(len_x);
+    Ok(StateAdjoints {
+        saved: bar,
+        last,
+        observed,
+    })
 }
 
-/// Entry `k` of the saved states of `traj`, then of its final state.
+/// Entry `k` of the saved states of `traj`, then of its final state, then
+/// of its observed variables.
 fn entry(traj: &mut Trajectory<Lane>, k: usize) -> &mut Lane {
+    let (len, n) = (traj.states().len(), traj.n_states());
+    if k >= len + n {
+        return &mut traj.observed_mut()[k - len - n];
+    }
     let (saved, last) = traj.states_mut();
-    let len = saved.len();
     if k < len {
         &mut saved[k]
     } else {
@@ -295,19 +329,31 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
         record(self.model, self.slots, &p, &x0, t0, t1, opts)
     }
 
-    /// The gradient from the backward sweep through `rec`, and the sweep's
-    /// right-hand-side evaluations.
+    /// The gradient from the backward sweep through `rec`, whose `f64`
+    /// values (with the loss's observed variables attached) are `traj`,
+    /// and the sweep's right-hand-side evaluations.
     fn sweep<T: Scalar, L: Loss>(
         &self,
         rec: &Recording<T>,
+        traj: &Trajectory<f64>,
         loss: &L,
     ) -> Result<(Vec<f64>, usize), GradientError> {
-        let (saved_bar, final_bar) = state_adjoints(loss, &rec.trajectory().values())?;
-        let adj = rec.sweep(self.model, self.slots, self.p, &saved_bar, &final_bar)?;
+        let mut bars = state_adjoints(loss, traj)?;
+        let mut p_direct = vec![0.0; self.p.len()];
+        pull_back(
+            self.model,
+            self.slots,
+            self.p,
+            traj,
+            &bars.observed,
+            &mut bars.saved,
+            &mut p_direct,
+        )?;
+        let adj = rec.sweep(self.model, self.slots, self.p, &bars.saved, &bars.last)?;
         let mut grad = self.initial_state_part(&adj.x0_bar);
         for (g, d) in grad.iter_mut().zip(self.dirs) {
             if let Direction::Param(i) = *d {
-                *g += adj.p_bar[i];
+                *g += adj.p_bar[i] + p_direct[i];
             }
         }
         Ok((grad, adj.evaluations))

@@ -43,6 +43,7 @@ use super::gradient::{
     underflow_in,
 };
 use super::loss::Loss;
+use super::observed::attach;
 use super::wrt::{Direction, Wrt, describe};
 use crate::trajectory::{Stats, Trajectory};
 use crate::{Model, Options, SaveAt, Scalar, SimError, Slots, solve};
@@ -95,11 +96,13 @@ pub(crate) struct Passes<'a, M, S> {
 
 impl<M: Model, S: Slots> Passes<'_, M, S> {
     /// Runs one pass in `T` with `dirs` (at most `T::PARTIALS`) seeded;
-    /// no direction in `f64` is the primal solve.
+    /// no direction in `f64` is the primal solve. The model's variables
+    /// `observed` are attached at the save points (for the loss).
     fn pass<T: Scalar>(
         &self,
         opts: &Options,
         dirs: &[Direction],
+        observed: &[usize],
     ) -> Result<Trajectory<T>, GradientError> {
         let Passes {
             model,
@@ -139,7 +142,7 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
         model
             .check_initial(t0, &x0_values, p, slots)
             .map_err(|source| SimError::Model { t: t0, source })?;
-        let traj = solve(model, slots, &pt, &x0, t0, t1, opts).map_err(|e| {
+        let mut traj = solve(model, slots, &pt, &x0, t0, t1, opts).map_err(|e| {
             let pass = match dirs.first() {
                 Some(&d) => format!(
                     "the forward-mode pass of {} direction(s) from {}",
@@ -151,27 +154,30 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
             underflow_in(e, &pass, |j| describe::<M>(dirs[j]))
         })?;
         check_growth::<M, T>(&traj, dirs)?;
+        attach(model, slots, &pt, &mut traj, observed)?;
         Ok(traj)
     }
 
     /// The primal `f64` solve and one pass in `T` per chunk of `width`
-    /// directions, all in parallel on rayon's thread pool. The primal's
-    /// error comes first, then the first failing pass in chunk order.
+    /// directions, all in parallel on rayon's thread pool, each with the
+    /// variables `observed` attached. The primal's error comes first, then
+    /// the first failing pass in chunk order.
     fn with_primal<T: Scalar>(
         &self,
         opts: &Options,
         dirs: &[Direction],
         width: usize,
+        observed: &[usize],
     ) -> Result<(Trajectory<f64>, Vec<Trajectory<T>>), GradientError>
     where
         M: Sync,
         S: Sync,
     {
         let (primal, passes) = rayon::join(
-            || self.pass::<f64>(opts, &[]),
+            || self.pass::<f64>(opts, &[], observed),
             || -> Vec<_> {
                 dirs.par_chunks(width)
-                    .map(|chunk| self.pass::<T>(opts, chunk))
+                    .map(|chunk| self.pass::<T>(opts, chunk, observed))
                     .collect()
             },
         );
@@ -291,7 +297,7 @@ fn chunked<M: Model + Sync, S: Slots + Sync, L: Loss, T: Scalar>(
     loss: &L,
     width: usize,
 ) -> Result<Gradient, GradientError> {
-    let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width)?;
+    let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width, &loss.observed())?;
     // The primal last, as the adjoint does.
     let losses = trajs
         .iter()
@@ -352,7 +358,7 @@ fn sensitivities<M: Model + Sync, S: Slots + Sync, T: Scalar>(
     width: usize,
 ) -> Result<TrajectorySensitivities, GradientError> {
     let n = M::STATES.len();
-    let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width)?;
+    let (primal, trajs) = passes.with_primal::<T>(opts, &dirs, width, &[])?;
     let mut sens = vec![DMatrix::zeros(n, dirs.len()); primal.len()];
     let mut value_spread = 0.0f64;
     for (c, (chunk, traj)) in dirs.chunks(width).zip(&trajs).enumerate() {

@@ -1,17 +1,18 @@
 //! Losses of simulated trajectories, written once for every scalar type and
-//! naming the states they read: the paper's checkpoint MSE
+//! naming the variables they read: the paper's checkpoint MSE
 //! ([`CheckpointMse`]) and the value of a state at the end of the span
 //! ([`FinalValue`]).
 //!
-//! A loss names states; a trajectory holds them by index. The
+//! A loss names variables; a trajectory holds states by index. The
 //! [`SensitivityProblem`](super::SensitivityProblem) binds a loss to its
 //! model ([`Loss::bind`]) before any solve: names are resolved against the
-//! model's [`Model::STATES`](crate::Model::STATES) (an unknown name is an
+//! model's [`Model::STATES`](crate::Model::STATES) and
+//! [`Model::VARIABLES`](crate::Model::VARIABLES) (an unknown name is an
 //! error listing the valid ones) and the checkpoints are checked against the
-//! span. Losses read states only: an algebraic variable would need the
-//! model's `observe` in the loss and its parameter derivatives in the
-//! adjoint, so it is refused by name (add it as a state, or compare the
-//! states it is computed from).
+//! span. A [`CheckpointMse`] may read algebraic variables too: the problem
+//! computes them at the save points with the model's `observe`, in the
+//! solve's number type, and the adjoint pulls their adjoints back through
+//! `observe` ([`Loss::observed`]); a [`FinalValue`] reads a state.
 
 use crate::error::{lookup, num};
 use crate::trajectory::Trajectory;
@@ -47,14 +48,15 @@ impl LossContext {
 
     /// The index of state `name`, or an error: [`SimError::UnknownName`]
     /// listing the states, or, for an algebraic variable of the model, a
-    /// message saying that losses read states only.
+    /// message saying that a final value reads states only.
     pub fn state(&self, name: &str) -> Result<usize, SimError> {
         if let Some(i) = self.states.iter().position(|s| *s == name) {
             return Ok(i);
         }
         if self.variables.contains(&name) {
             return Err(SimError::InvalidOptions(format!(
-                "`{name}` is an algebraic variable of model {}; a loss reads states only ({})",
+                "`{name}` is an algebraic variable of model {}; a final value reads a state \
+                 ({}): compare {name} in a CheckpointMse at the end of the span",
                 self.model,
                 self.states.join(", ")
             )));
@@ -92,59 +94,113 @@ pub trait Loss {
         let _ = context;
         Ok(None)
     }
+
+    /// The algebraic variables the loss reads (indices into
+    /// [`Model::VARIABLES`](crate::Model::VARIABLES)), once bound: the
+    /// sensitivity layer computes them at the save points with the model's
+    /// `observe` and attaches them to the trajectory
+    /// ([`Trajectory::observed`]), differentiated through the parameters
+    /// and states. None by default.
+    fn observed(&self) -> Vec<usize> {
+        Vec::new()
+    }
 }
 
-/// Indices of `names` in the model's states, once bound.
+/// Where a loss reads one of its variables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Source {
+    /// State `i` of the trajectory.
+    State(usize),
+    /// Entry `j` of the trajectory's attached observed variables.
+    Observed(usize),
+}
+
+/// The variables a loss reads, by name, and once bound where each is read.
 #[derive(Debug, Clone, PartialEq)]
 struct Variables {
     names: Vec<String>,
-    indices: Option<Vec<usize>>,
+    sources: Option<Vec<Source>>,
+    /// The algebraic variables read (indices into `Model::VARIABLES`),
+    /// in the order of [`Source::Observed`].
+    observed: Vec<usize>,
 }
 
 impl Variables {
     fn new(names: &[&str]) -> Self {
         Variables {
             names: names.iter().map(|s| s.to_string()).collect(),
-            indices: None,
+            sources: None,
+            observed: Vec::new(),
         }
     }
 
-    fn bound(&self, context: &LossContext) -> Result<Self, SimError> {
-        let indices = self
-            .names
-            .iter()
-            .map(|n| context.state(n))
-            .collect::<Result<_, _>>()?;
+    /// Resolves the names: states as states; with `algebraic`, any other
+    /// variable of the model through its `observe`; otherwise an algebraic
+    /// variable is an error ([`LossContext::state`]).
+    fn bound(&self, context: &LossContext, algebraic: bool) -> Result<Self, SimError> {
+        let mut observed = Vec::new();
+        let mut sources = Vec::with_capacity(self.names.len());
+        for n in &self.names {
+            if let Some(i) = context.states.iter().position(|s| s == n) {
+                sources.push(Source::State(i));
+            } else if algebraic {
+                let v = lookup("variable", context.variables, n)?;
+                let j = observed.iter().position(|&o| o == v).unwrap_or_else(|| {
+                    observed.push(v);
+                    observed.len() - 1
+                });
+                sources.push(Source::Observed(j));
+            } else {
+                sources.push(Source::State(context.state(n)?));
+            }
+        }
         Ok(Variables {
             names: self.names.clone(),
-            indices: Some(indices),
+            sources: Some(sources),
+            observed,
         })
     }
 
-    /// The state indices, or an error for a loss evaluated unbound.
-    fn indices(&self, loss: &str, n_states: usize) -> Result<&[usize], SimError> {
-        let indices = self.indices.as_deref().ok_or_else(|| {
+    /// Where each variable is read, or an error for a loss evaluated
+    /// unbound or on a trajectory without its states or observed variables.
+    fn sources<T: Scalar>(&self, loss: &str, traj: &Trajectory<T>) -> Result<&[Source], SimError> {
+        let sources = self.sources.as_deref().ok_or_else(|| {
             SimError::InvalidOptions(format!(
                 "{loss} over {} is not bound to a model; evaluate it through \
                  Simulation::problem (or call Loss::bind first)",
                 self.names.join(", ")
             ))
         })?;
-        match indices.iter().position(|&s| s >= n_states) {
-            Some(j) => Err(SimError::Mismatch(format!(
-                "{loss} reads `{}` (state index {}), but the trajectory has {n_states} states",
-                self.names[j], indices[j]
-            ))),
-            None => Ok(indices),
+        let n_states = traj.n_states();
+        for (j, s) in sources.iter().enumerate() {
+            if let Source::State(i) = *s
+                && i >= n_states
+            {
+                return Err(SimError::Mismatch(format!(
+                    "{loss} reads `{}` (state index {i}), but the trajectory has {n_states} states",
+                    self.names[j]
+                )));
+            }
         }
+        if !self.observed.is_empty() && traj.observed_variables() != self.observed {
+            return Err(SimError::Mismatch(format!(
+                "{loss} reads algebraic variables that the trajectory does not hold; \
+                 evaluate it through Simulation::problem, which observes them"
+            )));
+        }
+        Ok(sources)
     }
 }
 
-/// The paper's MSE over checkpoints `C` and states `S`, each state weighted:
-/// `1/(|C||S|) Σ_{c∈C} Σ_{s∈S} w_s (û_s(c) − u_s(c))²` (every `w_s = 1`
-/// unless [`CheckpointMse::weighted`]).
+/// The paper's MSE over checkpoints `C` and variables `S`, each variable
+/// weighted: `1/(|C||S|) Σ_{c∈C} Σ_{s∈S} w_s (û_s(c) − u_s(c))²` (every
+/// `w_s = 1` unless [`CheckpointMse::weighted`]).
 ///
-/// `targets[k][j]` is the target of state `names[j]` at `times[k]`.
+/// `targets[k][j]` is the target of variable `names[j]` at `times[k]`. A
+/// variable is a state or any algebraic variable of the model (computed by
+/// the model's `observe` at the checkpoints, and differentiated through
+/// it). With [`CheckpointMse::with_gaps`] a target may be missing: the sum
+/// skips it and the mean is over the targets present.
 ///
 /// ```
 /// use modia_runtime::CheckpointMse;
@@ -153,26 +209,44 @@ impl Variables {
 /// assert_eq!(loss.times(), &[0.5, 1.0]);
 /// // Shapes are checked at once; names when the problem binds the loss.
 /// assert!(CheckpointMse::new(&["x"], vec![1.0, 0.5], vec![vec![0.0], vec![0.0]]).is_err());
+/// // A missing sample is skipped, not compared with zero.
+/// let gaps = CheckpointMse::with_gaps(&["x"], vec![0.5, 1.0], vec![vec![None], vec![Some(2.0)]])?;
+/// assert_eq!(gaps.samples(), 1);
 /// # Ok::<(), modia_runtime::SimError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckpointMse {
     times: Vec<f64>,
     variables: Variables,
-    targets: Vec<Vec<f64>>,
+    targets: Vec<Vec<Option<f64>>>,
     weights: Vec<f64>,
 }
 
 impl CheckpointMse {
-    /// The MSE of the states `names` against `targets` at `times`.
+    /// The MSE of the variables `names` against `targets` at `times`.
     ///
     /// Fails unless there is at least one checkpoint and one name, the
     /// times are finite and increasing, and there is one row of
     /// `names.len()` finite targets per checkpoint.
     pub fn new(names: &[&str], times: Vec<f64>, targets: Vec<Vec<f64>>) -> Result<Self, SimError> {
+        let rows = targets
+            .into_iter()
+            .map(|r| r.into_iter().map(Some).collect())
+            .collect();
+        Self::with_gaps(names, times, rows)
+    }
+
+    /// The same with missing targets (`None`), which the loss skips.
+    ///
+    /// Fails as [`CheckpointMse::new`], and if no target is present.
+    pub fn with_gaps(
+        names: &[&str],
+        times: Vec<f64>,
+        targets: Vec<Vec<Option<f64>>>,
+    ) -> Result<Self, SimError> {
         let bad = |m: String| Err(SimError::InvalidOptions(format!("CheckpointMse {m}")));
         if times.is_empty() || names.is_empty() {
-            return bad("needs at least one checkpoint and one state".into());
+            return bad("needs at least one checkpoint and one variable".into());
         }
         if targets.len() != times.len() {
             return bad(format!(
@@ -183,7 +257,7 @@ impl CheckpointMse {
         }
         if let Some(k) = targets.iter().position(|r| r.len() != names.len()) {
             return bad(format!(
-                "target row {k} has {} entries for {} states ({})",
+                "target row {k} has {} entries for {} variables ({})",
                 targets[k].len(),
                 names.len(),
                 names.join(", ")
@@ -200,14 +274,20 @@ impl CheckpointMse {
             ));
         }
         for (k, row) in targets.iter().enumerate() {
-            if let Some(j) = row.iter().position(|u| !u.is_finite()) {
+            if let Some(j) = row.iter().position(|u| u.is_some_and(|u| !u.is_finite())) {
                 return bad(format!(
                     "target of `{}` at checkpoint {k} (t = {}) is {}",
                     names[j],
                     num(times[k]),
-                    row[j]
+                    row[j].unwrap_or_default()
                 ));
             }
+        }
+        if targets.iter().flatten().all(Option::is_none) {
+            return bad(format!(
+                "has no target present (every sample of {} is missing)",
+                names.join(", ")
+            ));
         }
         Ok(CheckpointMse {
             times,
@@ -217,13 +297,14 @@ impl CheckpointMse {
         })
     }
 
-    /// The same loss with state `names[j]` weighted by `weights[j]`
-    /// (finite, not negative), e.g. to balance states of different scales.
+    /// The same loss with variable `names[j]` weighted by `weights[j]`
+    /// (finite, not negative), e.g. to balance variables of different
+    /// scales (`1/σ²` for a noise level σ, `1/scale²` for a normalised MSE).
     pub fn weighted(mut self, weights: &[f64]) -> Result<Self, SimError> {
         let names = &self.variables.names;
         if weights.len() != names.len() {
             return Err(SimError::InvalidOptions(format!(
-                "CheckpointMse has {} states ({}) but {} weights were given",
+                "CheckpointMse has {} variables ({}) but {} weights were given",
                 names.len(),
                 names.join(", "),
                 weights.len()
@@ -244,14 +325,24 @@ impl CheckpointMse {
         &self.times
     }
 
-    /// The compared states `S`, by name.
+    /// The compared variables `S`, by name.
     pub fn names(&self) -> &[String] {
         &self.variables.names
     }
 
-    /// `|C|` rows of `|S|` targets.
-    pub fn targets(&self) -> &[Vec<f64>] {
+    /// `|C|` rows of `|S|` targets, `None` where a sample is missing.
+    pub fn targets(&self) -> &[Vec<Option<f64>>] {
         &self.targets
+    }
+
+    /// The weight of each variable.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// The number of targets present: the mean's denominator.
+    pub fn samples(&self) -> usize {
+        self.targets.iter().flatten().filter(|u| u.is_some()).count()
     }
 
     /// The loss over the first `n` checkpoints only (all of them if `n`
@@ -266,8 +357,16 @@ impl CheckpointMse {
         }
     }
 
+    /// The weighted sum of squared differences over the targets present
+    /// (the MSE times [`CheckpointMse::samples`]); fails as [`Loss::eval`].
+    pub fn sum_of_squares<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
+        let mut sum = T::zero();
+        self.for_each_difference(traj, |j, d| sum += d * d * self.weights[j])?;
+        Ok(sum)
+    }
+
     /// The largest deviation `max |x_s(c) − u_s(c)|` over the checkpoints
-    /// and states (the paper's `d_max`, unweighted), from the values of
+    /// and variables (the paper's `d_max`, unweighted), from the values of
     /// `traj`; fails as [`Loss::eval`].
     pub fn max_deviation<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<f64, SimError> {
         let mut d_max = 0.0f64;
@@ -275,15 +374,15 @@ impl CheckpointMse {
         Ok(d_max)
     }
 
-    /// Calls `f` with `j` and `x_s(c) − u_s(c)` for every checkpoint and
-    /// state `s = names[j]`, or fails if the loss is not bound or a
+    /// Calls `f` with `j` and `x_s(c) − u_s(c)` for every target present
+    /// of variable `s = names[j]`, or fails if the loss is not bound or a
     /// checkpoint is not a save time of `traj`.
     fn for_each_difference<T: Scalar>(
         &self,
         traj: &Trajectory<T>,
         mut f: impl FnMut(usize, T),
     ) -> Result<(), SimError> {
-        let states = self.variables.indices("CheckpointMse", traj.n_states())?;
+        let sources = self.variables.sources("CheckpointMse", traj)?;
         let ts = traj.times();
         for (c, row) in self.times.iter().zip(&self.targets) {
             let k = ts.binary_search_by(|t| t.total_cmp(c)).map_err(|_| {
@@ -293,9 +392,15 @@ impl CheckpointMse {
                     num(*c)
                 ))
             })?;
-            let x = traj.saved(k);
-            for (j, (&s, &u)) in states.iter().zip(row).enumerate() {
-                f(j, x[s] - u);
+            let (x, y) = (traj.saved(k), traj.observed(k));
+            for (j, (&s, u)) in sources.iter().zip(row).enumerate() {
+                if let Some(u) = *u {
+                    let v = match s {
+                        Source::State(i) => x[i],
+                        Source::Observed(i) => y[i],
+                    };
+                    f(j, v - u);
+                }
             }
         }
         Ok(())
@@ -304,18 +409,20 @@ impl CheckpointMse {
 
 impl Loss for CheckpointMse {
     fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
-        let mut sum = T::zero();
-        self.for_each_difference(traj, |j, d| sum += d * d * self.weights[j])?;
-        Ok(sum / (self.times.len() * self.weights.len()) as f64)
+        Ok(self.sum_of_squares(traj)? / self.samples() as f64)
     }
 
     fn checkpoints(&self) -> Option<Vec<f64>> {
         Some(self.times.clone())
     }
 
+    fn observed(&self) -> Vec<usize> {
+        self.variables.observed.clone()
+    }
+
     /// Resolves the names and checks the checkpoints against the span.
     fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
-        let variables = self.variables.bound(context)?;
+        let variables = self.variables.bound(context, true)?;
         let (t0, t1) = (context.t0, context.t1);
         if let Some(k) = self.times.iter().position(|&c| !(t0..=t1).contains(&c)) {
             return Err(SimError::InvalidOptions(format!(
@@ -350,13 +457,15 @@ impl FinalValue {
 
 impl Loss for FinalValue {
     fn eval<T: Scalar>(&self, traj: &Trajectory<T>) -> Result<T, SimError> {
-        let i = self.variables.indices("FinalValue", traj.n_states())?[0];
-        Ok(traj.final_state()[i])
+        match self.variables.sources("FinalValue", traj)?[0] {
+            Source::State(i) => Ok(traj.final_state()[i]),
+            Source::Observed(_) => unreachable!("a FinalValue binds states only"),
+        }
     }
 
     fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
         Ok(Some(FinalValue {
-            variables: self.variables.bound(context)?,
+            variables: self.variables.bound(context, false)?,
         }))
     }
 }
@@ -401,7 +510,7 @@ mod tests {
         );
         assert_eq!(
             message(CheckpointMse::new(&names, vec![1.0], vec![vec![0.0]])),
-            "invalid options: CheckpointMse target row 0 has 1 entries for 2 states (x, v)"
+            "invalid options: CheckpointMse target row 0 has 1 entries for 2 variables (x, v)"
         );
         assert_eq!(
             message(CheckpointMse::new(&names, vec![f64::NAN], vec![row(0.0)])),
@@ -420,7 +529,7 @@ mod tests {
         let ok = CheckpointMse::new(&names, vec![1.0], vec![row(0.0)]).unwrap();
         assert_eq!(
             message(ok.clone().weighted(&[1.0])),
-            "invalid options: CheckpointMse has 2 states (x, v) but 1 weights were given"
+            "invalid options: CheckpointMse has 2 variables (x, v) but 1 weights were given"
         );
         assert_eq!(
             message(ok.weighted(&[1.0, -2.0])),

@@ -14,6 +14,7 @@ mod forward;
 mod gradient;
 pub mod jacobian;
 mod loss;
+mod observed;
 mod problem;
 mod wrt;
 

@@ -368,7 +368,8 @@ mod tests {
             .unwrap();
         let mut sum = 0.0;
         for (k, row) in loss.targets().iter().enumerate() {
-            sum += (sol["x"][k] - row[0]).powi(2) + 0.5 * (sol["v"][k] - row[1]).powi(2);
+            let (x, v) = (row[0].unwrap(), row[1].unwrap());
+            sum += (sol["x"][k] - x).powi(2) + 0.5 * (sol["v"][k] - v).powi(2);
         }
         sum / 6.0
     }
@@ -528,14 +529,17 @@ mod tests {
         let e = prob
             .gradient(&loss, &Wrt::all_params(), Method::Auto)
             .unwrap_err();
-        assert_eq!(e.to_string(), "unknown state `q`; valid state names: x, v");
+        assert_eq!(
+            e.to_string(),
+            "unknown variable `q`; valid variable names: x, v, E, der(x), der(v)"
+        );
         let e = prob
             .gradient(&FinalValue::new("E"), &Wrt::all_params(), Method::Adjoint)
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: `E` is an algebraic variable of model Oscillator; a loss reads \
-             states only (x, v)"
+            "invalid options: `E` is an algebraic variable of model Oscillator; a final value \
+             reads a state (x, v): compare E in a CheckpointMse at the end of the span"
         );
         let e = prob
             .gradient(
@@ -552,6 +556,77 @@ mod tests {
             .gradient(&FinalValue::new("x"), &Wrt::init(&["E"]), Method::Auto)
             .unwrap_err();
         assert_eq!(e.to_string(), "unknown state `E`; valid state names: x, v");
+    }
+
+    #[test]
+    fn algebraic_variables_with_gaps_are_differentiated_through_observe() {
+        // E = (v² + w2·x²)/2 reads the parameter w2 directly, and der(v)
+        // = −w2·x too: the adjoint needs their direct parameter part.
+        let times = vec![0.5, 1.0, 1.5, 2.0];
+        let rows = vec![
+            vec![Some(0.9), None],
+            vec![None, Some(-1.0)],
+            vec![Some(1.2), Some(-0.4)],
+            vec![Some(1.0), None],
+        ];
+        let loss = CheckpointMse::with_gaps(&["E", "der(v)"], times.clone(), rows.clone())
+            .unwrap()
+            .weighted(&[1.0, 0.5])
+            .unwrap();
+        assert_eq!(loss.samples(), 5);
+        let by_hand = |sim: &Simulation<Oscillator>| {
+            let opts = tight().saveat(times.clone());
+            let sol = sim.simulate(0.0, 2.0, &opts).unwrap();
+            let mut sum = 0.0;
+            for (k, row) in rows.iter().enumerate() {
+                for (j, (name, w)) in [("E", 1.0), ("der(v)", 0.5)].iter().enumerate() {
+                    if let Some(u) = row[j] {
+                        sum += w * (sol[*name][k] - u).powi(2);
+                    }
+                }
+            }
+            sum / 5.0
+        };
+        let sim = oscillator();
+        let prob = sim.problem(0.0, 2.0, &tight()).unwrap();
+        let wrt = Wrt::params(&["w2"]).and(Wrt::init(&["v", "x"]));
+        let forward = prob
+            .gradient(&loss, &wrt, Method::Forward { width: 4 })
+            .unwrap();
+        let adjoint = prob.gradient(&loss, &wrt, Method::Adjoint).unwrap();
+        assert!(close(forward.value, by_hand(&sim), 1e-10));
+        assert!(close(adjoint.value, forward.value, 1e-12));
+        let h = 1e-5;
+        let fd = |set: &dyn Fn(&mut Simulation<Oscillator>, f64)| {
+            let (mut up, mut down) = (oscillator(), oscillator());
+            set(&mut up, h);
+            set(&mut down, -h);
+            (by_hand(&up) - by_hand(&down)) / (2.0 * h)
+        };
+        let expected = [
+            fd(&|s, d| {
+                s.set("w2", 2.0 + d).unwrap();
+            }),
+            fd(&|s, d| {
+                s.set_init("v", 0.3 + d).unwrap();
+            }),
+            fd(&|s, d| {
+                s.set_init("x", 1.0 + d).unwrap();
+            }),
+        ];
+        for j in 0..3 {
+            let (f, a) = (forward.gradient[j], adjoint.gradient[j]);
+            assert!(close(f, expected[j], 1e-6), "forward {j}: {f} vs {}", expected[j]);
+            assert!(close(a, f, 1e-8), "adjoint {j}: {a} vs {f}");
+        }
+        // Unbound, or on a trajectory without them, the variables are an error.
+        let traj = crate::solve(&Oscillator, &(), &[1.0, 1.0], &[1.0, 0.0], 0.0, 2.0, &tight().saveat(times.clone())).unwrap();
+        let bound = loss.bind(&LossContext::of::<Oscillator>(0.0, 2.0)).unwrap().unwrap();
+        assert_eq!(
+            bound.eval(&traj).unwrap_err().to_string(),
+            "CheckpointMse reads algebraic variables that the trajectory does not hold; \
+             evaluate it through Simulation::problem, which observes them"
+        );
     }
 
     #[test]
