@@ -92,6 +92,7 @@ impl Slots for HandNetwork {
             inputs: 9,
             outputs: 2,
             weights: 0,
+            fixed: 0,
         })
     }
     #[inline]

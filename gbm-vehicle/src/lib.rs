@@ -4,7 +4,6 @@
 //! * [`grey_box`]: the paper's network in the normal-load slot.
 //! * [`training`]: the paper's growing-horizon training of that network.
 //! * [`plots`]: the paper's figures (tracks, yaw angle, normal loads).
-//! * [`interrupt`]: stopping a run cleanly on SIGINT or SIGTERM.
 //! * [`functions`]: the elementary functions of the model (smooth pole, magic
 //!   formula, zero-slip-safe friction and magnitude, normal loads), generic
 //!   over the scalar so `model!` code can call them.
@@ -19,7 +18,6 @@ pub mod experiment;
 pub mod functions;
 pub mod grey_box;
 pub mod hand_written;
-pub mod interrupt;
 pub mod maneuver;
 pub mod model;
 pub mod plots;

@@ -16,7 +16,7 @@ use clap::Parser;
 use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
-use gbm_vehicle::interrupt::{Interrupt, Interrupted};
+use modia_runtime::train::{Interrupt, Interrupted};
 use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::training::{TrainingSetup, save_weights, train_paper_network, validate};
 use modia_runtime::Method;
@@ -254,14 +254,14 @@ fn train(
     let mut horizon = 0;
     let mut failed = None;
     let trained = train_paper_network(setup, |it| {
-        if it.checkpoints != horizon || it.iteration % 500 == 0 && it.iteration > 0 {
-            horizon = it.checkpoints;
+        if it.horizon.unwrap_or(32) != horizon || it.iteration % 500 == 0 && it.iteration > 0 {
+            horizon = it.horizon.unwrap_or(32);
             let printed = writeln!(
                 console,
                 "  step {:>6}  horizon {:>2} checkpoints (to {:>6.3} s)  loss {:>10.4e} m²  d_max {:>8.4} m  {:>7.1?}",
                 it.iteration,
-                it.checkpoints,
-                10.0 / 32.0 * it.checkpoints as f64,
+                it.horizon.unwrap_or(32),
+                10.0 / 32.0 * it.horizon.unwrap_or(32) as f64,
                 it.loss,
                 it.d_max,
                 started.elapsed()
@@ -287,7 +287,7 @@ fn train(
             console,
             "\ntraining interrupted after {} steps ({} checkpoints in the horizon, loss {:.4e} m², d_max {:.4} m); the weights reached are in {}",
             t.iterations,
-            t.last.checkpoints,
+            t.last.horizon.unwrap_or(32),
             t.last.loss,
             t.last.d_max,
             path.display()
@@ -304,7 +304,7 @@ fn train(
         },
         t.iterations,
         started.elapsed(),
-        t.stages.last().map_or(0, |s| s.checkpoints),
+        t.stages.last().map_or(0, |s| s.horizon.unwrap_or(32)),
         t.last.loss,
         t.last.d_max
     )?;

@@ -11,7 +11,9 @@
 use crate::Maneuver;
 use crate::experiment::options;
 use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
-use modia_runtime::train::{Adam, GrowingHorizon, Iteration, Setup, Training, train};
+use modia_runtime::train::{
+    Adam, Dataset, Experiment, Iteration, Schedule, Settings, Trainer, Training,
+};
 use modia_runtime::{Method, Slot, Wrt};
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -72,24 +74,25 @@ pub fn train_paper_network(
     let mut sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
     let weights = sim.slot_weights("fxz")?;
     let opts = options(&maneuver, setup.rtol, setup.atol, 0.05);
-    let horizon = GrowingHorizon {
-        data: paper_loss(&maneuver, checkpoints())?.first(setup.checkpoints),
-        initial: 3,
-        threshold: setup.threshold,
-        max_stage_iterations: setup.max_stage_iterations,
-    };
-    let training = train(
-        &mut sim,
-        &Setup {
-            t0: 0.0,
-            options: &opts,
-            method: setup.method,
+    let loss = paper_loss(&maneuver, checkpoints())?.first(setup.checkpoints);
+    let names: Vec<&str> = loss.names().iter().map(String::as_str).collect();
+    let p1 = Experiment::new("p1", &names, loss.times().to_vec(), loss.targets().to_vec())?;
+    let data = Dataset::new(vec![p1])?;
+    let settings = Settings {
+        method: setup.method,
+        schedule: Schedule::Growing {
+            initial: 3,
+            threshold: setup.threshold,
+            max_stage_iterations: setup.max_stage_iterations,
         },
-        &Wrt::param_range(weights.clone()),
-        &horizon,
-        &mut Adam::new(setup.learning_rate),
-        observe,
-    )?;
+        seed: setup.seed,
+        ..Settings::default()
+    };
+    let wrt = Wrt::param_range(weights.clone());
+    let training = Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(setup.learning_rate))
+        .settings(settings)
+        .observe(observe)
+        .run()?;
     Ok(TrainedNetwork {
         theta: sim.parameters()[weights].to_vec(),
         training,

@@ -19,6 +19,7 @@
 //! # Ok::<(), modia_runtime::SimError>(())
 //! ```
 
+use crate::ann::Scaling;
 use crate::error::lookup;
 use crate::sensitivity::SensitivityProblem;
 use crate::{Model, Options, SimError, Slots, Solution, solve};
@@ -87,18 +88,61 @@ impl<M: Model, S: Slots> Simulation<M, S> {
             .collect()
     }
 
-    /// Where the weights of slot `name` sit in the flat parameter vector,
-    /// e.g. to differentiate with respect to all of them.
+    /// Where the trained weights of slot `name` sit in the flat parameter
+    /// vector, e.g. to differentiate with respect to all of them or to
+    /// train them: every weight but the ones it sets rather than trains
+    /// ([`Slot::fixed_weights`](crate::Slot::fixed_weights), the input map
+    /// of a [`Prescaled`](crate::ann::Prescaled) network).
     pub fn slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
+        let all = self.all_slot_weights(name)?;
+        let k = self.slot_index(name)?;
+        let fixed = self.slots.shape(k).map_or(0, |s| s.fixed);
+        Ok(all.start + fixed..all.end)
+    }
+
+    /// Sets the input map of slot `name`, a
+    /// [`Prescaled`](crate::ann::Prescaled) network: the entries it sets
+    /// rather than trains, `offset` then `scale`, one of each per input.
+    pub fn set_prescaler(&mut self, name: &str, scaling: &Scaling) -> Result<&mut Self, SimError> {
+        let all = self.all_slot_weights(name)?;
+        let k = self.slot_index(name)?;
+        let shape = self.slots.shape(k);
+        let inputs = shape.map_or(0, |s| s.inputs);
+        if shape.map_or(0, |s| s.fixed) != 2 * inputs || scaling.offset.len() != inputs {
+            return Err(SimError::Mismatch(format!(
+                "slot `{name}` has no input map for {} inputs (wrap its network in ann::Prescaled)",
+                scaling.offset.len()
+            )));
+        }
+        let values = scaling.offset.iter().chain(&scaling.scale);
+        if let Some(v) = values.clone().find(|v| !v.is_finite()) {
+            return Err(SimError::InvalidOptions(format!(
+                "the input map of slot `{name}` has the entry {v}; it must be finite"
+            )));
+        }
+        let n = M::PARAMETERS.len();
+        for (w, &v) in self.weights[all.start - n..].iter_mut().zip(values) {
+            *w = v;
+        }
+        Ok(self)
+    }
+
+    /// The index of slot `name`.
+    fn slot_index(&self, name: &str) -> Result<usize, SimError> {
         let slots = self.model.structure().slots;
-        let k = slots
+        slots
             .iter()
             .position(|s| s.name == name)
             .ok_or_else(|| SimError::UnknownName {
                 kind: "slot",
                 name: name.to_string(),
                 valid: slots.iter().map(|s| s.name).collect(),
-            })?;
+            })
+    }
+
+    /// Where all weights of slot `name` sit in the flat parameter vector.
+    fn all_slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
+        let k = self.slot_index(name)?;
         let mut start = M::PARAMETERS.len();
         for j in 0..k {
             start += self.slots.shape(j).map_or(0, |s| s.weights);

@@ -21,8 +21,15 @@ pub trait Slot {
     fn n_inputs(&self) -> usize;
     /// Number of outputs it produces.
     fn n_outputs(&self) -> usize;
-    /// Number of trainable weights.
+    /// Number of weights (its part of the flat parameter vector).
     fn n_weights(&self) -> usize;
+    /// How many of the weights, at their start, are set rather than
+    /// trained (a [`crate::ann::Prescaled`] input map): named entries of
+    /// the parameter vector that [`crate::Simulation::slot_weights`]
+    /// leaves out. None by default.
+    fn fixed_weights(&self) -> usize {
+        0
+    }
     /// Whether the model must evaluate the original equations first; their
     /// results are in `outputs` when [`Slot::eval`] is called.
     fn needs_physics(&self) -> bool;
@@ -211,8 +218,11 @@ pub struct SlotShape {
     pub inputs: usize,
     /// Outputs produced.
     pub outputs: usize,
-    /// Trainable weights.
+    /// Weights (its part of the flat parameter vector).
     pub weights: usize,
+    /// How many of them, at their start, are set rather than trained
+    /// ([`Slot::fixed_weights`]).
+    pub fixed: usize,
 }
 
 /// Every slot is computed by the original physics.
@@ -252,6 +262,7 @@ fn shape_of<A: Slot>(a: &A) -> SlotShape {
         inputs: a.n_inputs(),
         outputs: a.n_outputs(),
         weights: a.n_weights(),
+        fixed: a.fixed_weights(),
     }
 }
 

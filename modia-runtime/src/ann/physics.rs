@@ -51,6 +51,9 @@ impl<N: Slot> Slot for Residual<N> {
     fn n_weights(&self) -> usize {
         self.0.n_weights()
     }
+    fn fixed_weights(&self) -> usize {
+        self.0.fixed_weights()
+    }
     fn needs_physics(&self) -> bool {
         true
     }

@@ -67,7 +67,9 @@ use nalgebra::DMatrix;
 /// (3 directions on one state: 3.45 against 6.75) and a network's weights go
 /// adjoint (232 weights on 2 threads: 37 against 6.75), unless there are
 /// enough threads to run the forward passes side by side.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize,
+)]
 pub enum Method {
     /// Forward mode: passes of `width` seeded directions (1, 2, 4, 8 or 16)
     /// in parallel, beside the `f64` solve whose loss is the value.

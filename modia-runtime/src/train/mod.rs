@@ -1,45 +1,91 @@
-//! Training parameters (typically the weights of ANN slots) on
-//! trajectories: the Adam optimiser and the growing-horizon scheme of the
-//! grey-box paper, with gradients of a [`crate::SensitivityProblem`] by
-//! forward mode or the adjoint ([`crate::Method`]).
+//! Training on a modeler's own data: physical parameters and the weights
+//! of ANN slots fitted to measured experiments.
 //!
-//! A growing horizon fits the first few checkpoints of a trajectory, then
-//! adds one checkpoint at a time, each stage starting from the parameters
-//! the last one reached, so that the optimiser never faces the whole,
-//! badly conditioned long-horizon loss from a random start.
+//! * [`Dataset`]: experiments, each with its own parameter overrides,
+//!   initial values, sample times and measured variables (any variable of
+//!   the model by name; missing samples are skipped), built in code or read
+//!   from CSV files and a JSON manifest, with errors that name file, line
+//!   and column.
+//! * [`Trainer`]: the loss over every experiment ([`Fit`]: the paper's MSE
+//!   or one normalised per variable, an L2 regulariser on the weights),
+//!   gradients of all experiments in parallel on rayon's pool by a
+//!   [`crate::SensitivityProblem`] each, on the whole horizon or the
+//!   paper's growing one ([`Schedule`]), with single or multiple shooting
+//!   ([`Shooting`]), stepped by an [`Optimizer`] ([`Adam`] with schedules
+//!   and clipping, [`Lbfgs`] through `argmin`, or the user's own) in
+//!   bounded variables ([`Bounds`]).
+//! * Runs that survive interruption: the whole state is written
+//!   atomically to a checkpoint after every stage and every few steps,
+//!   and on SIGINT or SIGTERM ([`Interrupt`]); a resumed run ends exactly
+//!   where an uninterrupted one does. A [`TrainingRecord`] keeps the
+//!   settings, the stages and their wall times, and the trained values.
+//! * [`fit_prescaler`]: an input map for a [`crate::ann::Prescaled`]
+//!   network, fitted to the range of its inputs along the experiments.
+//!
+//! Estimating the time constant of a first-order lag from a CSV file:
 //!
 //! ```
-//! use modia_runtime::ann::{Activation, Mlp};
-//! use modia_runtime::train::{Adam, GrowingHorizon, Setup, train};
-//! use modia_runtime::{CheckpointMse, Method, Options, Simulation, Wrt, model};
+//! use modia_runtime::train::{Dataset, Experiment, Lbfgs, Schedule, Settings, Trainer};
+//! use modia_runtime::{Options, Simulation, Wrt, model};
 //!
 //! model! {
-//!     model Decay {
-//!         param k = 0.8;
-//!         var x(init = 2.0), r;
-//!         equations { der(x) = -r; #[replace_with_ann(rate, inputs = [x])] r = k * x; }
+//!     model Lag {
+//!         param T = 0.5, k = 2.0;
+//!         var y(init = 0.0);
+//!         equations { T * der(y) = k - y; }
 //!     }
 //! }
 //!
-//! // Measurements of x: the physics' solution 2 exp(-0.8 t).
-//! let times: Vec<f64> = (1..=8).map(|k| 0.25 * k as f64).collect();
-//! let targets = times.iter().map(|t| vec![2.0 * (-0.8 * t).exp()]).collect();
-//! let data = CheckpointMse::new(&["x"], times, targets)?;
+//! // Measurements y(t) = 2 (1 − exp(−t/0.8)), written as a user would have them.
+//! let dir = std::env::temp_dir().join(format!("modia-train-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let mut csv = String::from("time,y\n");
+//! for k in 1..=20 {
+//!     let t = 0.25 * k as f64;
+//!     csv += &format!("{t},{}\n", 2.0 * (1.0 - (-t / 0.8).exp()));
+//! }
+//! std::fs::write(dir.join("step.csv"), csv)?;
 //!
-//! let net = Mlp::new(&[1, 8, 1], &[Activation::Tanh, Activation::Identity])?.with_seed(1);
-//! let mut sim = Simulation::with_slots(Decay, (net,))?;
-//! let opts = Options::default().rtol(1e-8);
-//! let setup = Setup { t0: 0.0, options: &opts, method: Method::Adjoint };
-//! let horizon = GrowingHorizon { data, initial: 2, threshold: 0.01, max_stage_iterations: 2000 };
-//! let wrt = Wrt::param_range(sim.slot_weights("rate")?);
-//! # use std::ops::ControlFlow;
-//! let training = train(&mut sim, &setup, &wrt, &horizon, &mut Adam::new(0.02), |_| ControlFlow::Continue(()))?;
-//! assert!(training.finished && training.last.d_max < 0.01);
+//! let data = Dataset::new(vec![Experiment::read_csv("step", &dir.join("step.csv"))?])?;
+//! let mut sim = Simulation::new(Lag);
+//! let opts = Options::default().rtol(1e-10).atol(1e-12);
+//! let settings = Settings {
+//!     schedule: Schedule::Whole { iterations: 100, tolerance: 1e-10 },
+//!     ..Settings::default()
+//! };
+//! let wrt = Wrt::params(&["T"]);
+//! let training = Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::default())
+//!     .settings(settings)
+//!     .run()?;
+//! assert!(training.finished);
+//! assert!((sim.parameters()[0] - 0.8).abs() < 1e-6);
+//! # std::fs::remove_dir_all(&dir)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
 mod adam;
-mod horizon;
+mod bounds;
+mod checkpoint;
+mod csv;
+mod dataset;
+mod interrupt;
+mod lbfgs;
+mod objective;
+mod optimizer;
+mod prescaler;
+mod progress;
+mod record;
+mod segments;
+mod trainer;
 
-pub use adam::{Adam, AdamError};
-pub use horizon::{GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train};
+pub use adam::{Adam, Schedule as LearningRate};
+pub use bounds::{Bound, Bounds};
+pub use dataset::{Dataset, DatasetError, Experiment};
+pub use interrupt::{Interrupt, Interrupted};
+pub use lbfgs::Lbfgs;
+pub use objective::{Evaluation, Fit, Shooting};
+pub use optimizer::{Optimizer, OptimizerError, StepError, StepOutcome};
+pub use prescaler::fit_prescaler;
+pub use progress::Progress;
+pub use record::{StageRecord, TrainingRecord};
+pub use trainer::{Iteration, Schedule, Settings, TrainError, Trainer, Training};
