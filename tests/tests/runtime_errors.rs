@@ -111,24 +111,24 @@ fn a_nan_input_scaling_offset_is_refused() {
 fn adam_refuses_a_nan_gradient_and_keeps_the_weights() {
     let mut adam = Adam::new(0.1);
     let mut x = [1.0, 2.0];
-    adam.step(&mut x, &[0.5, -0.5]).unwrap();
+    adam.update(&mut x, &[0.5, -0.5]).unwrap();
     let before = x;
-    let err = adam.step(&mut x, &[0.5, f64::NAN]).unwrap_err();
+    let err = adam.update(&mut x, &[0.5, f64::NAN]).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "Adam step 2: gradient entry 1 is NaN; the weights were not changed"
+        "Adam step 2: gradient entry 1 is NaN; the parameters were not changed"
     );
     assert_eq!(x, before);
     assert_eq!(adam.steps(), 1, "the refused step does not count");
-    let err = adam.step(&mut x, &[0.5]).unwrap_err();
+    let err = adam.update(&mut x, &[0.5]).unwrap_err();
     assert_eq!(
         err.to_string(),
         "Adam step 2: 1 gradient entries for 2 parameters"
     );
-    let err = Adam::new(f64::NAN).step(&mut x, &[0.5, 0.5]).unwrap_err();
+    let err = Adam::new(f64::NAN).update(&mut x, &[0.5, 0.5]).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "Adam step 1: the learning rate is NaN; it must be positive and finite"
+        "Adam: the learning rate is NaN; it must be positive and finite"
     );
 }
 
@@ -175,7 +175,9 @@ fn training_refuses_invalid_settings_before_any_step() {
     let err = train_rate(0.01, &mut Adam::new(f64::INFINITY)).unwrap_err();
     assert_eq!(
         err,
-        TrainError::Invalid("the learning rate is inf; it must be positive and finite".into())
+        TrainError::Invalid(
+            "Adam: the learning rate is inf; it must be positive and finite".into()
+        )
     );
 }
 

@@ -3,7 +3,7 @@
 //! is below a threshold, then add the next checkpoint and go on from the
 //! parameters reached, until the whole trajectory is fitted.
 
-use super::{Adam, AdamError};
+use super::{Adam, Optimizer, OptimizerError};
 use crate::error::num;
 use crate::sensitivity::{CheckpointMse, Direction, GradientError, Loss, LossContext, Method, Wrt};
 use crate::trajectory::Trajectory;
@@ -103,7 +103,7 @@ pub enum TrainError {
         /// Checkpoints in the horizon then.
         checkpoints: usize,
         /// Why.
-        source: AdamError,
+        source: OptimizerError,
     },
 }
 
@@ -182,7 +182,8 @@ fn check_settings(t0: f64, horizon: &GrowingHorizon, adam: &Adam) -> Result<(), 
             num(first)
         ));
     }
-    adam.check_settings().map_err(TrainError::Invalid)
+    adam.check_settings()
+        .map_err(|e| TrainError::Invalid(e.to_string()))
 }
 
 /// Trains the parameters `wrt` of `sim` (entries of its flat parameter
@@ -289,7 +290,7 @@ pub fn train<M: Model + Sync, S: Slots + Sync>(
                 last,
             });
         }
-        adam.step(&mut x, &g.gradient)
+        adam.update(&mut x, &g.gradient)
             .map_err(|source| TrainError::Step {
                 iteration,
                 checkpoints: n,

@@ -1,7 +1,10 @@
 //! Training parameters (typically the weights of ANN slots) on
-//! trajectories: the Adam optimiser and the growing-horizon scheme of the
-//! grey-box paper, with gradients of a [`crate::SensitivityProblem`] by
-//! forward mode or the adjoint ([`crate::Method`]).
+//! trajectories: optimisers behind one [`Optimizer`] trait (Adam with
+//! learning-rate schedules and gradient clipping; L-BFGS with a line search
+//! for parameter estimation), [`Bounds`] on parameters by
+//! reparameterisation, and the growing-horizon scheme of the grey-box
+//! paper, with gradients of a [`crate::SensitivityProblem`] by forward mode
+//! or the adjoint ([`crate::Method`]).
 //!
 //! A growing horizon fits the first few checkpoints of a trajectory, then
 //! adds one checkpoint at a time, each stage starting from the parameters
@@ -39,7 +42,18 @@
 //! ```
 
 mod adam;
+mod bounds;
 mod horizon;
+mod lbfgs;
+mod optimizer;
+mod schedule;
+mod state;
+#[cfg(test)]
+mod test_problems;
 
-pub use adam::{Adam, AdamError};
+pub use adam::Adam;
+pub use bounds::{Bound, Bounds};
 pub use horizon::{GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train};
+pub use lbfgs::Lbfgs;
+pub use optimizer::{Evaluate, Optimizer, OptimizerError, Progress, StepError};
+pub use schedule::Schedule;
