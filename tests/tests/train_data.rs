@@ -254,7 +254,7 @@ where
         },
         ..Settings::default()
     };
-    let lbfgs = Trainer::new(&mut by_lbfgs, &data, &wrt, &opts, Lbfgs::default())
+    let lbfgs = Trainer::new(&mut by_lbfgs, &data, &wrt, &opts, Lbfgs::new())
         .settings(settings.clone())
         .bounds(positive())
         .run()
@@ -368,7 +368,7 @@ fn a_network_learns_a_quadratic_damper_law_from_three_experiments() {
         },
         ..Settings::default()
     };
-    Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::default())
+    Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::new())
         .settings(settings)
         .run()
         .unwrap();
@@ -506,7 +506,7 @@ fn multiple_shooting_fits_a_frequency_that_single_shooting_misses() {
             shooting,
             ..Settings::default()
         };
-        let t = Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::default())
+        let t = Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::new())
             .settings(settings)
             .run()
             .unwrap();

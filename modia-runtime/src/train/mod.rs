@@ -54,7 +54,7 @@
 //!     ..Settings::default()
 //! };
 //! let wrt = Wrt::params(&["T"]);
-//! let training = Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::default())
+//! let training = Trainer::new(&mut sim, &data, &wrt, &opts, Lbfgs::new())
 //!     .settings(settings)
 //!     .run()?;
 //! assert!(training.finished);
@@ -75,17 +75,22 @@ mod optimizer;
 mod prescaler;
 mod progress;
 mod record;
+mod schedule;
 mod segments;
+mod state;
+#[cfg(test)]
+mod test_problems;
 mod trainer;
 
-pub use adam::{Adam, Schedule as LearningRate};
+pub use adam::Adam;
 pub use bounds::{Bound, Bounds};
 pub use dataset::{Dataset, DatasetError, Experiment};
 pub use interrupt::{Interrupt, Interrupted};
 pub use lbfgs::Lbfgs;
 pub use objective::{Evaluation, Fit, Shooting};
-pub use optimizer::{Optimizer, OptimizerError, StepError, StepOutcome};
+pub use optimizer::{Evaluate, Optimizer, OptimizerError, StepError, StepOutcome};
 pub use prescaler::fit_prescaler;
 pub use progress::Progress;
 pub use record::{StageRecord, TrainingRecord};
+pub use schedule::LearningRate;
 pub use trainer::{Iteration, Schedule, Settings, TrainError, Trainer, Training};
