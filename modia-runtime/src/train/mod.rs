@@ -39,7 +39,10 @@
 //! ```
 
 mod adam;
+mod csv;
+mod dataset;
 mod horizon;
 
 pub use adam::{Adam, AdamError};
+pub use dataset::{Dataset, DatasetError, Experiment, Location};
 pub use horizon::{GrowingHorizon, Iteration, Setup, Stage, TrainError, Training, train};
