@@ -84,7 +84,7 @@ mod trainer;
 
 pub use adam::Adam;
 pub use bounds::{Bound, Bounds};
-pub use dataset::{Dataset, DatasetError, Experiment};
+pub use dataset::{Dataset, DatasetError, Experiment, Location};
 pub use interrupt::{Interrupt, Interrupted};
 pub use lbfgs::Lbfgs;
 pub use objective::{Evaluation, Fit, Shooting};
