@@ -39,16 +39,15 @@ fn the_first_stages_fit_their_growing_horizons() {
     let t = &trained.training;
     assert!(t.finished && t.stages.len() == 10, "{:?}", t.stages);
     for (k, stage) in t.stages.iter().enumerate() {
-        assert_eq!(stage.checkpoints, 3 + k);
+        assert_eq!(stage.horizon, Some(3 + k));
         assert!(stage.d_max < setup.threshold);
-        assert_eq!(stage.horizon, checkpoints()[stage.checkpoints - 1]);
     }
     assert_eq!(
         evaluations,
         t.iterations + t.stages.len() + usize::from(!t.finished)
     );
     // Against the seeded network on the last fitted horizon.
-    let fitted = t.stages.last().unwrap().checkpoints;
+    let fitted = t.stages.last().unwrap().horizon.unwrap();
     let loss = paper_loss(&Maneuver::P1, checkpoints()[..fitted].to_vec()).unwrap();
     let before = tight_loss(&paper_network(setup.seed).initial_weights(), &loss);
     let after = tight_loss(&trained.theta, &loss);

@@ -6,13 +6,12 @@
 mod vjp_check;
 
 use modia_runtime::ann::{Activation, Mlp, Scaling};
-use modia_runtime::train::{Adam, GrowingHorizon, Setup, TrainError, train};
+use modia_runtime::train::{Adam, Dataset, Experiment, Schedule, Settings, TrainError, Trainer};
 use modia_runtime::trajectory::Trajectory;
 use modia_runtime::{
     CheckpointMse, GradientError, Loss, Method, Options, Scalar, SimError, Simulation, Solver, Wrt,
     model,
 };
-use std::ops::ControlFlow;
 
 model! {
     /// `x = t`; `root = sqrt(2 − x)` is NaN after t = 2 and `pole = 1/(t − 1)`
@@ -132,52 +131,53 @@ fn adam_refuses_a_nan_gradient_and_keeps_the_weights() {
     );
 }
 
-fn decay_data() -> CheckpointMse {
+fn decay_data() -> Dataset {
     let times: Vec<f64> = (1..=4).map(|k| 0.25 * k as f64).collect();
-    let targets = times.iter().map(|t| vec![(-t).exp()]).collect();
-    CheckpointMse::new(&["x"], times, targets).unwrap()
+    let samples = times.iter().map(|t| vec![Some((-t).exp())]).collect();
+    Dataset::new(vec![
+        Experiment::new("decay", &["x"], times, samples).unwrap(),
+    ])
+    .unwrap()
 }
 
 /// Trains the `rate` network of [`Rate`] on [`decay_data`].
-fn train_rate(threshold: f64, adam: &mut Adam) -> Result<usize, TrainError> {
+fn train_rate(threshold: f64, adam: Adam) -> Result<usize, TrainError> {
     let net = Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity])
         .unwrap()
         .with_seed(3);
     let mut sim = Simulation::with_slots(Rate, (net,)).unwrap();
     let opts = Options::default();
-    let setup = Setup {
-        t0: 0.0,
-        options: &opts,
+    let settings = Settings {
         method: Method::Forward { width: 8 },
-    };
-    let horizon = GrowingHorizon {
-        data: decay_data(),
-        initial: 2,
-        threshold,
-        max_stage_iterations: 50,
+        schedule: Schedule::Growing {
+            initial: 2,
+            threshold,
+            max_stage_iterations: 50,
+        },
+        ..Settings::default()
     };
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
-    train(&mut sim, &setup, &wrt, &horizon, adam, |_| {
-        ControlFlow::Continue(())
-    })
-    .map(|t| t.iterations)
+    let data = decay_data();
+    Trainer::new(&mut sim, &data, &wrt, &opts, adam)
+        .settings(settings)
+        .run()
+        .map(|t| t.iterations)
 }
 
 #[test]
 fn training_refuses_invalid_settings_before_any_step() {
-    let err = train_rate(f64::NAN, &mut Adam::new(0.01)).unwrap_err();
+    let err = train_rate(f64::NAN, Adam::new(0.01)).unwrap_err();
     assert_eq!(
-        err,
-        TrainError::Invalid("the threshold d_t is NaN; it must be positive and finite".into())
+        err.to_string(),
+        "the threshold d_t is NaN; it must be positive and finite"
     );
-    let err = train_rate(-1.0, &mut Adam::new(0.01)).unwrap_err();
+    let err = train_rate(-1.0, Adam::new(0.01)).unwrap_err();
     assert!(err.to_string().contains("threshold d_t is -1"), "{err}");
-    let err = train_rate(0.01, &mut Adam::new(f64::INFINITY)).unwrap_err();
+    let err = train_rate(0.01, Adam::new(f64::INFINITY)).unwrap_err();
+    assert!(matches!(err, TrainError::Invalid(_)), "{err:?}");
     assert_eq!(
-        err,
-        TrainError::Invalid(
-            "Adam: the learning rate is inf; it must be positive and finite".into()
-        )
+        err.to_string(),
+        "Adam: the learning rate is inf; it must be positive and finite"
     );
 }
 
@@ -191,13 +191,10 @@ fn a_checkpoint_state_that_is_not_a_state_is_an_error_not_a_panic() {
     let sim = Simulation::new(Rate);
     let prob = sim.problem(0.0, 1.0, &Options::default()).unwrap();
     let wrt = Wrt::params(&["p"]);
-    for (name, expected) in [
-        ("y", "unknown state `y`; valid state names: x"),
-        (
-            "r",
-            "invalid options: `r` is an algebraic variable of model Rate; a loss reads states only (x)",
-        ),
-    ] {
+    for (name, expected) in [(
+        "y",
+        "unknown variable `y`; valid variable names: x, r, der(x)",
+    )] {
         let loss = CheckpointMse::new(&[name], vec![0.5, 1.0], vec![vec![1.0], vec![0.5]]).unwrap();
         for method in every_method() {
             let e = prob.gradient(&loss, &wrt, method).unwrap_err();

@@ -4,7 +4,7 @@
 
 use modia_runtime::ann::{Activation, Mlp, Prescaled};
 use modia_runtime::train::{
-    Adam, Bound, Bounds, Dataset, Experiment, Fit, LearningRate, Lbfgs, Schedule, Settings,
+    Adam, Bound, Bounds, Dataset, Experiment, Fit, Lbfgs, LearningRate, Schedule, Settings,
     Shooting, TrainError, Trainer, fit_prescaler,
 };
 use modia_runtime::{Method, Model, Options, Simulation, Slots, Wrt, model};
@@ -84,7 +84,11 @@ impl Noise {
 }
 
 /// One experiment: parameter overrides and initial values.
-type Setup = (&'static str, Vec<(&'static str, f64)>, Vec<(&'static str, f64)>);
+type Setup = (
+    &'static str,
+    Vec<(&'static str, f64)>,
+    Vec<(&'static str, f64)>,
+);
 
 /// Simulates `sim` (the truth) for each experiment, samples `measured`
 /// every `dt` up to `t1` with noise `sigma`, writes one CSV per experiment
@@ -117,7 +121,11 @@ where
         let times = clean.times()[1..].to_vec();
         let samples = clean.samples()[1..]
             .iter()
-            .map(|row| row.iter().map(|v| v.map(|v| v + noise.normal(sigma))).collect())
+            .map(|row| {
+                row.iter()
+                    .map(|v| v.map(|v| v + noise.normal(sigma)))
+                    .collect()
+            })
             .collect();
         let file = format!("{name}.csv");
         Experiment::new(name, measured, times, samples)
@@ -125,7 +133,10 @@ where
             .write_csv(&dir.join(&file))
             .unwrap();
         let object = |pairs: &Vec<(&str, f64)>| {
-            let fields: Vec<String> = pairs.iter().map(|(n, v)| format!("\"{n}\": {v:?}")).collect();
+            let fields: Vec<String> = pairs
+                .iter()
+                .map(|(n, v)| format!("\"{n}\": {v:?}"))
+                .collect();
             format!("{{{}}}", fields.join(", "))
         };
         entries.push(format!(
@@ -146,7 +157,12 @@ where
 /// The standard deviations of least-squares estimates of `names` from
 /// samples of `measured` with noise `sigma`: `σ·sqrt(diag((JᵀJ)⁻¹))`, with
 /// `J` the sensitivities of the samples at the truth.
-fn noise_implied_accuracy<M>(sim: &Simulation<M>, data: &Dataset, names: &[&str], sigma: f64) -> Vec<f64>
+fn noise_implied_accuracy<M>(
+    sim: &Simulation<M>,
+    data: &Dataset,
+    names: &[&str],
+    sigma: f64,
+) -> Vec<f64>
 where
     M: Model + Clone + Sync,
 {
@@ -160,7 +176,10 @@ where
         for (x, v) in e.init() {
             s.set_init(x, *v).unwrap();
         }
-        let opts = Options::default().rtol(1e-10).atol(1e-12).saveat(e.times().to_vec());
+        let opts = Options::default()
+            .rtol(1e-10)
+            .atol(1e-12)
+            .saveat(e.times().to_vec());
         let sens = s
             .problem(0.0, e.times()[e.times().len() - 1], &opts)
             .unwrap()
@@ -347,11 +366,18 @@ fn a_network_learns_a_quadratic_damper_law_from_three_experiments() {
     let validation = |sim: &Simulation<Quadratic, (Prescaled<Mlp>,)>| {
         let mut s = sim.clone();
         s.set_init("x", 0.7).unwrap().set_init("v", 1.0).unwrap();
-        s.simulate(0.0, 4.0, &opts.clone().saveat_every(0.05)).unwrap()
+        s.simulate(0.0, 4.0, &opts.clone().saveat_every(0.05))
+            .unwrap()
     };
     let mut truth = Simulation::new(Quadratic);
-    truth.set_init("x", 0.7).unwrap().set_init("v", 1.0).unwrap();
-    let reference = truth.simulate(0.0, 4.0, &opts.clone().saveat_every(0.05)).unwrap();
+    truth
+        .set_init("x", 0.7)
+        .unwrap()
+        .set_init("v", 1.0)
+        .unwrap();
+    let reference = truth
+        .simulate(0.0, 4.0, &opts.clone().saveat_every(0.05))
+        .unwrap();
     let error = |sol: &modia_runtime::Solution| {
         (0..sol.len())
             .map(|k| (sol["x"][k] - reference["x"][k]).abs())
@@ -374,7 +400,10 @@ fn a_network_learns_a_quadratic_damper_law_from_three_experiments() {
         .unwrap();
     let trained = validation(&sim);
     let after = error(&trained);
-    assert!(after * 100.0 <= before, "x error {before} before, {after} after");
+    assert!(
+        after * 100.0 <= before,
+        "x error {before} before, {after} after"
+    );
     // The network's output along the validation trajectory is the law.
     for k in 0..trained.len() {
         let v = trained["v"][k];
@@ -416,14 +445,15 @@ fn the_prescaler_maps_the_training_range_to_the_unit_interval() {
     let n = Quadratic::PARAMETERS.len();
     assert_eq!(names[n], "damper.prescaler.offset[1]");
     assert_eq!(names[n + 1], "damper.prescaler.scale[1]");
-    assert_eq!(sim.parameters()[n..n + 2], [scaling.offset[0], scaling.scale[0]]);
+    assert_eq!(
+        sim.parameters()[n..n + 2],
+        [scaling.offset[0], scaling.scale[0]]
+    );
     assert_eq!(sim.slot_weights("damper").unwrap().start, n + 2);
     // Behind the physics it changes nothing: the same loss to the bit.
-    let mut wrapped = Simulation::with_slots(
-        Quadratic,
-        (modia_runtime::ann::Residual(Prescaled(Zero)),),
-    )
-    .unwrap();
+    let mut wrapped =
+        Simulation::with_slots(Quadratic, (modia_runtime::ann::Residual(Prescaled(Zero)),))
+            .unwrap();
     wrapped.set_prescaler("damper", &scaling).unwrap();
     let loss = |s: &dyn Fn(&Options) -> f64| s(&opts);
     let plain = loss(&|o| dataset_loss(&physics, &data, o));
@@ -483,7 +513,10 @@ fn dataset_loss<M: Model + Clone + Sync, S: Slots + Clone + Sync>(
 
 /// Ten periods of the oscillator at w = 1, x measured every 0.25 s.
 fn oscillation() -> Dataset {
-    let opts = Options::default().rtol(1e-11).atol(1e-13).saveat_every(0.25);
+    let opts = Options::default()
+        .rtol(1e-11)
+        .atol(1e-13)
+        .saveat_every(0.25);
     let sol = Simulation::new(Spring).simulate(0.0, 60.0, &opts).unwrap();
     let e = Experiment::from_solution("swing", &sol, &["x"]).unwrap();
     Dataset::new(vec![e]).unwrap()
@@ -513,13 +546,23 @@ fn multiple_shooting_fits_a_frequency_that_single_shooting_misses() {
         (sim.parameters()[0], t)
     };
     let (single, _) = fit(None);
-    assert!((single - 1.0).abs() > 0.05, "single shooting found w = {single}");
+    assert!(
+        (single - 1.0).abs() > 0.05,
+        "single shooting found w = {single}"
+    );
     let (multiple, t) = fit(Some(Shooting {
         segments: 24,
         penalty: 10.0,
     }));
-    assert!((multiple - 1.0).abs() < 1e-6, "multiple shooting found w = {multiple}");
-    assert!(t.last.defect < 1e-5, "segments do not join: {}", t.last.defect);
+    assert!(
+        (multiple - 1.0).abs() < 1e-6,
+        "multiple shooting found w = {multiple}"
+    );
+    assert!(
+        t.last.defect < 1e-5,
+        "segments do not join: {}",
+        t.last.defect
+    );
 }
 
 #[test]
@@ -571,7 +614,10 @@ fn an_interrupted_run_resumes_to_the_same_bits() {
     assert_eq!(resumed.iterations, reference.iterations);
     assert_eq!(resumed.last, reference.last);
     let bits = |s: &Simulation<Quadratic, (Prescaled<Mlp>,)>| {
-        s.parameters().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        s.parameters()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect::<Vec<_>>()
     };
     assert_eq!(bits(&second), bits(&whole));
     // A checkpoint of another run is refused...
@@ -597,7 +643,8 @@ fn an_interrupted_run_resumes_to_the_same_bits() {
         .run()
         .unwrap_err();
     assert!(
-        err.to_string().contains("is not a complete training checkpoint"),
+        err.to_string()
+            .contains("is not a complete training checkpoint"),
         "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -33,7 +33,10 @@ fn data() -> Dataset {
         .iter()
         .map(|t| vec![Some(2.0 * (-0.8 * t).exp())])
         .collect();
-    Dataset::new(vec![Experiment::new("decay", &["x"], times(), samples).unwrap()]).unwrap()
+    Dataset::new(vec![
+        Experiment::new("decay", &["x"], times(), samples).unwrap(),
+    ])
+    .unwrap()
 }
 
 fn network() -> Mlp {
@@ -43,7 +46,12 @@ fn network() -> Mlp {
 }
 
 /// The growing horizon from `initial` samples with gradients by `method`.
-fn growing(method: Method, initial: usize, threshold: f64, max_stage_iterations: usize) -> Settings {
+fn growing(
+    method: Method,
+    initial: usize,
+    threshold: f64,
+    max_stage_iterations: usize,
+) -> Settings {
     Settings {
         method,
         schedule: Schedule::Growing {
@@ -122,12 +130,18 @@ fn a_stage_that_does_not_converge_ends_the_training_unfinished() {
     let before = sim.parameters();
     let wrt = Wrt::param_range(sim.slot_weights("rate").unwrap());
     let settings = growing(Method::Forward { width: 8 }, 12, 1e-9, 5);
-    let training = run(&mut sim, settings.clone(), 0.01, &wrt, |_| ControlFlow::Continue(())).unwrap();
+    let training = run(&mut sim, settings.clone(), 0.01, &wrt, |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap();
     assert!(!training.finished && training.stages.is_empty());
     assert_eq!((training.iterations, training.last.horizon), (5, Some(12)));
     assert_ne!(sim.parameters(), before);
     // Initial values are not parameters.
-    let err = run(&mut sim, settings, 0.01, &Wrt::init(&["x"]), |_| ControlFlow::Continue(())).unwrap_err();
+    let err = run(&mut sim, settings, 0.01, &Wrt::init(&["x"]), |_| {
+        ControlFlow::Continue(())
+    })
+    .unwrap_err();
     assert!(
         matches!(err, TrainError::Invalid(ref m) if m.contains("`x`")),
         "{err}"
@@ -141,14 +155,20 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     // Stopped at the third evaluation, after two steps...
     let mut stopped = fresh();
     let mut seen = Vec::new();
-    let training = run(&mut stopped, growing(Method::Adjoint, 12, 1e-9, 100), 0.01, &wrt, |it| {
-        seen.push(it.iteration);
-        if it.iteration == 2 {
-            ControlFlow::Break(())
-        } else {
-            ControlFlow::Continue(())
-        }
-    })
+    let training = run(
+        &mut stopped,
+        growing(Method::Adjoint, 12, 1e-9, 100),
+        0.01,
+        &wrt,
+        |it| {
+            seen.push(it.iteration);
+            if it.iteration == 2 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        },
+    )
     .unwrap();
     assert_eq!(seen, [0, 1, 2]);
     assert!(!training.finished && training.interrupted && training.stages.is_empty());
@@ -156,9 +176,13 @@ fn an_observer_can_stop_the_training_with_the_parameters_it_saw() {
     // ... it holds the parameters of that evaluation: those a run limited
     // to two steps per stage ends with.
     let mut limited = fresh();
-    let reference = run(&mut limited, growing(Method::Adjoint, 12, 1e-9, 2), 0.01, &wrt, |_| {
-        ControlFlow::Continue(())
-    })
+    let reference = run(
+        &mut limited,
+        growing(Method::Adjoint, 12, 1e-9, 2),
+        0.01,
+        &wrt,
+        |_| ControlFlow::Continue(()),
+    )
     .unwrap();
     assert_eq!(reference.last, training.last);
     assert_eq!(limited.parameters(), stopped.parameters());

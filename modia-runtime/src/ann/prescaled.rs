@@ -55,7 +55,8 @@ impl<N: Slot> Slot for Prescaled<N> {
     }
     fn weight_names(&self, slot: &str) -> Vec<String> {
         let n = self.0.n_inputs();
-        let map = |what: &str| (1..=n).map(move |i| format!("{slot}.prescaler.{what}[{i}]"));
+        let map =
+            |what: &'static str| (1..=n).map(move |i| format!("{slot}.prescaler.{what}[{i}]"));
         map("offset")
             .chain(map("scale"))
             .chain(self.0.weight_names(slot))
@@ -79,7 +80,8 @@ impl<N: Slot> Slot for Prescaled<N> {
         let n = inputs.len();
         let (offset, rest) = weights.split_at(n);
         let (scale, inner) = rest.split_at(n);
-        let z: ArrayVec<f64, MAX_WIDTH> = (0..n).map(|i| (inputs[i] - offset[i]) * scale[i]).collect();
+        let z: ArrayVec<f64, MAX_WIDTH> =
+            (0..n).map(|i| (inputs[i] - offset[i]) * scale[i]).collect();
         let mut z_bar: ArrayVec<f64, MAX_WIDTH> = std::iter::repeat_n(0.0, n).collect();
         let (map_bar, inner_bar) = weights_bar.split_at_mut(2 * n);
         self.0.vjp(&z, inner, outputs_bar, &mut z_bar, inner_bar);
@@ -112,7 +114,12 @@ mod tests {
         let pre = Prescaled(net());
         assert_eq!(pre.n_weights(), 6 + plain.n_weights());
         assert_eq!(pre.fixed_weights(), 6);
-        let mut w: Vec<f64> = scaling.offset.iter().chain(&scaling.scale).copied().collect();
+        let mut w: Vec<f64> = scaling
+            .offset
+            .iter()
+            .chain(&scaling.scale)
+            .copied()
+            .collect();
         w.extend(plain.initial_weights());
         let x = [0.3, -1.0, 12.0];
         let (mut a, mut b) = ([0.0; 2], [0.0; 2]);

@@ -90,11 +90,11 @@
 //! `k ≈ √steps` both parts are `O(√steps)`.
 
 use super::forward::Passes;
-use super::observed::{attach, pull_back, real_values};
 use super::gradient::{
     Direction, Gradient, GradientError, Loss, Wrt, check_init, finished, loss_options, prepare,
     underflow_in,
 };
+use super::observed::{attach, pull_back, real_values};
 use crate::autodiff::{LANES, Lane, unit};
 use crate::solvers::reverse::{Recording, record};
 use crate::trajectory::Trajectory;
@@ -154,10 +154,12 @@ pub(crate) fn adjoint_gradient<M: Model + Sync, S: Slots + Sync, L: Loss>(
         let mut primal = None;
         let taped = rayon::in_place_scope(|scope| {
             scope.spawn(|_| {
-                primal = Some(solve(model, slots, p, &x0, t0, t1, &o).and_then(|mut traj| {
-                    attach(model, slots, p, &mut traj, &observed)?;
-                    Ok(traj)
-                }))
+                primal = Some(
+                    solve(model, slots, p, &x0, t0, t1, &o).and_then(|mut traj| {
+                        attach(model, slots, p, &mut traj, &observed)?;
+                        Ok(traj)
+                    }),
+                )
             });
             let rec = problem
                 .record::<Dual64>(&probe_direction(dirs.len()), t0, t1, &o)

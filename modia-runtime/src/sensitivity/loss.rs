@@ -342,7 +342,11 @@ impl CheckpointMse {
 
     /// The number of targets present: the mean's denominator.
     pub fn samples(&self) -> usize {
-        self.targets.iter().flatten().filter(|u| u.is_some()).count()
+        self.targets
+            .iter()
+            .flatten()
+            .filter(|u| u.is_some())
+            .count()
     }
 
     /// The loss over the first `n` checkpoints only (all of them if `n`

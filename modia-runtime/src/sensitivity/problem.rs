@@ -616,14 +616,26 @@ mod tests {
                 s.set_init("x", 1.0 + d).unwrap();
             }),
         ];
-        for j in 0..3 {
+        for (j, &e) in expected.iter().enumerate() {
             let (f, a) = (forward.gradient[j], adjoint.gradient[j]);
-            assert!(close(f, expected[j], 1e-6), "forward {j}: {f} vs {}", expected[j]);
+            assert!(close(f, e, 1e-6), "forward {j}: {f} vs {e}");
             assert!(close(a, f, 1e-8), "adjoint {j}: {a} vs {f}");
         }
         // Unbound, or on a trajectory without them, the variables are an error.
-        let traj = crate::solve(&Oscillator, &(), &[1.0, 1.0], &[1.0, 0.0], 0.0, 2.0, &tight().saveat(times.clone())).unwrap();
-        let bound = loss.bind(&LossContext::of::<Oscillator>(0.0, 2.0)).unwrap().unwrap();
+        let traj = crate::solve(
+            &Oscillator,
+            &(),
+            &[1.0, 1.0],
+            &[1.0, 0.0],
+            0.0,
+            2.0,
+            &tight().saveat(times.clone()),
+        )
+        .unwrap();
+        let bound = loss
+            .bind(&LossContext::of::<Oscillator>(0.0, 2.0))
+            .unwrap()
+            .unwrap();
         assert_eq!(
             bound.eval(&traj).unwrap_err().to_string(),
             "CheckpointMse reads algebraic variables that the trajectory does not hold; \

@@ -4,7 +4,7 @@
 
 use super::optimizer::{check_finite, check_lengths, norm2};
 use super::state::StateReader;
-use super::{Evaluate, Optimizer, OptimizerError, StepOutcome, LearningRate, StepError};
+use super::{Evaluate, LearningRate, Optimizer, OptimizerError, StepError, StepOutcome};
 use crate::error::num;
 use serde_json::json;
 

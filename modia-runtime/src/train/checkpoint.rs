@@ -91,10 +91,7 @@ pub(crate) fn read(path: &Path, identity: &Identity) -> Result<Option<State>, Tr
         ))
     })?;
     if file.format != FORMAT {
-        return Err(bad(format!(
-            "has format `{}`, not `{FORMAT}`",
-            file.format
-        )));
+        return Err(bad(format!("has format `{}`, not `{FORMAT}`", file.format)));
     }
     let (theirs, ours) = (&file.identity, identity);
     let differs = |what: &str, a: String, b: String| {

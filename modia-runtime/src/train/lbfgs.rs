@@ -9,7 +9,7 @@
 
 use super::optimizer::{check_finite, check_lengths};
 use super::state::StateReader;
-use super::{Evaluate, Optimizer, OptimizerError, StepOutcome, StepError};
+use super::{Evaluate, Optimizer, OptimizerError, StepError, StepOutcome};
 use crate::error::num;
 use argmin::core::{
     CostFunction, Error as ArgminError, Gradient, IterState, KV, LineSearch, Problem, Solver,

@@ -120,7 +120,11 @@ impl Loss for SegmentLoss {
     }
 
     fn checkpoints(&self) -> Option<Vec<f64>> {
-        Some(self.data.as_ref().map_or(Vec::new(), |d| d.times().to_vec()))
+        Some(
+            self.data
+                .as_ref()
+                .map_or(Vec::new(), |d| d.times().to_vec()),
+        )
     }
 
     fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
@@ -190,7 +194,8 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
                         e.name()
                     )));
                 }
-                s.set(name, *v).map_err(|e| TrainError::Invalid(e.to_string()))?;
+                s.set(name, *v)
+                    .map_err(|e| TrainError::Invalid(e.to_string()))?;
             }
             for (name, v) in e.init() {
                 s.set_init(name, *v)
@@ -205,19 +210,11 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             segments: 1,
             penalty: 0.0,
         });
-        if !(shooting.penalty.is_finite() && shooting.penalty >= 0.0) {
-            return Err(TrainError::Invalid(format!(
-                "the continuity penalty is {}; it must be finite and not negative",
-                shooting.penalty
-            )));
-        }
-        if !(l2.is_finite() && l2 >= 0.0) {
-            return Err(TrainError::Invalid(format!(
-                "the L2 weight is {l2}; it must be finite and not negative"
-            )));
-        }
         let segments = Segments::new(data, shooting.segments, M::STATES.len())?;
-        let state_scales = M::STATES.iter().map(|s| 1.0 / scale_of(s).powi(2)).collect();
+        let state_scales = M::STATES
+            .iter()
+            .map(|s| 1.0 / scale_of(s).powi(2))
+            .collect();
         Ok(Objective {
             sims,
             losses,
@@ -230,12 +227,6 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             options: options.clone(),
             method,
         })
-    }
-
-    /// The number of unknowns: trained parameters, then the segments'
-    /// initial states.
-    pub(crate) fn unknowns(&self) -> usize {
-        self.trained.len() + self.segments.extra_unknowns()
     }
 
     /// The segments' initial states in the unknowns, from a simulation of

@@ -32,10 +32,8 @@ impl Display {
     /// The display for `progress` over `stages` stages.
     pub(crate) fn new(progress: Progress, stages: usize) -> Display {
         let bar = || {
-            let bar = ProgressBar::with_draw_target(
-                Some(stages as u64),
-                ProgressDrawTarget::stderr(),
-            );
+            let bar =
+                ProgressBar::with_draw_target(Some(stages as u64), ProgressDrawTarget::stderr());
             let style = ProgressStyle::with_template(
                 "{bar:30} stage {pos}/{len} {msg} [{elapsed_precise}]",
             )

@@ -180,6 +180,10 @@ mod tests {
             refused(LearningRate::Warmup { steps: 0 }),
             "the warm-up's `steps` is 0; it must be at least 1"
         );
-        assert!(LearningRate::Cosine { steps: 1, min: 0.0 }.check(0.1).is_ok());
+        assert!(
+            LearningRate::Cosine { steps: 1, min: 0.0 }
+                .check(0.1)
+                .is_ok()
+        );
     }
 }

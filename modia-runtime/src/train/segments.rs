@@ -47,7 +47,11 @@ impl Segments {
     /// `segments` per experiment of `data` (clamped to its number of
     /// samples) for a model of `n_states` states; an experiment whose
     /// first segment would span no time is an error.
-    pub(crate) fn new(data: &Dataset, segments: usize, n_states: usize) -> Result<Self, TrainError> {
+    pub(crate) fn new(
+        data: &Dataset,
+        segments: usize,
+        n_states: usize,
+    ) -> Result<Self, TrainError> {
         if segments == 0 {
             return Err(TrainError::Invalid(
                 "multiple shooting needs at least one segment per experiment".into(),
@@ -67,7 +71,7 @@ impl Segments {
             if let Some((k, (a, b))) = begin
                 .zip(&ends)
                 .enumerate()
-                .find(|(_, (a, b))| !(*b > a))
+                .find(|(_, (a, b))| b.partial_cmp(&a) != Some(std::cmp::Ordering::Greater))
             {
                 return Err(TrainError::Invalid(format!(
                     "experiment `{}`: shooting segment {k} would span [{a}, {b}]; use fewer segments",
@@ -109,7 +113,11 @@ impl Segments {
                 if first >= limit {
                     break;
                 }
-                let next = if k + 1 < s { firsts[k + 1] } else { times.len() };
+                let next = if k + 1 < s {
+                    firsts[k + 1]
+                } else {
+                    times.len()
+                };
                 let last = next.min(limit);
                 let unknown = |k: usize| self.offsets[e] + (k - 1) * self.n_states;
                 out.push(Segment {

@@ -1,7 +1,7 @@
 //! Objectives with known minima, and a driver of [`Optimizer`]s, for the
 //! optimisers' tests.
 
-use super::{Optimizer, StepOutcome, StepError};
+use super::{Optimizer, StepError, StepOutcome};
 use std::convert::Infallible;
 
 /// Value and gradient at a point.

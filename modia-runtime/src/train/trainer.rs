@@ -84,6 +84,59 @@ impl Default for Settings {
     }
 }
 
+impl Settings {
+    /// Checks the settings before any simulation: the threshold positive
+    /// and finite, tolerances and weights finite and not negative, at least
+    /// one sample in the first stage and one shooting segment.
+    pub fn check(&self) -> Result<(), TrainError> {
+        let invalid = |m: String| Err(TrainError::Invalid(m));
+        let num = crate::error::num;
+        match self.schedule {
+            Schedule::Growing {
+                initial, threshold, ..
+            } => {
+                if !(threshold.is_finite() && threshold > 0.0) {
+                    return invalid(format!(
+                        "the threshold d_t is {}; it must be positive and finite",
+                        num(threshold)
+                    ));
+                }
+                if initial == 0 {
+                    return invalid("a growing horizon starts with at least one sample".into());
+                }
+            }
+            Schedule::Whole { tolerance, .. } => {
+                if !(tolerance.is_finite() && tolerance >= 0.0) {
+                    return invalid(format!(
+                        "the gradient tolerance is {}; it must be finite and not negative",
+                        num(tolerance)
+                    ));
+                }
+            }
+        }
+        if !(self.l2.is_finite() && self.l2 >= 0.0) {
+            return invalid(format!(
+                "the L2 weight is {}; it must be finite and not negative",
+                num(self.l2)
+            ));
+        }
+        if let Some(s) = self.shooting {
+            if s.segments == 0 {
+                return invalid(
+                    "multiple shooting needs at least one segment per experiment".into(),
+                );
+            }
+            if !(s.penalty.is_finite() && s.penalty >= 0.0) {
+                return invalid(format!(
+                    "the continuity penalty is {}; it must be finite and not negative",
+                    num(s.penalty)
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One evaluation of the loss, as the observer of a [`Trainer`] sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Iteration {
@@ -163,7 +216,10 @@ impl fmt::Display for TrainError {
             } => {
                 write!(f, "training failed after {iteration} steps")?;
                 if *checkpoints > 0 {
-                    write!(f, ", with {checkpoints} samples per experiment in the horizon")?;
+                    write!(
+                        f,
+                        ", with {checkpoints} samples per experiment in the horizon"
+                    )?;
                 }
                 write!(f, ": {source}")
             }
@@ -190,6 +246,9 @@ impl std::error::Error for TrainError {
     }
 }
 
+/// What sees every evaluation of a run, and may stop it.
+type Observer<'a> = dyn FnMut(&Iteration) -> ControlFlow<()> + 'a;
+
 /// Where a run keeps its state.
 #[derive(Debug, Clone, PartialEq)]
 struct Checkpoints {
@@ -213,7 +272,7 @@ pub struct Trainer<'a, M, S, O> {
     checkpoints: Option<Checkpoints>,
     interrupt: Option<Interrupt>,
     progress: Progress,
-    observer: Option<Box<dyn FnMut(&Iteration) -> ControlFlow<()> + 'a>>,
+    observer: Option<Box<Observer<'a>>>,
 }
 
 impl<'a, M, S, O> Trainer<'a, M, S, O>
@@ -310,12 +369,10 @@ where
             self.options,
             self.settings.method,
         )?;
+        self.settings.check()?;
         self.optimizer
             .check_settings()
-            .map_err(|source| TrainError::Step {
-                iteration: 0,
-                source,
-            })?;
+            .map_err(|e| TrainError::Invalid(e.to_string()))?;
         let identity = self.identity(&trained)?;
         let bounds = match self.bounds.take() {
             Some(b) => b,
@@ -533,10 +590,7 @@ where
                 Schedule::Whole {
                     iterations,
                     tolerance,
-                } => (
-                    iterations,
-                    e.gradient.iter().all(|g| g.abs() < tolerance),
-                ),
+                } => (iterations, e.gradient.iter().all(|g| g.abs() < tolerance)),
                 Schedule::Growing {
                     max_stage_iterations,
                     ..
@@ -547,9 +601,8 @@ where
             if !converged && !over {
                 let horizon = state.horizon;
                 let iteration = state.iteration;
-                let mut trial = |z: &[f64]| {
-                    evaluate(z, horizon, iteration).map(|e| (e.value, e.gradient))
-                };
+                let mut trial =
+                    |z: &[f64]| evaluate(z, horizon, iteration).map(|e| (e.value, e.gradient));
                 outcome = self
                     .optimizer
                     .step(&mut state.variables, e.value, &e.gradient, &mut trial)
@@ -580,7 +633,7 @@ where
             }
             if let Some(c) = &self.checkpoints
                 && c.every > 0
-                && state.iteration % c.every == 0
+                && state.iteration.is_multiple_of(c.every)
             {
                 self.save(identity, state)?;
             }
