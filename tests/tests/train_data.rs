@@ -556,7 +556,9 @@ fn multiple_shooting_fits_a_frequency_that_single_shooting_misses() {
     }));
     assert!(
         (multiple - 1.0).abs() < 1e-6,
-        "multiple shooting found w = {multiple}"
+        "multiple shooting found w = {multiple} after {} steps ({:?})",
+        t.iterations,
+        t.last
     );
     assert!(
         t.last.defect < 1e-5,
@@ -604,7 +606,16 @@ fn an_interrupted_run_resumes_to_the_same_bits() {
         })
         .run()
         .unwrap();
-    assert!(stopped.interrupted && stopped.iterations == 4);
+    assert!(
+        stopped.interrupted && stopped.iterations == 4,
+        "{:?}",
+        (
+            stopped.interrupted,
+            stopped.iterations,
+            stopped.finished,
+            stopped.last
+        )
+    );
     let mut second = sim();
     let resumed = Trainer::new(&mut second, &data, &wrt, &opts, adam())
         .settings(settings.clone())

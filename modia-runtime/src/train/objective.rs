@@ -39,9 +39,12 @@ pub enum Fit {
 /// `segments` consecutive groups of (nearly) equal size, each simulated
 /// from its own initial state, an extra unknown of the training
 /// (initialised from the data where the state is measured at the
-/// segment's start, from a simulation otherwise); `penalty` weighs the
-/// squared jumps between a segment's end and the next one's start (each
-/// state divided by its scale in the data where measured).
+/// segment's start, from a simulation otherwise); the squared jump of each
+/// state between a segment's end and the next one's start (divided by the
+/// state's squared scale in the data where it is measured) is added to the
+/// data's squared differences `penalty` times, before the mean over the
+/// samples, so that the data shape the first steps and continuity is
+/// enforced as the fit closes the gaps.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Shooting {
     /// Segments per experiment (1 is single shooting).
@@ -88,7 +91,7 @@ pub(crate) struct Objective<M, S> {
 /// The loss of one segment: its data part (divided by the number of
 /// samples of the whole dataset) and the continuity penalty towards the
 /// next segment's initial state. The `f64` evaluation records `d_max` and
-/// the final state.
+/// the final state. Its data are bound when it is built.
 struct SegmentLoss {
     data: Option<CheckpointMse>,
     samples: f64,
@@ -125,20 +128,6 @@ impl Loss for SegmentLoss {
                 .as_ref()
                 .map_or(Vec::new(), |d| d.times().to_vec()),
         )
-    }
-
-    fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
-        let data = match &self.data {
-            Some(d) => Some(d.bind(context)?.unwrap_or_else(|| d.clone())),
-            None => None,
-        };
-        Ok(Some(SegmentLoss {
-            data,
-            samples: self.samples,
-            next: self.next.clone(),
-            d_max: Cell::new(0.0),
-            last: RefCell::new(Vec::new()),
-        }))
     }
 
     fn observed(&self) -> Vec<usize> {
@@ -319,7 +308,7 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             if let Some(next) = seg.next_unknown {
                 let target = &states[next..next + n];
                 for (i, (&x, &s)) in part.last.iter().zip(target).enumerate() {
-                    let w = self.penalty * self.scales[i];
+                    let w = self.jump_weight(i, samples);
                     gradient[theta.len() + next + i] -= 2.0 * w * (x - s);
                     jump += w * (x - s) * (x - s);
                     defect = defect.max((x - s).abs());
@@ -341,6 +330,13 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             gradient,
             method,
         })
+    }
+
+    /// The weight of the squared jump of state `i` between segments: the
+    /// penalty over the state's squared scale, per sample like the data
+    /// (so that the data, not continuity alone, shape the first steps).
+    fn jump_weight(&self, i: usize, samples: f64) -> f64 {
+        self.penalty * self.scales[i] / samples
     }
 
     /// The data of segment `seg` (its samples within the horizon).
@@ -382,20 +378,25 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             wrt = wrt.and(Wrt::all_init());
         }
         let next = seg.next_unknown.map(|at| {
-            let weights = self.scales.iter().map(|w| w * self.penalty).collect();
+            let weights = (0..n).map(|i| self.jump_weight(i, samples)).collect();
             (states[at..at + n].to_vec(), weights)
         });
+        // Bound here, so that the problem evaluates this loss itself (its
+        // default `bind`) and its cells see the `f64` solve.
+        let context = LossContext::of::<M>(seg.start, seg.end);
+        let data = match self.segment_data(seg) {
+            Some(d) => Some(d.bind(&context)?.unwrap_or(d)),
+            None => None,
+        };
         let loss = SegmentLoss {
-            data: self.segment_data(seg),
+            data,
             samples,
             next,
             d_max: Cell::new(0.0),
             last: RefCell::new(Vec::new()),
         };
         let prob = sim.problem(seg.start, seg.end, &self.options)?;
-        let bound = loss.bind(&LossContext::of::<M>(seg.start, seg.end))?;
-        let loss = bound.as_ref().unwrap_or(&loss);
-        let g = prob.gradient(loss, &wrt, self.method)?;
+        let g = prob.gradient(&loss, &wrt, self.method)?;
         Ok(Part {
             value: g.value,
             d_max: loss.d_max.get(),
@@ -436,4 +437,71 @@ fn experiment_loss(
     CheckpointMse::with_gaps(&names, e.times().to_vec(), e.samples().to_vec())
         .and_then(|l| l.weighted(&weights))
         .map_err(|err| TrainError::Invalid(format!("experiment `{}`: {err}", e.name())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_models::Oscillator;
+
+    /// x and v of the oscillator at w = 1 every 0.5 s to 6 s, v missing
+    /// at every third sample.
+    fn data() -> Dataset {
+        let times: Vec<f64> = (1..=12).map(|k| 0.5 * k as f64).collect();
+        let samples = times
+            .iter()
+            .enumerate()
+            .map(|(k, t)| vec![Some(t.cos()), (k % 3 != 0).then(|| -t.sin())])
+            .collect();
+        let e = Experiment::new("swing", &["x", "v"], times, samples).unwrap();
+        Dataset::new(vec![e]).unwrap()
+    }
+
+    #[test]
+    fn the_gradient_with_shooting_segments_matches_central_differences() {
+        let mut sim = Simulation::new(Oscillator);
+        sim.set("w2", 1.4).unwrap();
+        let opts = Options::default().rtol(1e-12).atol(1e-14);
+        let shooting = Shooting {
+            segments: 3,
+            penalty: 2.0,
+        };
+        for method in [Method::Forward { width: 8 }, Method::Adjoint] {
+            let objective = Objective::new(
+                &sim,
+                &data(),
+                vec![1],
+                Fit::Normalised,
+                0.0,
+                Some(shooting),
+                &opts,
+                method,
+            )
+            .unwrap();
+            let mut u = vec![1.4];
+            u.extend(objective.initial_segment_states(&data()).unwrap());
+            // Two segment states (x, v) for segments 1 and 2, off their data.
+            assert_eq!(u.len(), 5);
+            for (k, d) in u.iter_mut().enumerate().skip(1) {
+                *d += 0.05 * k as f64;
+            }
+            for horizon in [None, Some(7)] {
+                let e = objective.evaluate(&u, horizon, 0).unwrap();
+                let h = 1e-6;
+                for j in 0..u.len() {
+                    let (mut up, mut down) = (u.clone(), u.clone());
+                    up[j] += h;
+                    down[j] -= h;
+                    let fd = (objective.evaluate(&up, horizon, 0).unwrap().value
+                        - objective.evaluate(&down, horizon, 0).unwrap().value)
+                        / (2.0 * h);
+                    assert!(
+                        (e.gradient[j] - fd).abs() <= 1e-6 * fd.abs().max(1e-3),
+                        "{method:?}, horizon {horizon:?}, unknown {j}: {} vs {fd}",
+                        e.gradient[j]
+                    );
+                }
+            }
+        }
+    }
 }
