@@ -4,8 +4,8 @@
 
 use modia_runtime::ann::{Activation, Mlp, Prescaled};
 use modia_runtime::train::{
-    Adam, Bound, Bounds, Dataset, Experiment, Fit, Lbfgs, LearningRate, Schedule, Settings,
-    Shooting, TrainError, Trainer, fit_prescaler,
+    Adam, Bound, Bounds, Dataset, Experiment, Fit, Interrupt, Lbfgs, LearningRate, Schedule,
+    Settings, Shooting, TrainError, Trainer, fit_prescaler,
 };
 use modia_runtime::{Method, Model, Options, Simulation, Slots, Wrt, model};
 use std::ops::ControlFlow;
@@ -565,6 +565,66 @@ fn multiple_shooting_fits_a_frequency_that_single_shooting_misses() {
         "segments do not join: {}",
         t.last.defect
     );
+}
+
+#[test]
+fn sigint_stops_a_run_with_a_checkpoint_to_resume_from() {
+    let dir = folder("sigint");
+    let data = damper_data();
+    let opts = Options::default().rtol(1e-6).atol(1e-8);
+    let settings = Settings {
+        method: Method::Forward { width: 8 },
+        schedule: Schedule::Whole {
+            iterations: 10,
+            tolerance: 0.0,
+        },
+        ..Settings::default()
+    };
+    let sim = || Simulation::with_slots(Quadratic, (damper_net(),)).unwrap();
+    let wrt = Wrt::param_range(sim().slot_weights("damper").unwrap());
+    let path = dir.join("checkpoint.json");
+    let interrupt = Interrupt::watch().unwrap();
+    let mut first = sim();
+    let stopped = Trainer::new(&mut first, &data, &wrt, &opts, Adam::new(0.02))
+        .settings(settings.clone())
+        .checkpoints(&path, 0, true)
+        .interrupt(interrupt.clone())
+        .observe(|it| {
+            if it.iteration == 3 {
+                let pid = std::process::id().to_string();
+                let sent = std::process::Command::new("kill")
+                    .args(["-INT", &pid])
+                    .status();
+                assert!(sent.unwrap().success());
+                // Delivered before the run looks for it.
+                while interrupt.check().is_ok() {
+                    std::thread::yield_now();
+                }
+            }
+            ControlFlow::Continue(())
+        })
+        .run()
+        .unwrap();
+    assert!(
+        stopped.interrupted && stopped.iterations == 3,
+        "{stopped:?}"
+    );
+    assert!(path.exists());
+    // Resumed (without the signal), it ends where an uninterrupted run does.
+    let mut second = sim();
+    let resumed = Trainer::new(&mut second, &data, &wrt, &opts, Adam::new(0.02))
+        .settings(settings.clone())
+        .checkpoints(&path, 0, true)
+        .run()
+        .unwrap();
+    let mut whole = sim();
+    let reference = Trainer::new(&mut whole, &data, &wrt, &opts, Adam::new(0.02))
+        .settings(settings)
+        .run()
+        .unwrap();
+    assert_eq!((resumed.iterations, resumed.last), (10, reference.last));
+    assert_eq!(second.parameters(), whole.parameters());
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
