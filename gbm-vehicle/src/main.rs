@@ -17,7 +17,9 @@ use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
-use gbm_vehicle::training::{TrainingSetup, save_weights, train_paper_network, validate};
+use gbm_vehicle::training::{
+    Resumable, TrainingSetup, save_weights, train_paper_network, validate,
+};
 use modia_runtime::Method;
 use modia_runtime::Solution;
 use modia_runtime::files::{FileError, check_writable};
@@ -58,6 +60,10 @@ struct Args {
     /// Compute the gradients by forward mode instead of the adjoint.
     #[arg(long)]
     forward_mode: bool,
+    /// Continue an interrupted training from `<out>/training-checkpoint.json`
+    /// (with the same settings) instead of starting afresh.
+    #[arg(long)]
+    resume: bool,
 }
 
 /// A finite number greater than 0 (d_t, Adam's step size).
@@ -113,7 +119,7 @@ fn fail(e: &(dyn Error + 'static)) -> ExitCode {
     let (code, hint) = match e.downcast_ref::<Interrupted>() {
         Some(interrupted) => (
             interrupted.exit_code(),
-            "; every file written so far is complete; run the same command again to redo the run",
+            "; every file written so far is complete; run the same command again to redo the run (add --resume to continue an interrupted training)",
         ),
         None => (1, ""),
     };
@@ -148,7 +154,7 @@ fn run(args: &Args) -> Result<(), Box<dyn Error>> {
             },
             ..TrainingSetup::default()
         };
-        let theta = train(&setup, &args.out, &interrupt, &mut out)?;
+        let theta = train(&setup, &args.out, args.resume, &interrupt, &mut out)?;
         validation(&theta, &references, &args.out, &interrupt, &mut out)?;
     }
     Ok(())
@@ -235,6 +241,7 @@ fn reference(
 fn train(
     setup: &TrainingSetup,
     out: &Path,
+    resume: bool,
     interrupt: &Interrupt,
     console: &mut impl Write,
 ) -> Result<Vec<f64>, Box<dyn Error>> {
@@ -253,7 +260,12 @@ fn train(
     let started = Instant::now();
     let mut horizon = 0;
     let mut failed = None;
-    let trained = train_paper_network(setup, |it| {
+    let state = out.join("training-checkpoint.json");
+    let checkpoint = Resumable {
+        path: &state,
+        resume,
+    };
+    let trained = train_paper_network(setup, Some(checkpoint), |it| {
         if it.horizon.unwrap_or(32) != horizon || it.iteration % 500 == 0 && it.iteration > 0 {
             horizon = it.horizon.unwrap_or(32);
             let printed = writeln!(
@@ -285,12 +297,13 @@ fn train(
         save_weights(&trained.theta, &path)?;
         writeln!(
             console,
-            "\ntraining interrupted after {} steps ({} checkpoints in the horizon, loss {:.4e} m², d_max {:.4} m); the weights reached are in {}",
+            "\ntraining interrupted after {} steps ({} checkpoints in the horizon, loss {:.4e} m², d_max {:.4} m); the weights reached are in {}, the training state in {}: run the same command with --resume to continue",
             t.iterations,
             t.last.horizon.unwrap_or(32),
             t.last.loss,
             t.last.d_max,
-            path.display()
+            path.display(),
+            state.display()
         )?;
         return Err(interrupted.into());
     }

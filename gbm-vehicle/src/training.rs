@@ -63,11 +63,23 @@ pub struct TrainedNetwork {
     pub training: Training,
 }
 
+/// Where a run keeps its training state: the checkpoint file, written
+/// after every stage and every 100 steps, and whether to resume from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Resumable<'a> {
+    /// The checkpoint file.
+    pub path: &'a Path,
+    /// Continue from it if it exists (a checkpoint of other settings is an error).
+    pub resume: bool,
+}
+
 /// Trains the paper's network on p1; `observe` sees every evaluation and
 /// can stop the training there ([`ControlFlow::Break`]), which then
-/// returns the weights reached, unfinished.
+/// returns the weights reached, unfinished (and with `checkpoint`, their
+/// whole training state in its file, to resume from).
 pub fn train_paper_network(
     setup: &TrainingSetup,
+    checkpoint: Option<Resumable<'_>>,
     observe: impl FnMut(&Iteration) -> ControlFlow<()>,
 ) -> Result<TrainedNetwork, Box<dyn std::error::Error>> {
     let maneuver = Maneuver::P1;
@@ -89,10 +101,13 @@ pub fn train_paper_network(
         ..Settings::default()
     };
     let wrt = Wrt::param_range(weights.clone());
-    let training = Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(setup.learning_rate))
+    let mut trainer = Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(setup.learning_rate))
         .settings(settings)
-        .observe(observe)
-        .run()?;
+        .observe(observe);
+    if let Some(c) = checkpoint {
+        trainer = trainer.checkpoints(c.path, 100, c.resume);
+    }
+    let training = trainer.run()?;
     Ok(TrainedNetwork {
         theta: sim.parameters()[weights].to_vec(),
         training,

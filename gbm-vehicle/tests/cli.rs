@@ -152,7 +152,7 @@ fn the_trained_weights_load_back_bitwise() {
         max_stage_iterations: 4,
         ..TrainingSetup::default()
     };
-    let trained = train_paper_network(&setup, |_| ControlFlow::Continue(())).unwrap();
+    let trained = train_paper_network(&setup, None, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(trained.training.iterations, 4);
     let json = std::fs::read_to_string(dir.join("theta-trained.json")).unwrap();
     let mut sim = simulation(&Maneuver::P1, &paper_network(9).initial_weights()).unwrap();

@@ -30,7 +30,7 @@ fn the_first_stages_fit_their_growing_horizons() {
         ..TrainingSetup::default()
     };
     let mut evaluations = 0;
-    let trained = train_paper_network(&setup, |it| {
+    let trained = train_paper_network(&setup, None, |it| {
         evaluations += 1;
         assert!(it.loss.is_finite() && it.d_max.is_finite());
         ControlFlow::Continue(())
