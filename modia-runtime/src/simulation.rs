@@ -127,6 +127,29 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         Ok(self)
     }
 
+    /// Slot `name`'s index, where all its weights sit in the flat
+    /// parameter vector, and how many of them (at the start) are fixed.
+    pub(crate) fn slot_layout(&self, name: &str) -> Result<(usize, Range<usize>, usize), SimError> {
+        let k = self.slot_index(name)?;
+        let fixed = self.slots.shape(k).map_or(0, |s| s.fixed);
+        Ok((k, self.all_slot_weights(name)?, fixed))
+    }
+
+    /// The same simulation with every slot by its physics: the parameters
+    /// and initial values set by name carry over.
+    pub(crate) fn physics(&self) -> Simulation<M, ()>
+    where
+        M: Clone,
+    {
+        Simulation {
+            model: self.model.clone(),
+            slots: (),
+            given: self.given.clone(),
+            init: self.init.clone(),
+            weights: Vec::new(),
+        }
+    }
+
     /// The index of slot `name`.
     fn slot_index(&self, name: &str) -> Result<usize, SimError> {
         let slots = self.model.structure().slots;

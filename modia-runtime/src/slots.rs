@@ -48,6 +48,28 @@ pub trait Slot {
     fn initial_weights(&self) -> Vec<f64> {
         vec![0.0; self.n_weights()]
     }
+    /// Rewrites `weights` so that the slot computes the same function of
+    /// `x` when its inputs reach it as `(x − to.0)·to.1` instead of
+    /// `(x − from.0)·from.1` (offsets and scales per input), as a network
+    /// does by absorbing the change into its first layer; `false` if the
+    /// slot cannot (the default), leaving `weights` as they were.
+    fn absorb_input_map(
+        &self,
+        weights: &mut [f64],
+        from: (&[f64], &[f64]),
+        to: (&[f64], &[f64]),
+    ) -> bool {
+        let _ = (weights, from, to);
+        false
+    }
+    /// Replaces the slot's own input map (the entries it sets rather than
+    /// trains, [`Slot::fixed_weights`]) by `offset` and `scale`, keeping the
+    /// function of its inputs ([`Slot::absorb_input_map`]); `false` if it
+    /// has no input map or cannot keep the function (the default).
+    fn remap_inputs(&self, weights: &mut [f64], offset: &[f64], scale: &[f64]) -> bool {
+        let _ = (weights, offset, scale);
+        false
+    }
     /// Adds the vector–Jacobian products of the slot's contribution at
     /// `inputs`: `(∂y/∂inputs)ᵀ · outputs_bar` to `inputs_bar` and
     /// `(∂y/∂weights)ᵀ · outputs_bar` to `weights_bar`, where `y` is what
@@ -109,6 +131,18 @@ pub trait Slots {
     fn weight_names(&self, slot_names: &[&str]) -> Vec<String>;
     /// All initial weights, concatenated.
     fn initial_weights(&self) -> Vec<f64>;
+    /// [`Slot::remap_inputs`] of slot `slot`, on the weights of every slot
+    /// (`weights`, slot after slot); `false` by default.
+    fn remap_inputs(
+        &self,
+        slot: usize,
+        weights: &mut [f64],
+        offset: &[f64],
+        scale: &[f64],
+    ) -> bool {
+        let _ = (slot, weights, offset, scale);
+        false
+    }
     /// Adds slot `slot`'s vector–Jacobian products at `inputs` to
     /// `inputs_bar` and `weights_bar` (see [`Slot::vjp`]); `weights` and
     /// `weights_bar` are the whole weight tail, as in [`Slots::eval`]. The
@@ -310,6 +344,18 @@ macro_rules! tuple_slots {
                 let mut w = Vec::new();
                 $(w.extend(self.$k.initial_weights());)+
                 w
+            }
+            fn remap_inputs(&self, slot: usize, weights: &mut [f64], offset: &[f64], scale: &[f64]) -> bool {
+                let mut start = 0;
+                $(
+                    let n = self.$k.n_weights();
+                    if slot == $k {
+                        return self.$k.remap_inputs(&mut weights[start..start + n], offset, scale);
+                    }
+                    start += n;
+                )+
+                let _ = start;
+                false
             }
             fn vjp(&self, slot: usize, inputs: &[f64], weights: &[f64], outputs_bar: &[f64], inputs_bar: &mut [f64], weights_bar: &mut [f64]) {
                 let mut start = 0;

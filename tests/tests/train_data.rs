@@ -461,6 +461,68 @@ fn the_prescaler_maps_the_training_range_to_the_unit_interval() {
     assert_eq!(plain, scaled);
 }
 
+#[test]
+fn a_refit_between_stages_widens_the_map_and_keeps_the_loss() {
+    // A threshold every stage meets at once: no steps, only refits.
+    let data = damper_data();
+    let opts = Options::default().rtol(1e-9).atol(1e-11);
+    let mut sim = Simulation::with_slots(Quadratic, (damper_net(),)).unwrap();
+    let first = fit_prescaler(&Simulation::new(Quadratic), &data, "damper", &opts).unwrap();
+    sim.set_prescaler("damper", &first).unwrap();
+    let before = dataset_loss(&sim, &data, &opts);
+    let wrt = Wrt::param_range(sim.slot_weights("damper").unwrap());
+    let settings = Settings {
+        method: Method::Forward { width: 8 },
+        schedule: Schedule::Growing {
+            initial: 3,
+            threshold: 1e9,
+            max_stage_iterations: 5,
+        },
+        refit_prescaler: Some("damper".into()),
+        ..Settings::default()
+    };
+    let training = Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(0.01))
+        .settings(settings)
+        .run()
+        .unwrap();
+    assert!(training.finished && training.iterations == 0);
+    assert_eq!(training.stages.len(), 41 - 3 + 1);
+    // The last refit covers every sample: the map of the whole data.
+    let n = Quadratic::PARAMETERS.len();
+    let p = sim.parameters();
+    assert!((p[n] - first.offset[0]).abs() < 1e-12 && (p[n + 1] - first.scale[0]).abs() < 1e-12);
+    // The network absorbed every change: the same loss.
+    assert!(
+        (training.last.loss - before).abs() <= 1e-10 * before,
+        "{} vs {before}",
+        training.last.loss
+    );
+    // A slot without an input map cannot be refitted.
+    let mut plain = Simulation::with_slots(
+        Quadratic,
+        (Mlp::new(&[1, 4, 1], &[Activation::Tanh, Activation::Identity]).unwrap(),),
+    )
+    .unwrap();
+    let wrt = Wrt::param_range(plain.slot_weights("damper").unwrap());
+    let settings = Settings {
+        schedule: Schedule::Growing {
+            initial: 3,
+            threshold: 1e9,
+            max_stage_iterations: 5,
+        },
+        refit_prescaler: Some("damper".into()),
+        ..Settings::default()
+    };
+    let err = Trainer::new(&mut plain, &data, &wrt, &opts, Adam::new(0.01))
+        .settings(settings)
+        .run()
+        .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "slot `damper` has no input map to refit (wrap its network in ann::Prescaled)"
+    );
+}
+
 /// A slot that adds nothing (behind the physics: the physics itself).
 #[derive(Debug, Clone)]
 struct Zero;
@@ -705,7 +767,18 @@ fn an_interrupted_run_resumes_to_the_same_bits() {
         matches!(err, TrainError::Checkpoint { .. }) && err.to_string().contains("another run"),
         "{err}"
     );
-    // ... and so is a truncated one.
+    // ... as is one of another dataset ...
+    let fewer = Dataset::new(data.experiments()[..2].to_vec()).unwrap();
+    let err = Trainer::new(&mut sim(), &fewer, &wrt, &opts, adam())
+        .settings(settings.clone())
+        .checkpoints(&path, 3, true)
+        .run()
+        .unwrap_err();
+    assert!(
+        err.to_string().contains("its dataset (fingerprint)"),
+        "{err}"
+    );
+    // ... and a truncated one.
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();
     let err = Trainer::new(&mut sim(), &data, &wrt, &opts, adam())

@@ -92,6 +92,17 @@ impl<const IN: usize, const HIDDEN: usize, const OUT: usize> Slot for FixedMlp<I
     fn weight_names(&self, slot: &str) -> Vec<String> {
         self.net.weight_names(slot)
     }
+    fn absorb_input_map(
+        &self,
+        weights: &mut [f64],
+        from: (&[f64], &[f64]),
+        to: (&[f64], &[f64]),
+    ) -> bool {
+        self.net.absorb_input_map(weights, from, to)
+    }
+    fn remap_inputs(&self, weights: &mut [f64], offset: &[f64], scale: &[f64]) -> bool {
+        self.net.remap_inputs(weights, offset, scale)
+    }
 
     fn initial_weights(&self) -> Vec<f64> {
         self.net.initial_weights()

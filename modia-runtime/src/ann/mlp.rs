@@ -279,6 +279,42 @@ impl Slot for Mlp {
         self.forward::<T, W, Layer<T>, Layer<T>>(inputs, weights, outputs);
     }
 
+    /// The first layer absorbs the change: with `c = s_from/s_to` per
+    /// input, `W' = W·diag(c)` and `b' = b + W·(the shift that keeps every
+    /// pre-activation)`, through the network's own input scaling if it has one.
+    fn absorb_input_map(
+        &self,
+        weights: &mut [f64],
+        from: (&[f64], &[f64]),
+        to: (&[f64], &[f64]),
+    ) -> bool {
+        let n = self.sizes[0];
+        let h = self.sizes[1];
+        if [from.0, from.1, to.0, to.1].iter().any(|v| v.len() != n)
+            || to.1.iter().any(|&s| s == 0.0 || !s.is_finite())
+            || weights.len() != self.n_weights()
+        {
+            return false;
+        }
+        let (own_offset, own_scale) = match &self.input_scaling {
+            Some(s) => (s.offset.clone(), s.scale.clone()),
+            None => (vec![0.0; n], vec![1.0; n]),
+        };
+        // The network's pre-activation is Σ_j W_rj·m_j·(z_j − q_j) + b_r with
+        // its own scaling (q, m); z = (x − o)·s before, (x − o')·s' after.
+        let (w, b) = weights[..h * n + h].split_at_mut(h * n);
+        for (r, b_r) in b.iter_mut().enumerate() {
+            for j in 0..n {
+                let c = from.1[j] / to.1[j];
+                let w_rj = w[r * n + j];
+                let m = own_scale[j];
+                *b_r += w_rj * m * ((to.0[j] - from.0[j]) * from.1[j] - own_offset[j] * (1.0 - c));
+                w[r * n + j] = w_rj * c;
+            }
+        }
+        true
+    }
+
     fn weight_names(&self, slot: &str) -> Vec<String> {
         let mut names = Vec::with_capacity(self.n_weights());
         for (l, (n_in, n_out, _)) in self.layers().enumerate() {

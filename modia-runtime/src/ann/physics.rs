@@ -69,6 +69,17 @@ impl<N: Slot> Slot for Residual<N> {
     fn weight_names(&self, slot: &str) -> Vec<String> {
         self.0.weight_names(slot)
     }
+    fn absorb_input_map(
+        &self,
+        weights: &mut [f64],
+        from: (&[f64], &[f64]),
+        to: (&[f64], &[f64]),
+    ) -> bool {
+        self.0.absorb_input_map(weights, from, to)
+    }
+    fn remap_inputs(&self, weights: &mut [f64], offset: &[f64], scale: &[f64]) -> bool {
+        self.0.remap_inputs(weights, offset, scale)
+    }
     fn initial_weights(&self) -> Vec<f64> {
         self.0.initial_weights()
     }

@@ -69,6 +69,25 @@ impl<N: Slot> Slot for Prescaled<N> {
         w.extend(self.0.initial_weights());
         w
     }
+    /// The new map goes into the slot's first entries; the network behind
+    /// it absorbs the change, so the slot's function of its inputs stays.
+    fn remap_inputs(&self, weights: &mut [f64], offset: &[f64], scale: &[f64]) -> bool {
+        let n = self.0.n_inputs();
+        if offset.len() != n || scale.len() != n || weights.len() != self.n_weights() {
+            return false;
+        }
+        let (map, inner) = weights.split_at_mut(2 * n);
+        let (old_offset, old_scale) = map.split_at(n);
+        if !self
+            .0
+            .absorb_input_map(inner, (old_offset, old_scale), (offset, scale))
+        {
+            return false;
+        }
+        map[..n].copy_from_slice(offset);
+        map[n..].copy_from_slice(scale);
+        true
+    }
     fn vjp(
         &self,
         inputs: &[f64],
@@ -134,6 +153,35 @@ mod tests {
         assert_eq!(names[6], plain.weight_names("f")[0]);
         // The initial map is the identity.
         assert_eq!(&pre.initial_weights()[..6], &[0.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn a_new_input_map_keeps_the_function_of_the_inputs() {
+        let scaling = Scaling {
+            offset: vec![0.5, -2.0, 10.0],
+            scale: vec![2.0, 0.25, 0.1],
+        };
+        // Through the network's own input scaling too.
+        for net in [net(), net().with_input_scaling(scaling.clone()).unwrap()] {
+            let pre = Prescaled(net.clone());
+            let mut w = vec![0.4, -0.3, 1.5, 0.7, 2.0, 0.2];
+            w.extend(net.initial_weights());
+            let before = w.clone();
+            assert!(pre.remap_inputs(&mut w, &[1.0, 2.0, -3.0], &[0.5, 4.0, 0.05]));
+            assert_eq!(&w[..6], &[1.0, 2.0, -3.0, 0.5, 4.0, 0.05]);
+            for x in [[0.3, -1.0, 12.0], [2.0, 0.0, -4.0]] {
+                let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+                pre.eval(&x, &before[..], &mut a);
+                pre.eval(&x, &w[..], &mut b);
+                for (a, b) in a.iter().zip(&b) {
+                    assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{a} vs {b}");
+                }
+            }
+            // A zero scale cannot be absorbed, and changes nothing.
+            let kept = w.clone();
+            assert!(!pre.remap_inputs(&mut w, &[0.0; 3], &[1.0, 0.0, 1.0]));
+            assert_eq!(w, kept);
+        }
     }
 
     #[test]

@@ -48,6 +48,9 @@ pub(crate) struct State {
     pub(crate) seconds: f64,
     /// Whether the run had ended, and if so whether it reached its goal.
     pub(crate) ended: Option<bool>,
+    /// Entries of the parameter vector that the run set, not trained (a
+    /// refitted input map), by index.
+    pub(crate) fixed: Vec<(usize, f64)>,
 }
 
 #[derive(serde::Serialize, serde::Deserialize)]

@@ -218,6 +218,14 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
         })
     }
 
+    /// Sets entry `i` of every experiment's flat parameter vector (an
+    /// entry that is not trained, e.g. a refitted input map).
+    pub(crate) fn set_entry(&mut self, i: usize, value: f64) {
+        for sim in &mut self.sims {
+            sim.set_entry(i, value);
+        }
+    }
+
     /// The segments' initial states in the unknowns, from a simulation of
     /// every experiment at the current parameters where the state is not
     /// measured at the segment's start, and from the data where it is.

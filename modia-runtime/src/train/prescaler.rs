@@ -12,37 +12,68 @@ use crate::{Model, Options, Simulation};
 /// with every slot by its equations, at every solver step of `options`,
 /// each experiment with its overrides and initial values) onto `[-1, 1]`:
 /// `offset` the middle of the range, `scale` two over its width (1 for an
-/// input that does not vary, which is then only centred).
+/// input that does not vary, which is then only centred). Set it with
+/// [`Simulation::set_prescaler`] on a [`crate::ann::Prescaled`] network.
 ///
 /// An input may be a variable, `time` or a parameter of the model.
-pub fn fit_prescaler<M>(
+pub fn fit_prescaler<M: Model + Clone>(
     physics: &Simulation<M>,
     data: &Dataset,
     slot: &str,
     options: &Options,
-) -> Result<Scaling, TrainError>
-where
-    M: Model + Clone + Send + Sync + 'static,
-{
+) -> Result<Scaling, TrainError> {
+    fit_range(physics, data, slot, options, None)
+}
+
+/// [`fit_prescaler`] over the first `horizon` samples of every experiment
+/// (the simulations end at the last of them; all for `None`).
+pub(crate) fn fit_range<M: Model + Clone>(
+    physics: &Simulation<M>,
+    data: &Dataset,
+    slot: &str,
+    options: &Options,
+    horizon: Option<usize>,
+) -> Result<Scaling, TrainError> {
     data.check::<M>().map_err(TrainError::Data)?;
-    let info = (physics.model().structure().slots.iter())
-        .find(|s| s.name == slot)
-        .ok_or_else(|| {
-            let valid: Vec<&str> = (physics.model().structure().slots.iter())
-                .map(|s| s.name)
-                .collect();
-            TrainError::Invalid(format!(
-                "unknown slot `{slot}`; valid slot names: {}",
-                valid.join(", ")
-            ))
-        })?;
-    let n = info.inputs.len();
+    let slots = physics.model().structure().slots;
+    let info = slots.iter().find(|s| s.name == slot).ok_or_else(|| {
+        let valid: Vec<&str> = slots.iter().map(|s| s.name).collect();
+        TrainError::Invalid(format!(
+            "unknown slot `{slot}`; valid slot names: {}",
+            valid.join(", ")
+        ))
+    })?;
+    // Where each input is read: a variable, time, or a parameter.
+    enum Source {
+        Variable(usize),
+        Time,
+        Parameter(usize),
+    }
+    let sources = info
+        .inputs
+        .iter()
+        .map(|name| {
+            if let Some(v) = M::VARIABLES.iter().position(|q| q == name) {
+                Ok(Source::Variable(v))
+            } else if *name == "time" {
+                Ok(Source::Time)
+            } else if let Some(k) = M::PARAMETERS.iter().position(|q| q == name) {
+                Ok(Source::Parameter(k))
+            } else {
+                Err(TrainError::Invalid(format!(
+                    "input `{name}` of slot `{slot}` is not a variable, time or a parameter"
+                )))
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = sources.len();
     let (mut lo, mut hi) = (vec![f64::INFINITY; n], vec![f64::NEG_INFINITY; n]);
     let failed = |source: crate::SimError| TrainError::Failed {
         iteration: 0,
-        checkpoints: 0,
+        checkpoints: horizon.unwrap_or(0),
         source: source.into(),
     };
+    let mut y = vec![0.0; M::VARIABLES.len()];
     for e in data.experiments() {
         let mut sim = physics.clone();
         for (name, v) in e.parameters() {
@@ -51,23 +82,26 @@ where
         for (name, v) in e.init() {
             sim.set_init(name, *v).map_err(failed)?;
         }
-        let sol = sim
-            .simulate(e.t0(), e.t1(), &options.clone().save_steps())
-            .map_err(failed)?;
+        let times = e.times();
+        let t1 = match horizon {
+            Some(h) => times[h.clamp(1, times.len()) - 1],
+            None => e.t1(),
+        };
         let p = sim.parameters();
-        for (i, name) in info.inputs.iter().enumerate() {
-            let values: Vec<f64> = if let Some(v) = sol.get(name) {
-                v.to_vec()
-            } else if *name == "time" {
-                sol.t().to_vec()
-            } else if let Some(k) = M::PARAMETERS.iter().position(|q| q == name) {
-                vec![p[k]]
-            } else {
-                return Err(TrainError::Invalid(format!(
-                    "input `{name}` of slot `{slot}` is not a variable, time or a parameter"
-                )));
-            };
-            for v in values {
+        let x0 = sim.initial_state();
+        let opts = options.clone().save_steps().dense(false);
+        let traj = crate::solve(sim.model(), &(), &p, &x0, e.t0(), t1, &opts).map_err(failed)?;
+        for k in 0..traj.len() {
+            let t = traj.times()[k];
+            sim.model()
+                .observe(t, traj.saved(k), &p, &(), &mut y)
+                .map_err(|source| failed(crate::SimError::Model { t, source }))?;
+            for (i, s) in sources.iter().enumerate() {
+                let v = match *s {
+                    Source::Variable(j) => y[j],
+                    Source::Time => t,
+                    Source::Parameter(j) => p[j],
+                };
                 lo[i] = lo[i].min(v);
                 hi[i] = hi[i].max(v);
             }

@@ -9,6 +9,7 @@ use super::dataset::{Dataset, DatasetError};
 use super::interrupt::Interrupt;
 use super::objective::{Evaluation, Fit, Objective, Shooting};
 use super::optimizer::{OptimizerError, StepError, StepOutcome};
+use super::prescaler::fit_range;
 use super::progress::{Display, Progress};
 use super::record::{StageRecord, TrainingRecord};
 use super::{Bounds, Optimizer};
@@ -61,6 +62,12 @@ pub struct Settings {
     pub schedule: Schedule,
     /// Multiple shooting, or single shooting (`None`).
     pub shooting: Option<Shooting>,
+    /// Refit the input map of this slot (an [`crate::ann::Prescaled`]
+    /// network) at every new stage of a growing horizon to the range of its
+    /// inputs along the experiments up to the stage's horizon, simulated
+    /// with the physics ([`super::fit_prescaler`]); the network's first
+    /// layer absorbs the change, so the loss is the same just after.
+    pub refit_prescaler: Option<String>,
     /// The seed of the run's random choices (the network's initial weights
     /// are the user's; this records it): part of the record.
     pub seed: u64,
@@ -79,6 +86,7 @@ impl Default for Settings {
                 tolerance: 1e-10,
             },
             shooting: None,
+            refit_prescaler: None,
             seed: 0,
         }
     }
@@ -246,6 +254,28 @@ impl std::error::Error for TrainError {
     }
 }
 
+/// The loss and its gradient at the optimiser's variables `z` (the first
+/// `k` bounded, the segment states free).
+fn evaluate<M, S>(
+    objective: &Objective<M, S>,
+    bounds: &Bounds,
+    k: usize,
+    z: &[f64],
+    horizon: Option<usize>,
+    iteration: usize,
+) -> Result<Evaluation, TrainError>
+where
+    M: Model + Clone + Sync,
+    S: Slots + Clone + Sync,
+{
+    let mut u = bounds.to_constrained(&z[..k]);
+    u.extend_from_slice(&z[k..]);
+    let mut e = objective.evaluate(&u, horizon, iteration)?;
+    let pulled = bounds.pull_back(&z[..k], &e.gradient[..k]);
+    e.gradient[..k].copy_from_slice(&pulled);
+    Ok(e)
+}
+
 /// What sees every evaluation of a run, and may stop it.
 type Observer<'a> = dyn FnMut(&Iteration) -> ControlFlow<()> + 'a;
 
@@ -395,7 +425,12 @@ where
             None => self.fresh_state(&objective, &trained, &bounds)?,
         };
         let names = self.sim.parameter_names();
-        let result = self.iterate(&objective, &trained, &bounds, &identity, &mut state);
+        let mut objective = objective;
+        for &(i, v) in &state.fixed {
+            objective.set_entry(i, v);
+            self.sim.set_entry(i, v);
+        }
+        let result = self.iterate(&mut objective, &trained, &bounds, &identity, &mut state);
         // Whatever happened, the simulation holds the values reached.
         let (theta, _) = state.variables.split_at(trained.len());
         let theta = bounds.to_constrained(theta);
@@ -494,6 +529,7 @@ where
             stages: Vec::new(),
             seconds: 0.0,
             ended: None,
+            fixed: Vec::new(),
         })
     }
 
@@ -501,7 +537,7 @@ where
     /// whether it was interrupted.
     fn iterate(
         &mut self,
-        objective: &Objective<M, S>,
+        objective: &mut Objective<M, S>,
         trained: &[usize],
         bounds: &Bounds,
         identity: &Identity,
@@ -520,17 +556,15 @@ where
         let started = Instant::now();
         let seconds_before = state.seconds;
         let mut stage_started = Instant::now();
-        // The loss and its gradient in the optimiser's variables.
-        let evaluate = |z: &[f64], horizon: Option<usize>, iteration: usize| {
-            let mut u = bounds.to_constrained(&z[..k]);
-            u.extend_from_slice(&z[k..]);
-            let mut e: Evaluation = objective.evaluate(&u, horizon, iteration)?;
-            let pulled = bounds.pull_back(&z[..k], &e.gradient[..k]);
-            e.gradient[..k].copy_from_slice(&pulled);
-            Ok::<_, TrainError>(e)
-        };
         loop {
-            let e = evaluate(&state.variables, state.horizon, state.iteration)?;
+            let e = evaluate(
+                objective,
+                bounds,
+                k,
+                &state.variables,
+                state.horizon,
+                state.iteration,
+            )?;
             let last = Iteration {
                 iteration: state.iteration,
                 horizon: state.horizon,
@@ -583,6 +617,9 @@ where
                     return Ok((last, true, false));
                 }
                 state.horizon = Some(h + 1);
+                if let Some(slot) = self.settings.refit_prescaler.clone() {
+                    self.refit(objective, trained, bounds, state, &slot)?;
+                }
                 self.save(identity, state)?;
                 continue;
             }
@@ -601,8 +638,10 @@ where
             if !converged && !over {
                 let horizon = state.horizon;
                 let iteration = state.iteration;
-                let mut trial =
-                    |z: &[f64]| evaluate(z, horizon, iteration).map(|e| (e.value, e.gradient));
+                let mut trial = |z: &[f64]| {
+                    evaluate(objective, bounds, k, z, horizon, iteration)
+                        .map(|e| (e.value, e.gradient))
+                };
                 outcome = self
                     .optimizer
                     .step(&mut state.variables, e.value, &e.gradient, &mut trial)
@@ -638,6 +677,66 @@ where
                 self.save(identity, state)?;
             }
         }
+    }
+
+    /// Refits the input map of slot `slot` to the range of its inputs along
+    /// the experiments (simulated with the physics) up to the horizon of
+    /// `state`; the network absorbs the change, so the loss stays.
+    fn refit(
+        &mut self,
+        objective: &mut Objective<M, S>,
+        trained: &[usize],
+        bounds: &Bounds,
+        state: &mut State,
+        slot: &str,
+    ) -> Result<(), TrainError> {
+        let k = trained.len();
+        let scaling = fit_range(
+            &self.sim.physics(),
+            self.data,
+            slot,
+            self.options,
+            state.horizon,
+        )?;
+        let mut sim = self.sim.clone();
+        let theta = bounds.to_constrained(&state.variables[..k]);
+        for (&i, &v) in trained.iter().zip(&theta) {
+            sim.set_entry(i, v);
+        }
+        let n = M::PARAMETERS.len();
+        let (index, range, fixed) = sim
+            .slot_layout(slot)
+            .map_err(|e| TrainError::Invalid(e.to_string()))?;
+        let mut w = sim.weights().to_vec();
+        let part = &mut w[range.start - n..range.end - n];
+        if !sim
+            .slots()
+            .remap_inputs(index, part, &scaling.offset, &scaling.scale)
+        {
+            return Err(TrainError::Invalid(format!(
+                "slot `{slot}` has no input map to refit (wrap its network in ann::Prescaled)"
+            )));
+        }
+        let theta: Vec<f64> = trained
+            .iter()
+            .zip(&theta)
+            .map(|(&i, &v)| if i >= n { w[i - n] } else { v })
+            .collect();
+        let z = bounds
+            .to_unconstrained(&theta)
+            .map_err(|source| TrainError::Step {
+                iteration: state.iteration,
+                source,
+            })?;
+        state.variables[..k].copy_from_slice(&z);
+        state.fixed = (range.start..range.start + fixed)
+            .map(|i| (i, w[i - n]))
+            .collect();
+        for &(i, v) in &state.fixed {
+            objective.set_entry(i, v);
+            self.sim.set_entry(i, v);
+        }
+        Ok(())
     }
 
     /// Writes the state if the run has a checkpoint file.
