@@ -8,29 +8,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::Maneuver;
-use gbm_vehicle::grey_box::{checkpoints, fitted_theta, paper_loss, simulation};
-use modia_runtime::train::{Adam, Dataset, Experiment, Schedule, Settings, Trainer};
+use gbm_vehicle::grey_box::{fitted_theta, paper_experiment, simulation};
+use modia_runtime::train::{Adam, Dataset, Schedule, Settings, Trainer};
 use modia_runtime::{Method, Options, Wrt};
-
-/// The maneuver's reference x and y at the paper's checkpoints, with its
-/// parameters as overrides.
-fn experiment(name: &str, m: &Maneuver) -> Experiment {
-    let loss = paper_loss(m, checkpoints()).expect("reference");
-    let names: Vec<&str> = loss.names().iter().map(String::as_str).collect();
-    let overrides = [
-        ("delta_max", m.delta_max),
-        ("T_turn", m.turn_time),
-        ("S_switch", m.switch_time),
-        ("O_oncoming", m.oncoming_time),
-        ("T_F", m.torque_front),
-    ];
-    let mut e = Experiment::new(name, &names, loss.times().to_vec(), loss.targets().to_vec())
-        .expect("an experiment");
-    for (p, v) in overrides {
-        e = e.with_parameter(p, v).expect("finite");
-    }
-    e
-}
 
 fn bench(c: &mut Criterion) {
     let maneuvers = [
@@ -38,9 +18,15 @@ fn bench(c: &mut Criterion) {
         ("p2", Maneuver::P2),
         ("p3", Maneuver::P3),
     ];
-    let one = Dataset::new(vec![experiment("p1", &Maneuver::P1)]).expect("dataset");
-    let three =
-        Dataset::new(maneuvers.iter().map(|(n, m)| experiment(n, m)).collect()).expect("dataset");
+    let one =
+        Dataset::new(vec![paper_experiment("p1", &Maneuver::P1).expect("p1")]).expect("dataset");
+    let three = Dataset::new(
+        maneuvers
+            .iter()
+            .map(|(n, m)| paper_experiment(n, m).expect("reference"))
+            .collect(),
+    )
+    .expect("dataset");
     let mut stops: Vec<f64> = maneuvers
         .iter()
         .flat_map(|(_, m)| m.breakpoints(10.0))

@@ -2,7 +2,7 @@
 //! reference figures (§11) to compare against.
 
 use crate::{Maneuver, VehicleReference};
-use modia_runtime::{Options, SimError, Simulation, Slots, Solution};
+use modia_runtime::{Model, Options, SimError, Simulation, Slots, Solution};
 
 /// The simulated span of every maneuver, `[0, 15]` s (spec §8).
 pub const SPAN: (f64, f64) = (0.0, 15.0);
@@ -57,16 +57,25 @@ pub fn simulation(maneuver: &Maneuver) -> Result<Simulation<VehicleReference>, S
 }
 
 /// Sets the maneuver parameters of a vehicle simulation (with any slots).
-pub fn configure<S: Slots>(
-    sim: &mut Simulation<VehicleReference, S>,
+pub fn configure<M: Model, S: Slots>(
+    sim: &mut Simulation<M, S>,
     maneuver: &Maneuver,
 ) -> Result<(), SimError> {
-    sim.set("delta_max", maneuver.delta_max)?
-        .set("T_turn", maneuver.turn_time)?
-        .set("S_switch", maneuver.switch_time)?
-        .set("O_oncoming", maneuver.oncoming_time)?
-        .set("T_F", maneuver.torque_front)?;
+    for (name, value) in maneuver_parameters(maneuver) {
+        sim.set(name, value)?;
+    }
     Ok(())
+}
+
+/// The model parameters that select `maneuver`, by name.
+pub fn maneuver_parameters(maneuver: &Maneuver) -> [(&'static str, f64); 5] {
+    [
+        ("delta_max", maneuver.delta_max),
+        ("T_turn", maneuver.turn_time),
+        ("S_switch", maneuver.switch_time),
+        ("O_oncoming", maneuver.oncoming_time),
+        ("T_F", maneuver.torque_front),
+    ]
 }
 
 /// Solver options for `maneuver`: the given tolerances, the steering

@@ -1,11 +1,13 @@
 //! The grey-box vehicle (spec §9): the reference model with its normal-load
 //! slot `fxz` computed by the paper's 9-10-10-2 ReLU network.
 
-use crate::experiment::configure;
+use crate::experiment::{configure, maneuver_parameters};
 use crate::{Maneuver, VehicleReference};
 use modia_runtime::CheckpointMse;
 use modia_runtime::ann::{Activation, FixedMlp, Mlp};
+use modia_runtime::train::Experiment;
 use modia_runtime::{Model, SimError, Simulation, solve};
+use std::error::Error;
 
 /// The paper's network (Table 2): 9 inputs, two hidden layers of 10 ReLU
 /// units, 2 linear outputs; 232 weights, Glorot-uniform from `seed`.
@@ -82,4 +84,17 @@ pub fn paper_loss(maneuver: &Maneuver, checkpoints: Vec<f64>) -> Result<Checkpoi
         .map(|k| states.iter().map(|&s| traj.saved(k)[s]).collect())
         .collect();
     CheckpointMse::new(&names, checkpoints, targets)
+}
+
+/// The training data of `maneuver` as a dataset's experiment `name`: the
+/// reference x and y at the paper's 32 checkpoints ([`paper_loss`]), with
+/// the maneuver's parameters as overrides.
+pub fn paper_experiment(name: &str, maneuver: &Maneuver) -> Result<Experiment, Box<dyn Error>> {
+    let loss = paper_loss(maneuver, checkpoints())?;
+    let names: Vec<&str> = loss.names().iter().map(String::as_str).collect();
+    let mut e = Experiment::new(name, &names, loss.times().to_vec(), loss.targets().to_vec())?;
+    for (p, v) in maneuver_parameters(maneuver) {
+        e = e.with_parameter(p, v)?;
+    }
+    Ok(e)
 }

@@ -17,12 +17,13 @@ use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
+use gbm_vehicle::study::{StudySetup, VARIANTS, markdown, run_variant};
 use gbm_vehicle::training::{
     Resumable, TrainingSetup, save_weights, train_paper_network, validate,
 };
 use modia_runtime::Method;
 use modia_runtime::Solution;
-use modia_runtime::files::{FileError, check_writable};
+use modia_runtime::files::{FileError, check_writable, write_atomic};
 use modia_runtime::plot::{self, Figure};
 use modia_runtime::train::{Interrupt, Interrupted};
 use std::error::Error;
@@ -60,6 +61,11 @@ struct Args {
     /// Compute the gradients by forward mode instead of the adjoint.
     #[arg(long)]
     forward_mode: bool,
+    /// Run the study beyond the paper instead of the paper's training: the
+    /// variants (a)..(f) of the grey box, each trained and validated, with
+    /// `<out>/study/report.md` and `report.json`.
+    #[arg(long)]
+    study: bool,
     /// Continue an interrupted training from `<out>/training-checkpoint.json`
     /// (with the same settings) instead of starting afresh.
     #[arg(long)]
@@ -140,6 +146,24 @@ fn run(args: &Args) -> Result<(), Box<dyn Error>> {
     check_writable(&args.out)?;
     let mut out = Console(io::stdout().lock());
     let references = reference(&args.out, &interrupt, &mut out)?;
+    if args.study {
+        let setup = StudySetup {
+            seed: args.seed,
+            learning_rate: args.learning_rate,
+            threshold: args.threshold,
+            max_stage_iterations: args
+                .max_stage_iterations
+                .min(StudySetup::default().max_stage_iterations),
+            ..StudySetup::default()
+        };
+        return study(
+            &setup,
+            &references,
+            &args.out.join("study"),
+            &interrupt,
+            &mut out,
+        );
+    }
     if !args.no_train {
         let setup = TrainingSetup {
             seed: args.seed,
@@ -381,6 +405,91 @@ fn validation(
     writeln!(
         console,
         "\ngrey-box trajectories written to {0}/gbm-p1.csv .. gbm-p4.csv; figures (svg, png) to {0}/track-p1 .. track-p4 (paper Figs. 2-5) and {0}/normal-loads-p2 (Fig. 6)",
+        out.display()
+    )?;
+    Ok(())
+}
+
+/// The study: every variant trained and validated; its tracks and (for
+/// the variants with both loads from the network) the loads along p2 as
+/// figures, and the report in Markdown and JSON, in `out`.
+fn study(
+    setup: &StudySetup,
+    references: &[Solution],
+    out: &Path,
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    std::fs::create_dir_all(out).map_err(|source| FileError {
+        path: out.to_owned(),
+        source,
+    })?;
+    let mut results = Vec::new();
+    for variant in &VARIANTS {
+        writeln!(
+            console,
+            "
+variant ({}) {}",
+            variant.name, variant.title
+        )?;
+        let (result, solutions) = run_variant(variant, setup, references, interrupt)?;
+        writeln!(
+            console,
+            "  {} steps in {:.1} s ({}); d_max 0-10 s on p1..p4: {}",
+            result.record.iterations,
+            result.seconds,
+            if result.record.finished {
+                "finished"
+            } else {
+                "not finished"
+            },
+            (result.maneuvers.iter())
+                .map(|m| format!("{:.2} m", m.d_max_10))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )?;
+        for (((name, _), reference), sol) in Maneuver::ALL.iter().zip(references).zip(&solutions) {
+            let figure = ManeuverFigure {
+                title: format!(
+                    "({}) {name}: reference (blue) and grey box (red)",
+                    variant.name
+                ),
+                reference,
+                grey_box: sol,
+                mark: 10.0,
+            };
+            save_figure(
+                &figure,
+                out,
+                &format!("track-{}-{name}", variant.name),
+                interrupt,
+            )?;
+        }
+        let loads = NormalLoadFigure {
+            title: format!("({}) p2: normal loads, physical and grey box", variant.name),
+            grey_box: &solutions[1],
+        };
+        save_figure(
+            &loads,
+            out,
+            &format!("normal-loads-{}-p2", variant.name),
+            interrupt,
+        )?;
+        results.push(result);
+    }
+    let md = markdown(&results, setup);
+    write_atomic(&out.join("report.md"), |w| w.write_all(md.as_bytes()))?;
+    write_atomic(&out.join("report.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &results).map_err(io::Error::other)
+    })?;
+    writeln!(
+        console,
+        "
+{md}"
+    )?;
+    writeln!(
+        console,
+        "report written to {0}/report.md and {0}/report.json",
         out.display()
     )?;
     Ok(())

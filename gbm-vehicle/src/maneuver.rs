@@ -60,6 +60,20 @@ impl Maneuver {
         ..Self::P1
     };
 
+    /// p5, an extra training maneuver for the study beyond the paper: a
+    /// smaller steering level (δ_max = π/24), so that p4's π/16 lies
+    /// between trained levels.
+    pub const P5: Maneuver = Maneuver {
+        delta_max: PI / 24.0,
+        ..Self::P1
+    };
+    /// p6, an extra training maneuver with other timings (T = 3, O = 4).
+    pub const P6: Maneuver = Maneuver {
+        turn_time: 3.0,
+        oncoming_time: 4.0,
+        ..Self::P1
+    };
+
     /// The four maneuvers of the paper with their names, in order.
     pub const ALL: [(&'static str, Maneuver); 4] = [
         ("p1", Self::P1),

@@ -1,7 +1,10 @@
-//! The reference vehicle model (spec §4) written in the modeling language,
-//! with the normal-load equations tagged as the ANN slot `fxz`: with the
-//! slot set `()` it is the reference model, with a network in the slot the
-//! grey-box model of the paper (spec §9).
+//! The reference vehicle model (spec §4) written in the modeling language:
+//! the physics without tags ([`VehiclePhysics`]), and two grey boxes that
+//! extend it by tagging inherited equations. [`VehicleReference`] tags the
+//! three normal-load equations as the paper's slot `fxz` (both loads from
+//! the network; with the slot set `()` it is the reference model);
+//! [`VehicleInvariant`] tags only the rear load, so that the network
+//! predicts `f_Rz` and `f_Fz = m g − f_Rz` stays physics.
 //!
 //! Equations are in the spec's notation and in no particular order: the
 //! `model!` compiler sorts them. The steering angle is a user function of
@@ -16,7 +19,7 @@ modia_runtime::model! {
     /// velocities, smooth-pole slips, combined-slip magic-formula friction,
     /// quasi-static load transfer and wheel-spin dynamics (spec §4), driving
     /// the double lane change of maneuver p1 by default.
-    pub model VehicleReference {
+    pub model VehiclePhysics {
         param m = 1450.0, I_z = 2741.9, l_F = 1.1, l_R = 1.59, h = 0.4;
         param r_F = 0.3, r_R = 0.3, I_wF = 1.8, I_wR = 1.8;
         param B = 7.0, C = 1.6, D = 1.0, g = 9.81, w = 30.0;
@@ -53,13 +56,12 @@ modia_runtime::model! {
             mu_Fy = -s_Fy * friction_gain(s_F, B, C, D);
             mu_Rx = -s_Rx * friction_gain(s_R, B, C, D);
             mu_Ry = -s_Ry * friction_gain(s_R, B, C, D);
-            // §4.5: normal loads, the slot `fxz` a network can replace (§9),
-            // with the paper's input order (Eq. 9).
-            #[replace_with_ann(fxz, inputs = [h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R])]
+            // §4.5: normal loads, which the grey boxes below replace (§9).
+            #[name(load_transfer)]
             A = h * (mu_Fx * cos(delta) - mu_Fy * sin(delta)) + l_F;
-            #[replace_with_ann(fxz)]
+            #[name(rear_load)]
             f_Rz = m * g * A / (A - h * mu_Rx + l_R);
-            #[replace_with_ann(fxz)]
+            #[name(front_load)]
             f_Fz = m * g - f_Rz;
             // §4.7: tyre forces.
             f_Fx = mu_Fx * f_Fz;
@@ -82,5 +84,23 @@ modia_runtime::model! {
             I_wF * der(omega_F) = T_F - f_Fx * r_F;
             I_wR * der(omega_R) = T_R - f_Rx * r_R;
         }
+    }
+
+    /// The paper's grey box (spec §9): both normal loads form the slot
+    /// `fxz`, with the paper's input order (Eq. 9); with the slot set `()`
+    /// the reference model.
+    pub model VehicleReference {
+        extends VehiclePhysics;
+        #[replace_with_ann(fxz, inputs = [h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R])]
+        tag load_transfer, rear_load, front_load;
+    }
+
+    /// The invariant-preserving grey box: the slot `frz` predicts the rear
+    /// load only (the same inputs), and the front load `m g − f_Rz` stays
+    /// physics, so the loads add up to the weight on every trajectory.
+    pub model VehicleInvariant {
+        extends VehiclePhysics;
+        #[replace_with_ann(frz, inputs = [h, mu_Fx, delta, mu_Fy, l_F, m, g, mu_Rx, l_R])]
+        tag load_transfer, rear_load;
     }
 }

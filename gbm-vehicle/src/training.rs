@@ -10,10 +10,8 @@
 
 use crate::Maneuver;
 use crate::experiment::options;
-use crate::grey_box::{checkpoints, paper_loss, paper_network, simulation};
-use modia_runtime::train::{
-    Adam, Dataset, Experiment, Iteration, Schedule, Settings, Trainer, Training,
-};
+use crate::grey_box::{checkpoints, paper_experiment, paper_network, simulation};
+use modia_runtime::train::{Adam, Dataset, Iteration, Schedule, Settings, Trainer, Training};
 use modia_runtime::{Method, Slot, Wrt};
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -86,10 +84,8 @@ pub fn train_paper_network(
     let mut sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
     let weights = sim.slot_weights("fxz")?;
     let opts = options(&maneuver, setup.rtol, setup.atol, 0.05);
-    let loss = paper_loss(&maneuver, checkpoints())?.first(setup.checkpoints);
-    let names: Vec<&str> = loss.names().iter().map(String::as_str).collect();
-    let p1 = Experiment::new("p1", &names, loss.times().to_vec(), loss.targets().to_vec())?;
-    let data = Dataset::new(vec![p1])?;
+    let last = checkpoints()[setup.checkpoints.clamp(1, 32) - 1];
+    let data = Dataset::new(vec![paper_experiment("p1", &maneuver)?.window(0.0, last)])?;
     let settings = Settings {
         method: setup.method,
         schedule: Schedule::Growing {

@@ -182,7 +182,7 @@ fn a_failed_training_is_reported_with_its_message() {
     assert_eq!(output.status.code(), Some(1), "{message}");
     assert!(
         message.starts_with(
-            "gbm-vehicle: training failed after 1 steps, with 3 checkpoints in the horizon: "
+            "gbm-vehicle: training failed after 1 steps, with 3 samples per experiment in the horizon: "
         ),
         "{message}"
     );

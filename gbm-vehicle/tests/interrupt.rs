@@ -91,7 +91,8 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
         "{message}"
     );
     assert!(message.contains("run the same command again"), "{message}");
-    // The reference CSVs and the weights reached; nothing else.
+    assert!(rest.contains("with --resume to continue"), "{rest}");
+    // The reference CSVs, the weights reached and the training state; nothing else.
     let temporary = assert_complete(&dir);
     assert!(temporary.is_empty());
     assert_eq!(
@@ -101,7 +102,8 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
             "p2.csv",
             "p3.csv",
             "p4.csv",
-            "theta-checkpoint.json"
+            "theta-checkpoint.json",
+            "training-checkpoint.json"
         ]
     );
     std::fs::remove_dir_all(&dir).unwrap();

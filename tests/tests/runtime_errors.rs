@@ -6,7 +6,9 @@
 mod vjp_check;
 
 use modia_runtime::ann::{Activation, Mlp, Scaling};
-use modia_runtime::train::{Adam, Dataset, Experiment, Schedule, Settings, TrainError, Trainer};
+use modia_runtime::train::{
+    Adam, Bounds, Dataset, Experiment, Schedule, Settings, TrainError, Trainer,
+};
 use modia_runtime::trajectory::Trajectory;
 use modia_runtime::{
     CheckpointMse, GradientError, Loss, Method, Options, Scalar, SimError, Simulation, Solver, Wrt,
@@ -179,6 +181,20 @@ fn training_refuses_invalid_settings_before_any_step() {
         err.to_string(),
         "Adam: the learning rate is inf; it must be positive and finite"
     );
+    // Bounds for another number of entries (before they could panic on a resume).
+    let mut sim = Simulation::new(Rate);
+    let data = decay_data();
+    let err = Trainer::new(
+        &mut sim,
+        &data,
+        &Wrt::params(&["p"]),
+        &Options::default(),
+        Adam::new(0.1),
+    )
+    .bounds(Bounds::free(2))
+    .run()
+    .unwrap_err();
+    assert_eq!(err.to_string(), "2 bounds were given for 1 trained entries");
 }
 
 /// Every method on the physics of [`Rate`] from 0 to 1.

@@ -793,3 +793,81 @@ fn an_interrupted_run_resumes_to_the_same_bits() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Plain gradient descent with a fixed step: a user's own optimiser.
+struct Descent {
+    rate: f64,
+    steps: usize,
+}
+
+impl modia_runtime::train::Optimizer for Descent {
+    fn name(&self) -> &'static str {
+        "descent"
+    }
+    fn check_settings(&self) -> Result<(), modia_runtime::train::OptimizerError> {
+        Ok(())
+    }
+    fn step<E>(
+        &mut self,
+        x: &mut [f64],
+        _value: f64,
+        gradient: &[f64],
+        _evaluate: &mut modia_runtime::train::Evaluate<'_, E>,
+    ) -> Result<modia_runtime::train::StepOutcome, modia_runtime::train::StepError<E>> {
+        for (x, g) in x.iter_mut().zip(gradient) {
+            *x -= self.rate * g;
+        }
+        self.steps += 1;
+        Ok(modia_runtime::train::StepOutcome::Moved)
+    }
+    fn state(&self) -> serde_json::Value {
+        serde_json::json!(self.steps)
+    }
+    fn restore(
+        &mut self,
+        state: &serde_json::Value,
+    ) -> Result<(), modia_runtime::train::OptimizerError> {
+        self.steps = state.as_u64().unwrap_or(0) as usize;
+        Ok(())
+    }
+}
+
+#[test]
+fn a_users_optimizer_fits_a_damper_from_its_measured_force() {
+    // The damper force f is an algebraic variable: the loss observes it,
+    // and the adjoint pulls its adjoint back through `observe` (f depends
+    // on the trained cq directly).
+    let physics = Simulation::new(Quadratic);
+    let opts = Options::default().rtol(1e-10).atol(1e-12);
+    let sol = physics
+        .simulate(0.0, 3.0, &opts.clone().saveat_every(0.1))
+        .unwrap();
+    let data = Dataset::new(vec![Experiment::from_solution("f", &sol, &["f"]).unwrap()]).unwrap();
+    let mut sim = Simulation::new(Quadratic);
+    sim.set("cq", 0.4).unwrap();
+    let settings = Settings {
+        method: Method::Adjoint,
+        schedule: Schedule::Whole {
+            iterations: 2000,
+            tolerance: 1e-9,
+        },
+        ..Settings::default()
+    };
+    let training = Trainer::new(
+        &mut sim,
+        &data,
+        &Wrt::params(&["cq"]),
+        &opts,
+        Descent {
+            rate: 0.5,
+            steps: 0,
+        },
+    )
+    .settings(settings)
+    .run()
+    .unwrap();
+    assert!(training.finished, "{:?}", training.last);
+    assert_eq!(training.record.optimizer, "descent");
+    let cq = sim.parameters()[1];
+    assert!((cq - 0.8).abs() < 1e-6, "cq = {cq}");
+}

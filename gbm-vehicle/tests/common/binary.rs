@@ -63,7 +63,7 @@ pub fn is_temporary(name: &str) -> bool {
 
 /// Asserts that every file in `dir` under a final name is complete: CSVs
 /// have the header and all 301 rows of 0..15 s with every field, JSON
-/// weights load into the grey-box model, SVGs are closed and PNGs end with
+/// weights load into the grey-box model, the training checkpoint is one, SVGs are closed and PNGs end with
 /// their `IEND` chunk. Returns the temporary files found.
 pub fn assert_complete(dir: &Path) -> Vec<String> {
     let (temporary, fin): (Vec<String>, Vec<String>) =
@@ -87,6 +87,11 @@ pub fn assert_complete(dir: &Path) -> Vec<String> {
                             .unwrap_or_else(|e| panic!("{what}: {value}: {e}"));
                     }
                 }
+            }
+            Some("json") if name == "training-checkpoint.json" => {
+                let state: serde_json::Value =
+                    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{what}: {e}"));
+                assert_eq!(state["format"], "modia-rs training checkpoint 1", "{what}");
             }
             Some("json") => {
                 let mut sim =

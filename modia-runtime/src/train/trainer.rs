@@ -405,6 +405,13 @@ where
             .map_err(|e| TrainError::Invalid(e.to_string()))?;
         let identity = self.identity(&trained)?;
         let bounds = match self.bounds.take() {
+            Some(b) if b.bounds().len() != trained.len() => {
+                return Err(TrainError::Invalid(format!(
+                    "{} bounds were given for {} trained entries",
+                    b.bounds().len(),
+                    trained.len()
+                )));
+            }
             Some(b) => b,
             None => Bounds::free(trained.len()),
         };

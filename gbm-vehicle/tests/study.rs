@@ -1,0 +1,178 @@
+//! The study's building blocks: the invariant-preserving grey box keeps
+//! the loads' sum at m·g, the tagged models are the physics bit for bit,
+//! the extra maneuvers, and the deviations and the winner of the report.
+
+use gbm_vehicle::experiment::{SPAN, configure, options};
+use gbm_vehicle::model::VehicleInvariant;
+use gbm_vehicle::study::{VARIANTS, compare, maneuver, markdown, winner};
+use gbm_vehicle::{Maneuver, VehiclePhysics, VehicleReference};
+use modia_runtime::ann::{Activation, Mlp};
+use modia_runtime::{Simulation, Slot};
+use std::f64::consts::PI;
+
+fn simulate<M>(
+    sim: &mut Simulation<M, impl modia_runtime::Slots + Clone + Send + Sync + 'static>,
+    m: &Maneuver,
+) -> modia_runtime::Solution
+where
+    M: modia_runtime::Model + Clone + Send + Sync + 'static,
+{
+    configure(sim, m).unwrap();
+    sim.simulate(SPAN.0, SPAN.1, &options(m, 1e-6, 1e-9, 0.05))
+        .unwrap()
+}
+
+#[test]
+fn the_invariant_grey_box_keeps_the_loads_at_the_weight() {
+    // A network far from the physics: the loads still add up to m·g.
+    let net = Mlp::new(
+        &[9, 10, 10, 1],
+        &[Activation::Relu, Activation::Relu, Activation::Identity],
+    )
+    .unwrap()
+    .with_seed(5);
+    let mut weights = net.initial_weights();
+    // A bias of the output near the static rear load, so the car drives.
+    *weights.last_mut().unwrap() = 8000.0;
+    let mut sim = Simulation::with_slots(VehicleInvariant, (net,)).unwrap();
+    sim.set_weights(&weights).unwrap();
+    let s = VehicleInvariant.structure_slots();
+    assert_eq!(s, (vec!["f_Rz"], 9));
+    for (_, m) in Maneuver::ALL {
+        let sol = simulate(&mut sim, &m);
+        let mg = 1450.0 * 9.81;
+        for k in 0..sol.len() {
+            let sum = sol["f_Rz"][k] + sol["f_Fz"][k];
+            assert!((sum - mg).abs() <= 1e-9 * mg, "t = {}: {sum}", sol.t()[k]);
+        }
+    }
+}
+
+/// The slot's outputs and number of inputs.
+trait SlotReport {
+    fn structure_slots(&self) -> (Vec<&'static str>, usize);
+}
+
+impl<M: modia_runtime::Model> SlotReport for M {
+    fn structure_slots(&self) -> (Vec<&'static str>, usize) {
+        let slot = &self.structure().slots[0];
+        (slot.outputs.to_vec(), slot.inputs.len())
+    }
+}
+
+#[test]
+fn the_tagged_models_are_the_physics_bit_for_bit() {
+    let m = Maneuver::P2;
+    let physics = simulate(&mut Simulation::new(VehiclePhysics), &m);
+    for sol in [
+        simulate(&mut Simulation::new(VehicleReference), &m),
+        simulate(&mut Simulation::new(VehicleInvariant), &m),
+    ] {
+        for name in ["x", "y", "psi", "f_Rz", "f_Fz"] {
+            assert_eq!(sol[name], physics[name], "{name}");
+        }
+    }
+    assert_eq!(
+        VehicleReference.structure_slots(),
+        (vec!["f_Rz", "f_Fz"], 9)
+    );
+}
+
+#[test]
+fn the_extra_maneuvers_are_as_the_issue_gives_them() {
+    let p5 = maneuver("p5").unwrap();
+    let p6 = maneuver("p6").unwrap();
+    assert_eq!(
+        [
+            p5.delta_max,
+            p5.turn_time,
+            p5.switch_time,
+            p5.oncoming_time,
+            p5.torque_front
+        ],
+        [PI / 24.0, 1.0, 1.0, 2.0, 1000.0]
+    );
+    assert_eq!(
+        [
+            p6.delta_max,
+            p6.turn_time,
+            p6.switch_time,
+            p6.oncoming_time,
+            p6.torque_front
+        ],
+        [PI / 8.0, 3.0, 1.0, 4.0, 1000.0]
+    );
+    // No variant trains on a validation maneuver p2..p4.
+    for v in &VARIANTS {
+        assert!(
+            v.training.iter().all(|n| !["p2", "p3", "p4"].contains(n)),
+            "{}",
+            v.name
+        );
+    }
+}
+
+#[test]
+fn deviations_and_the_winner_follow_from_the_solutions() {
+    let m = Maneuver::P1;
+    let reference = simulate(&mut Simulation::new(VehicleReference), &m);
+    let same = compare("p1", true, &reference, &reference, 1450.0 * 9.81);
+    assert_eq!(same.d_max_10, 0.0);
+    assert!(same.load_sum < 1e-8);
+    // The same car, heavier: a deviation that grows with time.
+    let mut heavy = Simulation::new(VehicleReference);
+    heavy.set("m", 1600.0).unwrap();
+    let other = simulate(&mut heavy, &m);
+    let r = compare("p3", false, &other, &reference, 1600.0 * 9.81);
+    let by_hand = (0..other.len())
+        .filter(|&k| other.t()[k] <= 10.0 + 1e-9)
+        .map(|k| {
+            (other["x"][k] - reference["x"][k])
+                .abs()
+                .max((other["y"][k] - reference["y"][k]).abs())
+        })
+        .fold(0.0, f64::max);
+    assert_eq!(r.d_max_10, by_hand);
+    assert!(r.to_10[0].rms <= r.to_10[0].max && r.to_10[0].rms > 0.0);
+    assert!(r.load_sum < 1e-8 * 1600.0 * 9.81);
+}
+
+#[test]
+fn the_report_names_the_variant_best_on_p3_and_p4() {
+    let m = Maneuver::P1;
+    let reference = simulate(&mut Simulation::new(VehicleReference), &m);
+    let mut heavy = Simulation::new(VehicleReference);
+    heavy.set("m", 1600.0).unwrap();
+    let other = simulate(&mut heavy, &m);
+    let result = |name: &str, off: bool| gbm_vehicle::study::VariantResult {
+        name: name.into(),
+        title: format!("variant {name}"),
+        record: serde_json::from_value(serde_json::json!({
+            "model": "VehicleReference", "settings": {}, "optimizer": "Adam", "dataset": 0,
+            "experiments": ["p1"], "stages": [], "iterations": 7, "finished": true,
+            "seconds": 1.0, "trained": []
+        }))
+        .unwrap(),
+        seconds: 1.0,
+        maneuvers: ["p1", "p2", "p3", "p4"]
+            .iter()
+            .map(|p| {
+                compare(
+                    p,
+                    *p == "p1",
+                    if off { &other } else { &reference },
+                    &reference,
+                    1450.0 * 9.81,
+                )
+            })
+            .collect(),
+    };
+    let results = [result("a", true), result("b", false)];
+    assert_eq!(winner(&results).unwrap().name, "b");
+    let md = markdown(&results, &Default::default());
+    assert!(
+        md.contains("Winner (smallest worst d_max 0–10 s on p3 and p4): (b) variant b."),
+        "{md}"
+    );
+    assert!(md.contains("| (a) variant a | 7 | yes |"), "{md}");
+}
