@@ -16,8 +16,10 @@ use clap::Parser;
 use gbm_vehicle::Maneuver;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
-use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
-use gbm_vehicle::study::{StudySetup, VARIANTS, markdown, run_variant};
+use gbm_vehicle::plots::{Lines, ManeuverFigure, NormalLoadFigure};
+use gbm_vehicle::study::{
+    MANEUVERS as STUDY_MANEUVERS, StudySetup, VARIANTS, VariantResult, markdown, run_variant,
+};
 use gbm_vehicle::training::{
     Resumable, TrainingSetup, save_weights, train_paper_network, validate,
 };
@@ -477,6 +479,7 @@ variant ({}) {}",
         )?;
         results.push(result);
     }
+    study_figures(&results, out, interrupt)?;
     let md = markdown(&results, setup);
     write_atomic(&out.join("report.md"), |w| w.write_all(md.as_bytes()))?;
     write_atomic(&out.join("report.json"), |w| {
@@ -492,6 +495,63 @@ variant ({}) {}",
         "report written to {0}/report.md and {0}/report.json",
         out.display()
     )?;
+    Ok(())
+}
+
+/// The study's summary figures: the steering input of every maneuver, the
+/// d_max of every variant on p1..p4, and the training histories.
+fn study_figures(
+    results: &[VariantResult],
+    out: &Path,
+    interrupt: &Interrupt,
+) -> Result<(), Box<dyn Error>> {
+    let grid: Vec<f64> = (0..=300).map(|k| 0.05 * k as f64).collect();
+    let steering = Lines {
+        title: "steering input of p1..p6".into(),
+        x_label: "t [s]".into(),
+        y_label: "delta [rad]".into(),
+        curves: (STUDY_MANEUVERS.iter())
+            .map(|(name, m)| {
+                (
+                    name.to_string(),
+                    grid.iter().map(|&t| (t, m.delta(t))).collect(),
+                )
+            })
+            .collect(),
+    };
+    save_figure(&steering, out, "steering", interrupt)?;
+    let summary = Lines {
+        title: "d_max 0-10 s per variant (a..f = 1..6)".into(),
+        x_label: "variant".into(),
+        y_label: "d_max [m]".into(),
+        curves: ["p1", "p2", "p3", "p4"]
+            .iter()
+            .enumerate()
+            .map(|(j, name)| {
+                let points = (results.iter().enumerate())
+                    .map(|(i, r)| ((i + 1) as f64, r.maneuvers[j].d_max_10))
+                    .collect();
+                (name.to_string(), points)
+            })
+            .collect(),
+    };
+    save_figure(&summary, out, "summary", interrupt)?;
+    for (what, field) in [("loss", 0), ("d_max", 1)] {
+        let history = Lines {
+            title: format!("{what} at the end of each stage"),
+            x_label: "stage".into(),
+            y_label: what.into(),
+            curves: (results.iter())
+                .map(|r| {
+                    let points = (r.record.stages.iter().enumerate())
+                        .map(|(k, s)| ((k + 1) as f64, if field == 0 { s.loss } else { s.d_max }))
+                        .collect();
+                    (format!("({})", r.name), points)
+                })
+                .collect(),
+        };
+        save_figure(&history, out, &format!("history-{what}"), interrupt)?;
+    }
     Ok(())
 }
 

@@ -10,7 +10,7 @@
 
 use crate::VehicleReference;
 use crate::functions::normal_loads;
-use modia_runtime::plot::{Figure, PlotError, Series, panel, signal};
+use modia_runtime::plot::{Figure, PALETTE, PlotError, Series, panel, signal};
 use modia_runtime::{Model, Solution};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -143,5 +143,46 @@ impl Figure for NormalLoadFigure<'_> {
             panel(area, title, "t [s]", &format!("{load} [N]"), &series)?;
         }
         Ok(())
+    }
+}
+
+/// Curves in one panel, with crosses on short ones: the study's steering
+/// inputs δ(t), its training histories and its summary of d_max per
+/// variant and maneuver.
+pub struct Lines {
+    /// Title above the panel.
+    pub title: String,
+    /// Label of the x axis.
+    pub x_label: String,
+    /// Label of the y axis.
+    pub y_label: String,
+    /// The curves, coloured in turn from the palette.
+    pub curves: Vec<(String, Vec<(f64, f64)>)>,
+}
+
+impl Figure for Lines {
+    fn size(&self) -> (u32, u32) {
+        (SIZE.0, SIZE.1 / 2)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let series: Vec<Series> = (self.curves.iter().enumerate())
+            .map(|(k, (name, points))| Series {
+                name: name.clone(),
+                points: points.clone(),
+                // Crosses on short curves (one point per variant or stage).
+                marks: if points.len() <= 40 {
+                    points.clone()
+                } else {
+                    Vec::new()
+                },
+                colour: PALETTE[k % PALETTE.len()],
+            })
+            .collect();
+        panel(root, &self.title, &self.x_label, &self.y_label, &series)
     }
 }

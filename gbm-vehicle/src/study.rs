@@ -17,8 +17,8 @@
 use crate::experiment::{SPAN, configure, options};
 use crate::grey_box::{paper_experiment, paper_network};
 use crate::model::VehicleInvariant;
-use crate::{Maneuver, VehicleReference};
-use modia_runtime::ann::{Activation, FixedMlp, Mlp, Prescaled};
+use crate::{Maneuver, VehiclePhysics, VehicleReference};
+use modia_runtime::ann::{Activation, FixedMlp, Mlp, Prescaled, Scaling};
 use modia_runtime::train::{
     Adam, Dataset, Interrupt, Progress, Schedule, Settings, Shooting, Trainer, TrainingRecord,
     fit_prescaler,
@@ -37,7 +37,10 @@ pub struct Variant {
     /// The network gives `f_Rz` only; `f_Fz = m g − f_Rz` is physics.
     pub invariant: bool,
     /// The network's inputs go through an input map fitted to their range
-    /// along the training trajectories, simulated with the physics.
+    /// along the training trajectories, simulated with the physics, and its
+    /// outputs are mapped from `[-1, 1]` onto the range of the physical
+    /// loads there (a network that sees inputs of order one gives outputs of
+    /// order one).
     pub prescaler: bool,
     /// The training maneuvers, by name.
     pub training: &'static [&'static str],
@@ -204,6 +207,62 @@ fn network(outputs: usize, seed: u64) -> Mlp {
     .with_seed(seed)
 }
 
+/// The output map of a variant's network: with a prescaler, `[-1, 1]`
+/// onto the range of the physical loads (`f_Rz`, and `f_Fz` unless
+/// invariant) along the training maneuvers' first 10 s; for the invariant
+/// network without one, newtons around the static rear load
+/// `m g l_F/(l_F + l_R)` (it gives one load, the physics the other, so an
+/// output near zero would put the whole weight on the front axle; its raw
+/// inputs, m = 1450 among them, already give outputs of hundreds of
+/// newtons, as the paper's network does); none for the paper's network.
+fn output_scaling(variant: &Variant) -> Result<Option<Scaling>, Box<dyn Error>> {
+    let loads: &[&str] = if variant.invariant {
+        &["f_Rz"]
+    } else {
+        &["f_Rz", "f_Fz"]
+    };
+    if !variant.prescaler {
+        if !variant.invariant {
+            return Ok(None);
+        }
+        let physics = Simulation::new(VehiclePhysics);
+        let p = physics.parameters();
+        let at = |n: &str| {
+            p[VehiclePhysics::PARAMETERS
+                .iter()
+                .position(|q| *q == n)
+                .expect("a parameter")]
+        };
+        let rear = at("m") * at("g") * at("l_F") / (at("l_F") + at("l_R"));
+        return Ok(Some(Scaling {
+            offset: vec![rear],
+            scale: vec![1.0],
+        }));
+    }
+    let (mut lo, mut hi) = (
+        vec![f64::INFINITY; loads.len()],
+        vec![f64::NEG_INFINITY; loads.len()],
+    );
+    for name in variant.training {
+        let m = maneuver(name).ok_or_else(|| format!("unknown maneuver {name}"))?;
+        let mut sim = Simulation::new(VehiclePhysics);
+        configure(&mut sim, &m)?;
+        let sol = sim.simulate(0.0, 10.0, &options(&m, 1e-8, 1e-10, 0.05))?;
+        for (j, load) in loads.iter().enumerate() {
+            for &v in &sol[load] {
+                lo[j] = lo[j].min(v);
+                hi[j] = hi[j].max(v);
+            }
+        }
+    }
+    let (offset, scale) = lo
+        .iter()
+        .zip(&hi)
+        .map(|(&a, &b)| (0.5 * (a + b), 2.0 / (b - a).max(1.0)))
+        .unzip();
+    Ok(Some(Scaling { offset, scale }))
+}
+
 /// Trains and validates `variant`; the grey-box solutions of p1..p4 are
 /// returned beside the result, for figures.
 pub fn run_variant(
@@ -212,8 +271,16 @@ pub fn run_variant(
     references: &[Solution],
     interrupt: &Interrupt,
 ) -> Result<(VariantResult, Vec<Solution>), Box<dyn Error>> {
-    let two = || FixedMlp::<9, 10, 2>::new(paper_network(setup.seed)).expect("9-10-10-2");
-    let one = || FixedMlp::<9, 10, 1>::new(network(1, setup.seed)).expect("9-10-10-1");
+    let net = match variant.invariant {
+        true => network(1, setup.seed),
+        false => paper_network(setup.seed),
+    };
+    let net = match output_scaling(variant)? {
+        Some(s) => net.with_output_scaling(s)?,
+        None => net,
+    };
+    let two = || FixedMlp::<9, 10, 2>::new(net.clone()).expect("9-10-10-2");
+    let one = || FixedMlp::<9, 10, 1>::new(net.clone()).expect("9-10-10-1");
     match (variant.invariant, variant.prescaler) {
         (false, false) => {
             let sim = Simulation::with_slots(VehicleReference, (two(),))?;
@@ -393,7 +460,7 @@ pub fn markdown(results: &[VariantResult], setup: &StudySetup) -> String {
         setup.max_stage_iterations,
         setup.shooting_iterations
     );
-    md += "| variant | steps | finished | time | d_max 0–10 s p1 | p2 | p3 | p4 | max |Δx|,|Δy| 10–15 s p1 | p2 | p3 | p4 | max |f_Rz+f_Fz−mg| |\n";
+    md += "| variant | steps | finished | time | d_max 0–10 s p1 | p2 | p3 | p4 | d_max 10–15 s p1 | p2 | p3 | p4 | largest f_Rz+f_Fz−mg |\n";
     md += "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     for r in results {
         let cell =

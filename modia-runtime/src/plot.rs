@@ -234,7 +234,7 @@ impl<'s> TimeSeries<'s> {
 }
 
 /// Colours of successive curves (matplotlib's first ten).
-const PALETTE: [RGBColor; 10] = [
+pub const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
