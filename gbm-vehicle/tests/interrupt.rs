@@ -1,7 +1,8 @@
 //! Signals during a run of the experiment binary: a kill at any moment
 //! leaves only complete files under their final names, SIGINT and SIGTERM
 //! end the run cleanly with the shell's code, and an interrupted training
-//! saves the weights it reached.
+//! saves the weights it reached and its state, from which `--resume` ends
+//! where an uninterrupted run does.
 
 mod common;
 
@@ -107,4 +108,53 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
         ]
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_resumed_training_ends_with_the_weights_of_an_uninterrupted_one() {
+    // About 1500 steps (stages stall at d_t = 0.6 m and end at 800 steps).
+    let args = ["--threshold", "0.6", "--max-stage-iterations", "800"];
+    let whole = scratch("resume-whole");
+    let output = spawn(&whole, &args).wait_with_output().unwrap();
+    assert_eq!(output.status.code(), Some(0));
+    // Interrupted once the training has taken some steps ...
+    let dir = scratch("resume-interrupted");
+    let mut child = spawn(&dir, &args);
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        assert_ne!(stdout.read_line(&mut line).unwrap(), 0, "no training step");
+        let step = line.trim_start().strip_prefix("step").map(|rest| {
+            let n: String = rest
+                .trim_start()
+                .chars()
+                .take_while(char::is_ascii_digit)
+                .collect();
+            n.parse::<usize>().unwrap()
+        });
+        if step.is_some_and(|s| s > 0) {
+            break;
+        }
+    }
+    send(&child, "INT");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    assert_eq!(child.wait_with_output().unwrap().status.code(), Some(130));
+    assert!(rest.contains("training interrupted after "), "{rest}");
+    assert!(dir.join("training-checkpoint.json").exists());
+    // ... and resumed: the same weights, bit for bit.
+    let resumed = spawn(&dir, &[&args[..], &["--resume"]].concat())
+        .wait_with_output()
+        .unwrap();
+    assert_eq!(
+        resumed.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let weights = |d: &std::path::Path| std::fs::read(d.join("theta-trained.json")).unwrap();
+    assert_eq!(weights(&dir), weights(&whole));
+    std::fs::remove_dir_all(&dir).unwrap();
+    std::fs::remove_dir_all(&whole).unwrap();
 }
