@@ -94,9 +94,7 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     /// ([`Slot::fixed_weights`](crate::Slot::fixed_weights), the input map
     /// of a [`Prescaled`](crate::ann::Prescaled) network).
     pub fn slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
-        let all = self.all_slot_weights(name)?;
-        let k = self.slot_index(name)?;
-        let fixed = self.slots.shape(k).map_or(0, |s| s.fixed);
+        let (_, all, fixed) = self.slot_layout(name)?;
         Ok(all.start + fixed..all.end)
     }
 
@@ -104,11 +102,9 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     /// [`Prescaled`](crate::ann::Prescaled) network: the entries it sets
     /// rather than trains, `offset` then `scale`, one of each per input.
     pub fn set_prescaler(&mut self, name: &str, scaling: &Scaling) -> Result<&mut Self, SimError> {
-        let all = self.all_slot_weights(name)?;
-        let k = self.slot_index(name)?;
-        let shape = self.slots.shape(k);
-        let inputs = shape.map_or(0, |s| s.inputs);
-        if shape.map_or(0, |s| s.fixed) != 2 * inputs || scaling.offset.len() != inputs {
+        let (k, all, fixed) = self.slot_layout(name)?;
+        let inputs = self.slots.shape(k).map_or(0, |s| s.inputs);
+        if fixed != 2 * inputs || scaling.offset.len() != inputs {
             return Err(SimError::Mismatch(format!(
                 "slot `{name}` has no input map for {} inputs (wrap its network in ann::Prescaled)",
                 scaling.offset.len()
@@ -131,8 +127,10 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     /// parameter vector, and how many of them (at the start) are fixed.
     pub(crate) fn slot_layout(&self, name: &str) -> Result<(usize, Range<usize>, usize), SimError> {
         let k = self.slot_index(name)?;
+        let weights = |j: usize| self.slots.shape(j).map_or(0, |s| s.weights);
+        let start = M::PARAMETERS.len() + (0..k).map(weights).sum::<usize>();
         let fixed = self.slots.shape(k).map_or(0, |s| s.fixed);
-        Ok((k, self.all_slot_weights(name)?, fixed))
+        Ok((k, start..start + weights(k), fixed))
     }
 
     /// The same simulation with every slot by its physics: the parameters
@@ -161,17 +159,6 @@ impl<M: Model, S: Slots> Simulation<M, S> {
                 name: name.to_string(),
                 valid: slots.iter().map(|s| s.name).collect(),
             })
-    }
-
-    /// Where all weights of slot `name` sit in the flat parameter vector.
-    fn all_slot_weights(&self, name: &str) -> Result<Range<usize>, SimError> {
-        let k = self.slot_index(name)?;
-        let mut start = M::PARAMETERS.len();
-        for j in 0..k {
-            start += self.slots.shape(j).map_or(0, |s| s.weights);
-        }
-        let n = self.slots.shape(k).map_or(0, |s| s.weights);
-        Ok(start..start + n)
     }
 
     /// The slot weights, slot after slot.

@@ -2,12 +2,13 @@
 //! of several experiments (L-BFGS and Adam), a network learning a damper
 //! law, multiple shooting, the prescaler, and runs that resume exactly.
 
-use modia_runtime::ann::{Activation, Mlp, Prescaled};
+use modia_runtime::ann::{Activation, Mlp, Physics, Prescaled};
 use modia_runtime::train::{
     Adam, Bound, Bounds, Dataset, Experiment, Fit, Interrupt, Lbfgs, LearningRate, Schedule,
     Settings, Shooting, TrainError, Trainer, fit_prescaler,
 };
 use modia_runtime::{Method, Model, Options, Simulation, Slots, Wrt, model};
+use nalgebra::DMatrix;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
@@ -167,7 +168,7 @@ where
     M: Model + Clone + Sync,
 {
     let np = names.len();
-    let mut jtj = vec![vec![0.0; np]; np];
+    let mut jtj = DMatrix::<f64>::zeros(np, np);
     for e in data.experiments() {
         let mut s = sim.clone();
         for (p, v) in e.parameters() {
@@ -191,46 +192,13 @@ where
                     continue;
                 }
                 let i = M::STATES.iter().position(|s| s == name).unwrap();
-                for a in 0..np {
-                    for b in 0..np {
-                        jtj[a][b] += m[(i, a)] * m[(i, b)];
-                    }
-                }
+                let row = m.row(i);
+                jtj += row.transpose() * row;
             }
         }
     }
-    let inverse = nalgebra_free_inverse(&jtj);
-    (0..np).map(|a| sigma * inverse[a][a].sqrt()).collect()
-}
-
-/// The inverse of a small symmetric positive definite matrix (Gauss–Jordan).
-fn nalgebra_free_inverse(a: &[Vec<f64>]) -> Vec<Vec<f64>> {
-    let n = a.len();
-    let mut m: Vec<Vec<f64>> = a
-        .iter()
-        .enumerate()
-        .map(|(i, row)| {
-            let mut r = row.clone();
-            r.extend((0..n).map(|j| if i == j { 1.0 } else { 0.0 }));
-            r
-        })
-        .collect();
-    for c in 0..n {
-        let pivot = m[c][c];
-        for v in m[c].iter_mut() {
-            *v /= pivot;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = m[r][c];
-                let row_c = m[c].clone();
-                for (v, p) in m[r].iter_mut().zip(row_c) {
-                    *v -= f * p;
-                }
-            }
-        }
-    }
-    m.into_iter().map(|r| r[n..].to_vec()).collect()
+    let inverse = jtj.try_inverse().expect("the parameters are identifiable");
+    (0..np).map(|a| sigma * inverse[(a, a)].sqrt()).collect()
 }
 
 /// Estimates `names` of `sim` (started 50 % off the truth `truth`) on the
@@ -451,13 +419,10 @@ fn the_prescaler_maps_the_training_range_to_the_unit_interval() {
     );
     assert_eq!(sim.slot_weights("damper").unwrap().start, n + 2);
     // Behind the physics it changes nothing: the same loss to the bit.
-    let mut wrapped =
-        Simulation::with_slots(Quadratic, (modia_runtime::ann::Residual(Prescaled(Zero)),))
-            .unwrap();
+    let mut wrapped = Simulation::with_slots(Quadratic, (Prescaled(Physics::new(1, 1)),)).unwrap();
     wrapped.set_prescaler("damper", &scaling).unwrap();
-    let loss = |s: &dyn Fn(&Options) -> f64| s(&opts);
-    let plain = loss(&|o| dataset_loss(&physics, &data, o));
-    let scaled = loss(&|o| dataset_loss(&wrapped, &data, o));
+    let plain = dataset_loss(&physics, &data, &opts);
+    let scaled = dataset_loss(&wrapped, &data, &opts);
     assert_eq!(plain, scaled);
 }
 
@@ -521,33 +486,6 @@ fn a_refit_between_stages_widens_the_map_and_keeps_the_loss() {
         err.to_string(),
         "slot `damper` has no input map to refit (wrap its network in ann::Prescaled)"
     );
-}
-
-/// A slot that adds nothing (behind the physics: the physics itself).
-#[derive(Debug, Clone)]
-struct Zero;
-
-impl modia_runtime::Slot for Zero {
-    fn n_inputs(&self) -> usize {
-        1
-    }
-    fn n_outputs(&self) -> usize {
-        1
-    }
-    fn n_weights(&self) -> usize {
-        0
-    }
-    fn needs_physics(&self) -> bool {
-        false
-    }
-    fn eval<T: modia_runtime::Scalar, W: modia_runtime::Weights<T>>(
-        &self,
-        inputs: &[T],
-        _weights: W,
-        outputs: &mut [T],
-    ) {
-        outputs[0] = inputs[0] * 0.0;
-    }
 }
 
 /// The MSE of `sim` over `data` (one evaluation of a run without steps).

@@ -18,6 +18,7 @@ use crate::trajectory::Trajectory;
 use crate::{Model, Options, Scalar, SimError, Simulation, Slots, Wrt};
 use rayon::prelude::*;
 use std::cell::{Cell, RefCell};
+use std::collections::HashMap;
 
 /// How the measured variables are weighted.
 ///
@@ -80,6 +81,11 @@ pub(crate) struct Objective<M, S> {
     losses: Vec<CheckpointMse>,
     segments: Segments,
     trained: Vec<usize>,
+    /// The column of each trained entry among the unknowns.
+    columns: HashMap<usize, usize>,
+    /// The trained entries as directions, and with every initial state.
+    wrt: Wrt,
+    wrt_with_init: Wrt,
     regularised: Vec<bool>,
     l2: f64,
     penalty: f64,
@@ -204,10 +210,14 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             .iter()
             .map(|s| 1.0 / scale_of(s).powi(2))
             .collect();
+        let wrt = (trained.iter()).fold(Wrt::default(), |w, &i| w.and(Wrt::param_range(i..i + 1)));
         Ok(Objective {
             sims,
             losses,
             segments,
+            columns: trained.iter().enumerate().map(|(j, &i)| (i, j)).collect(),
+            wrt_with_init: wrt.clone().and(Wrt::all_init()),
+            wrt,
             trained,
             regularised,
             l2,
@@ -307,7 +317,7 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             d_max = d_max.max(part.d_max);
             for (d, g) in part.directions.iter().zip(&part.gradient) {
                 let j = match *d {
-                    Direction::Param(i) => self.trained.iter().position(|&t| t == i),
+                    Direction::Param(i) => self.columns.get(&i).copied(),
                     Direction::Init(i) => seg.unknown.map(|at| theta.len() + at + i),
                 };
                 gradient[j.expect("a direction of the segment's problem")] += g;
@@ -375,15 +385,12 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
         for (&i, &v) in self.trained.iter().zip(theta) {
             sim.set_entry(i, v);
         }
-        let mut wrt = Wrt::default();
-        for &i in &self.trained {
-            wrt = wrt.and(Wrt::param_range(i..i + 1));
-        }
+        let mut wrt = &self.wrt;
         if let Some(at) = seg.unknown {
             for (i, name) in M::STATES.iter().enumerate() {
                 sim.set_init(name, states[at + i])?;
             }
-            wrt = wrt.and(Wrt::all_init());
+            wrt = &self.wrt_with_init;
         }
         let next = seg.next_unknown.map(|at| {
             let weights = (0..n).map(|i| self.jump_weight(i, samples)).collect();
@@ -404,7 +411,7 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             last: RefCell::new(Vec::new()),
         };
         let prob = sim.problem(seg.start, seg.end, &self.options)?;
-        let g = prob.gradient(&loss, &wrt, self.method)?;
+        let g = prob.gradient(&loss, wrt, self.method)?;
         Ok(Part {
             value: g.value,
             d_max: loss.d_max.get(),

@@ -389,7 +389,7 @@ where
     /// [`Simulation::set_weights`]), also when the run stops early.
     pub fn run(mut self) -> Result<Training, TrainError> {
         let trained = self.trained()?;
-        let objective = Objective::new(
+        let mut objective = Objective::new(
             self.sim,
             self.data,
             trained.clone(),
@@ -431,8 +431,6 @@ where
             }
             None => self.fresh_state(&objective, &trained, &bounds)?,
         };
-        let names = self.sim.parameter_names();
-        let mut objective = objective;
         for &(i, v) in &state.fixed {
             objective.set_entry(i, v);
             self.sim.set_entry(i, v);
@@ -466,10 +464,8 @@ where
                 iterations: state.iteration,
                 finished,
                 seconds: state.seconds,
-                trained: trained
-                    .iter()
-                    .zip(&theta)
-                    .map(|(&i, &v)| (names[i].clone(), v))
+                trained: (identity.trained.iter().cloned())
+                    .zip(theta.iter().copied())
                     .collect(),
             },
         })
