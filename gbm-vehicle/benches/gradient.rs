@@ -7,7 +7,7 @@
 //! gives its value, run beside the passes.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gbm_vehicle::experiment::{SPAN, options, simulation};
+use gbm_vehicle::experiment::{SPAN, configure, options};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::{
     CheckpointMse, Gradient, Method, Model, Options, SensitivityProblem, Simulation, Wrt, solve,
@@ -19,7 +19,8 @@ const PHYSICAL: [&str; 10] = ["m", "I_z", "l_F", "l_R", "h", "I_wF", "I_wR", "B"
 
 fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
     let maneuver = Maneuver::P1;
-    let sim = simulation(&maneuver).expect("p1 parameters exist");
+    let mut sim = Simulation::new(VehicleReference);
+    configure(&mut sim, &maneuver).expect("p1 parameters exist");
     let (p, x0) = (sim.parameters(), sim.initial_state());
     let ts: Vec<f64> = (1..=32).map(|k| 10.0 / 32.0 * k as f64).collect();
     let opts = options(&maneuver, 1e-6, 1e-8, 0.05)

@@ -160,7 +160,7 @@ fn network_inputs(p: &[f64]) -> [f64; 9] {
 
 fn bench_network(c: &mut Criterion) {
     let theta = fitted_theta();
-    let sim = simulation(&Maneuver::P1, &theta).expect("grey box");
+    let sim = simulation(VehicleReference, &Maneuver::P1, &theta).expect("grey box");
     let v = network_inputs(&sim.parameters());
     let (net, fixed, hand) = (paper_network(0), &sim.slots().0, HandNetwork::new(&theta));
     let mut y = [0.0; 2];
@@ -193,7 +193,7 @@ fn bench_network(c: &mut Criterion) {
 }
 
 fn bench_rhs(c: &mut Criterion) {
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).expect("grey box");
+    let sim = simulation(VehicleReference, &Maneuver::P1, &fitted_theta()).expect("grey box");
     let p = sim.parameters();
     let hand = HandNetwork::new(&fitted_theta());
     let hand_p = HandWrittenVehicle::on(Maneuver::P1).parameter_vector();
@@ -316,7 +316,7 @@ fn grey_solve(
 fn bench_solve(c: &mut Criterion) {
     let maneuver = Maneuver::P1;
     let theta = fitted_theta();
-    let sim = simulation(&maneuver, &theta).expect("grey box");
+    let sim = simulation(VehicleReference, &maneuver, &theta).expect("grey box");
     let p = sim.parameters();
     let hand = HandNetwork::new(&theta);
     let hand_model = HandWrittenVehicle::on(maneuver);
@@ -374,7 +374,7 @@ fn bench_gradient(c: &mut Criterion) {
         ("seeded", paper_network(0).initial_weights()),
         ("fitted", fitted_theta()),
     ] {
-        let sim = simulation(&maneuver, &theta).expect("grey box");
+        let sim = simulation(VehicleReference, &maneuver, &theta).expect("grey box");
         let p = sim.parameters();
         let wrt = Wrt::param_range(sim.slot_weights("fxz").expect("slot"));
         for rtol in [1e-3, 1e-6] {

@@ -8,7 +8,8 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use gbm_vehicle::Maneuver;
-use gbm_vehicle::grey_box::{fitted_theta, paper_experiment, simulation};
+use gbm_vehicle::components::ComponentVehicle;
+use gbm_vehicle::grey_box::{SLOT, fitted_theta, paper_experiment, simulation};
 use modia_runtime::train::{Adam, Dataset, Schedule, Settings, Trainer};
 use modia_runtime::{Method, Options, Wrt};
 
@@ -33,8 +34,8 @@ fn bench(c: &mut Criterion) {
         .collect();
     stops.sort_by(f64::total_cmp);
     let opts = Options::default().rtol(1e-3).atol(1e-6).tstops(stops);
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).expect("grey box");
-    let wrt = Wrt::param_range(sim.slot_weights("fxz").expect("slot"));
+    let sim = simulation(ComponentVehicle, &Maneuver::P1, &fitted_theta()).expect("grey box");
+    let wrt = Wrt::param_range(sim.slot_weights(SLOT).expect("slot"));
     let settings = Settings {
         method: Method::Adjoint,
         schedule: Schedule::Whole {

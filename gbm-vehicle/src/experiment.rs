@@ -1,7 +1,8 @@
 //! Simulating the reference model on the spec's maneuvers, and the spec's
 //! reference figures (§11) to compare against.
 
-use crate::{Maneuver, VehicleReference};
+use crate::Maneuver;
+use crate::components::ComponentVehicle;
 use modia_runtime::{Model, Options, SimError, Simulation, Slots, Solution};
 
 /// The simulated span of every maneuver, `[0, 15]` s (spec §8).
@@ -49,9 +50,10 @@ pub const REFERENCE: [(&str, ReferenceFigures); 4] = [
     ),
 ];
 
-/// A simulation of the reference model driving `maneuver`.
-pub fn simulation(maneuver: &Maneuver) -> Result<Simulation<VehicleReference>, SimError> {
-    let mut sim = Simulation::new(VehicleReference);
+/// A simulation of the reference model driving `maneuver`: the vehicle
+/// built from components with its normal loads from the physics.
+pub fn simulation(maneuver: &Maneuver) -> Result<Simulation<ComponentVehicle>, SimError> {
+    let mut sim = Simulation::new(ComponentVehicle);
     configure(&mut sim, maneuver)?;
     Ok(sim)
 }

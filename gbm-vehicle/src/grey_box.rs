@@ -1,13 +1,18 @@
 //! The grey-box vehicle (spec §9): the reference model with its normal-load
-//! slot `fxz` computed by the paper's 9-10-10-2 ReLU network.
+//! slot computed by the paper's 9-10-10-2 ReLU network.
 
+use crate::Maneuver;
 use crate::experiment::{configure, maneuver_parameters};
-use crate::{Maneuver, VehicleReference};
 use modia_runtime::CheckpointMse;
 use modia_runtime::ann::{Activation, FixedMlp, Mlp};
 use modia_runtime::train::Experiment;
-use modia_runtime::{Model, SimError, Simulation, solve};
+use modia_runtime::{Model, SimError, Simulation};
 use std::error::Error;
+
+/// The normal-load slot of the experiment's model
+/// ([`ComponentVehicle`](crate::components::ComponentVehicle)), which the
+/// paper's network fills (the flat [`crate::VehicleReference`] calls it `fxz`).
+pub const SLOT: &str = "load.fxz";
 
 /// The paper's network (Table 2): 9 inputs, two hidden layers of 10 ReLU
 /// units, 2 linear outputs; 232 weights, Glorot-uniform from `seed`.
@@ -38,13 +43,17 @@ pub fn fitted_theta() -> Vec<f64> {
     file.theta
 }
 
-/// The grey-box model driving `maneuver`, with the network's weights `theta`.
-pub fn simulation(
+/// The grey box `model` (the experiment's
+/// [`ComponentVehicle`](crate::components::ComponentVehicle) or the flat
+/// [`crate::VehicleReference`]) driving `maneuver`, with the paper's
+/// network of weights `theta` in its one slot.
+pub fn simulation<M: Model>(
+    model: M,
     maneuver: &Maneuver,
     theta: &[f64],
-) -> Result<Simulation<VehicleReference, (PaperNetwork,)>, SimError> {
+) -> Result<Simulation<M, (PaperNetwork,)>, SimError> {
     let net = PaperNetwork::new(paper_network(0)).expect("the paper's network is 9-10-10-2");
-    let mut sim = Simulation::with_slots(VehicleReference, (net,))?;
+    let mut sim = Simulation::with_slots(model, (net,))?;
     sim.set_weights(theta)?;
     configure(&mut sim, maneuver)?;
     Ok(sim)
@@ -59,29 +68,13 @@ pub fn checkpoints() -> Vec<f64> {
 /// against the reference model on `maneuver`, simulated at tight tolerance.
 pub fn paper_loss(maneuver: &Maneuver, checkpoints: Vec<f64>) -> Result<CheckpointMse, SimError> {
     let t1 = checkpoints.iter().copied().fold(0.0, f64::max);
-    let reference = crate::experiment::simulation(maneuver)?;
     let opts = crate::experiment::options(maneuver, 1e-10, 1e-12, 0.05)
         .dense(false)
         .saveat(checkpoints.clone());
-    let p = reference.parameters();
-    let traj = solve(
-        reference.model(),
-        &(),
-        &p,
-        &reference.initial_state(),
-        0.0,
-        t1,
-        &opts,
-    )?;
+    let reference = crate::experiment::simulation(maneuver)?.simulate(0.0, t1, &opts)?;
     let names = ["x", "y"];
-    let states = names.map(|s| {
-        VehicleReference::STATES
-            .iter()
-            .position(|n| *n == s)
-            .expect("x and y are states")
-    });
     let targets = (0..checkpoints.len())
-        .map(|k| states.iter().map(|&s| traj.saved(k)[s]).collect())
+        .map(|k| names.iter().map(|&s| reference[s][k]).collect())
         .collect();
     CheckpointMse::new(&names, checkpoints, targets)
 }

@@ -19,6 +19,7 @@
 
 #![warn(missing_docs)]
 
+pub mod components;
 pub mod experiment;
 pub mod functions;
 pub mod grey_box;

@@ -14,6 +14,7 @@
 
 use clap::Parser;
 use gbm_vehicle::Maneuver;
+use gbm_vehicle::components::ComponentVehicle;
 use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::plots::{Lines, ManeuverFigure, NormalLoadFigure};
@@ -384,7 +385,7 @@ fn validation(
             v.d_max_15,
             v.psi_max_15
         )?;
-        let sol = simulation(maneuver, theta)?.simulate(
+        let sol = simulation(ComponentVehicle, maneuver, theta)?.simulate(
             SPAN.0,
             SPAN.1,
             &options(maneuver, 1e-6, 1e-9, 0.05),

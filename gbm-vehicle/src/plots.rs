@@ -8,7 +8,7 @@
 //! ([`modia_runtime::plot::svg`], [`modia_runtime::plot::png`]) and writes
 //! it to a file ([`modia_runtime::plot::save`]).
 
-use crate::VehicleReference;
+use crate::components::ComponentVehicle;
 use crate::functions::normal_loads;
 use modia_runtime::plot::{Figure, PALETTE, PlotError, Series, panel, signal};
 use modia_runtime::{Model, Solution};
@@ -84,7 +84,8 @@ impl Figure for ManeuverFigure<'_> {
 pub struct NormalLoadFigure<'a> {
     /// Title above the top panel.
     pub title: String,
-    /// The grey-box model's solution (needs the slot's inputs and outputs).
+    /// The grey-box model's solution, of a
+    /// [`ComponentVehicle`] or a model that replaces its load transfer.
     pub grey_box: &'a Solution,
 }
 
@@ -94,7 +95,7 @@ impl NormalLoadFigure<'_> {
     pub fn physical_loads(&self) -> Result<Vec<[f64; 2]>, PlotError> {
         let sol = self.grey_box;
         let parameter = |name: &str| {
-            VehicleReference::PARAMETERS
+            ComponentVehicle::PARAMETERS
                 .iter()
                 .position(|p| *p == name)
                 .map(|k| sol.parameters()[k])

@@ -3,7 +3,7 @@
 //! validated on maneuvers outside its training set.
 //!
 //! The variants ([`VARIANTS`]): (a) the paper's grey box on p1; (b) the
-//! invariant-preserving one ([`crate::model::VehicleInvariant`]: the
+//! invariant-preserving one ([`crate::components::ComponentInvariant`]: the
 //! network gives `f_Rz`, and `f_Fz = m g − f_Rz` stays physics); (c) the
 //! paper's with a prescaler fitted on the training trajectories; (d) the
 //! paper's on p1 and the extra maneuvers p5 and p6; (e) the data of (d)
@@ -14,10 +14,10 @@
 //! model: the largest and RMS deviations of x, y and ψ over 0–10 s and
 //! 10–15 s, and the largest `|f_Rz + f_Fz − m g|` along the trajectory.
 
+use crate::Maneuver;
+use crate::components::{ComponentInvariant, ComponentVehicle};
 use crate::experiment::{SPAN, configure, options};
 use crate::grey_box::{paper_experiment, paper_network};
-use crate::model::VehicleInvariant;
-use crate::{Maneuver, VehiclePhysics, VehicleReference};
 use modia_runtime::ann::{Activation, FixedMlp, Mlp, Prescaled, Scaling};
 use modia_runtime::train::{
     Adam, Dataset, Interrupt, Progress, Schedule, Settings, Shooting, Trainer, TrainingRecord,
@@ -225,10 +225,10 @@ fn output_scaling(variant: &Variant) -> Result<Option<Scaling>, Box<dyn Error>> 
         if !variant.invariant {
             return Ok(None);
         }
-        let physics = Simulation::new(VehiclePhysics);
+        let physics = Simulation::new(ComponentVehicle);
         let p = physics.parameters();
         let at = |n: &str| {
-            p[VehiclePhysics::PARAMETERS
+            p[ComponentVehicle::PARAMETERS
                 .iter()
                 .position(|q| *q == n)
                 .expect("a parameter")]
@@ -245,7 +245,7 @@ fn output_scaling(variant: &Variant) -> Result<Option<Scaling>, Box<dyn Error>> 
     );
     for name in variant.training {
         let m = maneuver(name).ok_or_else(|| format!("unknown maneuver {name}"))?;
-        let mut sim = Simulation::new(VehiclePhysics);
+        let mut sim = Simulation::new(ComponentVehicle);
         configure(&mut sim, &m)?;
         let sol = sim.simulate(0.0, 10.0, &options(&m, 1e-8, 1e-10, 0.05))?;
         for (j, load) in loads.iter().enumerate() {
@@ -283,20 +283,20 @@ pub fn run_variant(
     let one = || FixedMlp::<9, 10, 1>::new(net.clone()).expect("9-10-10-1");
     match (variant.invariant, variant.prescaler) {
         (false, false) => {
-            let sim = Simulation::with_slots(VehicleReference, (two(),))?;
-            train_and_validate(sim, "fxz", variant, setup, references, interrupt)
+            let sim = Simulation::with_slots(ComponentVehicle, (two(),))?;
+            train_and_validate(sim, "load.fxz", variant, setup, references, interrupt)
         }
         (false, true) => {
-            let sim = Simulation::with_slots(VehicleReference, (Prescaled(two()),))?;
-            train_and_validate(sim, "fxz", variant, setup, references, interrupt)
+            let sim = Simulation::with_slots(ComponentVehicle, (Prescaled(two()),))?;
+            train_and_validate(sim, "load.fxz", variant, setup, references, interrupt)
         }
         (true, false) => {
-            let sim = Simulation::with_slots(VehicleInvariant, (one(),))?;
-            train_and_validate(sim, "frz", variant, setup, references, interrupt)
+            let sim = Simulation::with_slots(ComponentInvariant, (one(),))?;
+            train_and_validate(sim, "load.frz", variant, setup, references, interrupt)
         }
         (true, true) => {
-            let sim = Simulation::with_slots(VehicleInvariant, (Prescaled(one()),))?;
-            train_and_validate(sim, "frz", variant, setup, references, interrupt)
+            let sim = Simulation::with_slots(ComponentInvariant, (Prescaled(one()),))?;
+            train_and_validate(sim, "load.frz", variant, setup, references, interrupt)
         }
     }
 }

@@ -9,8 +9,9 @@
 //! adjoint (the paper used an adjoint too, DiffEqSensitivity's default).
 
 use crate::Maneuver;
+use crate::components::ComponentVehicle;
 use crate::experiment::options;
-use crate::grey_box::{checkpoints, paper_experiment, paper_network, simulation};
+use crate::grey_box::{SLOT, checkpoints, paper_experiment, paper_network, simulation};
 use modia_runtime::train::{Adam, Dataset, Iteration, Schedule, Settings, Trainer, Training};
 use modia_runtime::{Method, Slot, Wrt};
 use std::ops::ControlFlow;
@@ -81,8 +82,12 @@ pub fn train_paper_network(
     observe: impl FnMut(&Iteration) -> ControlFlow<()>,
 ) -> Result<TrainedNetwork, Box<dyn std::error::Error>> {
     let maneuver = Maneuver::P1;
-    let mut sim = simulation(&maneuver, &paper_network(setup.seed).initial_weights())?;
-    let weights = sim.slot_weights("fxz")?;
+    let mut sim = simulation(
+        ComponentVehicle,
+        &maneuver,
+        &paper_network(setup.seed).initial_weights(),
+    )?;
+    let weights = sim.slot_weights(SLOT)?;
     let opts = options(&maneuver, setup.rtol, setup.atol, 0.05);
     let last = checkpoints()[setup.checkpoints.clamp(1, 32) - 1];
     let data = Dataset::new(vec![paper_experiment("p1", &maneuver)?.window(0.0, last)])?;
@@ -115,7 +120,7 @@ pub fn train_paper_network(
 /// parameters of the grey-box simulation of p1, the training maneuver, so
 /// that `load_parameters_json` loads them back into a grey-box simulation.
 pub fn save_weights(theta: &[f64], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    simulation(&Maneuver::P1, theta)?.save_parameters_file(path)?;
+    simulation(ComponentVehicle, &Maneuver::P1, theta)?.save_parameters_file(path)?;
     Ok(())
 }
 
@@ -144,7 +149,7 @@ pub fn validate(
     rtol: f64,
 ) -> Result<Validation, Box<dyn std::error::Error>> {
     let (t0, t1) = crate::experiment::SPAN;
-    let grey = simulation(maneuver, theta)?.simulate(
+    let grey = simulation(ComponentVehicle, maneuver, theta)?.simulate(
         t0,
         t1,
         &options(maneuver, rtol, rtol * 1e-3, 0.05),

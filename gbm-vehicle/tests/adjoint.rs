@@ -58,7 +58,7 @@ fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
 fn the_weight_and_parameter_gradient_is_forward_modes_on_the_same_steps() {
     let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
     for theta in [fitted_theta(), paper_network(0).initial_weights()] {
-        let sim = simulation(&Maneuver::P1, &theta).unwrap();
+        let sim = simulation(VehicleReference, &Maneuver::P1, &theta).unwrap();
         let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap())
             .and(Wrt::params(&["m", "h", "I_z"]))
             .and(Wrt::init(&["xdot", "omega_F"]));
@@ -87,7 +87,7 @@ fn the_weight_and_parameter_gradient_is_forward_modes_on_the_same_steps() {
 #[test]
 fn at_the_papers_tolerances_the_adjoint_is_close_to_a_tight_gradient() {
     let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &fitted_theta()).unwrap();
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let tight = options(&Maneuver::P1, 1e-8, 1e-10, 0.05);
     let (_, reference) = both(&sim, &tight, &wrt, &loss);
@@ -159,7 +159,7 @@ fn the_adjoint_converges_as_the_tolerance_tightens() {
     // ReLU unit switching near 1.0065 s, see grey_box.rs); the adjoint's
     // single probe direction does not, and its gradient settles.
     let loss = paper_loss(&Maneuver::P1, checkpoints()).unwrap();
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &fitted_theta()).unwrap();
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let at = |rtol: f64| {
         let opts = options(&Maneuver::P1, rtol, rtol * 1e-2, 0.05);
@@ -176,7 +176,7 @@ fn the_adjoint_converges_as_the_tolerance_tightens() {
 
 #[test]
 fn auto_takes_the_adjoint_for_the_weights_and_forward_mode_for_the_physics() {
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &fitted_theta()).unwrap();
     let prob = sim
         .problem(0.0, 10.0, &options(&Maneuver::P1, 1e-3, 1e-6, 0.05))
         .unwrap();

@@ -7,7 +7,8 @@ mod common;
 
 use common::binary::{SHORT_RUN, assert_complete, gbm_vehicle, names, scratch, spawn};
 use gbm_vehicle::Maneuver;
-use gbm_vehicle::grey_box::{paper_network, simulation};
+use gbm_vehicle::components::ComponentVehicle;
+use gbm_vehicle::grey_box::{SLOT, paper_network, simulation};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network};
 use modia_runtime::Slot;
 use std::ops::ControlFlow;
@@ -155,9 +156,14 @@ fn the_trained_weights_load_back_bitwise() {
     let trained = train_paper_network(&setup, None, |_| ControlFlow::Continue(())).unwrap();
     assert_eq!(trained.training.iterations, 4);
     let json = std::fs::read_to_string(dir.join("theta-trained.json")).unwrap();
-    let mut sim = simulation(&Maneuver::P1, &paper_network(9).initial_weights()).unwrap();
+    let mut sim = simulation(
+        ComponentVehicle,
+        &Maneuver::P1,
+        &paper_network(9).initial_weights(),
+    )
+    .unwrap();
     sim.load_parameters_json(&json).unwrap();
-    let loaded = sim.parameters()[sim.slot_weights("fxz").unwrap()].to_vec();
+    let loaded = sim.parameters()[sim.slot_weights(SLOT).unwrap()].to_vec();
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&loaded), bits(&trained.theta));
     std::fs::remove_dir_all(&dir).unwrap();

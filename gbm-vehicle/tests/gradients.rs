@@ -1,7 +1,7 @@
 //! Gradients of a 32-checkpoint MSE of the DSL vehicle (maneuver p1) by
 //! chunked forward mode, against central finite differences.
 
-use gbm_vehicle::experiment::{SPAN, options, simulation};
+use gbm_vehicle::experiment::{SPAN, configure, options};
 use gbm_vehicle::{Maneuver, VehicleReference};
 use modia_runtime::{CheckpointMse, Method, Model, Options, Simulation, Wrt, solve};
 
@@ -22,7 +22,8 @@ fn state(name: &str) -> usize {
 /// The MSE over x, y against the reference trajectory shifted by +0.5 m.
 fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
     let maneuver = Maneuver::P1;
-    let sim = simulation(&maneuver).unwrap();
+    let mut sim = Simulation::new(VehicleReference);
+    configure(&mut sim, &maneuver).unwrap();
     let opts = options(&maneuver, RTOL, ATOL, 0.05).dense(false);
     let ts = checkpoints();
     let reference = solve(

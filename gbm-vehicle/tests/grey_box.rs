@@ -47,7 +47,7 @@ fn the_papers_network_fits_the_slot() {
         (net.n_inputs(), net.n_outputs(), net.n_weights()),
         (9, 2, 232)
     );
-    let sim = simulation(&Maneuver::P1, &fitted_theta()).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &fitted_theta()).unwrap();
     assert_eq!(
         sim.parameters().len(),
         VehicleReference::PARAMETERS.len() + 232
@@ -86,7 +86,7 @@ fn the_network_in_the_slot_computes_the_loads_and_drives_the_car() {
     // At the fitted weights the loads are the network's, and the car stays
     // close to the reference trajectory of p1.
     let theta = fitted_theta();
-    let sim = simulation(&Maneuver::P1, &theta).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &theta).unwrap();
     let sol = sim
         .simulate(SPAN.0, 10.0, &options(&Maneuver::P1, 1e-8, 1e-10, 0.05))
         .unwrap();
@@ -162,7 +162,7 @@ fn with_the_physics_in_the_slot_the_model_is_the_reference() {
 fn weight_gradients_match_central_differences() {
     // d/dθ of a checkpoint MSE over a 2 s horizon, at sampled weights.
     let theta = fitted_theta();
-    let sim = simulation(&Maneuver::P1, &theta).unwrap();
+    let sim = simulation(VehicleReference, &Maneuver::P1, &theta).unwrap();
     let opts = options(&Maneuver::P1, 1e-11, 1e-12, 0.05).dense(false);
     let ts: Vec<f64> = (1..=8).map(|k| 0.25 * k as f64).collect();
     let names = [VehicleReference::STATES[4], VehicleReference::STATES[5]];
@@ -211,10 +211,15 @@ fn weight_gradients_match_central_differences() {
 
 #[test]
 fn parameters_round_trip_through_json_and_refuse_another_model() {
-    let mut sim = simulation(&Maneuver::P4, &fitted_theta()).unwrap();
+    let mut sim = simulation(VehicleReference, &Maneuver::P4, &fitted_theta()).unwrap();
     sim.set("m", 1500.0).unwrap();
     let json = sim.save_parameters_json();
-    let mut other = simulation(&Maneuver::P1, &paper_network(3).initial_weights()).unwrap();
+    let mut other = simulation(
+        VehicleReference,
+        &Maneuver::P1,
+        &paper_network(3).initial_weights(),
+    )
+    .unwrap();
     assert_ne!(other.parameters(), sim.parameters());
     other.load_parameters_json(&json).unwrap();
     assert_eq!(other.parameters(), sim.parameters());
@@ -262,7 +267,7 @@ fn paper_tolerance_weight_gradient_agrees_with_the_tight_one() {
     use modia_runtime::Solver;
     let maneuver = Maneuver::P1;
     let loss = paper_loss(&maneuver, checkpoints()).unwrap();
-    let sim = simulation(&maneuver, &fitted_theta()).unwrap();
+    let sim = simulation(VehicleReference, &maneuver, &fitted_theta()).unwrap();
     let wrt = Wrt::param_range(sim.slot_weights("fxz").unwrap());
     let grad = |opts: modia_runtime::Options| {
         sim.problem(0.0, 10.0, &opts)

@@ -3,6 +3,7 @@
 //! hold every curve, label and mark.
 
 use gbm_vehicle::Maneuver;
+use gbm_vehicle::components::ComponentVehicle;
 use gbm_vehicle::experiment::{SPAN, options, run};
 use gbm_vehicle::grey_box::{fitted_theta, simulation};
 use gbm_vehicle::plots::{ManeuverFigure, NormalLoadFigure};
@@ -14,7 +15,7 @@ fn reference() -> Solution {
 }
 
 fn grey_box() -> Solution {
-    simulation(&Maneuver::P1, &fitted_theta())
+    simulation(ComponentVehicle, &Maneuver::P1, &fitted_theta())
         .unwrap()
         .simulate(SPAN.0, SPAN.1, &options(&Maneuver::P1, 1e-6, 1e-9, 0.05))
         .unwrap()

@@ -4,6 +4,7 @@
 //! seeded ones in an independent, tight simulation.
 
 use gbm_vehicle::Maneuver;
+use gbm_vehicle::components::ComponentVehicle;
 use gbm_vehicle::experiment::options;
 use gbm_vehicle::grey_box::{checkpoints, paper_loss, paper_network, simulation};
 use gbm_vehicle::training::{TrainingSetup, train_paper_network};
@@ -13,7 +14,7 @@ use std::ops::ControlFlow;
 /// The loss over `loss`'s checkpoints of the grey box with `theta`,
 /// simulated at rtol 1e-9.
 fn tight_loss(theta: &[f64], loss: &CheckpointMse) -> f64 {
-    let sim = simulation(&Maneuver::P1, theta).unwrap();
+    let sim = simulation(ComponentVehicle, &Maneuver::P1, theta).unwrap();
     let t1 = *loss.times().last().unwrap();
     sim.problem(0.0, t1, &options(&Maneuver::P1, 1e-9, 1e-11, 0.05))
         .unwrap()

@@ -47,6 +47,81 @@ model! {
     pub model BrakingGreyBoxAgain {
         extends BrakingGreyBox;
     }
+
+    /// A flange: angle and torque.
+    pub connector Flange { potential phi; flow tau; }
+
+    /// A rotating drum whose drag law is a slot, written with the
+    /// component's own names.
+    pub model Drum {
+        param J = 2.0, c = 0.5;
+        flange: Flange;
+        var w(init = 1.0), drag;
+        equations {
+            der(flange.phi) = w;
+            #[replace_with_ann(drag_law, inputs = [w, c])]
+            drag = c * w * abs(w);
+            J * der(w) = flange.tau - drag;
+        }
+    }
+
+    /// The same drum with a linear drag and no slot.
+    pub model LinearDrum {
+        param J = 2.0, c = 0.5;
+        flange: Flange;
+        var w(init = 1.0), drag;
+        equations {
+            der(flange.phi) = w;
+            drag = c * w;
+            J * der(w) = flange.tau - drag;
+        }
+    }
+
+    /// Two drums on a shaft: each instance's tag is a slot of its own,
+    /// named and fed with that instance's names.
+    pub model TwoDrums {
+        a: Drum(c = 0.25);
+        b: Drum;
+        connect(a.flange, b.flange);
+    }
+
+    /// The second drum replaced by one without a slot.
+    pub model OneDrum {
+        extends TwoDrums(replace b: LinearDrum);
+    }
+}
+
+#[test]
+fn a_tag_written_in_a_component_is_a_slot_of_each_instance() {
+    let s = TwoDrums.structure();
+    let names: Vec<&str> = s.slots.iter().map(|x| x.name).collect();
+    assert_eq!(names, ["a.drag_law", "b.drag_law"]);
+    assert_eq!(s.slot("a.drag_law").unwrap().inputs, ["a.w", "a.c"]);
+    assert_eq!(s.slot("b.drag_law").unwrap().inputs, ["b.w", "b.c"]);
+    assert_eq!(s.slot("b.drag_law").unwrap().outputs, ["b.drag"]);
+    // One shaft of inertia 4, dragged by 0.25 w |w| (the slot's physics)
+    // and 0.5 w (the replacing drum): 4 w' = -(0.5 w + 0.25 w^2), w(0) = 1,
+    // whose solution is w = b e^(-bt/J) / (b + a (1 - e^(-bt/J))).
+    let sol = Simulation::new(OneDrum)
+        .simulate(
+            0.0,
+            2.0,
+            &Options::default().rtol(1e-10).atol(1e-12).saveat_every(0.5),
+        )
+        .unwrap();
+    // One slot left after the replacement, and the linear drag in the other.
+    assert_eq!(OneDrum.structure().slots.len(), 1);
+    for (k, &t) in sol.t().iter().enumerate() {
+        let w = sol["a.w"][k];
+        assert!((sol["b.drag"][k] - 0.5 * w).abs() <= 1e-12, "t = {t}");
+        assert!(
+            (sol["a.drag"][k] - 0.25 * w * w.abs()).abs() <= 1e-12,
+            "t = {t}"
+        );
+        let e = (-0.5 * t / 4.0f64).exp();
+        let exact = 0.5 * e / (0.5 + 0.25 * (1.0 - e));
+        assert!((w - exact).abs() <= 1e-8, "t = {t}: {w} against {exact}");
+    }
 }
 
 #[test]

@@ -2,6 +2,7 @@
 //! leaves in its out folder are complete.
 
 use gbm_vehicle::Maneuver;
+use gbm_vehicle::components::ComponentVehicle;
 use gbm_vehicle::grey_box::{paper_network, simulation};
 use modia_runtime::Slot;
 use std::path::{Path, PathBuf};
@@ -94,8 +95,12 @@ pub fn assert_complete(dir: &Path) -> Vec<String> {
                 assert_eq!(state["format"], "modia-rs training checkpoint 1", "{what}");
             }
             Some("json") => {
-                let mut sim =
-                    simulation(&Maneuver::P1, &paper_network(9).initial_weights()).unwrap();
+                let mut sim = simulation(
+                    ComponentVehicle,
+                    &Maneuver::P1,
+                    &paper_network(9).initial_weights(),
+                )
+                .unwrap();
                 let text = String::from_utf8(bytes).unwrap();
                 sim.load_parameters_json(&text)
                     .unwrap_or_else(|e| panic!("{what}: {e}"));

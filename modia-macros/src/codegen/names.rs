@@ -92,7 +92,9 @@ pub struct Fresh {
 impl Fresh {
     /// `base`, or `base` with trailing underscores if that is taken.
     pub fn name(&mut self, base: &str) -> Ident {
-        let mut name = base.to_owned();
+        // A base may hold a hierarchical name (a slot `load.fxz` of a
+        // component, a leaf `C.v`).
+        let mut name = sanitize(base);
         while !self.taken.insert(name.clone()) {
             name.push('_');
         }

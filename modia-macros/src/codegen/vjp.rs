@@ -632,8 +632,8 @@ impl Generator<'_> {
         let slot = &self.slots[k];
         let mut fresh: Fresh = self.locals.fresh();
         let inputs = fresh.name(&format!("{}_inputs", slot.name));
-        let outputs_bar = format_ident!("{}_outputs_bar", slot.name);
-        let inputs_bar = format_ident!("{}_inputs_bar", slot.name);
+        let outputs_bar = fresh.name(&format!("{}_outputs_bar", slot.name));
+        let inputs_bar = fresh.name(&format!("{}_inputs_bar", slot.name));
         let n_in = index(slot.inputs.len());
         let slot_index = index(k);
         let comment = format!(" reverse of slot `{}`", slot.name);

@@ -147,7 +147,7 @@ fn protected(model: &FlatModel) -> Vec<bool> {
         }
         for attr in &eq.attrs {
             for name in dotted_names(attr.meta.to_token_stream()) {
-                if let Some(&v) = by_name.get(name.as_str()) {
+                if let Some(&v) = by_name.get(format!("{}{name}", eq.scope).as_str()) {
                     flags[v] = true;
                 }
             }

@@ -18,8 +18,8 @@ pub struct Merged<'a> {
     pub params: Vec<&'a ParamDecl>,
     /// Variables, in the same order.
     pub vars: Vec<&'a VarDecl>,
-    /// Components with the entry whose scope resolves their type.
-    pub components: Vec<(usize, &'a Component)>,
+    /// Components, each as declared or as a derived definition replaced it.
+    pub components: Vec<MergedComponent<'a>>,
     /// `connect` statements.
     pub connects: Vec<&'a Connect>,
     /// Equations, an inherited equation replaced in place.
@@ -29,6 +29,43 @@ pub struct Merged<'a> {
     /// Modifications of `extends` clauses, lowest priority first (a more
     /// derived model's modification overrides its base's).
     pub mods: Vec<&'a Modification>,
+}
+
+/// A component of a merged definition.
+#[derive(Clone, Copy)]
+pub struct MergedComponent<'a> {
+    /// The entry whose scope resolves the declaration's model.
+    pub from: usize,
+    /// The declaration as written.
+    pub decl: &'a Component,
+    /// The `replace name: Model(..)` of a derived definition that declares
+    /// it again, with the entry whose scope resolves that model.
+    pub replaced: Option<(usize, &'a Component)>,
+}
+
+impl<'a> MergedComponent<'a> {
+    /// The component's name.
+    pub fn name(&self) -> &'a Ident {
+        &self.decl.name
+    }
+
+    /// The entry of its model: the replacing one if it was replaced.
+    pub fn model(&self, lib: &Library) -> Option<usize> {
+        match self.replaced {
+            Some((from, r)) => lib.resolve(from, &r.ty),
+            None => lib.resolve(self.from, &self.decl.ty),
+        }
+    }
+
+    /// Its modifications, lowest priority first: the declaration's, then
+    /// those of the replacing declaration.
+    pub fn mods(&self) -> impl Iterator<Item = &'a Modification> {
+        let decl: &'a Component = self.decl;
+        let replaced = self.replaced.map(|(_, r)| r);
+        decl.mods
+            .iter()
+            .chain(replaced.into_iter().flat_map(|r| r.mods.iter()))
+    }
 }
 
 /// An equation of a merged definition.
@@ -87,7 +124,18 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         }
         merged.params.extend(inherited.params);
         merged.vars.extend(inherited.vars);
+        let first = merged.components.len();
         merged.components.extend(inherited.components);
+        for r in &ext.replaces {
+            replace_component(
+                lib,
+                k,
+                &mut merged.components[first..],
+                r,
+                inherited.name,
+                errors,
+            );
+        }
         merged.connects.extend(inherited.connects);
         merged.equations.extend(inherited.equations);
         merged.whens.extend(inherited.whens);
@@ -117,10 +165,92 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
     merged.vars.extend(&def.vars);
     merged
         .components
-        .extend(def.components.iter().map(|c| (k, c)));
+        .extend(def.components.iter().map(|decl| MergedComponent {
+            from: k,
+            decl,
+            replaced: None,
+        }));
     merged.connects.extend(&def.connects);
     merged.whens.extend(&def.whens);
     merged
+}
+
+/// Declares the inherited component `r.name` again with `r`'s model
+/// (written in entry `k`), which must have each of the old model's ports
+/// with the same connector, so that every `connect` of the base still fits.
+fn replace_component<'a>(
+    lib: &Library<'a>,
+    k: usize,
+    inherited: &mut [MergedComponent<'a>],
+    r: &'a Component,
+    base: &Ident,
+    errors: &mut Errors,
+) {
+    let Some(c) = inherited.iter_mut().find(|c| *c.name() == r.name) else {
+        let names: Vec<String> = inherited
+            .iter()
+            .map(|c| format!("`{}`", c.name()))
+            .collect();
+        errors.at(
+            r.name.span(),
+            format!(
+                "`replace {}`: model `{base}` has no component `{}`; {}",
+                r.name,
+                r.name,
+                if names.is_empty() {
+                    "it has no components".to_owned()
+                } else {
+                    format!("its components are {}", names.join(", "))
+                }
+            ),
+        );
+        return;
+    };
+    let (Some(old), Some(new)) = (c.model(lib), lib.resolve(k, &r.ty)) else {
+        return;
+    };
+    let old_ports = ports(lib, old);
+    let new_ports = ports(lib, new);
+    let old_name = &lib.entries[old].def.name;
+    let new_name = &lib.entries[new].def.name;
+    if lib.entries[new].def.kind != DefKind::Model {
+        errors.spanned(
+            &r.ty,
+            format!("`replace {}`: `{new_name}` is not a model; a component is replaced by a model with the ports of `{old_name}`", r.name),
+        );
+        return;
+    }
+    for (port, connector) in &old_ports {
+        let found = new_ports.iter().find(|(p, _)| p == port);
+        if found.is_none_or(|(_, t)| t != connector) {
+            let connector_name = &lib.entries[*connector].def.name;
+            errors.spanned(
+                &r.ty,
+                format!(
+                    "`replace {}: {new_name}`: `{old_name}` has the port `{port}: {connector_name}`, which `{new_name}` {}; a replacing model needs every port of the one it replaces",
+                    r.name,
+                    match found {
+                        None => "lacks".to_owned(),
+                        Some((_, t)) => format!("declares as `{port}: {}`", lib.entries[*t].def.name),
+                    }
+                ),
+            );
+        }
+    }
+    c.replaced = Some((k, r));
+}
+
+/// The ports of entry `k`'s model: each component whose model is a
+/// connector, by name, with the connector's entry.
+fn ports(lib: &Library, k: usize) -> Vec<(String, usize)> {
+    merge(lib, k, &mut Errors::default())
+        .components
+        .iter()
+        .filter_map(|c| {
+            let t = c.model(lib)?;
+            (lib.entries[t].def.kind == DefKind::Connector).then(|| (c.name().to_string(), t))
+        })
+        .collect()
 }
 
 fn position(equations: &[MergedEquation], name: &Ident) -> Option<usize> {
@@ -339,6 +469,96 @@ mod tests {
         assert!(
             msgs[0].contains("model `E` both tags and replaces `drag`"),
             "{msgs:?}"
+        );
+    }
+
+    /// Two connectors, two components with a pin, two without, and a
+    /// circuit of the first (entries 0 to 6).
+    const CIRCUIT: &str = "connector Pin { potential v; flow i; }
+        connector Other { potential s; }
+        model R { p: Pin; param R = 1; var v; equations { v = p.v; p.i = v / R; } }
+        model D { p: Pin; param R = 1, s = 2; var v; equations { v = p.v; p.i = s * v / R; } }
+        model Bare { o: Other; equations { o.s = 0; } }
+        model W { p: Other; equations { p.s = 0; } }
+        model Circuit { r: R(R = 5); equations { r.p.v = 1; } }";
+
+    /// The model of each component of entry `k` and its modifications.
+    fn components(src: &str, k: usize) -> Result<Vec<(String, Vec<String>)>, Vec<String>> {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let (lib, _) = Library::build(&block, "s").unwrap();
+        let mut errors = Errors::default();
+        let m = merge(&lib, k, &mut errors);
+        let out = m
+            .components
+            .iter()
+            .map(|c| {
+                let model = lib.entries[c.model(&lib).unwrap()].def.name.to_string();
+                let mods = c
+                    .mods()
+                    .map(|m| {
+                        let target: Vec<String> = m.target.iter().map(|i| i.to_string()).collect();
+                        format!("{} = {}", target.join("."), m.value.to_token_stream())
+                    })
+                    .collect();
+                (model, mods)
+            })
+            .collect();
+        errors
+            .finish(out)
+            .map_err(|e| e.into_iter().map(|e| e.to_string()).collect())
+    }
+
+    #[test]
+    fn a_replaced_component_takes_the_new_model_and_keeps_the_modifications() {
+        let src = format!(
+            "{CIRCUIT} model Top {{ extends Circuit(replace r: D(s = 3)); }}
+             model Again {{ extends Top(replace r: R); }}"
+        );
+        assert_eq!(
+            components(&src, 7).unwrap(),
+            [("D".to_owned(), vec!["R = 5".to_owned(), "s = 3".to_owned()])]
+        );
+        // Replaced again further down: the latest model, the declaration's
+        // modifications.
+        assert_eq!(
+            components(&src, 8).unwrap(),
+            [("R".to_owned(), vec!["R = 5".to_owned()])]
+        );
+    }
+
+    #[test]
+    fn a_replacement_needs_the_component_and_every_port_of_the_same_connector() {
+        let src = format!(
+            "{CIRCUIT} model A {{ extends Circuit(replace q: D); }}
+             model B {{ extends Circuit(replace r: Bare); }}
+             model C {{ extends Circuit(replace r: W); }}
+             model E {{ extends Circuit(replace r: Pin); }}"
+        );
+        let msgs = components(&src, 7).unwrap_err();
+        assert_eq!(
+            msgs,
+            ["`replace q`: model `Circuit` has no component `q`; its components are `r`"]
+        );
+        let msgs = components(&src, 8).unwrap_err();
+        assert_eq!(
+            msgs,
+            [
+                "`replace r: Bare`: `R` has the port `p: Pin`, which `Bare` lacks; a replacing model needs every port of the one it replaces"
+            ]
+        );
+        let msgs = components(&src, 9).unwrap_err();
+        assert_eq!(
+            msgs,
+            [
+                "`replace r: W`: `R` has the port `p: Pin`, which `W` declares as `p: Other`; a replacing model needs every port of the one it replaces"
+            ]
+        );
+        let msgs = components(&src, 10).unwrap_err();
+        assert_eq!(
+            msgs,
+            [
+                "`replace r`: `Pin` is not a model; a component is replaced by a model with the ports of `R`"
+            ]
         );
     }
 }

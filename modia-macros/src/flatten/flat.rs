@@ -243,6 +243,10 @@ pub struct FlatEquation {
     /// Its attributes (`#[name(..)]`, `#[replace_with_ann(..)]`), checked
     /// for known names; later passes interpret them.
     pub attrs: Vec<Attribute>,
+    /// The prefix of the instance the equation is written in (`""` for
+    /// the model's own, `"load."` for its component `load`): the names in
+    /// its attributes (a slot's name and its `inputs`) are relative to it.
+    pub scope: String,
 }
 
 impl FlatModel {

@@ -264,10 +264,10 @@ impl<'a> Walker<'_, 'a, '_> {
                 .connects
                 .push((site.clone(), c, tokens_of(&c.tokens)));
         }
-        for &(from, c) in &merged.components {
-            let mut down: Vec<Pending<'a>> = c
-                .mods
-                .iter()
+        for merged_component in &merged.components {
+            let c = merged_component.decl;
+            let mut down: Vec<Pending<'a>> = merged_component
+                .mods()
                 .map(|m| Pending {
                     m,
                     depth: 0,
@@ -283,7 +283,7 @@ impl<'a> Walker<'_, 'a, '_> {
                     });
                 }
             }
-            let Some(ty) = self.lib.resolve(from, &c.ty) else {
+            let Some(ty) = merged_component.model(self.lib) else {
                 continue;
             };
             let child_prefix = format!("{prefix}{}.", c.name);

@@ -227,6 +227,11 @@ fn references(def: &ModelDef) -> impl Iterator<Item = &Path> {
         .iter()
         .map(|e| &e.base)
         .chain(def.components.iter().map(|c| &c.ty))
+        .chain(
+            def.extends
+                .iter()
+                .flat_map(|e| e.replaces.iter().map(|c| &c.ty)),
+        )
 }
 
 /// Rust's primitive types, which a model may not use as a component or base.

@@ -30,8 +30,8 @@ pub use resolve::flatten_entry;
 pub fn is_simulated(lib: &Library, k: usize) -> bool {
     let merged = extends::merge(lib, k, &mut crate::diag::Errors::default());
     merged.kind == crate::syntax::DefKind::Model
-        && merged.components.iter().all(|&(from, c)| {
-            lib.resolve(from, &c.ty)
+        && merged.components.iter().all(|c| {
+            c.model(lib)
                 .is_none_or(|t| lib.entries[t].def.kind != crate::syntax::DefKind::Connector)
         })
 }

@@ -79,6 +79,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
                     .chain(e.tags.iter().copied())
                     .cloned()
                     .collect(),
+                scope: e.site.prefix.clone(),
             }
         })
         .collect();
@@ -100,6 +101,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         text: String::new(),
         tokens: c.tokens,
         attrs: Vec::new(),
+        scope: String::new(),
     }));
 
     let model = FlatModel {

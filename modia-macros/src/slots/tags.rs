@@ -31,13 +31,21 @@ pub fn collect_tags(model: &FlatModel) -> syn::Result<Vec<SlotTag>> {
             .iter()
             .filter(|a| a.path().is_ident("replace_with_ann"))
         {
-            let (name, inputs) = match attr.parse_args_with(parse_tag) {
+            let (ident, inputs) = match attr.parse_args_with(parse_tag) {
                 Ok(parsed) => parsed,
                 Err(err) => {
                     errors.push(err);
                     continue;
                 }
             };
+            // Names written in a component are that component's.
+            let name = format!("{}{ident}", eq.scope);
+            let inputs = inputs.map(|given| {
+                given
+                    .into_iter()
+                    .map(|(input, span)| (format!("{}{input}", eq.scope), span))
+                    .collect::<Vec<_>>()
+            });
             match tags.iter_mut().find(|t| name == t.name) {
                 Some(tag) => {
                     tag.equations.push(e);
@@ -49,14 +57,14 @@ pub fn collect_tags(model: &FlatModel) -> syn::Result<Vec<SlotTag>> {
                                 l.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>()
                             };
                             if names(first) != names(&given) {
-                                errors.at(name.span(), format!("slot `{name}` is given two different `inputs` lists; give it once"));
+                                errors.at(ident.span(), format!("slot `{name}` is given two different `inputs` lists; give it once"));
                             }
                         }
                     }
                 }
                 None => tags.push(SlotTag {
-                    name: name.to_string(),
-                    span: name.span(),
+                    name,
+                    span: ident.span(),
                     equations: vec![e],
                     inputs,
                 }),

@@ -119,6 +119,10 @@ pub struct Extends {
     pub base: Path,
     /// Modifications of the base's parameters and variable attributes.
     pub mods: Vec<Modification>,
+    /// `replace name: Model(modifications)`: components of the base
+    /// declared again with another model, which must have the ports of the
+    /// one it replaces (Modelica's `redeclare`).
+    pub replaces: Vec<Component>,
 }
 
 /// `name: Type(modifications);`: a component or a port.

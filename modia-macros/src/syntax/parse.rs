@@ -24,6 +24,7 @@ mod kw {
     syn::custom_keyword!(connect);
     syn::custom_keyword!(remove);
     syn::custom_keyword!(tag);
+    syn::custom_keyword!(replace);
     syn::custom_keyword!(init);
     syn::custom_keyword!(start);
     syn::custom_keyword!(import);
@@ -220,9 +221,13 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
     } else if lookahead.peek(kw::extends) {
         body.parse::<kw::extends>()?;
         let base = body.call(Path::parse_mod_style)?;
-        let mods = parse_modifications(body)?;
+        let (mods, replaces) = parse_extends_arguments(body)?;
         body.parse::<Token![;]>()?;
-        def.extends.push(Extends { base, mods });
+        def.extends.push(Extends {
+            base,
+            mods,
+            replaces,
+        });
     } else if lookahead.peek(kw::connect) {
         def.connects.push(body.parse()?);
     } else if lookahead.peek(kw::remove) {
@@ -380,6 +385,43 @@ fn parse_modifications(input: ParseStream) -> syn::Result<Vec<Modification>> {
     Ok(mods)
 }
 
+/// The optional `(..)` of `extends Base(..)`: modifications, and
+/// `replace name: Model(modifications)` items that declare a component of
+/// the base again with another model (Modelica's `redeclare`).
+fn parse_extends_arguments(input: ParseStream) -> syn::Result<(Vec<Modification>, Vec<Component>)> {
+    let mut mods = Vec::new();
+    let mut replaces = Vec::new();
+    if input.peek(syn::token::Paren) {
+        let inner;
+        parenthesized!(inner in input);
+        while !inner.is_empty() {
+            if inner.peek(kw::replace) && inner.peek2(Ident) && inner.peek3(Token![:]) {
+                let begin = inner.cursor();
+                inner.parse::<kw::replace>()?;
+                let name = inner.parse()?;
+                inner.parse::<Token![:]>()?;
+                let ty = inner.call(Path::parse_mod_style)?;
+                let own = parse_modifications(&inner)?;
+                replaces.push(Component {
+                    name,
+                    ty,
+                    mods: own,
+                    tokens: tokens_between(begin, &inner),
+                });
+            } else {
+                parse_modification(&inner, &[], &mut mods)?;
+            }
+            if inner.parse::<Option<Token![,]>>()?.is_none() {
+                break;
+            }
+        }
+        if !inner.is_empty() {
+            return Err(inner.error("expected `,` or `)` after a modification"));
+        }
+    }
+    Ok((mods, replaces))
+}
+
 /// `m, m, ...` where `m` is `a.b = value` or `a.b(m, ...)`, each leaf
 /// prefixed by `prefix`.
 fn parse_modification_list(
@@ -388,22 +430,7 @@ fn parse_modification_list(
     out: &mut Vec<Modification>,
 ) -> syn::Result<()> {
     while !input.is_empty() {
-        let mut target = prefix.to_vec();
-        target.extend(dotted(input)?);
-        if input.peek(syn::token::Paren) {
-            let inner;
-            parenthesized!(inner in input);
-            parse_modification_list(&inner, &target, out)?;
-        } else {
-            input.parse::<Token![=]>().map_err(|e| {
-                syn::Error::new(
-                    e.span(),
-                    "expected `= value` or `(attribute = value)` in a modification",
-                )
-            })?;
-            let value = parse_value(input)?;
-            out.push(Modification { target, value });
-        }
+        parse_modification(input, prefix, out)?;
         if input.parse::<Option<Token![,]>>()?.is_none() {
             break;
         }
@@ -412,6 +439,31 @@ fn parse_modification_list(
         return Err(input.error("expected `,` or `)` after a modification"));
     }
     Ok(())
+}
+
+/// One `a.b = value` or `a.b(m, ...)`, each leaf prefixed by `prefix`.
+fn parse_modification(
+    input: ParseStream,
+    prefix: &[Ident],
+    out: &mut Vec<Modification>,
+) -> syn::Result<()> {
+    let mut target = prefix.to_vec();
+    target.extend(dotted(input)?);
+    if input.peek(syn::token::Paren) {
+        let inner;
+        parenthesized!(inner in input);
+        parse_modification_list(&inner, &target, out)
+    } else {
+        input.parse::<Token![=]>().map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                "expected `= value` or `(attribute = value)` in a modification",
+            )
+        })?;
+        let value = parse_value(input)?;
+        out.push(Modification { target, value });
+        Ok(())
+    }
 }
 
 impl Parse for ParamDecl {

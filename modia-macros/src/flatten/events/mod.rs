@@ -167,6 +167,7 @@ impl Lowering {
             text,
             tokens,
             attrs: Vec::new(),
+            scope: String::new(),
         });
     }
 
