@@ -19,16 +19,17 @@ use gbm_vehicle::experiment::{REFERENCE, SPAN, options, run as simulate};
 use gbm_vehicle::grey_box::{checkpoints, simulation};
 use gbm_vehicle::plots::{Lines, ManeuverFigure, NormalLoadFigure};
 use gbm_vehicle::study::{
-    MANEUVERS as STUDY_MANEUVERS, StudySetup, VARIANTS, VariantResult, markdown, run_variant,
+    MANEUVERS as STUDY_MANEUVERS, StudySetup, Trained, TrainingSummary, VARIANTS, Variant,
+    VariantResult, markdown, seed_summary, seeds_markdown, train_variant, validate_variant,
 };
 use gbm_vehicle::training::{
     Resumable, TrainingSetup, save_weights, train_paper_network, validate,
 };
 use modia_runtime::Method;
-use modia_runtime::Solution;
 use modia_runtime::files::{FileError, check_writable, write_atomic};
 use modia_runtime::plot::{self, Figure};
 use modia_runtime::train::{Interrupt, Interrupted};
+use modia_runtime::{SavedParameters, Solution};
 use std::error::Error;
 use std::io::{self, Write};
 use std::ops::ControlFlow;
@@ -36,43 +37,115 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-/// The paper's vehicle experiment.
+/// The paper's vehicle experiment and the study beyond it. Without a
+/// command: the reference model, the paper's training and validation, then
+/// every variant of the study trained, validated, plotted and reported.
 #[derive(Parser, Debug)]
 #[command(version, about, allow_negative_numbers = true)]
 struct Args {
-    /// Directory for the CSV files, the trained weights and the figures.
-    #[arg(long, default_value = "out")]
+    /// What to run (all of it if none is given).
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Directory for the CSV files, the trained weights, the figures and the report.
+    #[arg(long, default_value = "out", global = true)]
     out: PathBuf,
-    /// Only simulate the reference model; do not train.
-    #[arg(long)]
-    no_train: bool,
-    /// Seed of the network's initial weights.
-    #[arg(long, default_value_t = TrainingSetup::default().seed)]
+    /// Seed of the networks' initial weights.
+    #[arg(long, default_value_t = TrainingSetup::default().seed, global = true)]
     seed: u64,
+    /// Train every variant once more for each seed of this range (`0-4`)
+    /// and report the median and range of each figure (`<out>/study/seeds.md`).
+    #[arg(long, value_parser = seed_range, global = true)]
+    seeds: Option<(u64, u64)>,
     /// Adam's step size (a finite number > 0).
-    #[arg(long, default_value_t = TrainingSetup::default().learning_rate, value_parser = positive)]
+    #[arg(long, default_value_t = TrainingSetup::default().learning_rate, value_parser = positive, global = true)]
     learning_rate: f64,
     /// The growing horizon's threshold d_t in metres (a finite number > 0).
-    #[arg(long, default_value_t = TrainingSetup::default().threshold, value_parser = positive)]
+    #[arg(long, default_value_t = TrainingSetup::default().threshold, value_parser = positive, global = true)]
     threshold: f64,
-    /// Steps after which a stage above d_t stops the training (at least 1).
-    #[arg(long, default_value_t = TrainingSetup::default().max_stage_iterations, value_parser = stage_limit)]
+    /// Steps after which a stage above d_t stops a training (at least 1).
+    #[arg(long, default_value_t = TrainingSetup::default().max_stage_iterations, value_parser = stage_limit, global = true)]
     max_stage_iterations: usize,
-    /// How many of the 32 checkpoints (every 10/32 s) to fit (1 to 32).
-    #[arg(long, default_value_t = TrainingSetup::default().checkpoints, value_parser = checkpoint_count)]
+    /// How many of the 32 checkpoints (every 10/32 s) the paper's training fits (1 to 32).
+    #[arg(long, default_value_t = TrainingSetup::default().checkpoints, value_parser = checkpoint_count, global = true)]
     checkpoints: usize,
-    /// Compute the gradients by forward mode instead of the adjoint.
-    #[arg(long)]
+    /// Relative tolerance of the training simulations (a finite number > 0).
+    #[arg(long, default_value_t = TrainingSetup::default().rtol, value_parser = positive, global = true)]
+    rtol: f64,
+    /// Absolute tolerance of the training simulations (a finite number > 0).
+    #[arg(long, default_value_t = TrainingSetup::default().atol, value_parser = positive, global = true)]
+    atol: f64,
+    /// Compute the paper's gradients by forward mode instead of the adjoint.
+    #[arg(long, global = true)]
     forward_mode: bool,
-    /// Run the study beyond the paper instead of the paper's training: the
-    /// variants (a)..(f) of the grey box, each trained and validated, with
-    /// `<out>/study/report.md` and `report.json`.
-    #[arg(long)]
-    study: bool,
-    /// Continue an interrupted training from `<out>/training-checkpoint.json`
-    /// (with the same settings) instead of starting afresh.
-    #[arg(long)]
+    /// Continue interrupted trainings from their checkpoint files
+    /// (`<out>/training-checkpoint.json`, `<out>/study/checkpoint-<variant>.json`)
+    /// instead of starting afresh; the settings must be the same.
+    #[arg(long, global = true)]
     resume: bool,
+}
+
+/// The parts of the run.
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// The reference model on p1..p4 against spec §11, with CSV files.
+    #[command(allow_negative_numbers = true)]
+    Simulate,
+    /// The paper's experiment: the reference, the network trained on p1 by
+    /// the growing horizon, its validation on p1..p4 and Figs. 2-6.
+    #[command(allow_negative_numbers = true)]
+    Paper,
+    /// Trains one variant of the study; saves its parameters to
+    /// `<out>/study/weights-<variant>.json` and its record to
+    /// `training-<variant>.json`, and validates it.
+    #[command(allow_negative_numbers = true)]
+    Train {
+        /// The variant: a, b, c, d, e or f.
+        #[arg(long, value_parser = variant_name)]
+        variant: &'static str,
+    },
+    /// Validates saved parameters on p1..p4 against the reference.
+    #[command(allow_negative_numbers = true)]
+    Validate {
+        /// A parameter file written by `train` (or the paper's `theta-trained.json`).
+        #[arg(long)]
+        params: PathBuf,
+        /// Its variant (a..f); by default read off a file named `weights-<variant>.json`.
+        #[arg(long, value_parser = variant_name)]
+        variant: Option<&'static str>,
+    },
+    /// The study's figures from the saved parameters of every variant.
+    #[command(allow_negative_numbers = true)]
+    Plot,
+    /// The study's report (`report.md`, `report.json`) from the saved
+    /// parameters and records of every variant.
+    #[command(allow_negative_numbers = true)]
+    Report,
+}
+
+/// A variant of the study by name.
+fn variant_name(text: &str) -> Result<&'static str, String> {
+    VARIANTS
+        .iter()
+        .find(|v| v.name == text)
+        .map(|v| v.name)
+        .ok_or_else(|| {
+            let names: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+            format!(
+                "there is no variant `{text}`; the variants are {}",
+                names.join(", ")
+            )
+        })
+}
+
+/// A range of seeds, `a-b` with `a <= b` (or one seed).
+fn seed_range(text: &str) -> Result<(u64, u64), String> {
+    let allowed =
+        "it must be a range of seeds such as 0-4 (whole numbers, the first not above the last)";
+    let (a, b) = text.split_once('-').unwrap_or((text, text));
+    match (a.trim().parse::<u64>(), b.trim().parse::<u64>()) {
+        (Ok(a), Ok(b)) if a <= b => Ok((a, b)),
+        _ => Err(allowed.into()),
+    }
 }
 
 /// A finite number greater than 0 (d_t, Adam's step size).
@@ -137,53 +210,361 @@ fn fail(e: &(dyn Error + 'static)) -> ExitCode {
     ExitCode::from(code)
 }
 
-/// The whole experiment: the out folder, the reference, and unless
-/// `--no-train` the training and the validation.
+/// The run: the out folder checked first, then the command's parts.
 fn run(args: &Args) -> Result<(), Box<dyn Error>> {
     let interrupt =
         Interrupt::watch().map_err(|e| format!("cannot watch for SIGINT and SIGTERM: {e}"))?;
-    std::fs::create_dir_all(&args.out).map_err(|source| FileError {
-        path: args.out.clone(),
+    let study_dir = args.out.join("study");
+    let folder = match args.command {
+        None | Some(Command::Train { .. } | Command::Plot | Command::Report) => &study_dir,
+        _ => &args.out,
+    };
+    std::fs::create_dir_all(folder).map_err(|source| FileError {
+        path: folder.clone(),
         source,
     })?;
-    check_writable(&args.out)?;
+    check_writable(folder)?;
     let mut out = Console(io::stdout().lock());
     let references = reference(&args.out, &interrupt, &mut out)?;
-    if args.study {
-        let setup = StudySetup {
-            seed: args.seed,
-            learning_rate: args.learning_rate,
-            threshold: args.threshold,
-            max_stage_iterations: args
-                .max_stage_iterations
-                .min(StudySetup::default().max_stage_iterations),
-            ..StudySetup::default()
-        };
-        return study(
-            &setup,
-            &references,
-            &args.out.join("study"),
-            &interrupt,
-            &mut out,
-        );
+    let setup = study_setup(args, args.seed);
+    match &args.command {
+        Some(Command::Simulate) => Ok(()),
+        Some(Command::Paper) => paper(args, &references, &interrupt, &mut out),
+        Some(Command::Train { variant }) => {
+            let variant = variant_of(variant);
+            let (result, _) = train_variant_into(
+                variant,
+                &setup,
+                &study_dir,
+                args.resume,
+                &references,
+                &interrupt,
+                &mut out,
+            )?;
+            writeln!(out, "\n{}", markdown(&[result], &setup))?;
+            Ok(())
+        }
+        Some(Command::Validate { params, variant }) => {
+            validate_file(params, *variant, &references, &mut out)
+        }
+        Some(Command::Plot) => {
+            let (results, solutions) = saved_variants(&study_dir, &references, &interrupt)?;
+            study_figures(&results, &solutions, &references, &study_dir, &interrupt)
+        }
+        Some(Command::Report) => {
+            let (results, _) = saved_variants(&study_dir, &references, &interrupt)?;
+            report(&results, &setup, &study_dir, &mut out)
+        }
+        None => {
+            paper(args, &references, &interrupt, &mut out)?;
+            let mut results = Vec::new();
+            let mut solutions = Vec::new();
+            for variant in &VARIANTS {
+                let (result, sols) = train_variant_into(
+                    variant,
+                    &setup,
+                    &study_dir,
+                    args.resume,
+                    &references,
+                    &interrupt,
+                    &mut out,
+                )?;
+                results.push(result);
+                solutions.push(sols);
+            }
+            study_figures(&results, &solutions, &references, &study_dir, &interrupt)?;
+            report(&results, &setup, &study_dir, &mut out)?;
+            if let Some((first, last)) = args.seeds {
+                seeds(
+                    args,
+                    (first, last),
+                    results,
+                    &references,
+                    &study_dir,
+                    &interrupt,
+                    &mut out,
+                )?;
+            }
+            Ok(())
+        }
     }
-    if !args.no_train {
-        let setup = TrainingSetup {
-            seed: args.seed,
-            learning_rate: args.learning_rate,
-            threshold: args.threshold,
-            max_stage_iterations: args.max_stage_iterations,
-            checkpoints: args.checkpoints,
-            method: if args.forward_mode {
-                Method::Forward { width: 16 }
-            } else {
-                Method::Adjoint
-            },
-            ..TrainingSetup::default()
-        };
-        let theta = train(&setup, &args.out, args.resume, &interrupt, &mut out)?;
-        validation(&theta, &references, &args.out, &interrupt, &mut out)?;
+}
+
+/// The paper's experiment: the training on p1 (unless interrupted) and its
+/// validation with the paper's figures.
+fn paper(
+    args: &Args,
+    references: &[Solution],
+    interrupt: &Interrupt,
+    out: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    let setup = TrainingSetup {
+        seed: args.seed,
+        learning_rate: args.learning_rate,
+        threshold: args.threshold,
+        max_stage_iterations: args.max_stage_iterations,
+        checkpoints: args.checkpoints,
+        rtol: args.rtol,
+        atol: args.atol,
+        method: if args.forward_mode {
+            Method::Forward { width: 16 }
+        } else {
+            Method::Adjoint
+        },
+    };
+    let theta = train(&setup, &args.out, args.resume, interrupt, out)?;
+    validation(&theta, references, &args.out, interrupt, out)
+}
+
+/// The study's training choices from the command line, with `seed`.
+fn study_setup(args: &Args, seed: u64) -> StudySetup {
+    StudySetup {
+        seed,
+        learning_rate: args.learning_rate,
+        threshold: args.threshold,
+        max_stage_iterations: args
+            .max_stage_iterations
+            .min(StudySetup::default().max_stage_iterations),
+        rtol: args.rtol,
+        atol: args.atol,
+        ..StudySetup::default()
     }
+}
+
+/// The variant called `name` (a name `variant_name` accepted).
+fn variant_of(name: &str) -> &'static Variant {
+    VARIANTS
+        .iter()
+        .find(|v| v.name == name)
+        .expect("the command line checked the name")
+}
+
+/// Trains `variant` into `dir` (its parameters, its record, and while it
+/// runs its checkpoint) and validates it; prints what it did.
+fn train_variant_into(
+    variant: &Variant,
+    setup: &StudySetup,
+    dir: &Path,
+    resume: bool,
+    references: &[Solution],
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<(VariantResult, Vec<Solution>), Box<dyn Error>> {
+    writeln!(
+        console,
+        "\nvariant ({}) {}, seed {}",
+        variant.name, variant.title, setup.seed
+    )?;
+    let checkpoint = dir.join(format!("checkpoint-{}.json", variant.name));
+    let trained = train_variant(
+        variant,
+        setup,
+        Some(Resumable {
+            path: &checkpoint,
+            resume,
+        }),
+        interrupt,
+    )?;
+    let weights = dir.join(format!("weights-{}.json", variant.name));
+    let json = serde_json::to_string_pretty(&trained.parameters)?;
+    write_atomic(&weights, |w| w.write_all(json.as_bytes()))?;
+    let summary = TrainingSummary {
+        seconds: trained.seconds,
+        record: trained.record.clone(),
+    };
+    let json = serde_json::to_string_pretty(&summary)?;
+    write_atomic(&dir.join(format!("training-{}.json", variant.name)), |w| {
+        w.write_all(json.as_bytes())
+    })?;
+    let (maneuvers, solutions) = validate_variant(variant, &trained.parameters, references)?;
+    let result = trained.result(variant, maneuvers);
+    writeln!(
+        console,
+        "  {} steps in {:.1} s ({}); d_max 0-10 s on p1..p4: {}; parameters in {}",
+        result.record.iterations,
+        result.seconds,
+        if result.record.finished {
+            "finished"
+        } else {
+            "not finished"
+        },
+        (result.maneuvers.iter())
+            .map(|m| format!("{:.2} m", m.d_max_10))
+            .collect::<Vec<_>>()
+            .join(", "),
+        weights.display()
+    )?;
+    Ok((result, solutions))
+}
+
+/// Reads the JSON file `path` into a `T`, naming the file in any error.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Box<dyn Error>> {
+    let text = std::fs::read_to_string(path).map_err(|source| FileError {
+        path: path.to_owned(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()).into())
+}
+
+/// Validates the parameter file `path` of `variant` (read off a name
+/// `weights-<variant>.json` if not given) and prints its deviations.
+fn validate_file(
+    path: &Path,
+    variant: Option<&'static str>,
+    references: &[Solution],
+    console: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    let name = match variant {
+        Some(v) => v,
+        None => path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .and_then(|s| s.strip_prefix("weights-"))
+            .and_then(|s| variant_name(s).ok())
+            .ok_or_else(|| {
+                format!(
+                    "cannot tell the variant of {}: its name is not weights-<variant>.json; give it with --variant (a..f)",
+                    path.display()
+                )
+            })?,
+    };
+    let variant = variant_of(name);
+    let parameters: SavedParameters = read_json(path)?;
+    let (maneuvers, _) = validate_variant(variant, &parameters, references)?;
+    writeln!(
+        console,
+        "\n({}) {} from {}: deviations from the reference (Tsit5 rtol 1e-6)\n",
+        variant.name,
+        variant.title,
+        path.display()
+    )?;
+    writeln!(
+        console,
+        "{:<4} {:>14} {:>14} {:>14} {:>16}",
+        "", "d_max 0-10 s", "max |Δx| 10-15", "max |Δy| 10-15", "max |Δψ| 0-10 s"
+    )?;
+    for m in &maneuvers {
+        writeln!(
+            console,
+            "{:<4} {:>12.3} m {:>12.3} m {:>12.3} m {:>12.4} rad",
+            m.maneuver, m.d_max_10, m.from_10[0].max, m.from_10[1].max, m.to_10[2].max
+        )?;
+    }
+    Ok(())
+}
+
+/// A variant's grey-box solutions on p1..p4.
+type Validated = Vec<Solution>;
+
+/// Every variant saved in `dir` (its parameters and record), validated
+/// again; a variant not trained yet is an error that says how to train it.
+fn saved_variants(
+    dir: &Path,
+    references: &[Solution],
+    interrupt: &Interrupt,
+) -> Result<(Vec<VariantResult>, Vec<Validated>), Box<dyn Error>> {
+    let mut results = Vec::new();
+    let mut solutions = Vec::new();
+    for variant in &VARIANTS {
+        interrupt.check()?;
+        let weights = dir.join(format!("weights-{}.json", variant.name));
+        if !weights.exists() {
+            return Err(format!(
+                "{} does not exist: train variant ({}) first (gbm-vehicle train --variant {}, or gbm-vehicle without a command for all)",
+                weights.display(),
+                variant.name,
+                variant.name
+            )
+            .into());
+        }
+        let parameters: SavedParameters = read_json(&weights)?;
+        let summary: TrainingSummary =
+            read_json(&dir.join(format!("training-{}.json", variant.name)))?;
+        let (maneuvers, sols) = validate_variant(variant, &parameters, references)?;
+        let trained = Trained {
+            record: summary.record,
+            seconds: summary.seconds,
+            parameters,
+        };
+        results.push(trained.result(variant, maneuvers));
+        solutions.push(sols);
+    }
+    Ok((results, solutions))
+}
+
+/// Writes the study's report (`report.md`, `report.json`) to `dir` and
+/// prints its table.
+fn report(
+    results: &[VariantResult],
+    setup: &StudySetup,
+    dir: &Path,
+    console: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    let md = markdown(results, setup);
+    write_atomic(&dir.join("report.md"), |w| w.write_all(md.as_bytes()))?;
+    write_atomic(&dir.join("report.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, results).map_err(io::Error::other)
+    })?;
+    writeln!(console, "\n{md}")?;
+    writeln!(
+        console,
+        "report written to {0}/report.md and {0}/report.json",
+        dir.display()
+    )?;
+    Ok(())
+}
+
+/// Every variant trained again for each seed of `first..=last` (the run's
+/// own seed reuses `results`), into `<dir>/seed-<k>/`; the median and
+/// range per variant and maneuver in `<dir>/seeds.md` and `seeds.json`.
+fn seeds(
+    args: &Args,
+    (first, last): (u64, u64),
+    results: Vec<VariantResult>,
+    references: &[Solution],
+    dir: &Path,
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<(), Box<dyn Error>> {
+    let mut runs = Vec::new();
+    for seed in first..=last {
+        if seed == args.seed {
+            runs.push((seed, results.clone()));
+            continue;
+        }
+        let folder = dir.join(format!("seed-{seed}"));
+        std::fs::create_dir_all(&folder).map_err(|source| FileError {
+            path: folder.clone(),
+            source,
+        })?;
+        let setup = study_setup(args, seed);
+        let mut of_seed = Vec::new();
+        for variant in &VARIANTS {
+            let (result, _) = train_variant_into(
+                variant,
+                &setup,
+                &folder,
+                args.resume,
+                references,
+                interrupt,
+                console,
+            )?;
+            of_seed.push(result);
+        }
+        runs.push((seed, of_seed));
+    }
+    let summary = seed_summary(&runs);
+    let md = seeds_markdown(&summary);
+    write_atomic(&dir.join("seeds.md"), |w| w.write_all(md.as_bytes()))?;
+    write_atomic(&dir.join("seeds.json"), |w| {
+        serde_json::to_writer_pretty(&mut *w, &summary).map_err(io::Error::other)
+    })?;
+    writeln!(console, "\n{md}")?;
+    writeln!(
+        console,
+        "seed summary written to {0}/seeds.md and {0}/seeds.json",
+        dir.display()
+    )?;
     Ok(())
 }
 
@@ -413,49 +794,22 @@ fn validation(
     Ok(())
 }
 
-/// The study: every variant trained and validated; its tracks and (for
-/// the variants with both loads from the network) the loads along p2 as
-/// figures, and the report in Markdown and JSON, in `out`.
-fn study(
-    setup: &StudySetup,
+/// The study's figures in `out`: per variant its tracks on p1..p4 and its
+/// normal loads along p2; the steering input of every maneuver, the d_max
+/// of every variant on p1..p4, and the training histories.
+fn study_figures(
+    results: &[VariantResult],
+    solutions: &[Vec<Solution>],
     references: &[Solution],
     out: &Path,
     interrupt: &Interrupt,
-    console: &mut impl Write,
 ) -> Result<(), Box<dyn Error>> {
-    std::fs::create_dir_all(out).map_err(|source| FileError {
-        path: out.to_owned(),
-        source,
-    })?;
-    let mut results = Vec::new();
-    for variant in &VARIANTS {
-        writeln!(
-            console,
-            "
-variant ({}) {}",
-            variant.name, variant.title
-        )?;
-        let (result, solutions) = run_variant(variant, setup, references, interrupt)?;
-        writeln!(
-            console,
-            "  {} steps in {:.1} s ({}); d_max 0-10 s on p1..p4: {}",
-            result.record.iterations,
-            result.seconds,
-            if result.record.finished {
-                "finished"
-            } else {
-                "not finished"
-            },
-            (result.maneuvers.iter())
-                .map(|m| format!("{:.2} m", m.d_max_10))
-                .collect::<Vec<_>>()
-                .join(", ")
-        )?;
-        for (((name, _), reference), sol) in Maneuver::ALL.iter().zip(references).zip(&solutions) {
+    for (result, solutions) in results.iter().zip(solutions) {
+        for (((name, _), reference), sol) in Maneuver::ALL.iter().zip(references).zip(solutions) {
             let figure = ManeuverFigure {
                 title: format!(
                     "({}) {name}: reference (blue) and grey box (red)",
-                    variant.name
+                    result.name
                 ),
                 reference,
                 grey_box: sol,
@@ -464,48 +818,21 @@ variant ({}) {}",
             save_figure(
                 &figure,
                 out,
-                &format!("track-{}-{name}", variant.name),
+                &format!("track-{}-{name}", result.name),
                 interrupt,
             )?;
         }
         let loads = NormalLoadFigure {
-            title: format!("({}) p2: normal loads, physical and grey box", variant.name),
+            title: format!("({}) p2: normal loads, physical and grey box", result.name),
             grey_box: &solutions[1],
         };
         save_figure(
             &loads,
             out,
-            &format!("normal-loads-{}-p2", variant.name),
+            &format!("normal-loads-{}-p2", result.name),
             interrupt,
         )?;
-        results.push(result);
     }
-    study_figures(&results, out, interrupt)?;
-    let md = markdown(&results, setup);
-    write_atomic(&out.join("report.md"), |w| w.write_all(md.as_bytes()))?;
-    write_atomic(&out.join("report.json"), |w| {
-        serde_json::to_writer_pretty(&mut *w, &results).map_err(io::Error::other)
-    })?;
-    writeln!(
-        console,
-        "
-{md}"
-    )?;
-    writeln!(
-        console,
-        "report written to {0}/report.md and {0}/report.json",
-        out.display()
-    )?;
-    Ok(())
-}
-
-/// The study's summary figures: the steering input of every maneuver, the
-/// d_max of every variant on p1..p4, and the training histories.
-fn study_figures(
-    results: &[VariantResult],
-    out: &Path,
-    interrupt: &Interrupt,
-) -> Result<(), Box<dyn Error>> {
     let grid: Vec<f64> = (0..=300).map(|k| 0.05 * k as f64).collect();
     let steering = Lines {
         title: "steering input of p1..p6".into(),

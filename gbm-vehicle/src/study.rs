@@ -18,12 +18,13 @@ use crate::Maneuver;
 use crate::components::{ComponentInvariant, ComponentVehicle};
 use crate::experiment::{SPAN, configure, options};
 use crate::grey_box::{paper_experiment, paper_network};
+use crate::training::Resumable;
 use modia_runtime::ann::{Activation, FixedMlp, Mlp, Prescaled, Scaling};
 use modia_runtime::train::{
     Adam, Dataset, Interrupt, Progress, Schedule, Settings, Shooting, Trainer, TrainingRecord,
     fit_prescaler,
 };
-use modia_runtime::{Method, Model, Options, Simulation, Slots, Solution};
+use modia_runtime::{Method, Model, Options, SavedParameters, Simulation, Slots, Solution};
 use std::error::Error;
 use std::time::Instant;
 
@@ -94,6 +95,7 @@ pub const VARIANTS: [Variant; 6] = [
         shooting: Some(Shooting {
             segments: 4,
             penalty: 10.0,
+            from_physics: true,
         }),
     },
     Variant {
@@ -138,6 +140,11 @@ pub struct StudySetup {
     pub rtol: f64,
     /// Absolute tolerance of the training simulations.
     pub atol: f64,
+    /// The end of the training data in s (the paper's 10 s if `None`): a
+    /// shorter horizon makes a short run.
+    pub horizon: Option<f64>,
+    /// How the training reports its progress.
+    pub progress: Progress,
 }
 
 impl Default for StudySetup {
@@ -152,6 +159,8 @@ impl Default for StudySetup {
             shooting_iterations: 3000,
             rtol: 1e-3,
             atol: 1e-6,
+            horizon: None,
+            progress: Progress::Log,
         }
     }
 }
@@ -271,9 +280,98 @@ pub fn run_variant(
     references: &[Solution],
     interrupt: &Interrupt,
 ) -> Result<(VariantResult, Vec<Solution>), Box<dyn Error>> {
+    let trained = train_variant(variant, setup, None, interrupt)?;
+    let (maneuvers, solutions) = validate_variant(variant, &trained.parameters, references)?;
+    Ok((trained.result(variant, maneuvers), solutions))
+}
+
+/// A trained variant: what its training did, and every parameter of its
+/// grey-box simulation (the network's weights among them), to save and to
+/// load back for validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    /// The training's record (settings, stages, wall times, weights).
+    pub record: TrainingRecord,
+    /// Training wall time in seconds.
+    pub seconds: f64,
+    /// The simulation's parameters after training.
+    pub parameters: SavedParameters,
+}
+
+impl Trained {
+    /// The variant's result with its deviations on the maneuvers.
+    pub fn result(self, variant: &Variant, maneuvers: Vec<ManeuverResult>) -> VariantResult {
+        VariantResult {
+            name: variant.name.into(),
+            title: variant.title.into(),
+            record: self.record,
+            seconds: self.seconds,
+            maneuvers,
+        }
+    }
+}
+
+/// Trains `variant` from `setup.seed`'s weights; with `checkpoint`, keeps
+/// its training state in that file (every 100 steps and at every stage)
+/// and, if asked, resumes from it.
+pub fn train_variant(
+    variant: &Variant,
+    setup: &StudySetup,
+    checkpoint: Option<Resumable<'_>>,
+    interrupt: &Interrupt,
+) -> Result<Trained, Box<dyn Error>> {
+    with_grey_box(
+        variant,
+        setup.seed,
+        Train {
+            variant,
+            setup,
+            checkpoint,
+            interrupt,
+        },
+    )
+}
+
+/// `variant`'s grey box with `parameters` (saved from its training) on
+/// p1..p4 against `references`: the deviations, and the solutions.
+pub fn validate_variant(
+    variant: &Variant,
+    parameters: &SavedParameters,
+    references: &[Solution],
+) -> Result<(Vec<ManeuverResult>, Vec<Solution>), Box<dyn Error>> {
+    with_grey_box(
+        variant,
+        0,
+        Validate {
+            variant,
+            parameters,
+            references,
+        },
+    )
+}
+
+/// Work on a variant's grey-box simulation, whichever model and network
+/// the variant has.
+trait GreyBoxTask {
+    /// What the work gives.
+    type Output;
+    /// Does the work on `sim`, whose network fills `slot`.
+    fn run<M, S>(self, sim: Simulation<M, S>, slot: &str) -> Result<Self::Output, Box<dyn Error>>
+    where
+        M: Model + Clone + Send + Sync + 'static,
+        S: Slots + Clone + Send + Sync + 'static;
+}
+
+/// Builds `variant`'s grey box (the network's initial weights from
+/// `seed`) and hands it to `task`.
+fn with_grey_box<T: GreyBoxTask>(
+    variant: &Variant,
+    seed: u64,
+    task: T,
+) -> Result<T::Output, Box<dyn Error>> {
     let net = match variant.invariant {
-        true => network(1, setup.seed),
-        false => paper_network(setup.seed),
+        true => network(1, seed),
+        false => paper_network(seed),
     };
     let net = match output_scaling(variant)? {
         Some(s) => net.with_output_scaling(s)?,
@@ -281,23 +379,18 @@ pub fn run_variant(
     };
     let two = || FixedMlp::<9, 10, 2>::new(net.clone()).expect("9-10-10-2");
     let one = || FixedMlp::<9, 10, 1>::new(net.clone()).expect("9-10-10-1");
+    let (both, rear) = ("load.fxz", "load.frz");
     match (variant.invariant, variant.prescaler) {
-        (false, false) => {
-            let sim = Simulation::with_slots(ComponentVehicle, (two(),))?;
-            train_and_validate(sim, "load.fxz", variant, setup, references, interrupt)
-        }
-        (false, true) => {
-            let sim = Simulation::with_slots(ComponentVehicle, (Prescaled(two()),))?;
-            train_and_validate(sim, "load.fxz", variant, setup, references, interrupt)
-        }
-        (true, false) => {
-            let sim = Simulation::with_slots(ComponentInvariant, (one(),))?;
-            train_and_validate(sim, "load.frz", variant, setup, references, interrupt)
-        }
-        (true, true) => {
-            let sim = Simulation::with_slots(ComponentInvariant, (Prescaled(one()),))?;
-            train_and_validate(sim, "load.frz", variant, setup, references, interrupt)
-        }
+        (false, false) => task.run(Simulation::with_slots(ComponentVehicle, (two(),))?, both),
+        (false, true) => task.run(
+            Simulation::with_slots(ComponentVehicle, (Prescaled(two()),))?,
+            both,
+        ),
+        (true, false) => task.run(Simulation::with_slots(ComponentInvariant, (one(),))?, rear),
+        (true, true) => task.run(
+            Simulation::with_slots(ComponentInvariant, (Prescaled(one()),))?,
+            rear,
+        ),
     }
 }
 
@@ -318,90 +411,124 @@ fn training_options(variant: &Variant, setup: &StudySetup) -> Options {
         .tstops(stops)
 }
 
-fn train_and_validate<M, S>(
-    mut sim: Simulation<M, S>,
-    slot: &str,
-    variant: &Variant,
-    setup: &StudySetup,
-    references: &[Solution],
-    interrupt: &Interrupt,
-) -> Result<(VariantResult, Vec<Solution>), Box<dyn Error>>
-where
-    M: Model + Clone + Send + Sync + 'static,
-    S: Slots + Clone + Send + Sync + 'static,
-{
-    let experiments = variant
-        .training
-        .iter()
-        .map(|n| {
-            let m = maneuver(n).ok_or_else(|| format!("unknown maneuver {n}"))?;
-            paper_experiment(n, &m)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let data = Dataset::new(experiments)?;
-    let opts = training_options(variant, setup);
-    if variant.prescaler {
-        let physics = Simulation::new(sim.model().clone());
-        let scaling = fit_prescaler(&physics, &data, slot, &opts)?;
-        sim.set_prescaler(slot, &scaling)?;
-    }
-    let wrt = modia_runtime::Wrt::param_range(sim.slot_weights(slot)?);
-    let schedule = match variant.shooting {
-        Some(_) => Schedule::Whole {
-            iterations: setup.shooting_iterations,
-            tolerance: 0.0,
-        },
-        None => Schedule::Growing {
-            initial: 3,
-            threshold: setup.threshold,
-            max_stage_iterations: setup.max_stage_iterations,
-        },
-    };
-    let settings = Settings {
-        method: Method::Adjoint,
-        schedule,
-        shooting: variant.shooting,
-        seed: setup.seed,
-        ..Settings::default()
-    };
-    let started = Instant::now();
-    let training = Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(setup.learning_rate))
-        .settings(settings)
-        .progress(Progress::Log)
-        .interrupt(interrupt.clone())
-        .run()?;
-    interrupt.check()?;
-    let seconds = started.elapsed().as_secs_f64();
-    let mut maneuvers = Vec::new();
-    let mut solutions = Vec::new();
-    for ((name, m), reference) in Maneuver::ALL.iter().zip(references) {
-        let mut grey = sim.clone();
-        configure(&mut grey, m)?;
-        let sol = grey.simulate(SPAN.0, SPAN.1, &options(m, 1e-6, 1e-9, 0.05))?;
-        let mg = {
-            let p = grey.parameters();
-            let at = |n: &str| M::PARAMETERS.iter().position(|q| *q == n).map(|i| p[i]);
-            at("m").unwrap_or(f64::NAN) * at("g").unwrap_or(f64::NAN)
+/// Training a variant.
+struct Train<'a> {
+    variant: &'a Variant,
+    setup: &'a StudySetup,
+    checkpoint: Option<Resumable<'a>>,
+    interrupt: &'a Interrupt,
+}
+
+impl GreyBoxTask for Train<'_> {
+    type Output = Trained;
+
+    fn run<M, S>(self, mut sim: Simulation<M, S>, slot: &str) -> Result<Trained, Box<dyn Error>>
+    where
+        M: Model + Clone + Send + Sync + 'static,
+        S: Slots + Clone + Send + Sync + 'static,
+    {
+        let Train {
+            variant,
+            setup,
+            checkpoint,
+            interrupt,
+        } = self;
+        let last = setup.horizon.unwrap_or(10.0);
+        let experiments = variant
+            .training
+            .iter()
+            .map(|n| {
+                let m = maneuver(n).ok_or_else(|| format!("unknown maneuver {n}"))?;
+                Ok(paper_experiment(n, &m)?.window(0.0, last))
+            })
+            .collect::<Result<Vec<_>, Box<dyn Error>>>()?;
+        let data = Dataset::new(experiments)?;
+        let opts = training_options(variant, setup);
+        if variant.prescaler {
+            let physics = Simulation::new(sim.model().clone());
+            let scaling = fit_prescaler(&physics, &data, slot, &opts)?;
+            sim.set_prescaler(slot, &scaling)?;
+        }
+        let wrt = modia_runtime::Wrt::param_range(sim.slot_weights(slot)?);
+        let schedule = match variant.shooting {
+            Some(_) => Schedule::Whole {
+                iterations: setup.shooting_iterations,
+                tolerance: 0.0,
+            },
+            None => Schedule::Growing {
+                initial: 3,
+                threshold: setup.threshold,
+                max_stage_iterations: setup.max_stage_iterations,
+            },
         };
-        maneuvers.push(compare(
-            name,
-            variant.training.contains(name),
-            &sol,
-            reference,
-            mg,
-        ));
-        solutions.push(sol);
-    }
-    Ok((
-        VariantResult {
-            name: variant.name.into(),
-            title: variant.title.into(),
+        let settings = Settings {
+            method: Method::Adjoint,
+            schedule,
+            shooting: variant.shooting,
+            seed: setup.seed,
+            ..Settings::default()
+        };
+        let started = Instant::now();
+        let mut trainer =
+            Trainer::new(&mut sim, &data, &wrt, &opts, Adam::new(setup.learning_rate))
+                .settings(settings)
+                .progress(setup.progress)
+                .interrupt(interrupt.clone());
+        if let Some(c) = checkpoint {
+            trainer = trainer.checkpoints(c.path, 100, c.resume);
+        }
+        let training = trainer.run()?;
+        interrupt.check()?;
+        Ok(Trained {
             record: training.record,
-            seconds,
-            maneuvers,
-        },
-        solutions,
-    ))
+            seconds: started.elapsed().as_secs_f64(),
+            parameters: sim.save_parameters(),
+        })
+    }
+}
+
+/// Validating a variant's saved parameters.
+struct Validate<'a> {
+    variant: &'a Variant,
+    parameters: &'a SavedParameters,
+    references: &'a [Solution],
+}
+
+impl GreyBoxTask for Validate<'_> {
+    type Output = (Vec<ManeuverResult>, Vec<Solution>);
+
+    fn run<M, S>(
+        self,
+        mut sim: Simulation<M, S>,
+        _slot: &str,
+    ) -> Result<Self::Output, Box<dyn Error>>
+    where
+        M: Model + Clone + Send + Sync + 'static,
+        S: Slots + Clone + Send + Sync + 'static,
+    {
+        sim.load_parameters(self.parameters)?;
+        let mut maneuvers = Vec::new();
+        let mut solutions = Vec::new();
+        for ((name, m), reference) in Maneuver::ALL.iter().zip(self.references) {
+            let mut grey = sim.clone();
+            configure(&mut grey, m)?;
+            let sol = grey.simulate(SPAN.0, SPAN.1, &options(m, 1e-6, 1e-9, 0.05))?;
+            let mg = {
+                let p = grey.parameters();
+                let at = |n: &str| M::PARAMETERS.iter().position(|q| *q == n).map(|i| p[i]);
+                at("m").unwrap_or(f64::NAN) * at("g").unwrap_or(f64::NAN)
+            };
+            maneuvers.push(compare(
+                name,
+                self.variant.training.contains(name),
+                &sol,
+                reference,
+                mg,
+            ));
+            solutions.push(sol);
+        }
+        Ok((maneuvers, solutions))
+    }
 }
 
 /// The deviations of `grey` from `reference` (the same 0.05 s grid).
@@ -502,4 +629,111 @@ pub fn winner(results: &[VariantResult]) -> Option<&VariantResult> {
             .fold(0.0, f64::max)
     };
     results.iter().min_by(|a, b| worst(a).total_cmp(&worst(b)))
+}
+
+/// What a variant's training file (`training-<variant>.json`) holds.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainingSummary {
+    /// Training wall time in seconds.
+    pub seconds: f64,
+    /// The training's record.
+    pub record: TrainingRecord,
+}
+
+/// A figure's median and range over seeds.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Spread {
+    /// The median (of an even count, the mean of the middle two).
+    pub median: f64,
+    /// The smallest value.
+    pub min: f64,
+    /// The largest value.
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (at least one, none NaN).
+    pub fn of(values: &[f64]) -> Spread {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        Spread {
+            median: 0.5 * (v[(n - 1) / 2] + v[n / 2]),
+            min: v[0],
+            max: v[n - 1],
+        }
+    }
+}
+
+/// One variant over several seeds.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SeedSummary {
+    /// Its letter.
+    pub name: String,
+    /// What it is.
+    pub title: String,
+    /// The seeds it was trained from.
+    pub seeds: Vec<u64>,
+    /// d_max over 0–10 s on p1..p4, in m.
+    pub d_max_10: Vec<(String, Spread)>,
+    /// The largest `|f_Rz + f_Fz − m g|` over the maneuvers, in N.
+    pub load_sum: Spread,
+}
+
+/// The median and range of every variant's figures over the `runs`, one
+/// per seed with the same variants in the same order.
+pub fn seed_summary(runs: &[(u64, Vec<VariantResult>)]) -> Vec<SeedSummary> {
+    let Some((_, first)) = runs.first() else {
+        return Vec::new();
+    };
+    (0..first.len())
+        .map(|i| {
+            let of = |f: &dyn Fn(&VariantResult) -> f64| {
+                Spread::of(&runs.iter().map(|(_, r)| f(&r[i])).collect::<Vec<_>>())
+            };
+            SeedSummary {
+                name: first[i].name.clone(),
+                title: first[i].title.clone(),
+                seeds: runs.iter().map(|(s, _)| *s).collect(),
+                d_max_10: (0..first[i].maneuvers.len())
+                    .map(|j| {
+                        let spread = of(&|r: &VariantResult| r.maneuvers[j].d_max_10);
+                        (first[i].maneuvers[j].maneuver.clone(), spread)
+                    })
+                    .collect(),
+                load_sum: of(&|r: &VariantResult| {
+                    r.maneuvers.iter().map(|m| m.load_sum).fold(0.0, f64::max)
+                }),
+            }
+        })
+        .collect()
+}
+
+/// The seed summary as a Markdown table: per variant and maneuver the
+/// median d_max over 0–10 s and its range.
+pub fn seeds_markdown(summary: &[SeedSummary]) -> String {
+    let seeds = summary.first().map_or(String::new(), |s| {
+        let list: Vec<String> = s.seeds.iter().map(u64::to_string).collect();
+        list.join(", ")
+    });
+    let mut md = format!(
+        "# The vehicle study over seeds {seeds}\n\nd_max over 0–10 s in m: the median over the seeds, and the range (smallest–largest).\n\n"
+    );
+    md += "| variant | p1 | p2 | p3 | p4 | largest f_Rz+f_Fz−mg |\n|---|---|---|---|---|---|\n";
+    for s in summary {
+        let cells: Vec<String> = s
+            .d_max_10
+            .iter()
+            .map(|(_, d)| format!("{:.2} ({:.2}–{:.2})", d.median, d.min, d.max))
+            .collect();
+        md += &format!(
+            "| ({}) {} | {} | {:.1e} N (max {:.1e}) |\n",
+            s.name,
+            s.title,
+            cells.join(" | "),
+            s.load_sum.median,
+            s.load_sum.max
+        );
+    }
+    md
 }

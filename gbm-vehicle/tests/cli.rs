@@ -65,10 +65,25 @@ fn arguments_out_of_range_are_refused_before_any_work() {
             "-5",
             "must be a whole number of at least 1",
         ),
+        ("--rtol", "0", positive),
+        ("--atol", "-1", positive),
+        ("--seeds", "4-0", "must be a range of seeds such as 0-4"),
+        ("--seeds", "a-b", "must be a range of seeds such as 0-4"),
+        (
+            "--variant",
+            "g",
+            "there is no variant `g`; the variants are a, b, c, d, e, f",
+        ),
     ];
     for (flag, value, allowed) in cases {
-        // `--no-train` too: the checks do not depend on what is run.
-        let output = run(&out, &["--no-train", flag, value]);
+        // `simulate` (or `train`, which takes `--variant`) too: the checks
+        // do not depend on what is run.
+        let command = if flag == "--variant" {
+            "train"
+        } else {
+            "simulate"
+        };
+        let output = run(&out, &[command, flag, value]);
         let message = stderr(&output);
         assert_eq!(output.status.code(), Some(2), "{flag} {value}: {message}");
         let expected = format!("invalid value '{value}' for '{flag} <");
@@ -87,7 +102,7 @@ fn an_out_folder_that_cannot_be_made_is_refused_before_any_work() {
     let dir = scratch("out-is-a-file");
     let out = dir.join("out");
     std::fs::write(&out, "not a folder").unwrap();
-    let output = run(&out, &["--no-train"]);
+    let output = run(&out, &["simulate"]);
     assert_cannot_write(&output, &out, "File exists (os error 17)");
     assert!(output.stdout.is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
@@ -97,7 +112,7 @@ fn an_out_folder_that_cannot_be_made_is_refused_before_any_work() {
 fn a_file_that_cannot_be_written_is_named_in_the_error() {
     let dir = scratch("csv-is-a-folder");
     std::fs::create_dir(dir.join("p2.csv")).unwrap();
-    let output = run(&dir, &["--no-train"]);
+    let output = run(&dir, &["simulate"]);
     assert_cannot_write(&output, &dir.join("p2.csv"), "Is a directory (os error 21)");
     // p1.csv was written before, whole; p2.csv is still the folder.
     assert!(dir.join("p2.csv").is_dir());
@@ -117,7 +132,7 @@ fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_partial_file() {
         .arg("-c")
         .arg("ulimit -f 100 && trap '' XFSZ && exec \"$0\" \"$@\"")
         .arg(env!("CARGO_BIN_EXE_gbm-vehicle"))
-        .args(["--no-train", "--out"])
+        .args(["simulate", "--out"])
         .arg(&dir)
         .output()
         .unwrap();
@@ -130,7 +145,7 @@ fn a_full_disk_is_an_error_naming_the_file_and_leaves_no_partial_file() {
 fn a_closed_standard_output_ends_the_run_quietly() {
     // As in `gbm-vehicle | head -1`: the reader is gone before the first line.
     let dir = scratch("closed-stdout");
-    let mut child = spawn(&dir, &["--no-train"]);
+    let mut child = spawn(&dir, &["simulate"]);
     drop(child.stdout.take());
     let output = child.wait_with_output().unwrap();
     let message = stderr(&output);
@@ -176,6 +191,7 @@ fn a_failed_training_is_reported_with_its_message() {
     let output = run(
         &dir,
         &[
+            "paper",
             "--learning-rate",
             "1e200",
             "--threshold",
@@ -193,5 +209,55 @@ fn a_failed_training_is_reported_with_its_message() {
         "{message}"
     );
     assert_eq!(names(&dir), ["p1.csv", "p2.csv", "p3.csv", "p4.csv"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn validate_needs_to_know_the_variant_and_reads_saved_weights() {
+    let dir = scratch("validate");
+    // The paper's short run writes theta-trained.json: the paper's network,
+    // the architecture of variant (a).
+    let output = run(&dir, &SHORT_RUN);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let params = dir.join("theta-trained.json");
+    let params = params.to_str().unwrap();
+    let output = run(&dir, &["validate", "--params", params]);
+    assert_eq!(output.status.code(), Some(1));
+    assert_eq!(
+        stderr(&output),
+        format!(
+            "gbm-vehicle: cannot tell the variant of {params}: its name is not weights-<variant>.json; give it with --variant (a..f)\n"
+        )
+    );
+    let output = run(&dir, &["validate", "--params", params, "--variant", "a"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(text.contains("(a) the paper's grey box, p1 from"), "{text}");
+    // One row per maneuver.
+    for name in ["p1", "p2", "p3", "p4"] {
+        assert!(
+            text.lines()
+                .any(|l| l.starts_with(name) && l.ends_with("rad")),
+            "{text}"
+        );
+    }
+    // The invariant variant's network does not fit these parameters.
+    let output = run(&dir, &["validate", "--params", params, "--variant", "b"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stderr(&output).contains("not `ComponentInvariant`"),
+        "{}",
+        stderr(&output)
+    );
+    // Plot and report before any variant was trained say how to train one.
+    let output = run(&dir, &["report"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stderr(&output).contains(
+            "weights-a.json does not exist: train variant (a) first (gbm-vehicle train --variant a"
+        ),
+        "{}",
+        stderr(&output)
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

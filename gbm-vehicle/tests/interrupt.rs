@@ -67,7 +67,13 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
     let dir = scratch("interrupted-training");
     let mut child = spawn(
         &dir,
-        &["--threshold", "0.001", "--max-stage-iterations", "100000"],
+        &[
+            "paper",
+            "--threshold",
+            "0.001",
+            "--max-stage-iterations",
+            "100000",
+        ],
     );
     let mut stdout = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
@@ -113,7 +119,13 @@ fn an_interrupted_training_saves_the_weights_it_reached() {
 #[test]
 fn a_resumed_training_ends_with_the_weights_of_an_uninterrupted_one() {
     // About 1500 steps (stages stall at d_t = 0.6 m and end at 800 steps).
-    let args = ["--threshold", "0.6", "--max-stage-iterations", "800"];
+    let args = [
+        "paper",
+        "--threshold",
+        "0.6",
+        "--max-stage-iterations",
+        "800",
+    ];
     let whole = scratch("resume-whole");
     let output = spawn(&whole, &args).wait_with_output().unwrap();
     assert_eq!(output.status.code(), Some(0));

@@ -2,11 +2,17 @@
 //! the loads' sum at m·g, the tagged models are the physics bit for bit,
 //! the extra maneuvers, and the deviations and the winner of the report.
 
+use gbm_vehicle::experiment::run;
 use gbm_vehicle::experiment::{SPAN, configure, options};
 use gbm_vehicle::model::VehicleInvariant;
-use gbm_vehicle::study::{VARIANTS, compare, maneuver, markdown, winner};
+use gbm_vehicle::study::{
+    StudySetup, VARIANTS, Variant, compare, maneuver, markdown, train_variant, validate_variant,
+    winner,
+};
 use gbm_vehicle::{Maneuver, VehiclePhysics, VehicleReference};
+use modia_runtime::Solution;
 use modia_runtime::ann::{Activation, Mlp};
+use modia_runtime::train::{Interrupt, Progress};
 use modia_runtime::{Simulation, Slot};
 use std::f64::consts::PI;
 
@@ -175,4 +181,80 @@ fn the_report_names_the_variant_best_on_p3_and_p4() {
         "{md}"
     );
     assert!(md.contains("| (a) variant a | 7 | yes |"), "{md}");
+}
+
+/// The end of the first horizon of the growing schedule: 3 checkpoints.
+const FIRST: f64 = 10.0 / 32.0 * 3.0;
+
+/// Every variant's training data cut at [`FIRST`], trained for at most
+/// `steps` steps towards `d_t`; the d_max of its grey box on p1 over
+/// `[0, FIRST]`, simulated in one piece, untrained and trained, and the
+/// trained weights.
+fn first_horizon(
+    variant: &Variant,
+    d_t: f64,
+    steps: usize,
+    reference: &[Solution],
+) -> (f64, f64, Vec<(String, f64)>) {
+    let setup = |threshold, steps| StudySetup {
+        horizon: Some(FIRST),
+        threshold,
+        max_stage_iterations: steps,
+        shooting_iterations: steps,
+        progress: Progress::Quiet,
+        ..StudySetup::default()
+    };
+    let interrupt = Interrupt::watch().unwrap();
+    let d_max = |parameters| {
+        let (_, solutions) = validate_variant(variant, parameters, reference).unwrap();
+        let (grey, truth) = (&solutions[0], &reference[0]);
+        (0..grey.len())
+            .filter(|&k| grey.t()[k] <= FIRST + 1e-9)
+            .map(|k| {
+                let dx = (grey["x"][k] - truth["x"][k]).abs();
+                dx.max((grey["y"][k] - truth["y"][k]).abs())
+            })
+            .fold(0.0, f64::max)
+    };
+    // No step for the growing horizon (the untrained network is within
+    // any threshold); multiple shooting always takes one.
+    let untrained = train_variant(variant, &setup(1e9, 1), None, &interrupt).unwrap();
+    let trained = train_variant(variant, &setup(d_t, steps), None, &interrupt).unwrap();
+    (
+        d_max(&untrained.parameters),
+        d_max(&trained.parameters),
+        trained.record.trained,
+    )
+}
+
+#[test]
+fn a_short_training_of_every_variant_lowers_d_max_on_its_first_horizon() {
+    let reference: Vec<Solution> = Maneuver::ALL
+        .iter()
+        .map(|(_, m)| run(m, 1e-8, 1e-10, 0.05).unwrap())
+        .collect();
+    // The variants with an output map start close to the physics (about
+    // 1 mm), the others about 0.9 m off. Each trains towards d_t (measured
+    // along the training's rtol 1e-3 solves) and must end below `limit`
+    // in the validation's solve at rtol 1e-6.
+    let cases = [
+        ("a", 0.05, 100, 0.05),
+        ("b", 2e-4, 300, 3e-4),
+        ("c", 2e-4, 300, 3e-4),
+        ("d", 0.05, 100, 0.05),
+        ("e", 0.3, 300, 0.02),
+        ("f", 2e-4, 300, 3e-4),
+    ];
+    for (name, d_t, steps, limit) in cases {
+        let variant = VARIANTS.iter().find(|v| v.name == name).unwrap();
+        let (before, after, weights) = first_horizon(variant, d_t, steps, &reference);
+        println!("({name}): d_max {before:.3e} m untrained, {after:.3e} m trained");
+        assert!(
+            after < limit && after < before,
+            "({name}): {before} -> {after} m"
+        );
+        // The same seed gives the same training, bit for bit.
+        let (_, _, again) = first_horizon(variant, d_t, steps, &reference);
+        assert_eq!(again, weights, "({name})");
+    }
 }

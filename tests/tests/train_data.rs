@@ -553,6 +553,7 @@ fn multiple_shooting_fits_a_frequency_that_single_shooting_misses() {
     let (multiple, t) = fit(Some(Shooting {
         segments: 24,
         penalty: 10.0,
+        from_physics: false,
     }));
     assert!(
         (multiple - 1.0).abs() < 1e-6,

@@ -13,10 +13,11 @@ pub fn gbm_vehicle() -> Command {
     Command::new(env!("CARGO_BIN_EXE_gbm-vehicle"))
 }
 
-/// The arguments of a short whole run: training on 3 checkpoints with
-/// d_t = 0.5 m, which stops after 4 Adam steps, then the validation and
-/// the figures; a few 100 ms.
-pub const SHORT_RUN: [&str; 6] = [
+/// The arguments of a short run of the paper's experiment: training on 3
+/// checkpoints with d_t = 0.5 m, which stops after 4 Adam steps, then the
+/// validation and the figures; a few 100 ms.
+pub const SHORT_RUN: [&str; 7] = [
+    "paper",
     "--checkpoints",
     "3",
     "--threshold",

@@ -52,6 +52,12 @@ pub struct Shooting {
     pub segments: usize,
     /// Weight of the continuity penalty.
     pub penalty: f64,
+    /// Start the segments whose state is not measured from a simulation
+    /// with every slot's physics instead of the model being trained: a
+    /// grey box whose untrained network drives far off would otherwise put
+    /// its later segments where the data never was.
+    #[serde(default)]
+    pub from_physics: bool,
 }
 
 /// One evaluation of the dataset's loss.
@@ -80,6 +86,8 @@ pub(crate) struct Objective<M, S> {
     sims: Vec<Simulation<M, S>>,
     losses: Vec<CheckpointMse>,
     segments: Segments,
+    /// Unmeasured segment states come from the slots' physics.
+    from_physics: bool,
     trained: Vec<usize>,
     /// The column of each trained entry among the unknowns.
     columns: HashMap<usize, usize>,
@@ -204,6 +212,7 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
         let shooting = shooting.unwrap_or(Shooting {
             segments: 1,
             penalty: 0.0,
+            from_physics: false,
         });
         let segments = Segments::new(data, shooting.segments, M::STATES.len())?;
         let state_scales = M::STATES
@@ -215,6 +224,7 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             sims,
             losses,
             segments,
+            from_physics: shooting.from_physics,
             columns: trained.iter().enumerate().map(|(j, &i)| (i, j)).collect(),
             wrt_with_init: wrt.clone().and(Wrt::all_init()),
             wrt,
@@ -236,9 +246,10 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
         }
     }
 
-    /// The segments' initial states in the unknowns, from a simulation of
-    /// every experiment at the current parameters where the state is not
-    /// measured at the segment's start, and from the data where it is.
+    /// The segments' initial states in the unknowns, from the data where
+    /// the state is measured at the segment's start, and elsewhere from a
+    /// simulation of the experiment at the current parameters (or with the
+    /// slots' physics, [`Shooting::from_physics`]).
     pub(crate) fn initial_segment_states(&self, data: &Dataset) -> Result<Vec<f64>, TrainError> {
         let mut out = Vec::with_capacity(self.segments.extra_unknowns());
         for (e, experiment) in data.experiments().iter().enumerate() {
@@ -247,19 +258,17 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
                 continue;
             }
             let sim = &self.sims[e];
-            let p = sim.parameters();
-            let x0 = sim.initial_state();
             let opts = self.options.clone().dense(false).saveat(starts.to_vec());
-            let traj = crate::solve(
-                sim.model(),
-                sim.slots(),
-                &p,
-                &x0,
-                experiment.t0(),
-                *starts.last().expect("not empty"),
-                &opts,
-            )
-            .map_err(|source| TrainError::Failed {
+            let span = (experiment.t0(), *starts.last().expect("not empty"));
+            let solved = if self.from_physics {
+                let physics = sim.physics();
+                let (p, x0) = (physics.parameters(), physics.initial_state());
+                crate::solve(physics.model(), &(), &p, &x0, span.0, span.1, &opts)
+            } else {
+                let (p, x0) = (sim.parameters(), sim.initial_state());
+                crate::solve(sim.model(), sim.slots(), &p, &x0, span.0, span.1, &opts)
+            };
+            let traj = solved.map_err(|source| TrainError::Failed {
                 iteration: 0,
                 checkpoints: 0,
                 source: source.into(),
@@ -480,6 +489,7 @@ mod tests {
         let shooting = Shooting {
             segments: 3,
             penalty: 2.0,
+            from_physics: false,
         };
         for method in [Method::Forward { width: 8 }, Method::Adjoint] {
             let objective = Objective::new(
@@ -516,6 +526,58 @@ mod tests {
                         e.gradient[j]
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn unmeasured_segment_states_come_from_the_physics_when_asked() {
+        use crate::ann::{Activation, Mlp};
+        use crate::test_models::Decay;
+        // x at 0.5, 1, ..., 3 s, missing where segments 1 and 2 start (1 s
+        // and 2 s); the network's rate θ x with θ = 0.1, the physics' 0.8 x.
+        let times: Vec<f64> = (1..=6).map(|k| 0.5 * k as f64).collect();
+        let samples = times
+            .iter()
+            .map(|&t| vec![(t != 1.0 && t != 2.0).then(|| 2.0 * (-0.8 * t).exp())])
+            .collect();
+        let data = Dataset::new(vec![
+            Experiment::new("decay", &["x"], times, samples).unwrap(),
+        ])
+        .unwrap();
+        let net = Mlp::new(&[1, 1], &[Activation::Identity]).unwrap();
+        let mut sim = Simulation::with_slots(Decay, (net,)).unwrap();
+        sim.set_weights(&[0.1, 0.0]).unwrap();
+        let opts = Options::default().rtol(1e-10).atol(1e-12);
+        let starts = |from_physics| {
+            let shooting = Shooting {
+                segments: 3,
+                penalty: 1.0,
+                from_physics,
+            };
+            Objective::new(
+                &sim,
+                &data,
+                vec![1],
+                Fit::Mse,
+                0.0,
+                Some(shooting),
+                &opts,
+                Method::Adjoint,
+            )
+            .unwrap()
+            .initial_segment_states(&data)
+            .unwrap()
+        };
+        for (from_physics, rate) in [(true, 0.8f64), (false, 0.1)] {
+            let x = starts(from_physics);
+            assert_eq!(x.len(), 2);
+            for (x, t) in x.iter().zip([1.0, 2.0]) {
+                let exact = 2.0 * (-rate * t).exp();
+                assert!(
+                    (x - exact).abs() < 1e-8,
+                    "{from_physics}: {x} against {exact}"
+                );
             }
         }
     }
