@@ -1,8 +1,10 @@
 //! Runs the vehicle experiment: simulates the reference model on the
 //! maneuvers p1..p4, trains the grey-box network on p1 by the paper's
-//! growing horizon, and validates the trained model on p1..p4; writes the
-//! trajectories as CSV, the trained weights as JSON, and the paper's
-//! figures (Figs. 2-6) as SVG and PNG.
+//! growing horizon and validates it on p1..p4 (the command `paper`), then
+//! trains and validates the study's six variants (`train --variant`), and
+//! writes their figures (`plot`) and report (`report`); without a command
+//! all of it. Writes the trajectories as CSV, the trained parameters as
+//! JSON, the paper's figures (Figs. 2-6) and the study's as SVG and PNG.
 //!
 //! Usage: `cargo run --release -p gbm-vehicle [-- --help]`.
 //!
@@ -248,11 +250,12 @@ fn run(args: &Args) -> Result<(), Box<dyn Error>> {
             validate_file(params, *variant, &references, &mut out)
         }
         Some(Command::Plot) => {
-            let (results, solutions) = saved_variants(&study_dir, &references, &interrupt)?;
+            let (results, solutions) =
+                saved_variants(&study_dir, &references, &interrupt, &mut out)?;
             study_figures(&results, &solutions, &references, &study_dir, &interrupt)
         }
         Some(Command::Report) => {
-            let (results, _) = saved_variants(&study_dir, &references, &interrupt)?;
+            let (results, _) = saved_variants(&study_dir, &references, &interrupt, &mut out)?;
             report(&results, &setup, &study_dir, &mut out)
         }
         None => {
@@ -457,25 +460,24 @@ fn validate_file(
 type Validated = Vec<Solution>;
 
 /// Every variant saved in `dir` (its parameters and record), validated
-/// again; a variant not trained yet is an error that says how to train it.
+/// again, in the order of [`VARIANTS`]; the variants not trained yet are
+/// named on `console`, and none trained is an error that says how to
+/// train one.
 fn saved_variants(
     dir: &Path,
     references: &[Solution],
     interrupt: &Interrupt,
+    console: &mut impl Write,
 ) -> Result<(Vec<VariantResult>, Vec<Validated>), Box<dyn Error>> {
     let mut results = Vec::new();
     let mut solutions = Vec::new();
+    let mut missing = Vec::new();
     for variant in &VARIANTS {
         interrupt.check()?;
         let weights = dir.join(format!("weights-{}.json", variant.name));
         if !weights.exists() {
-            return Err(format!(
-                "{} does not exist: train variant ({}) first (gbm-vehicle train --variant {}, or gbm-vehicle without a command for all)",
-                weights.display(),
-                variant.name,
-                variant.name
-            )
-            .into());
+            missing.push(variant.name);
+            continue;
         }
         let parameters: SavedParameters = read_json(&weights)?;
         let summary: TrainingSummary =
@@ -488,6 +490,21 @@ fn saved_variants(
         };
         results.push(trained.result(variant, maneuvers));
         solutions.push(sols);
+    }
+    if results.is_empty() {
+        return Err(format!(
+            "no variant is trained yet in {}: train one first (gbm-vehicle train --variant a, or gbm-vehicle without a command for all)",
+            dir.display()
+        )
+        .into());
+    }
+    if !missing.is_empty() {
+        writeln!(
+            console,
+            "\nvariants not trained yet in {} (left out): {}",
+            dir.display(),
+            missing.join(", ")
+        )?;
     }
     Ok((results, solutions))
 }

@@ -253,11 +253,113 @@ fn validate_needs_to_know_the_variant_and_reads_saved_weights() {
     let output = run(&dir, &["report"]);
     assert_eq!(output.status.code(), Some(1));
     assert!(
-        stderr(&output).contains(
-            "weights-a.json does not exist: train variant (a) first (gbm-vehicle train --variant a"
-        ),
+        stderr(&output).contains("no variant is trained yet in")
+            && stderr(&output).contains("train one first (gbm-vehicle train --variant a"),
         "{}",
         stderr(&output)
     );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn trained_variants_are_reported_and_plotted_from_their_saved_files() {
+    let dir = scratch("variants");
+    // (c) finishes in a few steps; (b) is stopped after 3 steps a stage.
+    for (variant, limit) in [("c", "2000"), ("b", "3")] {
+        let output = run(
+            &dir,
+            &[
+                "train",
+                "--variant",
+                variant,
+                "--max-stage-iterations",
+                limit,
+            ],
+        );
+        assert!(output.status.success(), "{}", stderr(&output));
+    }
+    let study = dir.join("study");
+    for name in [
+        "weights-b.json",
+        "weights-c.json",
+        "training-b.json",
+        "training-c.json",
+    ] {
+        assert!(study.join(name).exists(), "{name}");
+    }
+    let output = run(&dir, &["report"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(
+        text.contains("variants not trained yet in") && text.contains("(left out): a, d, e, f"),
+        "{text}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(study.join("report.json")).unwrap()).unwrap();
+    let variants = report.as_array().unwrap();
+    assert_eq!(variants.len(), 2);
+    for (v, name) in variants.iter().zip(["b", "c"]) {
+        assert_eq!(v["name"], name);
+        assert!(v["seconds"].as_f64().unwrap() > 0.0);
+        let record = &v["record"];
+        assert!(record["settings"]["seed"].is_u64(), "{record}");
+        assert!(
+            record["stages"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|s| s["seconds"].is_f64())
+        );
+        let maneuvers = v["maneuvers"].as_array().unwrap();
+        let names: Vec<&str> = maneuvers
+            .iter()
+            .map(|m| m["maneuver"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, ["p1", "p2", "p3", "p4"]);
+        for m in maneuvers {
+            for window in ["to_10", "from_10"] {
+                // x, y and psi, each its max and RMS deviation.
+                let d = m[window].as_array().unwrap();
+                assert_eq!(d.len(), 3);
+                for signal in d {
+                    let (max, rms) = (
+                        signal["max"].as_f64().unwrap(),
+                        signal["rms"].as_f64().unwrap(),
+                    );
+                    assert!(0.0 < rms && rms <= max, "{m}");
+                }
+            }
+            assert!(m["d_max_10"].as_f64().unwrap() > 0.0);
+            // The invariant variant keeps the loads at m g.
+            let load_sum = m["load_sum"].as_f64().unwrap();
+            assert!(
+                if name == "b" {
+                    load_sum <= 1e-9 * 1450.0 * 9.81
+                } else {
+                    load_sum > 1.0
+                },
+                "{name}: {load_sum}"
+            );
+        }
+    }
+    let md = std::fs::read_to_string(study.join("report.md")).unwrap();
+    assert!(
+        md.contains("| (b) invariant-preserving (f_Rz learned), p1 |"),
+        "{md}"
+    );
+    let output = run(&dir, &["plot"]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    for name in [
+        "track-b-p4.svg",
+        "track-c-p1.png",
+        "normal-loads-b-p2.svg",
+        "summary.svg",
+        "steering.png",
+        "history-loss.svg",
+    ] {
+        assert!(study.join(name).exists(), "{name}");
+    }
+    assert!(assert_complete(&dir).is_empty());
+    assert!(assert_complete(&study).is_empty());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -258,3 +258,73 @@ fn a_short_training_of_every_variant_lowers_d_max_on_its_first_horizon() {
         assert_eq!(again, weights, "({name})");
     }
 }
+
+#[test]
+fn the_seed_summary_gives_median_and_range_per_variant_and_maneuver() {
+    use gbm_vehicle::study::{Spread, seed_summary, seeds_markdown};
+    assert_eq!(
+        Spread::of(&[3.0, 1.0, 2.0]),
+        Spread {
+            median: 2.0,
+            min: 1.0,
+            max: 3.0
+        }
+    );
+    assert_eq!(Spread::of(&[4.0, 1.0, 2.0, 3.0]).median, 2.5);
+    let m = Maneuver::P1;
+    let reference = simulate(&mut Simulation::new(VehicleReference), &m);
+    let result = |d: f64| {
+        let mut r = compare("p1", true, &reference, &reference, 1450.0 * 9.81);
+        r.d_max_10 = d;
+        let mut other = r.clone();
+        other.maneuver = "p4".into();
+        other.d_max_10 = 10.0 * d;
+        other.load_sum = d;
+        gbm_vehicle::study::VariantResult {
+            name: "a".into(),
+            title: "variant a".into(),
+            record: serde_json::from_value(serde_json::json!({
+                "model": "ComponentVehicle", "settings": {}, "optimizer": "Adam", "dataset": 0,
+                "experiments": ["p1"], "stages": [], "iterations": 7, "finished": true,
+                "seconds": 1.0, "trained": []
+            }))
+            .unwrap(),
+            seconds: 1.0,
+            maneuvers: vec![r, other],
+        }
+    };
+    let runs = [
+        (0, vec![result(1.0)]),
+        (1, vec![result(5.0)]),
+        (2, vec![result(2.0)]),
+    ];
+    let summary = seed_summary(&runs);
+    assert_eq!(summary.len(), 1);
+    assert_eq!(summary[0].seeds, [0, 1, 2]);
+    assert_eq!(
+        summary[0].d_max_10[0],
+        (
+            "p1".to_owned(),
+            Spread {
+                median: 2.0,
+                min: 1.0,
+                max: 5.0
+            }
+        )
+    );
+    assert_eq!(
+        summary[0].d_max_10[1].1,
+        Spread {
+            median: 20.0,
+            min: 10.0,
+            max: 50.0
+        }
+    );
+    assert_eq!(summary[0].load_sum.max, 5.0);
+    let md = seeds_markdown(&summary);
+    assert!(md.contains("over seeds 0, 1, 2"), "{md}");
+    assert!(
+        md.contains("| (a) variant a | 2.00 (1.00–5.00) | 20.00 (10.00–50.00) |"),
+        "{md}"
+    );
+}

@@ -71,7 +71,9 @@ impl<M: Model, S: Slots> Simulation<M, S> {
 
     /// Sets every physical parameter and slot weight from `saved`, which must
     /// come from the same model with the same slot shapes; otherwise the
-    /// error says what differs.
+    /// error says what differs. Parameters whose saved values their
+    /// defaults give are left to follow their defaults (a component's
+    /// parameter bound to the model's keeps following it).
     pub fn load_parameters(&mut self, saved: &SavedParameters) -> Result<&mut Self, SimError> {
         let names = self.parameter_names();
         if saved.model != M::NAME {
@@ -104,9 +106,29 @@ impl<M: Model, S: Slots> Simulation<M, S> {
             )));
         }
         let n = M::PARAMETERS.len();
-        for (name, &value) in M::PARAMETERS.iter().zip(&saved.values[..n]) {
-            self.set(name, value)?;
+        let values = &saved.values[..n];
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::Mismatch(format!(
+                "the saved value of parameter `{}` is not finite",
+                M::PARAMETERS[i]
+            )));
         }
+        // An entry whose saved value is what its default gives from the
+        // others is left to follow them, so that a parameter bound to
+        // another (`load.m = m` in a component) still follows it after
+        // loading. The first entry (in the model's order, outer before
+        // inner) that its default does not reproduce is set, then the
+        // rest is resolved again.
+        let mut given = vec![None; n];
+        let mut p = vec![0.0; n];
+        loop {
+            self.model().resolve_parameters(&given, &mut p);
+            match (0..n).find(|&i| p[i].to_bits() != values[i].to_bits()) {
+                Some(i) => given[i] = Some(values[i]),
+                None => break,
+            }
+        }
+        self.set_given(given);
         self.set_weights(&saved.values[n..])
     }
 
@@ -154,5 +176,25 @@ mod tests {
         let err = sim.save_parameters_file(&missing).unwrap_err();
         assert_eq!(err.path, missing);
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_loaded_parameter_bound_to_another_still_follows_it() {
+        use crate::test_models::Oscillator;
+        // w2's default is w * w.
+        let w2 = |s: &Simulation<Oscillator>| s.parameters()[1];
+        let mut sim = Simulation::new(Oscillator);
+        sim.set("w", 2.0).unwrap();
+        let mut other = Simulation::new(Oscillator);
+        other.load_parameters(&sim.save_parameters()).unwrap();
+        assert_eq!(other.parameters(), sim.parameters());
+        other.set("w", 3.0).unwrap();
+        assert_eq!(w2(&other), 9.0);
+        // A value its default does not give stays set.
+        sim.set("w2", 5.0).unwrap();
+        let mut other = Simulation::new(Oscillator);
+        other.load_parameters(&sim.save_parameters()).unwrap();
+        other.set("w", 3.0).unwrap();
+        assert_eq!(w2(&other), 5.0);
     }
 }

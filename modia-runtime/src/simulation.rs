@@ -193,6 +193,12 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         Ok(self)
     }
 
+    /// Replaces every parameter override at once (`None`: the default).
+    pub(crate) fn set_given(&mut self, given: Vec<Option<f64>>) {
+        debug_assert_eq!(given.len(), self.given.len());
+        self.given = given;
+    }
+
     /// Sets the initial value of state `name`, overriding the model's `init`.
     pub fn set_init(&mut self, name: &str, value: f64) -> Result<&mut Self, SimError> {
         let i = lookup("state", M::STATES, name)?;

@@ -63,15 +63,21 @@ pub fn is_temporary(name: &str) -> bool {
     name.starts_with('.') && name.ends_with(".tmp")
 }
 
-/// Asserts that every file in `dir` under a final name is complete: CSVs
-/// have the header and all 301 rows of 0..15 s with every field, JSON
-/// weights load into the grey-box model, the training checkpoint is one, SVGs are closed and PNGs end with
-/// their `IEND` chunk. Returns the temporary files found.
+/// Asserts that every file in `dir` (and its folders) under a final name
+/// is complete: CSVs have the header and all 301 rows of 0..15 s with
+/// every field, the paper's JSON weights load into the grey-box model,
+/// training checkpoints are ones, other JSON files parse, Markdown ends
+/// with its last line, SVGs are closed and PNGs end with their `IEND`
+/// chunk. Returns the temporary files found.
 pub fn assert_complete(dir: &Path) -> Vec<String> {
-    let (temporary, fin): (Vec<String>, Vec<String>) =
+    let (mut temporary, fin): (Vec<String>, Vec<String>) =
         names(dir).into_iter().partition(|n| is_temporary(n));
     for name in &fin {
         let path = dir.join(name);
+        if path.is_dir() {
+            temporary.extend(assert_complete(&path));
+            continue;
+        }
         let bytes = std::fs::read(&path).unwrap();
         let what = format!("{} ({} bytes)", path.display(), bytes.len());
         match name.rsplit('.').next() {
@@ -90,10 +96,20 @@ pub fn assert_complete(dir: &Path) -> Vec<String> {
                     }
                 }
             }
-            Some("json") if name == "training-checkpoint.json" => {
+            Some("json")
+                if name == "training-checkpoint.json" || name.starts_with("checkpoint-") =>
+            {
                 let state: serde_json::Value =
                     serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{what}: {e}"));
                 assert_eq!(state["format"], "modia-rs training checkpoint 1", "{what}");
+            }
+            Some("json") if !name.starts_with("theta-") => {
+                serde_json::from_slice::<serde_json::Value>(&bytes)
+                    .unwrap_or_else(|e| panic!("{what}: {e}"));
+            }
+            Some("md") => {
+                let text = String::from_utf8(bytes).unwrap();
+                assert!(text.ends_with('\n'), "{what}");
             }
             Some("json") => {
                 let mut sim = simulation(
