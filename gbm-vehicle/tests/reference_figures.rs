@@ -191,3 +191,45 @@ fn the_replaced_load_transfer_equals_the_flat_invariant_grey_box() {
     assert_eq!(s.slots.len(), 1);
     assert_eq!(s.slot("load.frz").unwrap().outputs, ["load.f_Rz"]);
 }
+
+#[test]
+fn gradients_through_the_parameters_handed_to_the_components_equal_the_flat_ones() {
+    // The components read `chassis.m`, `load.m`, `load.h` ..., whose
+    // defaults are the model's `m`, `h`: a gradient with respect to `m`
+    // goes through them, as the flat model's does through its own `m`.
+    let maneuver = Maneuver::P1;
+    let opts = options(&maneuver, 1e-8, 1e-10, 0.05);
+    let loss = modia_runtime::CheckpointMse::new(
+        &["x", "y", "psi"],
+        vec![0.5, 1.0, 1.5, 2.0],
+        vec![vec![14.0, 0.1, 0.01]; 4],
+    )
+    .unwrap();
+    let wrt = modia_runtime::Wrt::params(&["m", "h", "I_z", "r_F", "delta_max"]);
+    let mut flat = Simulation::new(VehicleReference);
+    configure(&mut flat, &maneuver).unwrap();
+    let mut parts = Simulation::new(ComponentVehicle);
+    configure(&mut parts, &maneuver).unwrap();
+    for method in [
+        modia_runtime::Method::Forward { width: 8 },
+        modia_runtime::Method::Adjoint,
+    ] {
+        let a = flat
+            .problem(0.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&loss, &wrt, method)
+            .unwrap();
+        let b = parts
+            .problem(0.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&loss, &wrt, method)
+            .unwrap();
+        assert_eq!(a.value, b.value);
+        for (k, (x, y)) in a.gradient.iter().zip(&b.gradient).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(1e-6),
+                "{method:?}, direction {k}: flat {x}, components {y}"
+            );
+        }
+    }
+}

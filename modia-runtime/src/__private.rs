@@ -9,3 +9,4 @@
 pub use crate::math::*;
 pub use crate::model::{check_init, fixed, fixed_mut, split_parameters, split_parameters_mut};
 pub use crate::nonlinear::{TornBlock, solve_linear, solve_nonlinear, torn_vjp};
+pub use num_dual::Dual64;

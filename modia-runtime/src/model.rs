@@ -158,6 +158,18 @@ pub trait Model {
     /// default such as `b = 2 * a` follows a changed `a`.
     fn resolve_parameters(&self, given: &[Option<f64>], p: &mut [f64]);
 
+    /// How the resolved parameter vector moves with parameter `i`: `(j,
+    /// ∂p_j/∂p_i)` for every other entry `j` whose default depends on `i`,
+    /// directly or through others, and that `given` leaves at its default
+    /// (a component's `m` bound to the model's `m`). A derivative with
+    /// respect to `i` is one with respect to setting `i`, so it follows
+    /// these entries too. None by default: a model whose defaults are
+    /// constants (the macro generates this for the others).
+    fn parameter_partials(&self, given: &[Option<f64>], i: usize) -> Vec<(usize, f64)> {
+        let _ = (given, i);
+        Vec::new()
+    }
+
     /// Writes the initial state (the `init` values, which may depend on the
     /// parameters) into `x0`.
     fn initial_state<T: Scalar>(&self, p: &[T], x0: &mut [T]);

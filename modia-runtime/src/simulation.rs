@@ -295,6 +295,7 @@ impl<M: Model, S: Slots> Simulation<M, S> {
             &self.model,
             &self.slots,
             self.parameters(),
+            self.given.clone(),
             self.init.clone(),
             t0,
             t1,

@@ -135,6 +135,7 @@ impl<'a> Generator<'a> {
         let variables: Vec<String> = self.signals().iter().map(|s| self.signal_name(s)).collect();
         let structure = report::structure(self.model, self.causal, self.slots);
         let resolve = self.resolve_parameters()?;
+        let partials = self.parameter_partials()?;
         let initial = self.initial_state();
         let derivatives = self.derivatives();
         let vjp = self.derivatives_vjp();
@@ -146,6 +147,7 @@ impl<'a> Generator<'a> {
             quote!(const PARAMETERS: &'static [&'static str] = &[#(#params),*];),
             quote!(const VARIABLES: &'static [&'static str] = &[#(#variables),*];),
             resolve,
+            partials,
             initial,
             self.check_initial(),
             derivatives,
@@ -180,6 +182,57 @@ impl<'a> Generator<'a> {
             fn resolve_parameters(&self, given: &[Option<f64>], params: &mut [f64]) {
                 assert!(given.len() == #n && params.len() == #n, "resolve_parameters needs {} entries", #n);
                 #(#lines)*
+            }
+        })
+    }
+
+    /// `Model::parameter_partials`: the defaults evaluated again in dual
+    /// numbers with the seeded parameter's part 1, when some default uses
+    /// a parameter (otherwise the trait's: none).
+    fn parameter_partials(&self) -> syn::Result<TokenStream> {
+        let dependent = self.model.params.iter().any(|p| {
+            let mut uses = false;
+            p.default
+                .visit(&mut |e| uses |= matches!(e, Expr::Param(_)));
+            uses
+        });
+        if !dependent {
+            return Ok(TokenStream::new());
+        }
+        let order = crate::flatten::parameter_order(self.model)?;
+        let emitter = self.emitter(quote!(T));
+        let n = index(self.model.params.len());
+        let lines = order.iter().map(|&i| {
+            let local = &self.locals.params[i];
+            let default = emitter.scalar(&self.model.params[i].default);
+            let i = index(i);
+            quote! {
+                let #local: T = match given[#i] {
+                    _ if seed == #i => {
+                        let value: T = match given[#i] { Some(value) => <T>::from(value), None => #default };
+                        <T as ::modia_runtime::Scalar>::with_partials(value.re(), &[1.0])
+                    }
+                    Some(value) => <T>::from(value),
+                    None => #default,
+                };
+                params[#i] = #local;
+            }
+        });
+        Ok(quote! {
+            fn parameter_partials(&self, given: &[Option<f64>], seed: usize) -> Vec<(usize, f64)> {
+                #[allow(non_snake_case, unused_variables)]
+                fn resolve<T: ::modia_runtime::Scalar>(given: &[Option<f64>], seed: usize, params: &mut [T]) {
+                    #(#lines)*
+                }
+                assert!(given.len() == #n, "parameter_partials needs {} entries", #n);
+                let mut params = vec![<::modia_runtime::__private::Dual64>::from(0.0); #n];
+                resolve(given, seed, &mut params);
+                params
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, p)| j != seed && p.eps != 0.0)
+                    .map(|(j, p)| (j, p.eps))
+                    .collect()
             }
         })
     }

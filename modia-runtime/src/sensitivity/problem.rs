@@ -99,6 +99,9 @@ pub struct SensitivityProblem<'a, M, S> {
     model: &'a M,
     slots: &'a S,
     p: Vec<f64>,
+    /// The physical parameters set by name (`None`: the default), which
+    /// decide which entries follow a differentiated parameter.
+    given: Vec<Option<f64>>,
     init: Vec<Option<f64>>,
     t0: f64,
     t1: f64,
@@ -123,6 +126,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         model: &'a M,
         slots: &'a S,
         p: Vec<f64>,
+        given: Vec<Option<f64>>,
         init: Vec<Option<f64>>,
         t0: f64,
         t1: f64,
@@ -139,6 +143,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
             model,
             slots,
             p,
+            given,
             init,
             t0,
             t1,
@@ -177,11 +182,42 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         let loss = bound.as_ref().unwrap_or(loss);
         let passes = self.passes();
         let opts = &self.options;
-        match self.resolve(method, wrt)? {
-            Method::Forward { width } => gradient_of_width(&passes, opts, wrt, loss, width),
+        let (dirs, followers, all) = self.with_followers(wrt)?;
+        let mut g = match self.resolve(method, &all)? {
+            Method::Forward { width } => gradient_of_width(&passes, opts, &all, loss, width)?,
             // `resolve` gives Forward or Adjoint.
-            Method::Adjoint | Method::Auto => adjoint_gradient(&passes, opts, wrt, loss),
-        }
+            Method::Adjoint | Method::Auto => adjoint_gradient(&passes, opts, &all, loss)?,
+        };
+        g.gradient = contract(&dirs, &followers, &g.directions, |k| g.gradient[k]);
+        g.directions = dirs;
+        Ok(g)
+    }
+
+    /// The directions of `wrt`; for each, the entries that follow it
+    /// through their defaults (`Model::parameter_partials`); and `wrt`
+    /// with those entries added, which the methods differentiate.
+    #[allow(clippy::type_complexity)]
+    fn with_followers(
+        &self,
+        wrt: &Wrt,
+    ) -> Result<(Vec<Direction>, Vec<Vec<(usize, f64)>>, Wrt), SimError> {
+        let dirs = prepare::<M>(&self.p, wrt)?;
+        let followers: Vec<Vec<(usize, f64)>> = dirs
+            .iter()
+            .map(|d| match *d {
+                Direction::Param(i) if i < M::PARAMETERS.len() => {
+                    self.model.parameter_partials(&self.given, i)
+                }
+                _ => Vec::new(),
+            })
+            .collect();
+        let all = followers
+            .iter()
+            .flatten()
+            .fold(wrt.clone(), |all, &(j, _)| {
+                all.and(Wrt::param_range(j..j + 1))
+            });
+        Ok((dirs, followers, all))
     }
 
     /// The solves of the problem, for the methods.
@@ -260,7 +296,19 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         M: Sync,
         S: Sync,
     {
-        trajectory_sensitivities(&self.passes(), &self.options, wrt)
+        let (dirs, followers, all) = self.with_followers(wrt)?;
+        let mut sens = trajectory_sensitivities(&self.passes(), &self.options, &all)?;
+        let columns = &sens.directions;
+        sens.sensitivities = (sens.sensitivities.iter())
+            .map(|m| {
+                let cols: Vec<_> = (0..m.nrows())
+                    .map(|r| contract(&dirs, &followers, columns, |k| m[(r, k)]))
+                    .collect();
+                DMatrix::from_fn(m.nrows(), dirs.len(), |r, c| cols[r][c])
+            })
+            .collect();
+        sens.directions = dirs;
+        Ok(sens)
     }
 
     /// The state Jacobian `∂f/∂x` of the right-hand side at `(t, x)` and the
@@ -283,7 +331,8 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         wrt: &Wrt,
     ) -> Result<DMatrix<f64>, SimError> {
         let n = self.check_point(t, x)?;
-        let params = prepare::<M>(&self.p, wrt)?
+        let (dirs, followers, all) = self.with_followers(wrt)?;
+        let params = prepare::<M>(&self.p, &all)?
             .into_iter()
             .map(|d| match d {
                 Direction::Param(i) => Ok(i),
@@ -296,7 +345,11 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         let mut out = vec![0.0; n * params.len()];
         parameter_jacobian(self.model, self.slots, t, x, &self.p, &params, &mut out)
             .map_err(|source| SimError::Model { t, source })?;
-        Ok(DMatrix::from_row_slice(n, params.len(), &out))
+        let columns: Vec<Direction> = params.iter().map(|&i| Direction::Param(i)).collect();
+        let rows: Vec<Vec<f64>> = (0..n)
+            .map(|r| contract(&dirs, &followers, &columns, |k| out[r * params.len() + k]))
+            .collect();
+        Ok(DMatrix::from_fn(n, dirs.len(), |r, c| rows[r][c]))
     }
 
     /// The number of states, once `(t, x)` is checked.
@@ -320,6 +373,28 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         }
         Ok(n)
     }
+}
+
+/// The derivative with respect to each of `dirs` from those with respect
+/// to `columns` (`value(k)` for column `k`, which hold `dirs` and their
+/// followers): its own plus each follower's times `∂p_j/∂p_i`.
+fn contract(
+    dirs: &[Direction],
+    followers: &[Vec<(usize, f64)>],
+    columns: &[Direction],
+    value: impl Fn(usize) -> f64,
+) -> Vec<f64> {
+    let at = |d: Direction| {
+        let k = columns.iter().position(|c| *c == d);
+        value(k.expect("every direction and follower is a column"))
+    };
+    dirs.iter()
+        .zip(followers)
+        .map(|(&d, f)| {
+            f.iter()
+                .fold(at(d), |sum, &(j, c)| sum + c * at(Direction::Param(j)))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -418,6 +493,59 @@ mod tests {
             .unwrap();
         assert!(close(g3.value, simulated_loss(&changed, &opts), 1e-12));
         assert!((g3.value - g.value).abs() > 1e-3);
+    }
+
+    #[test]
+    fn a_parameter_differentiates_the_defaults_that_follow_it() {
+        // The oscillator reads only w2, whose default is w * w: a gradient
+        // with respect to w is one through w2 (2 w ∂/∂w2), unless w2 is set.
+        let mut sim = Simulation::new(Oscillator);
+        sim.set("w", 1.3).unwrap();
+        let opts = tight();
+        let loss = oscillator_loss();
+        let wrt = Wrt::params(&["w"]);
+        let fd = |sim: &Simulation<Oscillator>, h: f64| {
+            let (mut up, mut down) = (sim.clone(), sim.clone());
+            up.set("w", 1.3 + h).unwrap();
+            down.set("w", 1.3 - h).unwrap();
+            (simulated_loss(&up, &opts) - simulated_loss(&down, &opts)) / (2.0 * h)
+        };
+        let expected = fd(&sim, 1e-5);
+        assert!(expected.abs() > 0.1, "{expected}");
+        let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+        for method in [Method::Forward { width: 1 }, Method::Adjoint] {
+            let g = prob.gradient(&loss, &wrt, method).unwrap();
+            assert_eq!(g.directions, [Direction::Param(0)]);
+            assert!(
+                close(g.gradient[0], expected, 1e-6),
+                "{method:?}: {} vs {expected}",
+                g.gradient[0]
+            );
+        }
+        // The state sensitivities and ∂f/∂w: those of w2 times 2 w.
+        let both = Wrt::params(&["w", "w2"]);
+        let saved = sim
+            .problem(0.0, 2.0, &opts.clone().saveat_every(0.5))
+            .unwrap();
+        let s = saved.trajectory_sensitivities(&both).unwrap();
+        assert_eq!(s.sensitivities.len(), 5);
+        for m in &s.sensitivities {
+            for r in 0..2 {
+                assert!(close(m[(r, 0)], 2.0 * 1.3 * m[(r, 1)], 1e-12) || m[(r, 0)].abs() < 1e-14);
+            }
+        }
+        let j = prob.parameter_jacobian(0.5, &[0.3, -0.2], &both).unwrap();
+        assert!(close(j[(1, 0)], -2.0 * 1.3 * 0.3, 1e-14), "{j}");
+        assert!(close(j[(1, 1)], -0.3, 1e-14), "{j}");
+        // w2 set: it no longer follows w, whose gradient is then 0.
+        sim.set("w2", 1.69).unwrap();
+        let g = sim
+            .problem(0.0, 2.0, &opts)
+            .unwrap()
+            .gradient(&loss, &wrt, Method::Adjoint)
+            .unwrap();
+        assert_eq!(g.gradient[0], 0.0);
+        assert_eq!(fd(&sim, 1e-5), 0.0);
     }
 
     #[test]
