@@ -8,7 +8,7 @@ use gbm_vehicle::experiment::{SPAN, options, run};
 use gbm_vehicle::grey_box::{PaperNetwork, fitted_theta, paper_network, simulation};
 use gbm_vehicle::{HandWrittenVehicle, Maneuver, VehicleReference};
 use modia_runtime::ann::Mlp;
-use modia_runtime::{CheckpointMse, Method, Model, SimError, Simulation, Slot, Wrt};
+use modia_runtime::{CheckpointMse, Method, Model, SetupError, SimError, Simulation, Slot, Wrt};
 
 #[test]
 fn the_slot_report_lists_the_papers_inputs_and_outputs() {
@@ -222,7 +222,15 @@ fn parameters_round_trip_through_json_and_refuse_another_model() {
     // Into the physics-only model (no weights): the count differs.
     let mut plain = Simulation::new(VehicleReference);
     let err = plain.load_parameters_json(&json).err().unwrap();
-    assert!(matches!(err, SimError::Mismatch(_)));
+    assert!(matches!(
+        err,
+        SimError::Setup(SetupError::SavedLength {
+            given: 253,
+            parameters: 21,
+            weights: 0,
+            ..
+        })
+    ));
     assert!(
         err.to_string().contains(
             "the saved vector has 253 entries, but VehicleReference with these slots has 21"

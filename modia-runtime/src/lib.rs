@@ -55,7 +55,7 @@ pub mod trajectory;
 #[cfg(test)]
 mod test_models;
 
-pub use error::SimError;
+pub use error::{LossError, OptionsError, RequestError, SetupError, SimError};
 pub use events::Events;
 pub use model::{INIT_TOLERANCE, Model, ModelError};
 pub use modia_macros::model;

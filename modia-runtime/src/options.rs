@@ -14,11 +14,11 @@
 //!
 //! Every option is checked against the span and the model when a solve
 //! starts (step planning, in the solvers); a bad value is an
-//! [`crate::SimError::InvalidOptions`] naming it, never a panic halfway
+//! [`crate::OptionsError`] naming it, never a panic halfway
 //! through a run.
 
 use crate::error::lookup;
-use crate::{Model, SimError};
+use crate::{Model, OptionsError, SimError};
 
 /// Default relative tolerance.
 ///
@@ -104,7 +104,10 @@ pub enum ErrorNorm {
 pub enum Tolerance {
     /// The same absolute tolerance for every state.
     Scalar(f64),
-    /// One absolute tolerance per state, in the order of [`crate::Model::STATES`].
+    /// One absolute tolerance per state, in the order of
+    /// [`crate::Model::STATES`]: what [`Options::atol_by_name`] sets, the
+    /// one way to set tolerances per state (by the states' names, so that
+    /// a change of the model's state order cannot shift them).
     PerState(Vec<f64>),
 }
 
@@ -195,13 +198,6 @@ impl Options {
         self
     }
 
-    /// Sets one absolute tolerance per state, in the order of the states
-    /// (see [`Options::atol_by_name`] to name them instead).
-    pub fn atol_per_state(mut self, atol: Vec<f64>) -> Self {
-        self.atol = Tolerance::PerState(atol);
-        self
-    }
-
     /// Sets the absolute tolerances of the states of model `M` named in
     /// `atol`; the other states keep the tolerance set so far (the scalar
     /// [`Options::atol`], the default, or an earlier per-state one).
@@ -228,13 +224,11 @@ impl Options {
             Tolerance::Scalar(a) => vec![a; states.len()],
             Tolerance::PerState(v) if v.len() == states.len() => v,
             Tolerance::PerState(v) => {
-                return Err(SimError::InvalidOptions(format!(
-                    "atol_per_state has {} entries for the {} states of {} ({})",
-                    v.len(),
-                    states.len(),
-                    M::NAME,
-                    states.join(", ")
-                )));
+                return Err(OptionsError::AtolLength {
+                    given: v.len(),
+                    states,
+                }
+                .into());
             }
         };
         for &(name, a) in atol {
@@ -339,13 +333,23 @@ mod tests {
             .atol_by_name::<Oscillator>(&[("E", 1e-3)])
             .unwrap_err();
         assert_eq!(e.to_string(), "unknown state `E`; valid state names: x, v");
+        // Tolerances of another model's states are not reinterpreted.
         let e = o
-            .atol_per_state(vec![1e-3])
+            .atol_by_name::<crate::test_models::Linear>(&[("x", 1e-3)])
+            .unwrap()
             .atol_by_name::<Oscillator>(&[("x", 1e-3)])
             .unwrap_err();
         assert_eq!(
+            e,
+            SimError::Options(OptionsError::AtolLength {
+                given: 1,
+                states: &["x", "v"]
+            })
+        );
+        assert_eq!(
             e.to_string(),
-            "invalid options: atol_per_state has 1 entries for the 2 states of Oscillator (x, v)"
+            "invalid options: 1 absolute tolerances were given for the 2 states (x, v); set them \
+             with Options::atol_by_name"
         );
     }
 }

@@ -3,6 +3,7 @@
 //! fingerprint of the model's structure, so that a file is only ever loaded
 //! into the model and slot shapes it was saved from.
 
+use crate::error::SetupError;
 use crate::files::{FileError, write_atomic};
 use crate::{Model, SimError, Simulation, Slots, Structure};
 use serde::{Deserialize, Serialize};
@@ -75,33 +76,31 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     pub fn load_parameters(&mut self, saved: &SavedParameters) -> Result<&mut Self, SimError> {
         let names = self.parameter_names();
         if saved.model != M::NAME {
-            return Err(SimError::Mismatch(format!(
-                "the parameters were saved from model `{}`, not `{}`",
-                saved.model,
-                M::NAME
-            )));
+            return Err(SetupError::SavedModel {
+                saved: saved.model.clone(),
+                model: M::NAME,
+            }
+            .into());
         }
         if saved.names.len() != names.len() || saved.values.len() != names.len() {
-            return Err(SimError::Mismatch(format!(
-                "the saved vector has {} entries, but {} with these slots has {} ({} physical parameters and {} slot weights)",
-                saved.values.len(),
-                M::NAME,
-                names.len(),
-                M::PARAMETERS.len(),
-                names.len() - M::PARAMETERS.len()
-            )));
+            return Err(SetupError::SavedLength {
+                model: M::NAME,
+                given: saved.values.len(),
+                parameters: M::PARAMETERS.len(),
+                weights: names.len() - M::PARAMETERS.len(),
+            }
+            .into());
         }
         if let Some(i) = (0..names.len()).find(|&i| saved.names[i] != names[i]) {
-            return Err(SimError::Mismatch(format!(
-                "entry {i} of the saved vector is `{}`, but the model's is `{}`",
-                saved.names[i], names[i]
-            )));
+            return Err(SetupError::SavedName {
+                index: i,
+                saved: saved.names[i].clone(),
+                model: names[i].clone(),
+            }
+            .into());
         }
         if saved.fingerprint != fingerprint(M::NAME, self.model().structure(), &names) {
-            return Err(SimError::Mismatch(format!(
-                "the structure of `{}` changed since the parameters were saved (equations, states or slots differ)",
-                M::NAME
-            )));
+            return Err(SetupError::SavedStructure { model: M::NAME }.into());
         }
         let n = M::PARAMETERS.len();
         for (name, &value) in M::PARAMETERS.iter().zip(&saved.values[..n]) {
@@ -112,8 +111,10 @@ impl<M: Model, S: Slots> Simulation<M, S> {
 
     /// [`Simulation::load_parameters`] from JSON text.
     pub fn load_parameters_json(&mut self, json: &str) -> Result<&mut Self, SimError> {
-        let saved: SavedParameters = serde_json::from_str(json)
-            .map_err(|e| SimError::Mismatch(format!("not a saved parameter file: {e}")))?;
+        let saved: SavedParameters =
+            serde_json::from_str(json).map_err(|e| SetupError::NotSavedParameters {
+                reason: e.to_string(),
+            })?;
         self.load_parameters(&saved)
     }
 }

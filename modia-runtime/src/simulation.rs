@@ -20,7 +20,7 @@
 //! ```
 
 use crate::ann::Scaling;
-use crate::error::lookup;
+use crate::error::{SetupError, lookup};
 use crate::sensitivity::SensitivityProblem;
 use crate::{Model, Options, SimError, Slots, Solution, solve};
 use std::ops::Range;
@@ -105,16 +105,15 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         let (k, all, fixed) = self.slot_layout(name)?;
         let inputs = self.slots.shape(k).map_or(0, |s| s.inputs);
         if fixed != 2 * inputs || scaling.offset.len() != inputs {
-            return Err(SimError::Mismatch(format!(
-                "slot `{name}` has no input map for {} inputs (wrap its network in ann::Prescaled)",
-                scaling.offset.len()
-            )));
+            return Err(SetupError::NoInputMap {
+                slot: name.to_string(),
+                inputs: scaling.offset.len(),
+            }
+            .into());
         }
         let values = scaling.offset.iter().chain(&scaling.scale);
-        if let Some(v) = values.clone().find(|v| !v.is_finite()) {
-            return Err(SimError::InvalidOptions(format!(
-                "the input map of slot `{name}` has the entry {v}; it must be finite"
-            )));
+        for &v in values.clone() {
+            finite("input map entry of slot", name, v)?;
         }
         let n = M::PARAMETERS.len();
         for (w, &v) in self.weights[all.start - n..].iter_mut().zip(values) {
@@ -169,17 +168,16 @@ impl<M: Model, S: Slots> Simulation<M, S> {
     /// Replaces all slot weights (e.g. with trained ones).
     pub fn set_weights(&mut self, weights: &[f64]) -> Result<&mut Self, SimError> {
         if weights.len() != self.weights.len() {
-            return Err(SimError::Mismatch(format!(
-                "the slots of {} have {} weights, but {} were given",
-                M::NAME,
-                self.weights.len(),
-                weights.len()
-            )));
+            return Err(SetupError::WeightCount {
+                model: M::NAME,
+                expected: self.weights.len(),
+                given: weights.len(),
+            }
+            .into());
         }
         if let Some(i) = weights.iter().position(|w| !w.is_finite()) {
-            return Err(SimError::InvalidOptions(format!(
-                "slot weight {i} is not finite"
-            )));
+            let name = &self.parameter_names()[M::PARAMETERS.len() + i];
+            finite("slot weight", name, weights[i])?;
         }
         self.weights.copy_from_slice(weights);
         Ok(self)
@@ -303,42 +301,42 @@ fn check_slots<S: Slots>(structure: &crate::Structure, slots: &S) -> Result<(), 
     if let Some(n) = slots.len()
         && n != expected
     {
-        return Err(SimError::Mismatch(format!(
-            "the model has {expected} slots, but {n} slot implementations were given"
-        )));
+        return Err(SetupError::SlotCount { expected, given: n }.into());
     }
     for (k, info) in structure.slots.iter().enumerate() {
         if let Some(shape) = slots.shape(k)
             && (shape.inputs, shape.outputs) != (info.inputs.len(), info.outputs.len())
         {
-            return Err(SimError::Mismatch(format!(
-                "slot `{}` takes {} inputs ({}) and gives {} outputs ({}), but its implementation has {} inputs and {} outputs",
-                info.name,
-                info.inputs.len(),
-                info.inputs.join(", "),
-                info.outputs.len(),
-                info.outputs.join(", "),
-                shape.inputs,
-                shape.outputs
-            )));
+            return Err(SetupError::SlotShape {
+                slot: info.name,
+                inputs: info.inputs,
+                outputs: info.outputs,
+                given_inputs: shape.inputs,
+                given_outputs: shape.outputs,
+            }
+            .into());
         }
     }
     Ok(())
 }
 
-fn finite(what: &str, name: &str, value: f64) -> Result<(), SimError> {
+/// Checks that `value`, given for the `kind` `name`, is finite.
+fn finite(kind: &'static str, name: &str, value: f64) -> Result<(), SimError> {
     if value.is_finite() {
         Ok(())
     } else {
-        Err(SimError::InvalidOptions(format!(
-            "{what} `{name}` set to {value}; it must be finite"
-        )))
+        Err(SimError::NonFiniteInput {
+            kind,
+            name: name.to_string(),
+            value,
+        })
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::OptionsError;
     use crate::test_models::Oscillator;
 
     #[test]
@@ -384,7 +382,7 @@ mod tests {
             }
         );
         assert!(
-            matches!(sim.set("w", f64::NAN), Err(SimError::InvalidOptions(m)) if m.contains("`w`"))
+            matches!(sim.set("w", f64::NAN), Err(SimError::NonFiniteInput { kind: "parameter", name, .. }) if name == "w")
         );
     }
 
@@ -448,9 +446,7 @@ mod tests {
         let sol = Simulation::new(Oscillator)
             .simulate(0.0, 1.0, &Options::default().dense(false))
             .unwrap();
-        assert!(
-            matches!(sol.at("x", 0.5), Err(SimError::InvalidOptions(m)) if m.contains("dense"))
-        );
+        assert!(sol.at("x", 0.5) == Err(SimError::Options(OptionsError::NoDenseOutput)));
         assert_eq!(sol.len(), sol.stats().accepted_steps + 1);
     }
 }

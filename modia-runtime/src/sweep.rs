@@ -126,10 +126,9 @@ mod tests {
             "unknown parameter or state `d`; valid parameter or state names: c, x"
         );
         let err = sim.sweep("c", &[f64::NAN], 0.0, 1.0, &opts()).unwrap_err();
-        assert!(
-            err.to_string()
-                .contains("`c` set to NaN; it must be finite"),
-            "{err}"
+        assert_eq!(
+            err.to_string(),
+            "the parameter `c` is NaN; it must be finite"
         );
     }
 }

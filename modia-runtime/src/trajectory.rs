@@ -264,14 +264,11 @@ impl<T: Scalar> Trajectory<T> {
     /// The state at any time `t` of the span, from the dense output.
     ///
     /// Fails with [`SimError::OutOfSpan`] outside the span and with
-    /// [`SimError::InvalidOptions`] if the solve was run with `dense(false)`.
+    /// [`crate::OptionsError::NoDenseOutput`] if the solve was run with `dense(false)`.
     pub fn interpolate(&self, t: f64, out: &mut [T]) -> Result<(), SimError> {
         match &self.dense {
             Some(d) => d.eval(t, out),
-            None => Err(SimError::InvalidOptions(
-                "this solution has no dense output (it was solved with Options::dense(false))"
-                    .into(),
-            )),
+            None => Err(crate::OptionsError::NoDenseOutput.into()),
         }
     }
 }

@@ -11,8 +11,8 @@ use modia_runtime::train::{
 };
 use modia_runtime::trajectory::Trajectory;
 use modia_runtime::{
-    CheckpointMse, GradientError, Loss, Method, Options, Scalar, SimError, Simulation, Solver, Wrt,
-    model,
+    CheckpointMse, GradientError, Loss, LossError, Method, Options, Scalar, SimError, Simulation,
+    Solver, Wrt, model,
 };
 
 model! {
@@ -221,7 +221,7 @@ fn a_checkpoint_state_that_is_not_a_state_is_an_error_not_a_panic() {
     let e = CheckpointMse::new(&["x"], vec![0.5, 1.0], vec![vec![1.0]]).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "invalid options: CheckpointMse has 1 rows of targets for 2 checkpoints"
+        "invalid loss: CheckpointMse has 1 rows of targets for 2 checkpoints"
     );
 }
 
@@ -230,13 +230,13 @@ fn checkpoint_times_must_increase_and_lie_in_the_span() {
     let err = CheckpointMse::new(&["x"], vec![1.0, 0.5], vec![vec![1.0], vec![0.5]]).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
+        "invalid loss: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
     );
     let err =
         CheckpointMse::new(&["x"], vec![0.5, f64::NAN], vec![vec![1.0], vec![0.5]]).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "invalid options: CheckpointMse checkpoint time 1 is NaN"
+        "invalid loss: CheckpointMse checkpoint time 1 is NaN"
     );
     let loss = CheckpointMse::new(&["x"], vec![0.5, 2.0], vec![vec![1.0], vec![0.5]]).unwrap();
     let sim = Simulation::new(Rate);
@@ -247,9 +247,59 @@ fn checkpoint_times_must_increase_and_lie_in_the_span() {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: CheckpointMse checkpoint 1 (t = 2) is outside the span [0, 1]"
+            "invalid loss: CheckpointMse checkpoint 1 (t = 2) is outside the span [0, 1]"
+        );
+        assert_eq!(
+            e,
+            GradientError::Sim(SimError::Loss(LossError::CheckpointOutsideSpan {
+                index: 1,
+                t: 2.0,
+                t0: 0.0,
+                t1: 1.0
+            }))
         );
     }
+}
+
+#[test]
+fn bad_targets_and_weights_are_typed_loss_errors() {
+    let loss_error = |e: SimError| match e {
+        SimError::Loss(e) => e,
+        other => panic!("expected a loss error, got {other:?}"),
+    };
+    let e = CheckpointMse::new(&["x", "r"], vec![0.5], vec![vec![1.0]]).unwrap_err();
+    assert_eq!(
+        loss_error(e),
+        LossError::TargetRowLength {
+            row: 0,
+            given: 1,
+            names: vec!["x".into(), "r".into()]
+        }
+    );
+    let e =
+        CheckpointMse::new(&["x"], vec![0.5, 1.0], vec![vec![1.0], vec![f64::NAN]]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid loss: CheckpointMse target of `x` at checkpoint 1 (t = 1) is NaN"
+    );
+    assert!(matches!(
+        loss_error(e),
+        LossError::TargetNotFinite { checkpoint: 1, ref variable, .. } if variable == "x"
+    ));
+    let none = CheckpointMse::with_gaps(&["x"], vec![0.5], vec![vec![None]]).unwrap_err();
+    assert_eq!(
+        loss_error(none),
+        LossError::NoTargets {
+            names: vec!["x".into()]
+        }
+    );
+    let loss = CheckpointMse::new(&["x"], vec![0.5], vec![vec![1.0]]).unwrap();
+    let e = loss.weighted(&[f64::INFINITY]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "invalid loss: CheckpointMse weight of `x` is inf; it must be finite and not negative"
+    );
+    assert!(matches!(loss_error(e), LossError::Weight { .. }));
 }
 
 #[test]

@@ -34,12 +34,12 @@ impl Clocks {
         for s in events.samples {
             let (start, interval) = (out[s.start].value(), out[s.interval].value());
             if !(interval > 0.0 && interval.is_finite() && start.is_finite()) {
-                return Err(SimError::InvalidOptions(format!(
-                    "the clock `{}` needs a finite start and a positive interval, but has start {} and interval {}",
-                    s.text,
-                    crate::error::num(start),
-                    crate::error::num(interval)
-                )));
+                return Err(crate::SetupError::Clock {
+                    clock: s.text,
+                    start,
+                    interval,
+                }
+                .into());
             }
             clocks.push((start, interval));
         }

@@ -45,6 +45,7 @@ use super::gradient::{
 use super::loss::Loss;
 use super::observed::attach;
 use super::wrt::{Direction, Wrt, describe};
+use crate::error::RequestError;
 use crate::trajectory::{Stats, Trajectory};
 use crate::{Model, Options, SaveAt, Scalar, SimError, Slots, solve};
 use nalgebra::DMatrix;
@@ -278,10 +279,10 @@ pub(crate) fn gradient_of_width<M: Model + Sync, S: Slots + Sync, L: Loss>(
         4 => chunked::<M, S, L, DualSVec64<4>>(passes, &o, dirs, loss, 4),
         8 => chunked::<M, S, L, DualSVec64<8>>(passes, &o, dirs, loss, 8),
         16 => chunked::<M, S, L, DualSVec64<16>>(passes, &o, dirs, loss, 16),
-        w => Err(SimError::InvalidOptions(format!(
-            "forward mode runs {w} directions per pass; the widths are {}",
-            WIDTHS.map(|w| w.to_string()).join(", ")
-        ))
+        width => Err(SimError::from(RequestError::ForwardWidth {
+            width,
+            widths: &WIDTHS,
+        })
         .into()),
     }
 }
@@ -334,12 +335,7 @@ pub(crate) fn trajectory_sensitivities<M: Model + Sync, S: Slots + Sync>(
     wrt: &Wrt,
 ) -> Result<TrajectorySensitivities, GradientError> {
     if opts.saveat == SaveAt::Steps {
-        return Err(SimError::InvalidOptions(
-            "trajectory_sensitivities needs given save times (saveat or saveat_every): \
-             every pass takes its own steps"
-                .into(),
-        )
-        .into());
+        return Err(SimError::from(RequestError::NeedsSaveTimes).into());
     }
     let dirs = prepare::<M>(passes.p, wrt)?;
     let o = opts.clone().dense(false);

@@ -12,7 +12,7 @@ pub(crate) use super::loss::Loss;
 use super::loss::LossContext;
 pub(crate) use super::wrt::describe;
 pub(crate) use super::wrt::{Direction, Wrt};
-use crate::error::{non_finite_cause, num};
+use crate::error::{check_parameters, check_states, non_finite_cause, num};
 use crate::trajectory::Stats;
 use crate::{Model, Options, SimError};
 use nalgebra::DMatrix;
@@ -203,28 +203,15 @@ pub(crate) fn finished<M: Model>(g: Gradient) -> Result<Gradient, GradientError>
 
 /// Checks that `init` has one entry per state.
 pub(crate) fn check_init<M: Model>(init: &[Option<f64>]) -> Result<(), SimError> {
-    let n = M::STATES.len();
-    if init.len() == n {
-        Ok(())
-    } else {
-        Err(SimError::InvalidOptions(format!(
-            "{} initial values given; model {} has {n} states (use None for the model's init)",
-            init.len(),
-            M::NAME
-        )))
-    }
+    Ok(check_states::<M>(
+        "the initial values (None for the model's init)",
+        init.len(),
+    )?)
 }
 
 /// Validates the request and resolves the directions.
 pub(crate) fn prepare<M: Model>(p: &[f64], wrt: &Wrt) -> Result<Vec<Direction>, SimError> {
-    if p.len() < M::PARAMETERS.len() {
-        return Err(SimError::InvalidOptions(format!(
-            "the parameter vector has {} entries; model {} has {} parameters",
-            p.len(),
-            M::NAME,
-            M::PARAMETERS.len()
-        )));
-    }
+    check_parameters::<M>(p.len())?;
     wrt.resolve::<M>(p.len())
 }
 

@@ -14,7 +14,7 @@
 //! solve's number type, and the adjoint pulls their adjoints back through
 //! `observe` ([`Loss::observed`]); a [`FinalValue`] reads a state.
 
-use crate::error::{lookup, num};
+use crate::error::{LossError, lookup};
 use crate::trajectory::Trajectory;
 use crate::{Model, Scalar, SimError};
 
@@ -54,12 +54,12 @@ impl LossContext {
             return Ok(i);
         }
         if self.variables.contains(&name) {
-            return Err(SimError::InvalidOptions(format!(
-                "`{name}` is an algebraic variable of model {}; a final value reads a state \
-                 ({}): compare {name} in a CheckpointMse at the end of the span",
-                self.model,
-                self.states.join(", ")
-            )));
+            return Err(LossError::AlgebraicFinalValue {
+                name: name.to_string(),
+                model: self.model,
+                states: self.states,
+            }
+            .into());
         }
         lookup("state", self.states, name)
     }
@@ -163,33 +163,91 @@ impl Variables {
 
     /// Where each variable is read, or an error for a loss evaluated
     /// unbound or on a trajectory without its states or observed variables.
-    fn sources<T: Scalar>(&self, loss: &str, traj: &Trajectory<T>) -> Result<&[Source], SimError> {
-        let sources = self.sources.as_deref().ok_or_else(|| {
-            SimError::InvalidOptions(format!(
-                "{loss} over {} is not bound to a model; evaluate it through \
-                 Simulation::problem (or call Loss::bind first)",
-                self.names.join(", ")
-            ))
+    fn sources<T: Scalar>(
+        &self,
+        loss: &'static str,
+        traj: &Trajectory<T>,
+    ) -> Result<&[Source], LossError> {
+        let sources = self.sources.as_deref().ok_or_else(|| LossError::Unbound {
+            loss,
+            names: self.names.clone(),
         })?;
         let n_states = traj.n_states();
         for (j, s) in sources.iter().enumerate() {
             if let Source::State(i) = *s
                 && i >= n_states
             {
-                return Err(SimError::Mismatch(format!(
-                    "{loss} reads `{}` (state index {i}), but the trajectory has {n_states} states",
-                    self.names[j]
-                )));
+                return Err(LossError::StateIndex {
+                    loss,
+                    variable: self.names[j].clone(),
+                    index: i,
+                    states: n_states,
+                });
             }
         }
         if !self.observed.is_empty() && traj.observed_variables() != self.observed {
-            return Err(SimError::Mismatch(format!(
-                "{loss} reads algebraic variables that the trajectory does not hold; \
-                 evaluate it through Simulation::problem, which observes them"
-            )));
+            return Err(LossError::ObservedMissing { loss });
         }
         Ok(sources)
     }
+}
+
+/// Checks the shape of a checkpoint loss: at least one checkpoint and one
+/// variable, finite and increasing times, one row of `names.len()` finite
+/// targets per checkpoint, and at least one target present.
+fn check_targets(
+    names: &[&str],
+    times: &[f64],
+    targets: &[Vec<Option<f64>>],
+) -> Result<(), LossError> {
+    let names_owned = || names.iter().map(|n| n.to_string()).collect();
+    if times.is_empty() || names.is_empty() {
+        return Err(LossError::Empty);
+    }
+    if targets.len() != times.len() {
+        return Err(LossError::TargetRows {
+            rows: targets.len(),
+            checkpoints: times.len(),
+        });
+    }
+    if let Some(row) = targets.iter().position(|r| r.len() != names.len()) {
+        return Err(LossError::TargetRowLength {
+            row,
+            given: targets[row].len(),
+            names: names_owned(),
+        });
+    }
+    if let Some(index) = times.iter().position(|t| !t.is_finite()) {
+        return Err(LossError::CheckpointNotFinite {
+            index,
+            t: times[index],
+        });
+    }
+    if let Some(index) = (1..times.len()).find(|&k| times[k] <= times[k - 1]) {
+        return Err(LossError::CheckpointsNotIncreasing {
+            index,
+            t: times[index],
+            previous: times[index - 1],
+        });
+    }
+    for (checkpoint, row) in targets.iter().enumerate() {
+        for (j, u) in row.iter().enumerate() {
+            if let Some(value) = u.filter(|u| !u.is_finite()) {
+                return Err(LossError::TargetNotFinite {
+                    variable: names[j].to_string(),
+                    checkpoint,
+                    t: times[checkpoint],
+                    value,
+                });
+            }
+        }
+    }
+    if targets.iter().flatten().all(Option::is_none) {
+        return Err(LossError::NoTargets {
+            names: names_owned(),
+        });
+    }
+    Ok(())
 }
 
 /// The paper's MSE over checkpoints `C` and variables `S`, each variable
@@ -244,51 +302,7 @@ impl CheckpointMse {
         times: Vec<f64>,
         targets: Vec<Vec<Option<f64>>>,
     ) -> Result<Self, SimError> {
-        let bad = |m: String| Err(SimError::InvalidOptions(format!("CheckpointMse {m}")));
-        if times.is_empty() || names.is_empty() {
-            return bad("needs at least one checkpoint and one variable".into());
-        }
-        if targets.len() != times.len() {
-            return bad(format!(
-                "has {} rows of targets for {} checkpoints",
-                targets.len(),
-                times.len()
-            ));
-        }
-        if let Some(k) = targets.iter().position(|r| r.len() != names.len()) {
-            return bad(format!(
-                "target row {k} has {} entries for {} variables ({})",
-                targets[k].len(),
-                names.len(),
-                names.join(", ")
-            ));
-        }
-        if let Some(k) = times.iter().position(|t| !t.is_finite()) {
-            return bad(format!("checkpoint time {k} is {}", times[k]));
-        }
-        if let Some(k) = (1..times.len()).find(|&k| times[k] <= times[k - 1]) {
-            return bad(format!(
-                "checkpoint times must increase: time {k} is {}, after {}",
-                num(times[k]),
-                num(times[k - 1])
-            ));
-        }
-        for (k, row) in targets.iter().enumerate() {
-            if let Some(j) = row.iter().position(|u| u.is_some_and(|u| !u.is_finite())) {
-                return bad(format!(
-                    "target of `{}` at checkpoint {k} (t = {}) is {}",
-                    names[j],
-                    num(times[k]),
-                    row[j].unwrap_or_default()
-                ));
-            }
-        }
-        if targets.iter().flatten().all(Option::is_none) {
-            return bad(format!(
-                "has no target present (every sample of {} is missing)",
-                names.join(", ")
-            ));
-        }
+        check_targets(names, &times, &targets)?;
         Ok(CheckpointMse {
             times,
             variables: Variables::new(names),
@@ -303,18 +317,18 @@ impl CheckpointMse {
     pub fn weighted(mut self, weights: &[f64]) -> Result<Self, SimError> {
         let names = &self.variables.names;
         if weights.len() != names.len() {
-            return Err(SimError::InvalidOptions(format!(
-                "CheckpointMse has {} variables ({}) but {} weights were given",
-                names.len(),
-                names.join(", "),
-                weights.len()
-            )));
+            return Err(LossError::WeightCount {
+                names: names.clone(),
+                given: weights.len(),
+            }
+            .into());
         }
         if let Some(j) = weights.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
-            return Err(SimError::InvalidOptions(format!(
-                "CheckpointMse weight of `{}` is {}; it must be finite and not negative",
-                names[j], weights[j]
-            )));
+            return Err(LossError::Weight {
+                variable: names[j].clone(),
+                value: weights[j],
+            }
+            .into());
         }
         self.weights = weights.to_vec();
         Ok(self)
@@ -389,13 +403,9 @@ impl CheckpointMse {
         let sources = self.variables.sources("CheckpointMse", traj)?;
         let ts = traj.times();
         for (c, row) in self.times.iter().zip(&self.targets) {
-            let k = ts.binary_search_by(|t| t.total_cmp(c)).map_err(|_| {
-                SimError::Mismatch(format!(
-                    "CheckpointMse checkpoint t = {} is not a save time of the trajectory \
-                     (solve with saveat at the checkpoints)",
-                    num(*c)
-                ))
-            })?;
+            let k = ts
+                .binary_search_by(|t| t.total_cmp(c))
+                .map_err(|_| LossError::NotASaveTime { t: *c })?;
             let (x, y) = (traj.saved(k), traj.observed(k));
             for (j, (&s, u)) in sources.iter().zip(row).enumerate() {
                 if let Some(u) = *u {
@@ -428,13 +438,14 @@ impl Loss for CheckpointMse {
     fn bind(&self, context: &LossContext) -> Result<Option<Self>, SimError> {
         let variables = self.variables.bound(context, true)?;
         let (t0, t1) = (context.t0, context.t1);
-        if let Some(k) = self.times.iter().position(|&c| !(t0..=t1).contains(&c)) {
-            return Err(SimError::InvalidOptions(format!(
-                "CheckpointMse checkpoint {k} (t = {}) is outside the span [{}, {}]",
-                num(self.times[k]),
-                num(t0),
-                num(t1)
-            )));
+        if let Some(index) = self.times.iter().position(|&c| !(t0..=t1).contains(&c)) {
+            return Err(LossError::CheckpointOutsideSpan {
+                index,
+                t: self.times[index],
+                t0,
+                t1,
+            }
+            .into());
         }
         Ok(Some(CheckpointMse {
             variables,
@@ -498,7 +509,7 @@ mod tests {
                 vec![1.0, 0.5],
                 vec![row(0.0), row(0.0)]
             )),
-            "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
+            "invalid loss: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 1"
         );
         assert_eq!(
             message(CheckpointMse::new(
@@ -506,19 +517,19 @@ mod tests {
                 vec![0.5, 0.5],
                 vec![row(0.0), row(0.0)]
             )),
-            "invalid options: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 0.5"
+            "invalid loss: CheckpointMse checkpoint times must increase: time 1 is 0.5, after 0.5"
         );
         assert_eq!(
             message(CheckpointMse::new(&names, vec![0.5, 1.0], vec![row(0.0)])),
-            "invalid options: CheckpointMse has 1 rows of targets for 2 checkpoints"
+            "invalid loss: CheckpointMse has 1 rows of targets for 2 checkpoints"
         );
         assert_eq!(
             message(CheckpointMse::new(&names, vec![1.0], vec![vec![0.0]])),
-            "invalid options: CheckpointMse target row 0 has 1 entries for 2 variables (x, v)"
+            "invalid loss: CheckpointMse target row 0 has 1 entries for 2 variables (x, v)"
         );
         assert_eq!(
             message(CheckpointMse::new(&names, vec![f64::NAN], vec![row(0.0)])),
-            "invalid options: CheckpointMse checkpoint time 0 is NaN"
+            "invalid loss: CheckpointMse checkpoint time 0 is NaN"
         );
         assert_eq!(
             message(CheckpointMse::new(
@@ -526,18 +537,18 @@ mod tests {
                 vec![1.0],
                 vec![vec![0.0, f64::INFINITY]]
             )),
-            "invalid options: CheckpointMse target of `v` at checkpoint 0 (t = 1) is inf"
+            "invalid loss: CheckpointMse target of `v` at checkpoint 0 (t = 1) is inf"
         );
         assert!(CheckpointMse::new(&names, vec![], vec![]).is_err());
         assert!(CheckpointMse::new(&[], vec![1.0], vec![vec![]]).is_err());
         let ok = CheckpointMse::new(&names, vec![1.0], vec![row(0.0)]).unwrap();
         assert_eq!(
             message(ok.clone().weighted(&[1.0])),
-            "invalid options: CheckpointMse has 2 variables (x, v) but 1 weights were given"
+            "invalid loss: CheckpointMse has 2 variables (x, v) but 1 weights were given"
         );
         assert_eq!(
             message(ok.weighted(&[1.0, -2.0])),
-            "invalid options: CheckpointMse weight of `v` is -2; it must be finite and not negative"
+            "invalid loss: CheckpointMse weight of `v` is -2; it must be finite and not negative"
         );
     }
 
@@ -565,7 +576,7 @@ mod tests {
             .unwrap();
         assert_eq!(
             unbound.eval(&traj).unwrap_err().to_string(),
-            "invalid options: CheckpointMse over v, x is not bound to a model; evaluate it \
+            "invalid loss: CheckpointMse over v, x is not bound to a model; evaluate it \
              through Simulation::problem (or call Loss::bind first)"
         );
         let loss = unbound.bind(&context(0.0, 1.0)).unwrap().unwrap();
@@ -587,8 +598,12 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(
+            off.eval(&traj).unwrap_err(),
+            SimError::Loss(LossError::NotASaveTime { t: 0.75 })
+        );
+        assert_eq!(
             off.eval(&traj).unwrap_err().to_string(),
-            "CheckpointMse checkpoint t = 0.75 is not a save time of the trajectory \
+            "invalid loss: CheckpointMse checkpoint t = 0.75 is not a save time of the trajectory \
              (solve with saveat at the checkpoints)"
         );
         let last = FinalValue::new("v")

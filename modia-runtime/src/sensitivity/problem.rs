@@ -34,7 +34,7 @@ use super::gradient::{Gradient, GradientError, TrajectorySensitivities, prepare}
 use super::jacobian::{parameter_jacobian, state_jacobian};
 use super::loss::{Loss, LossContext};
 use super::wrt::{Direction, Wrt, describe};
-use crate::error::num;
+use crate::error::{RequestError, check_span, check_states};
 use crate::{ErrorNorm, Model, Options, SimError, Slots, Solver};
 use nalgebra::DMatrix;
 
@@ -128,13 +128,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         t1: f64,
         options: &Options,
     ) -> Result<Self, SimError> {
-        if !(t0.is_finite() && t1.is_finite() && t1 > t0) {
-            return Err(SimError::InvalidOptions(format!(
-                "the span [{}, {}] must be finite with t1 > t0",
-                num(t0),
-                num(t1)
-            )));
-        }
+        check_span(t0, t1)?;
         Ok(SensitivityProblem {
             model,
             slots,
@@ -202,10 +196,10 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         let dirs = prepare::<M>(&self.p, wrt)?;
         match method {
             Method::Forward { width } if !WIDTHS.contains(&width) => {
-                Err(SimError::InvalidOptions(format!(
-                    "forward mode runs {width} directions per pass; the widths are {}",
-                    WIDTHS.map(|w| w.to_string()).join(", ")
-                ))
+                Err(SimError::from(RequestError::ForwardWidth {
+                    width,
+                    widths: &WIDTHS,
+                })
                 .into())
             }
             Method::Auto => Ok(self.cheapest(&dirs, rayon::current_num_threads())),
@@ -266,7 +260,7 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
     /// The state Jacobian `∂f/∂x` of the right-hand side at `(t, x)` and the
     /// problem's parameters (`n×n`, entry `(i, j)` = `∂der(x_i)/∂x_j`).
     pub fn jacobian(&self, t: f64, x: &[f64]) -> Result<DMatrix<f64>, SimError> {
-        let n = self.check_point(t, x)?;
+        let n = self.check_point(x)?;
         let mut out = vec![0.0; n * n];
         state_jacobian(self.model, self.slots, t, x, &self.p, &mut out)
             .map_err(|source| SimError::Model { t, source })?;
@@ -282,15 +276,14 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         x: &[f64],
         wrt: &Wrt,
     ) -> Result<DMatrix<f64>, SimError> {
-        let n = self.check_point(t, x)?;
+        let n = self.check_point(x)?;
         let params = prepare::<M>(&self.p, wrt)?
             .into_iter()
             .map(|d| match d {
                 Direction::Param(i) => Ok(i),
-                Direction::Init(_) => Err(SimError::InvalidOptions(format!(
-                    "the parameter Jacobian is taken with respect to parameters; {} is not one",
-                    describe::<M>(d)
-                ))),
+                Direction::Init(_) => Err(RequestError::NotAParameter {
+                    direction: describe::<M>(d),
+                }),
             })
             .collect::<Result<Vec<_>, _>>()?;
         let mut out = vec![0.0; n * params.len()];
@@ -299,25 +292,17 @@ impl<'a, M: Model, S: Slots> SensitivityProblem<'a, M, S> {
         Ok(DMatrix::from_row_slice(n, params.len(), &out))
     }
 
-    /// The number of states, once `(t, x)` is checked.
-    fn check_point(&self, t: f64, x: &[f64]) -> Result<usize, SimError> {
-        let n = M::STATES.len();
-        if x.len() != n {
-            return Err(SimError::Mismatch(format!(
-                "a state of model {} has {n} entries ({}), but {} were given",
-                M::NAME,
-                M::STATES.join(", "),
-                x.len()
-            )));
-        }
+    /// The number of states, once the point `x` is checked.
+    fn check_point(&self, x: &[f64]) -> Result<usize, SimError> {
+        check_states::<M>("the point of the Jacobian", x.len())?;
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::InvalidOptions(format!(
-                "state `{}` is {} at t = {}; a Jacobian needs a finite point",
-                M::STATES[i],
-                x[i],
-                num(t)
-            )));
+            return Err(SimError::NonFiniteInput {
+                kind: "state at the point of the Jacobian",
+                name: M::STATES[i].to_string(),
+                value: x[i],
+            });
         }
+        let n = M::STATES.len();
         Ok(n)
     }
 }
@@ -519,7 +504,8 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: forward mode runs 3 directions per pass; the widths are 1, 2, 4, 8, 16"
+            "invalid sensitivity request: forward mode runs 3 directions per pass; the widths are \
+             1, 2, 4, 8, 16"
         );
     }
 
@@ -540,7 +526,7 @@ mod tests {
             .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: `E` is an algebraic variable of model Oscillator; a final value \
+            "invalid loss: `E` is an algebraic variable of model Oscillator; a final value \
              reads a state (x, v): compare E in a CheckpointMse at the end of the span"
         );
         let e = prob
@@ -638,7 +624,7 @@ mod tests {
             .unwrap();
         assert_eq!(
             bound.eval(&traj).unwrap_err().to_string(),
-            "CheckpointMse reads algebraic variables that the trajectory does not hold; \
+            "invalid loss: CheckpointMse reads algebraic variables that the trajectory does not hold; \
              evaluate it through Simulation::problem, which observes them"
         );
     }
@@ -770,9 +756,15 @@ mod tests {
         let e = prob.jacobian(0.3, &[0.5]).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "a state of model Oscillator has 2 entries (x, v), but 1 were given"
+            "invalid input: the point of the Jacobian has 1 entries; model Oscillator has 2 \
+             states (x, v)"
         );
-        assert!(prob.jacobian(0.3, &[f64::NAN, 0.0]).is_err());
+        assert_eq!(
+            prob.jacobian(0.3, &[f64::NAN, 0.0])
+                .unwrap_err()
+                .to_string(),
+            "the state at the point of the Jacobian `x` is NaN; it must be finite"
+        );
         let e = prob
             .parameter_jacobian(0.3, &[0.5, -1.0], &Wrt::init(&["v"]))
             .unwrap_err();

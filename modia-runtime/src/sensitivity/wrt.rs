@@ -2,7 +2,7 @@
 //! name or by range of the flat parameter vector) and initial values of
 //! states, and resolves them into [`Direction`]s for a model.
 
-use crate::error::lookup;
+use crate::error::{RequestError, lookup};
 use crate::{Model, SimError};
 use std::ops::Range;
 
@@ -96,10 +96,12 @@ impl Wrt {
                 }
                 Item::ParamRange(r) => {
                     if r.start > r.end || r.end > n_params {
-                        return Err(SimError::InvalidOptions(format!(
-                            "parameter range {}..{} is outside the {n_params} parameters",
-                            r.start, r.end
-                        )));
+                        return Err(RequestError::ParameterRange {
+                            start: r.start,
+                            end: r.end,
+                            parameters: n_params,
+                        }
+                        .into());
                     }
                     r.clone().for_each(|i| push(Direction::Param(i)));
                 }
@@ -145,7 +147,7 @@ mod tests {
         let e = Wrt::param_range(1..4).resolve::<Oscillator>(3).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: parameter range 1..4 is outside the 3 parameters"
+            "invalid sensitivity request: parameter range 1..4 is outside the 3 parameters"
         );
         assert_eq!(describe::<Oscillator>(Param(2)), "parameter entry 2");
         assert_eq!(describe::<Oscillator>(Init(1)), "the initial value of `v`");

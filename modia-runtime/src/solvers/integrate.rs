@@ -20,6 +20,7 @@ use super::rhs::{Failure, Rhs, is_finite};
 use super::rk4::Rk4;
 use super::rosenbrock::Rodas4;
 use super::tsit5::Tsit5;
+use crate::error::{check_parameters, check_states};
 use crate::events::iterate::Instant;
 use crate::events::jump::Replay;
 use crate::trajectory::{Event, Stats, Trajectory};
@@ -80,22 +81,8 @@ pub(crate) fn solve_observed<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
     opts: &Options,
     obs: &mut O,
 ) -> Result<Trajectory<T>, SimError> {
-    let n = M::STATES.len();
-    if x0.len() != n {
-        return Err(SimError::InvalidOptions(format!(
-            "the initial state has {} entries; model {} has {n} states",
-            x0.len(),
-            M::NAME
-        )));
-    }
-    if p.len() < M::PARAMETERS.len() {
-        return Err(SimError::InvalidOptions(format!(
-            "the parameter vector has {} entries; model {} has {} parameters",
-            p.len(),
-            M::NAME,
-            M::PARAMETERS.len()
-        )));
-    }
+    check_states::<M>("the initial state", x0.len())?;
+    check_parameters::<M>(p.len())?;
     if let Some(i) = x0.iter().position(|x| !is_finite(x)) {
         return Err(SimError::NonFiniteInput {
             kind: "initial value of state",
@@ -125,7 +112,7 @@ pub(crate) fn solve_observed<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
         }
         initial = event;
     }
-    let plan = opts.plan(t0, t1, n, &stops)?;
+    let plan = opts.plan(t0, t1, M::STATES, &stops)?;
     let mut rhs = Rhs::new(model, slots, p);
     let run = Run {
         model,
@@ -511,10 +498,10 @@ fn terminal<M: Model, S: Slots, T: Scalar, O: Observer<T>>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ModelError;
     use crate::test_models::{
         Blowup, Failing, Forced, Kinked, KinkedUnannounced, Linear, Oscillator, Riccati,
     };
+    use crate::{ModelError, OptionsError, SetupError, Tolerance};
     use num_dual::DualSVec64;
 
     #[test]
@@ -807,27 +794,31 @@ mod tests {
     #[test]
     fn wrong_sizes_and_bad_options_are_rejected_before_any_evaluation() {
         let o = Options::default();
-        assert!(
-            matches!(solve(&Linear, &(), &[-1.0], &[0.0, 1.0], 0.0, 1.0, &o), Err(SimError::InvalidOptions(m)) if m.contains("2 entries"))
+        let long = solve(&Linear, &(), &[-1.0], &[0.0, 1.0], 0.0, 1.0, &o).unwrap_err();
+        assert_eq!(
+            long.to_string(),
+            "invalid input: the initial state has 2 entries; model Linear has 1 states (x)"
         );
-        assert!(
-            matches!(solve(&Linear, &(), &[], &[0.0], 0.0, 1.0, &o), Err(SimError::InvalidOptions(m)) if m.contains("parameter"))
+        assert_eq!(
+            solve(&Linear, &(), &[], &[0.0], 0.0, 1.0, &o),
+            Err(SimError::Setup(SetupError::ParameterLength {
+                model: "Linear",
+                given: 0,
+                parameters: 1
+            }))
         );
-        assert!(matches!(
+        assert_eq!(
             solve(&Linear, &(), &[-1.0], &[0.0], 1.0, 0.0, &o),
-            Err(SimError::InvalidOptions(_))
-        ));
+            Err(SimError::Options(OptionsError::SpanNotIncreasing {
+                t0: 1.0,
+                t1: 0.0
+            }))
+        );
+        let mut per_state = o.clone();
+        per_state.atol = Tolerance::PerState(vec![1.0, 2.0]);
         assert!(matches!(
-            solve(
-                &Linear,
-                &(),
-                &[-1.0],
-                &[0.0],
-                0.0,
-                1.0,
-                &o.atol_per_state(vec![1.0, 2.0])
-            ),
-            Err(SimError::InvalidOptions(_))
+            solve(&Linear, &(), &[-1.0], &[0.0], 0.0, 1.0, &per_state),
+            Err(SimError::Options(OptionsError::AtolLength { given: 2, .. }))
         ));
     }
 

@@ -1,11 +1,21 @@
 //! Step planning: the [`Options`] checked against one span and one model
 //! and resolved into what the integrator loop reads ([`Plan`]).
 //!
-//! A bad value is an [`SimError::InvalidOptions`] naming it, before any
+//! A bad value is an [`OptionsError`] naming it, before any
 //! evaluation of the model.
 
-use crate::error::num;
-use crate::{ErrorNorm, Options, SaveAt, SimError, Solver, Tolerance};
+use crate::error::{OptionsError, check_span};
+use crate::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
+
+/// Checks that `value`, if given, is positive and finite, as `option` must be.
+fn positive(option: &'static str, value: Option<f64>) -> Result<(), OptionsError> {
+    match value {
+        Some(value) if !(value.is_finite() && value > 0.0) => {
+            Err(OptionsError::NotPositive { option, value })
+        }
+        _ => Ok(()),
+    }
+}
 
 impl Options {
     /// Checks the options against a span and a number of states and resolves
@@ -18,65 +28,38 @@ impl Options {
         &self,
         t0: f64,
         t1: f64,
-        n_states: usize,
+        states: &'static [&'static str],
         events: &[f64],
-    ) -> Result<Plan, SimError> {
-        let bad = |m: String| Err(SimError::InvalidOptions(m));
-        if !t0.is_finite() || !t1.is_finite() {
-            return bad(format!(
-                "the span [{}, {}] must be finite",
-                num(t0),
-                num(t1)
-            ));
-        }
-        if t1 <= t0 {
-            return bad(format!(
-                "the span must have t1 > t0, got t0 = {}, t1 = {}",
-                num(t0),
-                num(t1)
-            ));
-        }
-        if !(self.rtol.is_finite() && self.rtol > 0.0) {
-            return bad(format!(
-                "rtol must be positive and finite, got {}",
-                num(self.rtol)
-            ));
-        }
+    ) -> Result<Plan, OptionsError> {
+        check_span(t0, t1)?;
+        positive("rtol", Some(self.rtol))?;
         let atol = match &self.atol {
-            Tolerance::Scalar(a) => vec![*a; n_states],
+            Tolerance::Scalar(a) => vec![*a; states.len()],
+            Tolerance::PerState(v) if v.len() == states.len() => v.clone(),
             Tolerance::PerState(v) => {
-                if v.len() != n_states {
-                    return bad(format!(
-                        "atol_per_state has {} entries for {n_states} states",
-                        v.len()
-                    ));
-                }
-                v.clone()
+                return Err(OptionsError::AtolLength {
+                    given: v.len(),
+                    states,
+                });
             }
         };
-        if let Some((i, a)) = atol
+        if let Some((&state, &value)) = states
             .iter()
-            .enumerate()
+            .zip(&atol)
             .find(|(_, a)| !(a.is_finite() && **a > 0.0))
         {
-            return bad(format!(
-                "atol must be positive and finite, got {} (state {i})",
-                num(*a)
-            ));
+            return Err(OptionsError::AtolNotPositive { state, value });
         }
         if self.max_steps == 0 {
-            return bad("max_steps must be at least 1".into());
+            return Err(OptionsError::Zero {
+                option: "max_steps",
+            });
         }
         if self.adjoint_stored_steps == Some(0) {
-            return bad("adjoint_stored_steps must be at least 1".into());
+            return Err(OptionsError::Zero {
+                option: "adjoint_stored_steps",
+            });
         }
-        let positive = |name: &str, h: Option<f64>| match h {
-            Some(h) if !(h.is_finite() && h > 0.0) => Err(SimError::InvalidOptions(format!(
-                "{name} must be positive and finite, got {}",
-                num(h)
-            ))),
-            _ => Ok(()),
-        };
         positive("initial_step", self.initial_step)?;
         positive("max_step", self.max_step)?;
         let fixed_dt = match self.solver {
@@ -86,26 +69,15 @@ impl Options {
             }
             Solver::Tsit5 | Solver::Rodas4 if !self.adaptive => match self.initial_step {
                 Some(h) => Some(h),
-                None => {
-                    return bad(
-                        "adaptive(false) needs initial_step(h), the constant step size".into(),
-                    );
-                }
+                None => return Err(OptionsError::FixedStepWithoutStep),
             },
             Solver::Tsit5 | Solver::Rodas4 => None,
         };
-        let in_span = |name: &str, t: f64| {
+        let in_span = |option: &'static str, t: f64| {
             if !t.is_finite() {
-                Err(SimError::InvalidOptions(format!(
-                    "{name} time {t} is not finite"
-                )))
+                Err(OptionsError::TimeNotFinite { option, t })
             } else if t < t0 || t > t1 {
-                Err(SimError::InvalidOptions(format!(
-                    "{name} time {} is outside the span [{}, {}]",
-                    num(t),
-                    num(t0),
-                    num(t1)
-                )))
+                Err(OptionsError::TimeOutsideSpan { option, t, t0, t1 })
             } else {
                 Ok(())
             }
@@ -125,11 +97,10 @@ impl Options {
                 positive("saveat_every", Some(*dt))?;
                 let n = ((t1 - t0) / dt * (1.0 + 1e-12)).floor();
                 if n > 1e8 {
-                    return bad(format!(
-                        "saveat_every({}) asks for {} save points",
-                        num(*dt),
-                        num(n)
-                    ));
+                    return Err(OptionsError::TooManySavePoints {
+                        every: *dt,
+                        points: n,
+                    });
                 }
                 let mut ts: Vec<f64> = (0..=n as usize).map(|k| t0 + k as f64 * dt).collect();
                 if let Some(last) = ts.last_mut().filter(|l| **l > t1 || t1 - **l <= 1e-9 * dt) {
@@ -203,78 +174,154 @@ mod tests {
     use super::*;
     use crate::options::DEFAULT_ATOL;
 
-    fn rejects(opts: Options, t0: f64, t1: f64, needle: &str) {
-        match opts.plan(t0, t1, 2, &[]) {
-            Err(SimError::InvalidOptions(m)) => {
-                assert!(m.contains(needle), "message `{m}` lacks `{needle}`")
-            }
-            other => panic!("expected InvalidOptions containing `{needle}`, got {other:?}"),
-        }
+    const TWO: &[&str] = &["x", "v"];
+
+    fn rejects(opts: Options, t0: f64, t1: f64, expected: OptionsError) {
+        assert_eq!(opts.plan(t0, t1, TWO, &[]), Err(expected));
     }
 
     #[test]
     fn every_invalid_option_is_rejected_with_its_name() {
+        use OptionsError::*;
         let o = Options::default;
-        rejects(o().rtol(0.0), 0.0, 1.0, "rtol");
-        rejects(o().rtol(-1e-6), 0.0, 1.0, "rtol");
-        rejects(o().rtol(f64::NAN), 0.0, 1.0, "rtol");
-        rejects(o().atol(0.0), 0.0, 1.0, "atol");
-        rejects(o().atol(f64::INFINITY), 0.0, 1.0, "atol");
+        let not_positive = |option, value| NotPositive { option, value };
+        rejects(o().rtol(0.0), 0.0, 1.0, not_positive("rtol", 0.0));
+        rejects(o().rtol(-1e-6), 0.0, 1.0, not_positive("rtol", -1e-6));
+        match o().rtol(f64::NAN).plan(0.0, 1.0, TWO, &[]) {
+            Err(e @ NotPositive { option: "rtol", .. }) => {
+                assert_eq!(e.to_string(), "rtol must be positive and finite, got NaN")
+            }
+            other => panic!("expected rtol NaN refused, got {other:?}"),
+        }
+        let atol = |state, value| AtolNotPositive { state, value };
+        rejects(o().atol(0.0), 0.0, 1.0, atol("x", 0.0));
+        rejects(o().atol(f64::INFINITY), 0.0, 1.0, atol("x", f64::INFINITY));
+        let mut short = o();
+        short.atol = Tolerance::PerState(vec![1e-8]);
         rejects(
-            o().atol_per_state(vec![1e-8]),
+            short.clone(),
             0.0,
             1.0,
-            "1 entries for 2 states",
+            AtolLength {
+                given: 1,
+                states: TWO,
+            },
         );
-        rejects(o().atol_per_state(vec![1e-8, -1.0]), 0.0, 1.0, "state 1");
-        rejects(o(), 1.0, 1.0, "t1 > t0");
-        rejects(o(), 1.0, 0.0, "t1 > t0");
-        rejects(o(), 0.0, f64::INFINITY, "finite");
+        assert_eq!(
+            short.plan(0.0, 1.0, TWO, &[]).unwrap_err().to_string(),
+            "1 absolute tolerances were given for the 2 states (x, v); set them with \
+             Options::atol_by_name"
+        );
+        let mut negative = o();
+        negative.atol = Tolerance::PerState(vec![1e-8, -1.0]);
+        rejects(negative, 0.0, 1.0, atol("v", -1.0));
+        rejects(o(), 1.0, 1.0, SpanNotIncreasing { t0: 1.0, t1: 1.0 });
+        rejects(o(), 1.0, 0.0, SpanNotIncreasing { t0: 1.0, t1: 0.0 });
         rejects(
-            o().saveat(vec![0.5, 1.5]),
+            o(),
+            0.0,
+            f64::INFINITY,
+            SpanNotFinite {
+                t0: 0.0,
+                t1: f64::INFINITY,
+            },
+        );
+        let outside = TimeOutsideSpan {
+            option: "saveat",
+            t: 1.5,
+            t0: 0.0,
+            t1: 1.0,
+        };
+        assert_eq!(
+            outside.to_string(),
+            "saveat time 1.5 is outside the span [0, 1]"
+        );
+        rejects(o().saveat(vec![0.5, 1.5]), 0.0, 1.0, outside);
+        for (opts, option) in [
+            (o().saveat(vec![f64::NAN]), "saveat"),
+            (o().tstops(vec![f64::NAN]), "tstops"),
+        ] {
+            assert_eq!(
+                opts.plan(0.0, 1.0, TWO, &[]).unwrap_err().to_string(),
+                format!("{option} time NaN is not finite")
+            );
+        }
+        rejects(
+            o().saveat_every(0.0),
             0.0,
             1.0,
-            "saveat time 1.5 is outside",
+            not_positive("saveat_every", 0.0),
         );
-        rejects(o().saveat(vec![f64::NAN]), 0.0, 1.0, "saveat time NaN");
-        rejects(o().saveat_every(0.0), 0.0, 1.0, "saveat_every");
-        rejects(o().tstops(vec![f64::NAN]), 0.0, 1.0, "tstops time NaN");
+        rejects(
+            o().saveat_every(1e-9),
+            0.0,
+            1.0,
+            TooManySavePoints {
+                every: 1e-9,
+                points: 1e9,
+            },
+        );
         let plan = o()
             .tstops(vec![-0.1, 0.5, 3.0])
-            .plan(0.0, 1.0, 1, &[])
+            .plan(0.0, 1.0, &["x"], &[])
             .unwrap();
         assert_eq!(
             plan.stops,
             vec![0.5, 1.0],
             "stops outside the span are ignored"
         );
-        rejects(o().max_steps(0), 0.0, 1.0, "max_steps");
+        rejects(
+            o().max_steps(0),
+            0.0,
+            1.0,
+            Zero {
+                option: "max_steps",
+            },
+        );
         rejects(
             o().adjoint_stored_steps(0),
             0.0,
             1.0,
-            "adjoint_stored_steps",
+            Zero {
+                option: "adjoint_stored_steps",
+            },
         );
-        rejects(o().initial_step(-1.0), 0.0, 1.0, "initial_step");
-        rejects(o().max_step(f64::NAN), 0.0, 1.0, "max_step");
-        rejects(o().solver(Solver::Rk4 { dt: 0.0 }), 0.0, 1.0, "RK4 step dt");
-        rejects(o().adaptive(false), 0.0, 1.0, "initial_step");
+        rejects(
+            o().initial_step(-1.0),
+            0.0,
+            1.0,
+            not_positive("initial_step", -1.0),
+        );
+        assert!(matches!(
+            o().max_step(f64::NAN).plan(0.0, 1.0, TWO, &[]),
+            Err(NotPositive {
+                option: "max_step",
+                ..
+            })
+        ));
+        rejects(
+            o().solver(Solver::Rk4 { dt: 0.0 }),
+            0.0,
+            1.0,
+            not_positive("the RK4 step dt", 0.0),
+        );
+        rejects(o().adaptive(false), 0.0, 1.0, FixedStepWithoutStep);
         rejects(
             o().solver(Solver::Rodas4).adaptive(false),
             0.0,
             1.0,
-            "initial_step",
+            FixedStepWithoutStep,
         );
         let p = o()
             .solver(Solver::Rodas4)
             .adaptive(false)
             .initial_step(0.1)
-            .plan(0.0, 1.0, 2, &[])
+            .plan(0.0, 1.0, TWO, &[])
             .unwrap();
         assert_eq!(p.fixed_dt, Some(0.1));
         assert_eq!(
             o().solver(Solver::Rodas4)
-                .plan(0.0, 1.0, 2, &[])
+                .plan(0.0, 1.0, TWO, &[])
                 .unwrap()
                 .fixed_dt,
             None
@@ -285,21 +332,21 @@ mod tests {
     fn plan_merges_stops_and_builds_save_grids() {
         let p = Options::default()
             .tstops(vec![0.7, 0.2, 1.0])
-            .plan(0.0, 1.0, 1, &[0.2, 0.5, 3.0, -1.0])
+            .plan(0.0, 1.0, &["x"], &[0.2, 0.5, 3.0, -1.0])
             .unwrap();
         assert_eq!(p.stops, vec![0.2, 0.5, 0.7, 1.0]);
         assert_eq!(p.save, None);
         assert_eq!(p.atol, vec![DEFAULT_ATOL]);
         let p = Options::default()
             .saveat_every(0.1)
-            .plan(0.0, 1.0, 1, &[])
+            .plan(0.0, 1.0, &["x"], &[])
             .unwrap();
         let ts = p.save.unwrap();
         assert_eq!(ts.len(), 11);
         assert_eq!((ts[0], ts[3], ts[10]), (0.0, 0.30000000000000004, 1.0));
         let p = Options::default()
             .saveat_every(0.3)
-            .plan(0.0, 1.0, 1, &[])
+            .plan(0.0, 1.0, &["x"], &[])
             .unwrap();
         assert_eq!(
             p.save.unwrap().len(),
@@ -308,7 +355,7 @@ mod tests {
         );
         let p = Options::default()
             .saveat(vec![0.5, 0.0, 0.5])
-            .plan(0.0, 1.0, 1, &[])
+            .plan(0.0, 1.0, &["x"], &[])
             .unwrap();
         assert_eq!(p.save.unwrap(), vec![0.0, 0.5]);
     }

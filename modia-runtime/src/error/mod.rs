@@ -5,6 +5,18 @@
 //! option all come back as a [`SimError`] that says what went wrong, where
 //! (the time) and, where it applies, which variable.
 
+mod loss;
+mod options;
+mod request;
+mod setup;
+
+pub use loss::LossError;
+pub use options::OptionsError;
+pub(crate) use options::check_span;
+pub use request::RequestError;
+pub use setup::SetupError;
+pub(crate) use setup::{check_parameters, check_states};
+
 use crate::ModelError;
 use std::fmt;
 
@@ -119,13 +131,15 @@ pub enum SimError {
         /// The value given.
         value: f64,
     },
-    /// The options (or the span, or the initial state) are inconsistent; the
-    /// message names the problem.
-    InvalidOptions(String),
-    /// The slot implementations do not fit the model's slots (count, inputs
-    /// or outputs), or saved parameters do not fit the model; the message
-    /// says what differs.
-    Mismatch(String),
+    /// An option or the span cannot be used (see [`OptionsError`]).
+    Options(OptionsError),
+    /// Something given to the model does not fit it: a vector's length,
+    /// slot implementations, saved parameters (see [`SetupError`]).
+    Setup(SetupError),
+    /// A loss cannot be built, bound or evaluated (see [`LossError`]).
+    Loss(LossError),
+    /// A sensitivity request cannot be run as asked (see [`RequestError`]).
+    Request(RequestError),
     /// A name given by the user is not a parameter, state or variable of the
     /// model.
     UnknownName {
@@ -240,8 +254,10 @@ impl fmt::Display for SimError {
             SimError::NonFiniteInput { kind, name, value } => {
                 write!(f, "the {kind} `{name}` is {value}; it must be finite")
             }
-            SimError::InvalidOptions(message) => write!(f, "invalid options: {message}"),
-            SimError::Mismatch(message) => f.write_str(message),
+            SimError::Options(e) => write!(f, "invalid options: {e}"),
+            SimError::Setup(e) => write!(f, "invalid input: {e}"),
+            SimError::Loss(e) => write!(f, "invalid loss: {e}"),
+            SimError::Request(e) => write!(f, "invalid sensitivity request: {e}"),
             SimError::UnknownName { kind, name, valid } => {
                 write!(f, "unknown {kind} `{name}`; valid {kind} names: ")?;
                 if valid.is_empty() {
@@ -295,10 +311,38 @@ impl fmt::Display for SimError {
     }
 }
 
+impl From<OptionsError> for SimError {
+    fn from(e: OptionsError) -> Self {
+        SimError::Options(e)
+    }
+}
+
+impl From<SetupError> for SimError {
+    fn from(e: SetupError) -> Self {
+        SimError::Setup(e)
+    }
+}
+
+impl From<LossError> for SimError {
+    fn from(e: LossError) -> Self {
+        SimError::Loss(e)
+    }
+}
+
+impl From<RequestError> for SimError {
+    fn from(e: RequestError) -> Self {
+        SimError::Request(e)
+    }
+}
+
 impl std::error::Error for SimError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             SimError::Model { source, .. } => Some(source),
+            SimError::Options(e) => Some(e),
+            SimError::Setup(e) => Some(e),
+            SimError::Loss(e) => Some(e),
+            SimError::Request(e) => Some(e),
             _ => None,
         }
     }
@@ -357,9 +401,18 @@ mod tests {
         };
         assert_eq!(e.to_string(), "model evaluation failed at t = 1: bad");
         assert!(std::error::Error::source(&e).is_some());
+        let e = SimError::from(OptionsError::NotPositive {
+            option: "rtol",
+            value: 0.0,
+        });
         assert_eq!(
-            SimError::InvalidOptions("rtol".into()).to_string(),
-            "invalid options: rtol"
+            e.to_string(),
+            "invalid options: rtol must be positive and finite, got 0"
+        );
+        let source = std::error::Error::source(&e).expect("the wrapped error");
+        assert_eq!(
+            source.to_string(),
+            "rtol must be positive and finite, got 0"
         );
     }
 }
