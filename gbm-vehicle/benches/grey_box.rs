@@ -13,7 +13,9 @@ use gbm_vehicle::grey_box::{
 };
 use gbm_vehicle::{HandWrittenVehicle, Maneuver, VehicleReference};
 use modia_runtime::num_dual::DualSVec64;
-use modia_runtime::{Method, Model, Scalar, Slot, SlotShape, Slots, Weights, Wrt, solve};
+use modia_runtime::{
+    ErrorNorm, Method, Model, Scalar, Slot, SlotShape, Slots, Weights, Wrt, solve,
+};
 use std::hint::black_box;
 
 const U: [f64; 8] = [28.0, 3.0, 0.2, 0.3, 50.0, 2.0, 95.0, 92.0];
@@ -179,6 +181,17 @@ fn bench_network(c: &mut Criterion) {
         b.iter(|| net.eval(black_box(&v), black_box(&theta), &mut y))
     });
     let (mut v_bar, mut theta_bar) = ([0.0; 9], vec![0.0; theta.len()]);
+    c.bench_function("9-10-10-2 network f64: FixedMlp::vjp", |b| {
+        b.iter(|| {
+            fixed.vjp(
+                black_box(&v),
+                black_box(&theta),
+                black_box(&[0.7, -1.1]),
+                &mut v_bar,
+                &mut theta_bar,
+            )
+        })
+    });
     c.bench_function("9-10-10-2 network f64: Mlp::vjp", |b| {
         b.iter(|| {
             net.vjp(
@@ -365,6 +378,16 @@ fn bench_solve(c: &mut Criterion) {
     );
 }
 
+/// `max |a − b| / max |b|`: how far gradient `a` is from the reference `b`.
+fn relative_difference(a: &[f64], b: &[f64]) -> f64 {
+    let diff = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    diff / b.iter().fold(0.0, |m: f64, y| m.max(y.abs()))
+}
+
 fn bench_gradient(c: &mut Criterion) {
     let maneuver = Maneuver::P1;
     let loss = paper_loss(&maneuver, checkpoints()).expect("reference");
@@ -428,18 +451,32 @@ fn bench_gradient(c: &mut Criterion) {
                     "{case}: adjoint {} steps, {} right-hand sides in all; max |adjoint − forward| / max |forward| = {:.1e}",
                     a.stats.accepted_steps,
                     a.stats.derivative_evaluations,
-                    g.as_ref().map_or(f64::NAN, |g| a
-                        .gradient
-                        .iter()
-                        .zip(&g.gradient)
-                        .map(|(x, y)| (x - y).abs())
-                        .fold(0.0, f64::max)
-                        / g.gradient.iter().fold(0.0, |m: f64, y| m.max(y.abs())))
+                    g.as_ref()
+                        .map_or(f64::NAN, |g| relative_difference(&a.gradient, &g.gradient))
                 ),
                 Err(e) => println!("{case}: adjoint failed: {e}"),
             }
             group.bench_function(format!("{case}: adjoint"), |b| {
                 b.iter(|| adjoint().unwrap())
+            });
+            // The adjoint on the steps of the values alone (its taped solve
+            // is the primal's), against forward mode on steps that control
+            // the sensitivities too.
+            let values_only = sim
+                .problem(0.0, 10.0, &opts.clone().error_norm(ErrorNorm::ValuesOnly))
+                .expect("a valid span");
+            let on_values = || values_only.gradient(&loss, &wrt, Method::Adjoint);
+            match on_values() {
+                Ok(a) => println!(
+                    "{case}: values-only adjoint {} steps; max |adjoint − forward| / max |forward| = {:.1e}",
+                    a.stats.accepted_steps,
+                    g.as_ref()
+                        .map_or(f64::NAN, |g| relative_difference(&a.gradient, &g.gradient))
+                ),
+                Err(e) => println!("{case}: values-only adjoint failed: {e}"),
+            }
+            group.bench_function(format!("{case}: adjoint on values-only steps"), |b| {
+                b.iter(|| on_values().unwrap())
             });
         }
     }

@@ -108,7 +108,9 @@ impl<const IN: usize, const HIDDEN: usize, const OUT: usize> Slot for FixedMlp<I
         self.net.initial_weights()
     }
 
-    /// The [`Mlp`]'s backpropagation.
+    /// The [`Mlp`]'s backpropagation with its layers in arrays, so that the
+    /// compiler knows every width: bitwise the [`Mlp`]'s adjoints.
+    #[inline]
     fn vjp(
         &self,
         inputs: &[f64],
@@ -118,7 +120,13 @@ impl<const IN: usize, const HIDDEN: usize, const OUT: usize> Slot for FixedMlp<I
         weights_bar: &mut [f64],
     ) {
         self.net
-            .vjp(inputs, weights, outputs_bar, inputs_bar, weights_bar);
+            .backprop::<Fixed<f64, IN>, Fixed<f64, HIDDEN>, Fixed<f64, OUT>>(
+                inputs,
+                weights,
+                outputs_bar,
+                inputs_bar,
+                weights_bar,
+            );
     }
 }
 
@@ -144,6 +152,47 @@ mod tests {
         ] {
             let err = FixedMlp::<9, 10, 2>::new(net(sizes)).unwrap_err();
             assert!(err.to_string().contains(&format!("got {sizes:?}")), "{err}");
+        }
+    }
+
+    #[test]
+    fn backpropagation_is_the_mlps_bit_for_bit() {
+        let scaling = |n: usize| Scaling {
+            offset: (0..n).map(|i| 0.3 * i as f64 - 0.2).collect(),
+            scale: (0..n).map(|i| 0.5 + 0.25 * i as f64).collect(),
+        };
+        let relu = |layers: usize| {
+            let mut acts = vec![Activation::Relu; layers];
+            acts[layers - 1] = Activation::Identity;
+            acts
+        };
+        let cases = [
+            net(&[3, 4, 2]),
+            net(&[3, 4, 4, 4, 2])
+                .with_input_scaling(scaling(3))
+                .unwrap()
+                .with_output_scaling(scaling(2))
+                .unwrap(),
+            Mlp::new(&[3, 4, 4, 2], &relu(3)).unwrap().with_seed(5),
+        ];
+        for mlp in cases {
+            let fixed = FixedMlp::<3, 4, 2>::new(mlp.clone()).unwrap();
+            let w: Vec<f64> = mlp
+                .initial_weights()
+                .iter()
+                .enumerate()
+                .map(|(i, w)| w + 0.01 * (i % 7) as f64)
+                .collect();
+            let (x, y_bar) = ([0.4, -1.3, 2.0], [0.7, -1.1]);
+            let run = |slot: &dyn Fn(&mut [f64], &mut [f64])| {
+                let (mut x_bar, mut w_bar) = (vec![0.5; 3], vec![0.25; w.len()]);
+                slot(&mut x_bar, &mut w_bar);
+                (x_bar, w_bar)
+            };
+            let by_mlp = run(&|xb, wb| mlp.vjp(&x, &w, &y_bar, xb, wb));
+            let by_fixed = run(&|xb, wb| fixed.vjp(&x, &w, &y_bar, xb, wb));
+            assert_eq!(by_fixed, by_mlp, "{:?}", mlp.sizes());
+            assert!(by_mlp.1.iter().any(|&g| g != 0.25), "adjoints are added");
         }
     }
 

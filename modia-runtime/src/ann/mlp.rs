@@ -232,6 +232,124 @@ impl Mlp {
         }
         start + n
     }
+
+    /// Backpropagation ([`Slot::vjp`]) with the inputs' units in `I`, each
+    /// hidden layer's in `H` and the outputs' in `O`: a forward pass that
+    /// keeps every hidden layer's outputs and every layer's activation
+    /// slopes, then one backward pass through the layers.
+    ///
+    /// [`Mlp`] calls it with run-time-sized buffers, [`super::FixedMlp`]
+    /// with arrays (the widths then known to the compiler, as in
+    /// [`Mlp::forward`]); both run the same kernels in the same order and
+    /// give bitwise the same adjoints.
+    #[inline(always)]
+    pub(super) fn backprop<I: Units<f64>, H: Units<f64>, O: Units<f64>>(
+        &self,
+        inputs: &[f64],
+        weights: &[f64],
+        outputs_bar: &[f64],
+        inputs_bar: &mut [f64],
+        weights_bar: &mut [f64],
+    ) {
+        let mut x = I::empty();
+        x.resize(inputs.len());
+        match &self.input_scaling {
+            Some(s) => {
+                for ((x, &u), (&o, &c)) in
+                    x.iter_mut().zip(inputs).zip(s.offset.iter().zip(&s.scale))
+                {
+                    *x = (u - o) * c;
+                }
+            }
+            None => x.copy_from_slice(inputs),
+        }
+        let last = self.activations.len() - 1;
+        // Forward: the hidden layers' outputs and slopes σ'(z), then the
+        // output layer's slopes.
+        let mut hidden = ArrayVec::<H, MAX_LAYERS>::new();
+        let mut hidden_slopes = ArrayVec::<H, MAX_LAYERS>::new();
+        let mut out_slopes = O::empty();
+        out_slopes.resize(self.sizes[last + 1]);
+        let mut start = 0;
+        for l in 0..=last {
+            let (n_in, n_out, act) = (self.sizes[l], self.sizes[l + 1], self.activations[l]);
+            let input: &[f64] = if l == 0 { &x } else { &hidden[l - 1] };
+            let w = &weights[start..start + n_out * n_in + n_out];
+            start += n_out * n_in + n_out;
+            if l == last {
+                for (o, slope) in out_slopes.iter_mut().enumerate() {
+                    let z = pre_activation(input, w, n_out, o);
+                    *slope = act.slope(z, act.apply(z));
+                }
+            } else {
+                let (mut a, mut slopes) = (H::empty(), H::empty());
+                a.resize(n_out);
+                slopes.resize(n_out);
+                for (o, (a, slope)) in a.iter_mut().zip(slopes.iter_mut()).enumerate() {
+                    let z = pre_activation(input, w, n_out, o);
+                    *a = act.apply(z);
+                    *slope = act.slope(z, *a);
+                }
+                hidden.push(a);
+                hidden_slopes.push(slopes);
+            }
+        }
+        // Backward: the adjoint of the outputs, then of each layer's input
+        // in turn, down to the (scaled) inputs.
+        let mut g_out = O::empty();
+        g_out.resize(outputs_bar.len());
+        match &self.output_scaling {
+            Some(s) => {
+                for ((g, y), c) in g_out.iter_mut().zip(outputs_bar).zip(&s.scale) {
+                    *g = y / c;
+                }
+            }
+            None => g_out.copy_from_slice(outputs_bar),
+        }
+        let mut x_bar = I::empty();
+        x_bar.resize(inputs.len());
+        let mut w_end = start;
+        let mut layer_back = |l: usize, g: &[f64], slopes: &[f64], input_bar: &mut [f64]| {
+            let (n_in, n_out) = (self.sizes[l], self.sizes[l + 1]);
+            let w0 = w_end - (n_out * n_in + n_out);
+            let input: &[f64] = if l == 0 { &x } else { &hidden[l - 1] };
+            backward(
+                input,
+                &weights[w0..w_end],
+                g,
+                slopes,
+                &mut weights_bar[w0..w_end],
+                input_bar,
+            );
+            w_end = w0;
+        };
+        if last == 0 {
+            layer_back(0, &g_out, &out_slopes, &mut x_bar);
+        } else {
+            let mut g = H::empty();
+            g.resize(self.sizes[last]);
+            layer_back(last, &g_out, &out_slopes, &mut g);
+            for l in (1..last).rev() {
+                let mut g_in = H::empty();
+                g_in.resize(self.sizes[l]);
+                layer_back(l, &g, &hidden_slopes[l], &mut g_in);
+                g = g_in;
+            }
+            layer_back(0, &g, &hidden_slopes[0], &mut x_bar);
+        }
+        match &self.input_scaling {
+            Some(s) => {
+                for ((xb, gi), c) in inputs_bar.iter_mut().zip(x_bar.iter()).zip(&s.scale) {
+                    *xb += gi * c;
+                }
+            }
+            None => {
+                for (xb, gi) in inputs_bar.iter_mut().zip(x_bar.iter()) {
+                    *xb += gi;
+                }
+            }
+        }
+    }
 }
 
 fn check_scaling(s: &Scaling, n: usize, what: &str) -> Result<(), MlpError> {
@@ -342,75 +460,13 @@ impl Slot for Mlp {
         inputs_bar: &mut [f64],
         weights_bar: &mut [f64],
     ) {
-        // The scaled inputs, then each hidden layer's outputs: the inputs of
-        // the layers, one after another; and each layer's slopes σ'(z).
-        let mut acts = ArrayVec::<f64, { MAX_WIDTH * MAX_LAYERS }>::new();
-        let mut slopes = ArrayVec::<f64, { MAX_WIDTH * MAX_LAYERS }>::new();
-        match &self.input_scaling {
-            Some(s) => acts.extend(
-                inputs
-                    .iter()
-                    .zip(s.offset.iter().zip(&s.scale))
-                    .map(|(&x, (&o, &c))| (x - o) * c),
-            ),
-            None => acts.extend(inputs.iter().copied()),
-        }
-        let last = self.activations.len() - 1;
-        let (mut x0, mut start) = (0, 0);
-        for (l, (n_in, n_out, act)) in self.layers().enumerate() {
-            let w = &weights[start..start + n_out * n_in + n_out];
-            for o in 0..n_out {
-                let z = pre_activation(&acts[x0..x0 + n_in], w, n_out, o);
-                let a = act.apply(z);
-                slopes.push(act.slope(z, a));
-                if l < last {
-                    acts.push(a);
-                }
-            }
-            (x0, start) = (x0 + n_in, start + n_out * n_in + n_out);
-        }
-        // The adjoints of a layer's outputs and of its inputs, in turn.
-        let mut g = [Layer::<f64>::new(), Layer::<f64>::new()];
-        match &self.output_scaling {
-            Some(s) => g[0].extend(outputs_bar.iter().zip(&s.scale).map(|(y, c)| y / c)),
-            None => g[0].extend(outputs_bar.iter().copied()),
-        }
-        let (mut x_end, mut s_end, mut w_end) = (acts.len(), slopes.len(), start);
-        for l in (0..=last).rev() {
-            let (n_in, n_out) = (self.sizes[l], self.sizes[l + 1]);
-            let w0 = w_end - (n_out * n_in + n_out);
-            let [even, odd] = &mut g;
-            let (g_out, g_in) = if (last - l).is_multiple_of(2) {
-                (even, odd)
-            } else {
-                (odd, even)
-            };
-            g_in.clear();
-            g_in.resize(n_in);
-            backward(
-                &acts[x_end - n_in..x_end],
-                &weights[w0..w_end],
-                &g_out[..],
-                &slopes[s_end - n_out..s_end],
-                &mut weights_bar[w0..w_end],
-                g_in,
-            );
-            (x_end, s_end, w_end) = (x_end - n_in, s_end - n_out, w0);
-        }
-        // The adjoint of the (scaled) inputs.
-        let g = &g[self.activations.len() % 2];
-        match &self.input_scaling {
-            Some(s) => {
-                for ((xb, gi), c) in inputs_bar.iter_mut().zip(g.iter()).zip(&s.scale) {
-                    *xb += gi * c;
-                }
-            }
-            None => {
-                for (xb, gi) in inputs_bar.iter_mut().zip(g.iter()) {
-                    *xb += gi;
-                }
-            }
-        }
+        self.backprop::<Layer<f64>, Layer<f64>, Layer<f64>>(
+            inputs,
+            weights,
+            outputs_bar,
+            inputs_bar,
+            weights_bar,
+        );
     }
 
     /// Glorot-uniform weights `U(−a, a)`, `a = √(6/(fan_in + fan_out))`, and

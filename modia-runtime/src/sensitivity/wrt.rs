@@ -4,6 +4,7 @@
 
 use crate::error::{RequestError, lookup};
 use crate::{Model, SimError};
+use std::collections::HashSet;
 use std::ops::Range;
 
 /// One direction of differentiation.
@@ -82,8 +83,11 @@ impl Wrt {
     /// `n_params` entries.
     pub fn resolve<M: Model>(&self, n_params: usize) -> Result<Vec<Direction>, SimError> {
         let mut out: Vec<Direction> = Vec::new();
+        // A set beside the list: a network's hundreds of weights are
+        // resolved in linear time (the list alone made it quadratic).
+        let mut seen = HashSet::new();
         let mut push = |d: Direction| {
-            if !out.contains(&d) {
+            if seen.insert(d) {
                 out.push(d);
             }
         };
