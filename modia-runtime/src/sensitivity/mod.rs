@@ -21,5 +21,6 @@ mod wrt;
 pub use forward::GROWTH_BOUND;
 pub use gradient::{Gradient, GradientError, TrajectorySensitivities};
 pub use loss::{CheckpointMse, FinalValue, Loss, LossContext};
+pub(crate) use problem::ProblemValues;
 pub use problem::{Method, SensitivityProblem};
 pub use wrt::{Direction, Wrt};

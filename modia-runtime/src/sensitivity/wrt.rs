@@ -2,8 +2,9 @@
 //! name or by range of the flat parameter vector) and initial values of
 //! states, and resolves them into [`Direction`]s for a model.
 
-use crate::error::lookup;
+use crate::error::{RequestError, lookup};
 use crate::{Model, SimError};
+use std::collections::HashSet;
 use std::ops::Range;
 
 /// One direction of differentiation.
@@ -82,8 +83,11 @@ impl Wrt {
     /// `n_params` entries.
     pub fn resolve<M: Model>(&self, n_params: usize) -> Result<Vec<Direction>, SimError> {
         let mut out: Vec<Direction> = Vec::new();
+        // A set beside the list: a network's hundreds of weights are
+        // resolved in linear time (the list alone made it quadratic).
+        let mut seen = HashSet::new();
         let mut push = |d: Direction| {
-            if !out.contains(&d) {
+            if seen.insert(d) {
                 out.push(d);
             }
         };
@@ -96,10 +100,12 @@ impl Wrt {
                 }
                 Item::ParamRange(r) => {
                     if r.start > r.end || r.end > n_params {
-                        return Err(SimError::InvalidOptions(format!(
-                            "parameter range {}..{} is outside the {n_params} parameters",
-                            r.start, r.end
-                        )));
+                        return Err(RequestError::ParameterRange {
+                            start: r.start,
+                            end: r.end,
+                            parameters: n_params,
+                        }
+                        .into());
                     }
                     r.clone().for_each(|i| push(Direction::Param(i)));
                 }
@@ -145,7 +151,7 @@ mod tests {
         let e = Wrt::param_range(1..4).resolve::<Oscillator>(3).unwrap_err();
         assert_eq!(
             e.to_string(),
-            "invalid options: parameter range 1..4 is outside the 3 parameters"
+            "invalid sensitivity request: parameter range 1..4 is outside the 3 parameters"
         );
         assert_eq!(describe::<Oscillator>(Param(2)), "parameter entry 2");
         assert_eq!(describe::<Oscillator>(Init(1)), "the initial value of `v`");
