@@ -145,7 +145,7 @@ pub(crate) fn compile(
     stack::entry(|| {
         syn::parse2::<syntax::ModelBlock>(input.clone())
             .and_then(|block| compile_block(&block, &input, site))
-            .map_err(diag::Errors::from)
+            .map_err(|err| diag::Errors::from(element_names(err)))
     })
 }
 
@@ -158,6 +158,21 @@ fn names_a_macro(path: &syn::Path) -> bool {
         let keyword = ["self", "super", "crate"].iter().any(|w| s.ident == w);
         s.arguments.is_none() && s.ident != "Self" && !(keyword && k + 1 == n)
     })
+}
+
+/// `err` with the names of array elements in Modelica form (`x[3]`, not
+/// the compiler's `x__3`); the errors that name none are left as they are.
+fn element_names(err: syn::Error) -> syn::Error {
+    let mut errors = diag::Errors::default();
+    for e in err {
+        let text = e.to_string();
+        if syntax::arrays::has_mangled(&text) {
+            errors.at(e.span(), syntax::arrays::demangle(&text));
+        } else {
+            errors.push(e);
+        }
+    }
+    errors.take().err().expect("at least one error")
 }
 
 /// Where this invocation stands, which makes the keys of its definitions

@@ -7,6 +7,7 @@ use super::library::Library;
 use super::print::print_expr;
 use crate::diag::Errors;
 use crate::symbolic::{BinOp, CmpOp, Cond, DerivativeRule, Expr, Func};
+use crate::syntax::arrays::demangle;
 use crate::syntax::{DerivativeDecl, ModelDef};
 use quote::ToTokens;
 use std::collections::HashMap;
@@ -20,7 +21,8 @@ pub fn flatten(def: &ModelDef) -> syn::Result<FlatModel> {
 }
 
 /// Flattens entry `k` of `lib` with all its components and bases,
-/// reporting every error it finds.
+/// reporting every error it finds. Array elements are named as in
+/// Modelica from here on (`C[3].v`).
 pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
     let def = lib.entries[k].def;
     let mut errors = Errors::default();
@@ -31,7 +33,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         .params
         .iter()
         .map(|p| FlatParam {
-            name: p.name.clone(),
+            name: demangle(&p.name),
             span: p.span,
             default: Scope::new(names, components, Context::Parameter, &p.value.site)
                 .expr(p.value.expr, &mut errors),
@@ -48,7 +50,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
                 })
             };
             FlatVar {
-                name: v.name.clone(),
+                name: demangle(&v.name),
                 span: v.span,
                 init: attr(&v.init),
                 start: attr(&v.start),
@@ -93,7 +95,12 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             s.when_clause(w, &mut errors)
         })
         .collect();
-    let (connections, connection_sets) = connection_equations(&inst, &mut errors);
+    let (connections, mut connection_sets) = connection_equations(&inst, &mut errors);
+    for set in &mut connection_sets {
+        for c in &mut set.connectors {
+            *c = demangle(c);
+        }
+    }
     equations.extend(connections.into_iter().map(|c| FlatEquation {
         lhs: c.lhs,
         rhs: c.rhs,

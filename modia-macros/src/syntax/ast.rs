@@ -78,6 +78,9 @@ pub struct ModelDef {
     pub name: Ident,
     /// `extends` clauses, in source order.
     pub extends: Vec<Extends>,
+    /// `const N = 20;` declarations with their values, in source order
+    /// (the values as overridden where the definition is specialised).
+    pub consts: Vec<ConstDecl>,
     /// `param` declarations, in source order.
     pub params: Vec<ParamDecl>,
     /// `var` (and, in connectors, `potential`/`flow`) declarations, in
@@ -130,8 +133,21 @@ pub struct Component {
     pub ty: Path,
     /// Modifications of its parameters and variable attributes.
     pub mods: Vec<Modification>,
+    /// The sizes of a component array `name: [Type(..); N]`, as written;
+    /// empty after [`crate::syntax::arrays`] has scalarised the definition.
+    pub dims: Vec<Expr>,
     /// The declaration's tokens, for diagnostics.
     pub tokens: TokenStream,
+}
+
+/// `const N = 20;`: an integer structural constant, usable in sizes,
+/// ranges and indices, and overridable where the model is a component.
+#[derive(Debug, Clone)]
+pub struct ConstDecl {
+    /// The constant's name.
+    pub name: Ident,
+    /// Its value.
+    pub value: i64,
 }
 
 /// One leaf of a modification, with nesting flattened:
@@ -143,6 +159,52 @@ pub struct Modification {
     pub target: Vec<Ident>,
     /// The new value, an expression of the modifying model's parameters.
     pub value: Expr,
+}
+
+/// `connect(a, b, ...);` as written: each end an expression such as
+/// `C[i + 1].p`, whose indices [`crate::syntax::arrays`] folds.
+#[derive(Debug)]
+pub struct RawConnect {
+    /// The connected connectors as written.
+    pub ends: Vec<Expr>,
+    /// The statement's tokens, for diagnostics.
+    pub tokens: TokenStream,
+}
+
+/// An item of an `equations { }` section as written, before for-equations
+/// are unrolled and arrays scalarised.
+#[derive(Debug)]
+pub enum EquationItem {
+    /// `lhs = rhs;`, scalar or on whole arrays.
+    Equation(Equation),
+    /// `connect(..);`
+    Connect(RawConnect),
+    /// `for i in a..=b { items }`.
+    For(ForEquation),
+    /// `if cond { items } else { items }` on loop indices and constants.
+    If(IfEquation),
+}
+
+/// `for i in a..=b { items }`: the items once for each index.
+#[derive(Debug)]
+pub struct ForEquation {
+    /// The loop index.
+    pub index: Ident,
+    /// The range, a constant expression `a..=b` (or `a..b`).
+    pub range: Expr,
+    /// The items of the body.
+    pub body: Vec<EquationItem>,
+}
+
+/// `if cond { items } else { items }`, decided while unrolling.
+#[derive(Debug)]
+pub struct IfEquation {
+    /// The condition: comparisons of constant integer expressions.
+    pub cond: Expr,
+    /// The items when it holds.
+    pub then: Vec<EquationItem>,
+    /// The items otherwise (`else if` is a nested `IfEquation`).
+    pub otherwise: Vec<EquationItem>,
 }
 
 /// `connect(a, b, ...);`
@@ -160,6 +222,9 @@ pub struct Connect {
 pub struct ParamDecl {
     /// The parameter's name.
     pub name: Ident,
+    /// The sizes of an array parameter `k[3]`, as written; empty after
+    /// scalarisation.
+    pub dims: Vec<Expr>,
     /// Its default value; may refer to other parameters.
     pub default: Expr,
 }
@@ -180,6 +245,9 @@ pub enum VarKind {
 pub struct VarDecl {
     /// The variable's name.
     pub name: Ident,
+    /// The sizes of an array variable `T[N]`, as written; empty after
+    /// scalarisation.
+    pub dims: Vec<Expr>,
     /// Plain, potential or flow.
     pub kind: VarKind,
     /// Declared `discrete var`: piecewise constant, assigned only in `when`.

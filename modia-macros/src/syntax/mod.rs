@@ -3,6 +3,7 @@
 //! One `Parse` impl per construct; expressions stay `syn::Expr` here and are
 //! checked and resolved by [`crate::flatten`].
 
+pub mod arrays;
 mod ast;
 mod check;
 mod parse;

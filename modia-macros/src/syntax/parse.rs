@@ -1,13 +1,14 @@
 //! `syn::Parse` implementations of the surface language.
 
+use super::arrays::{self, RawDef};
 use super::ast::{
-    Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, Extends, Import, KeyedDef,
-    ModelBlock, ModelDef, Modification, ParamDecl, Tag, VarAttr, VarDecl, VarKind, WhenClause,
-    WhenStatement,
+    Assignment, Component, DefKind, DerivativeDecl, Equation, EquationItem, Extends, ForEquation,
+    IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl, RawConnect, Tag,
+    VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
 };
 use proc_macro2::TokenStream;
 use syn::ext::IdentExt;
-use syn::parse::{Parse, ParseStream};
+use syn::parse::{Parse, ParseStream, Parser};
 use syn::punctuated::Punctuated;
 use syn::{Attribute, Expr, Ident, Path, Token, Visibility, braced, bracketed, parenthesized};
 
@@ -99,52 +100,61 @@ impl Parse for KeyedDef {
 
 impl Parse for ModelDef {
     fn parse(input: ParseStream) -> syn::Result<Self> {
-        let begin = input.cursor();
-        let attrs = input.call(Attribute::parse_outer)?;
-        let vis: Visibility = input.parse()?;
-        let lookahead = input.lookahead1();
-        let kind = if lookahead.peek(kw::partial) {
-            input.parse::<kw::partial>()?;
-            input.parse::<kw::model>()?;
-            DefKind::Partial
-        } else if lookahead.peek(kw::model) {
-            input.parse::<kw::model>()?;
-            DefKind::Model
-        } else if lookahead.peek(kw::connector) {
-            input.parse::<kw::connector>()?;
-            DefKind::Connector
-        } else {
-            return Err(lookahead.error());
-        };
-        let name: Ident = input.parse()?;
-        let body;
-        braced!(body in input);
-        let mut def = ModelDef {
-            attrs,
-            vis,
-            kind,
-            name,
-            extends: Vec::new(),
-            params: Vec::new(),
-            vars: Vec::new(),
-            components: Vec::new(),
-            connects: Vec::new(),
-            equations: Vec::new(),
-            whens: Vec::new(),
-            removes: Vec::new(),
-            tags: Vec::new(),
-            tokens: TokenStream::new(),
-        };
-        if kind == DefKind::Connector {
-            parse_connector_body(&body, &mut def)?;
-        } else {
-            while !body.is_empty() {
-                parse_model_item(&body, &mut def)?;
-            }
-        }
-        def.tokens = tokens_between(begin, input);
-        Ok(def)
+        parse_def(input, &[])
     }
+}
+
+/// A definition with its constants overridden by `overrides` (name and
+/// value, as a component's modifications give them), scalarised.
+pub fn parse_def(input: ParseStream, overrides: &[(String, i64)]) -> syn::Result<ModelDef> {
+    let begin = input.cursor();
+    let attrs = input.call(Attribute::parse_outer)?;
+    let vis: Visibility = input.parse()?;
+    let lookahead = input.lookahead1();
+    let kind = if lookahead.peek(kw::partial) {
+        input.parse::<kw::partial>()?;
+        input.parse::<kw::model>()?;
+        DefKind::Partial
+    } else if lookahead.peek(kw::model) {
+        input.parse::<kw::model>()?;
+        DefKind::Model
+    } else if lookahead.peek(kw::connector) {
+        input.parse::<kw::connector>()?;
+        DefKind::Connector
+    } else {
+        return Err(lookahead.error());
+    };
+    let name: Ident = input.parse()?;
+    let body;
+    braced!(body in input);
+    let mut def = ModelDef {
+        attrs,
+        vis,
+        kind,
+        name,
+        extends: Vec::new(),
+        consts: Vec::new(),
+        params: Vec::new(),
+        vars: Vec::new(),
+        components: Vec::new(),
+        connects: Vec::new(),
+        equations: Vec::new(),
+        whens: Vec::new(),
+        removes: Vec::new(),
+        tags: Vec::new(),
+        tokens: TokenStream::new(),
+    };
+    let mut raw = RawDef::default();
+    if kind == DefKind::Connector {
+        parse_connector_body(&body, &mut def)?;
+    } else {
+        while !body.is_empty() {
+            parse_model_item(&body, &mut def, &mut raw)?;
+        }
+    }
+    def.tokens = tokens_between(begin, input);
+    arrays::scalarise(&mut def, raw, overrides)?;
+    Ok(def)
 }
 
 /// The tokens from `begin` up to where `input` now stands.
@@ -184,8 +194,9 @@ fn parse_connector_body(body: ParseStream, def: &mut ModelDef) -> syn::Result<()
     Ok(())
 }
 
-/// One item of a model body.
-fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
+/// One item of a model body; constants and the items of `equations { }`
+/// go to `raw`, for [`arrays::scalarise`].
+fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> syn::Result<()> {
     if body.peek(Ident) && body.peek2(Token![:]) && !body.peek2(Token![::]) {
         def.components.push(body.parse()?);
         return Ok(());
@@ -195,7 +206,15 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         return Ok(());
     }
     let lookahead = body.lookahead1();
-    if lookahead.peek(kw::param) {
+    if lookahead.peek(Token![const]) {
+        body.parse::<Token![const]>()?;
+        raw.consts.extend(
+            comma_list::<ConstItem>(body)?
+                .into_iter()
+                .map(|c| (c.name, c.value)),
+        );
+        body.parse::<Token![;]>()?;
+    } else if lookahead.peek(kw::param) {
         body.parse::<kw::param>()?;
         def.params.extend(comma_list::<ParamDecl>(body)?);
         body.parse::<Token![;]>()?;
@@ -224,7 +243,7 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         body.parse::<Token![;]>()?;
         def.extends.push(Extends { base, mods });
     } else if lookahead.peek(kw::connect) {
-        def.connects.push(body.parse()?);
+        raw.items.push(EquationItem::Connect(body.parse()?));
     } else if lookahead.peek(kw::remove) {
         body.parse::<kw::remove>()?;
         def.removes.extend(comma_list::<Ident>(body)?);
@@ -234,16 +253,20 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
     } else if lookahead.peek(kw::equations) {
         body.parse::<kw::equations>()?;
         let eqs;
-        braced!(eqs in body);
-        while !eqs.is_empty() {
-            if eqs.peek(kw::connect) && eqs.peek2(syn::token::Paren) {
-                def.connects.push(eqs.parse()?);
-            } else if eqs.peek(kw::when) && !eqs.peek2(Token![=]) {
-                def.whens.push(eqs.parse()?);
-            } else {
-                def.equations.push(eqs.parse()?);
-            }
-        }
+        let brace = braced!(eqs in body);
+        // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
+        // in braces that stand where the closing one does, so that a
+        // missing `;` at the end is reported there.
+        let tokens = arrays::rewrite_tokens(eqs.parse::<TokenStream>()?);
+        let mut group = proc_macro2::Group::new(proc_macro2::Delimiter::Brace, tokens);
+        group.set_span(brace.span.close());
+        let items = (|input: ParseStream| {
+            let inner;
+            braced!(inner in input);
+            parse_equation_items(&inner, &mut def.whens)
+        })
+        .parse2(proc_macro2::TokenTree::Group(group).into())?;
+        raw.items.extend(items);
     } else {
         let mut err = lookahead.error();
         err.combine(syn::Error::new(
@@ -253,6 +276,93 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef) -> syn::Result<()> {
         return Err(err);
     }
     Ok(())
+}
+
+/// The items of an `equations { }` section or of the body of a `for` or
+/// `if` in it; `when` clauses (only at the top) go to `whens`.
+fn parse_equation_items(
+    input: ParseStream,
+    whens: &mut Vec<WhenClause>,
+) -> syn::Result<Vec<EquationItem>> {
+    let mut items = Vec::new();
+    while !input.is_empty() {
+        if input.peek(kw::connect) && input.peek2(syn::token::Paren) {
+            items.push(EquationItem::Connect(input.parse()?));
+        } else if input.peek(kw::when) && !input.peek2(Token![=]) {
+            whens.push(input.parse()?);
+        } else if input.peek(Token![for]) {
+            items.push(EquationItem::For(parse_for(input, whens)?));
+        } else if input.peek(Token![if]) && input.fork().parse::<Equation>().is_err() {
+            items.push(EquationItem::If(parse_if(input, whens)?));
+        } else {
+            items.push(EquationItem::Equation(input.parse()?));
+        }
+    }
+    Ok(items)
+}
+
+/// `for i in a..=b { items }`.
+fn parse_for(input: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<ForEquation> {
+    input.parse::<Token![for]>()?;
+    let index: Ident = input.parse()?;
+    input.parse::<Token![in]>()?;
+    let range = Expr::parse_without_eager_brace(input)?;
+    let body;
+    braced!(body in input);
+    let body = parse_equation_items(&body, whens)?;
+    Ok(ForEquation { index, range, body })
+}
+
+/// `if cond { items } else if cond { items } else { items }`.
+fn parse_if(input: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<IfEquation> {
+    input.parse::<Token![if]>()?;
+    let cond = Expr::parse_without_eager_brace(input)?;
+    let then;
+    braced!(then in input);
+    let then = parse_equation_items(&then, whens)?;
+    let mut otherwise = Vec::new();
+    if input.parse::<Option<Token![else]>>()?.is_some() {
+        if input.peek(Token![if]) {
+            otherwise.push(EquationItem::If(parse_if(input, whens)?));
+        } else {
+            let inner;
+            braced!(inner in input);
+            otherwise = parse_equation_items(&inner, whens)?;
+        }
+    }
+    Ok(IfEquation {
+        cond,
+        then,
+        otherwise,
+    })
+}
+
+/// `N = 20` of a `const` item.
+struct ConstItem {
+    name: Ident,
+    value: Expr,
+}
+
+impl Parse for ConstItem {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let name = input.parse()?;
+        input.parse::<Token![=]>()?;
+        Ok(ConstItem {
+            name,
+            value: parse_value(input)?,
+        })
+    }
+}
+
+/// Optional `[d1, d2]` sizes after a declared name.
+fn parse_dims(input: ParseStream) -> syn::Result<Vec<Expr>> {
+    if !input.peek(syn::token::Bracket) {
+        return Ok(Vec::new());
+    }
+    let inner;
+    bracketed!(inner in input);
+    let dims = Punctuated::<Expr, Token![,]>::parse_terminated(&inner)?;
+    Ok(dims.into_iter().collect())
 }
 
 /// `a, b, c` up to (not including) the `;`.
@@ -323,27 +433,43 @@ impl Parse for Component {
         let begin = input.cursor();
         let name = input.parse()?;
         input.parse::<Token![:]>()?;
-        let ty = input.call(Path::parse_mod_style)?;
-        let mods = parse_modifications(input)?;
+        let (ty, mods, dims) = if input.peek(syn::token::Bracket) {
+            // `[Type(modifications); N]`: an array of components.
+            let inner;
+            bracketed!(inner in input);
+            let ty = inner.call(Path::parse_mod_style)?;
+            let mods = parse_modifications(&inner)?;
+            inner.parse::<Token![;]>().map_err(|e| {
+                syn::Error::new(
+                    e.span(),
+                    "expected `; size` in an array of components: `R: [Resistor(R = 1.0); N];`",
+                )
+            })?;
+            let size: Expr = inner.parse()?;
+            (ty, mods, vec![size])
+        } else {
+            let ty = input.call(Path::parse_mod_style)?;
+            (ty, parse_modifications(input)?, Vec::new())
+        };
         let tokens = tokens_between(begin, input);
         input.parse::<Token![;]>()?;
         Ok(Component {
             name,
             ty,
             mods,
+            dims,
             tokens,
         })
     }
 }
 
-impl Parse for Connect {
+impl Parse for RawConnect {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let begin = input.cursor();
         input.parse::<kw::connect>()?;
         let inner;
         parenthesized!(inner in input);
-        let ends =
-            Punctuated::<Vec<Ident>, Token![,]>::parse_terminated_with(&inner, |i| dotted(i))?;
+        let ends = Punctuated::<Expr, Token![,]>::parse_terminated(&inner)?;
         let tokens = tokens_between(begin, input);
         input.parse::<Token![;]>()?;
         if ends.len() < 2 {
@@ -352,21 +478,46 @@ impl Parse for Connect {
                 "`connect` takes at least two connectors",
             ));
         }
-        Ok(Connect {
+        Ok(RawConnect {
             ends: ends.into_iter().collect(),
             tokens,
         })
     }
 }
 
-/// `a.b.c`
+/// `a.b.c`, where each name may take integer indices (`R[1].R`), which
+/// name the element of a component array.
 fn dotted(input: ParseStream) -> syn::Result<Vec<Ident>> {
-    let mut names = vec![input.parse::<Ident>()?];
+    let mut names = vec![indexed_name(input)?];
     while input.peek(Token![.]) {
         input.parse::<Token![.]>()?;
-        names.push(input.parse::<Ident>()?);
+        names.push(indexed_name(input)?);
     }
     Ok(names)
+}
+
+/// `a` or `a[1]`, `a[1, 2]`: an element's name as scalarisation gives it.
+fn indexed_name(input: ParseStream) -> syn::Result<Ident> {
+    let name: Ident = input.parse()?;
+    if !input.peek(syn::token::Bracket) {
+        return Ok(name);
+    }
+    let inner;
+    bracketed!(inner in input);
+    let indices = Punctuated::<syn::LitInt, Token![,]>::parse_terminated(&inner).map_err(|e| {
+        syn::Error::new(
+            e.span(),
+            "the index of an element in a modification is an integer literal: `R[1](R = 0.5)`",
+        )
+    })?;
+    let indices = indices
+        .iter()
+        .map(|i| i.base10_parse::<usize>())
+        .collect::<syn::Result<Vec<usize>>>()?;
+    Ok(Ident::new(
+        &arrays::mangle(&name.to_string(), &indices),
+        name.span(),
+    ))
 }
 
 /// Optional `( modifications )`, flattened into leaves.
@@ -417,15 +568,21 @@ fn parse_modification_list(
 impl Parse for ParamDecl {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let name = input.parse()?;
+        let dims = parse_dims(input)?;
         input.parse::<Token![=]>()?;
         let default = parse_value(input)?;
-        Ok(ParamDecl { name, default })
+        Ok(ParamDecl {
+            name,
+            dims,
+            default,
+        })
     }
 }
 
 impl Parse for VarDecl {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let name = input.parse()?;
+        let dims = parse_dims(input)?;
         let mut attrs = Vec::new();
         if input.peek(syn::token::Paren) {
             let inner;
@@ -442,6 +599,7 @@ impl Parse for VarDecl {
         }
         Ok(VarDecl {
             name,
+            dims,
             kind: VarKind::Plain,
             discrete: false,
             attrs,

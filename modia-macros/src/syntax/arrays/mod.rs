@@ -1,0 +1,522 @@
+//! Arrays, structural constants and for-equations, scalarised while a
+//! definition is parsed: `const N = 20; var T[N]; equations { for i in
+//! 2..=N { .. } }` becomes the scalar definition that every later pass
+//! already compiles (Modelica's semantics: structural analysis runs on the
+//! scalar system), with elements named `T__1` inside and `T[1]` outside
+//! ([`names`]).
+
+mod consts;
+mod expand;
+mod names;
+mod tokens;
+mod unroll;
+
+use super::ast::{ConstDecl, EquationItem, ModelDef, VarAttr};
+use crate::diag::Errors;
+use consts::Env;
+use expand::{Decls, Scalariser, Value, index_tuples, size_text};
+pub use names::{demangle, has_mangled, mangle};
+use quote::ToTokens;
+use syn::{Expr, Ident};
+pub use tokens::rewrite_tokens;
+
+/// What a definition declares beyond its scalar AST, as parsed.
+#[derive(Default)]
+pub struct RawDef {
+    /// `const N = expr;` in source order.
+    pub consts: Vec<(Ident, Expr)>,
+    /// The items of its `equations { }` sections and its `connect`s.
+    pub items: Vec<EquationItem>,
+}
+
+/// `e` as written, compactly (`x[i + 1]`, `C[3].v`), for messages.
+pub fn shown(e: &impl ToTokens) -> String {
+    let text = e.to_token_stream().to_string();
+    let mut out = String::with_capacity(text.len());
+    let mut chars = text.chars().peekable();
+    while let Some(c) = chars.next() {
+        let next = chars.peek().copied();
+        let tight_after = matches!(c, '[' | '(' | '.');
+        let tight_before = matches!(next, Some('[' | '(' | ')' | ']' | ',' | '.'));
+        if c == ' ' && (tight_before || out.ends_with(['[', '(', '.'])) {
+            continue;
+        }
+        out.push(c);
+        if tight_after && next == Some(' ') {
+            chars.next();
+        }
+    }
+    out.replace(" ..= ", "..=").replace("..= ", "..=")
+}
+
+/// Scalarises `def` in place: evaluates its constants (`overrides` first),
+/// expands its array declarations into one declaration per element,
+/// unrolls its for-equations and expands its array equations, so that
+/// it holds only scalars; every error is reported at its span.
+pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -> syn::Result<()> {
+    let mut errors = Errors::default();
+    let env = constants(def, &raw.consts, overrides, &mut errors);
+    check_reserved(def, &mut errors);
+    let decls = declarations(def, &env, &mut errors);
+    errors.take()?;
+    let s = Scalariser {
+        env: &env,
+        decls: &decls,
+    };
+    expand_vars(def, &s, &decls, &mut errors);
+    expand_params(def, &s, &decls, &mut errors);
+    expand_components(def, &s, &decls, &mut errors);
+    let unrolled = unroll::unroll(raw.items, &s, &mut errors);
+    def.equations = unrolled.equations;
+    def.connects = unrolled.connects;
+    for when in &mut def.whens {
+        match s.scalar(&when.cond, "the condition of `when`") {
+            Ok(c) => when.cond = c,
+            Err(e) => errors.push(e),
+        }
+        for st in &mut when.body {
+            for e in [&mut st.target, &mut st.value] {
+                match s.scalar(e, "a statement of `when`") {
+                    Ok(x) => *e = x,
+                    Err(err) => errors.push(err),
+                }
+            }
+        }
+    }
+    errors.take()
+}
+
+/// The constants' values in source order, `overrides` replacing defaults.
+fn constants(
+    def: &mut ModelDef,
+    written: &[(Ident, Expr)],
+    overrides: &[(String, i64)],
+    errors: &mut Errors,
+) -> Env {
+    let mut env = Env::default();
+    for (name, value) in written {
+        let key = name.to_string();
+        if def.consts.iter().any(|c| c.name == key) {
+            errors.at(
+                name.span(),
+                format!("the constant `{key}` is declared twice"),
+            );
+            continue;
+        }
+        let given = overrides.iter().find(|(n, _)| *n == key).map(|&(_, v)| v);
+        let value = match given {
+            Some(v) => v,
+            None => match env.require(value, &format!("the value of the constant `{key}`")) {
+                Ok(v) => v,
+                Err(e) => {
+                    errors.push(e);
+                    continue;
+                }
+            },
+        };
+        env.bind(&key, value);
+        def.consts.push(ConstDecl {
+            name: name.clone(),
+            value,
+        });
+    }
+    env
+}
+
+/// Declared names of the inner form of elements are refused.
+fn check_reserved(def: &ModelDef, errors: &mut Errors) {
+    let names = def
+        .vars
+        .iter()
+        .map(|v| &v.name)
+        .chain(def.params.iter().map(|p| &p.name))
+        .chain(def.components.iter().map(|c| &c.name))
+        .chain(def.consts.iter().map(|c| &c.name));
+    for name in names {
+        let text = name.to_string();
+        if names::is_reserved(&text) {
+            errors.at(
+                name.span(),
+                format!(
+                    "`{text}` has the form the compiler gives to array elements (it reads `{}`); rename it",
+                    demangle(&text)
+                ),
+            );
+        }
+    }
+}
+
+/// The sizes of every array declaration, and the scalar names.
+fn declarations(def: &ModelDef, env: &Env, errors: &mut Errors) -> Decls {
+    let mut decls = Decls::default();
+    let all = def
+        .vars
+        .iter()
+        .map(|v| (&v.name, &v.dims))
+        .chain(def.params.iter().map(|p| (&p.name, &p.dims)))
+        .chain(def.components.iter().map(|c| (&c.name, &c.dims)));
+    for (name, dims) in all {
+        if dims.is_empty() {
+            decls.scalars.insert(name.to_string());
+            continue;
+        }
+        let mut sizes = Vec::new();
+        for d in dims {
+            match env.require(d, &format!("the size of `{name}`")) {
+                Ok(n) if n >= 1 => sizes.push(n as usize),
+                Ok(n) => errors.spanned(
+                    d,
+                    format!("the size of `{name}` is {n}; an array has at least one element"),
+                ),
+                Err(e) => errors.push(e),
+            }
+        }
+        if dims.len() > 2 {
+            errors.spanned(
+                &dims[2],
+                format!(
+                    "`{name}` has {} dimensions; arrays have one or two",
+                    dims.len()
+                ),
+            );
+        }
+        decls.arrays.insert(name.to_string(), sizes);
+    }
+    decls
+}
+
+/// The value of a declaration's expression for each element of an array
+/// of sizes `dims`: one value for all, or an array of those sizes.
+fn per_element(s: &Scalariser, e: &Expr, dims: &[usize], what: &str) -> syn::Result<Vec<Expr>> {
+    let n: usize = dims.iter().product();
+    match s.value(e)? {
+        Value::Scalar(x) => Ok(vec![x; n]),
+        Value::Array(d, elems) if d == dims => Ok(elems),
+        Value::Array(d, _) => Err(syn::Error::new_spanned(
+            e,
+            format!(
+                "size mismatch: {what} has size {}, and `{}` has size {}",
+                size_text(dims),
+                shown(e),
+                size_text(&d)
+            ),
+        )),
+    }
+}
+
+fn expand_vars(def: &mut ModelDef, s: &Scalariser, decls: &Decls, errors: &mut Errors) {
+    let mut out = Vec::with_capacity(def.vars.len());
+    for v in std::mem::take(&mut def.vars) {
+        let name = v.name.to_string();
+        let dims = if v.dims.is_empty() {
+            Vec::new()
+        } else {
+            decls.arrays[&name].clone()
+        };
+        let mut attrs: Vec<(Ident, Vec<Expr>)> = Vec::new();
+        for a in &v.attrs {
+            match per_element(s, &a.value, &dims, &format!("`{name}`")) {
+                Ok(values) => attrs.push((a.key.clone(), values)),
+                Err(e) => errors.push(e),
+            }
+        }
+        if dims.is_empty() {
+            let attrs = attrs
+                .into_iter()
+                .map(|(key, mut values)| VarAttr {
+                    key,
+                    value: values.pop().expect("one value"),
+                })
+                .collect();
+            out.push(super::VarDecl { attrs, ..v });
+            continue;
+        }
+        for (k, at) in index_tuples(&dims).iter().enumerate() {
+            out.push(super::VarDecl {
+                name: Ident::new(&mangle(&name, at), v.name.span()),
+                dims: Vec::new(),
+                kind: v.kind,
+                discrete: v.discrete,
+                attrs: attrs
+                    .iter()
+                    .map(|(key, values)| VarAttr {
+                        key: key.clone(),
+                        value: values[k].clone(),
+                    })
+                    .collect(),
+            });
+        }
+    }
+    def.vars = out;
+}
+
+fn expand_params(def: &mut ModelDef, s: &Scalariser, decls: &Decls, errors: &mut Errors) {
+    let mut out = Vec::with_capacity(def.params.len());
+    for p in std::mem::take(&mut def.params) {
+        let name = p.name.to_string();
+        if p.dims.is_empty() {
+            match s.scalar(
+                &p.default,
+                &format!("the value of the scalar parameter `{name}`"),
+            ) {
+                Ok(default) => out.push(super::ParamDecl { default, ..p }),
+                Err(e) => errors.push(e),
+            }
+            continue;
+        }
+        let dims = &decls.arrays[&name];
+        match per_element(s, &p.default, dims, &format!("`{name}`")) {
+            Ok(values) => {
+                for (at, default) in index_tuples(dims).iter().zip(values) {
+                    out.push(super::ParamDecl {
+                        name: Ident::new(&mangle(&name, at), p.name.span()),
+                        dims: Vec::new(),
+                        default,
+                    });
+                }
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    def.params = out;
+}
+
+fn expand_components(def: &mut ModelDef, s: &Scalariser, decls: &Decls, errors: &mut Errors) {
+    let mut out = Vec::with_capacity(def.components.len());
+    for c in std::mem::take(&mut def.components) {
+        let mut values = Vec::new();
+        for m in &c.mods {
+            match s.value(&m.value) {
+                Ok(v) => values.push(v),
+                Err(e) => errors.push(e),
+            }
+        }
+        if values.len() != c.mods.len() {
+            continue;
+        }
+        if c.dims.is_empty() {
+            let mods = c
+                .mods
+                .iter()
+                .zip(values)
+                .map(|(m, v)| super::Modification {
+                    value: v.into_expr(),
+                    ..m.clone()
+                })
+                .collect();
+            out.push(super::Component { mods, ..c });
+            continue;
+        }
+        if c.dims.len() > 1 {
+            errors.spanned(&c.dims[1], "an array of components has one dimension");
+            continue;
+        }
+        let name = c.name.to_string();
+        let n = decls.arrays[&name][0];
+        for k in 0..n {
+            // An array value of the array's size is distributed, one element
+            // each (Modelica's rule); anything else is given to every element.
+            let mods = c
+                .mods
+                .iter()
+                .zip(&values)
+                .map(|(m, v)| super::Modification {
+                    value: match v.dims().first() {
+                        Some(&len) if len == n => v.slice(k).into_expr(),
+                        _ => v.clone().into_expr(),
+                    },
+                    ..m.clone()
+                })
+                .collect();
+            out.push(super::Component {
+                name: Ident::new(&mangle(&name, &[k + 1]), c.name.span()),
+                ty: c.ty.clone(),
+                mods,
+                dims: Vec::new(),
+                tokens: c.tokens.clone(),
+            });
+        }
+    }
+    def.components = out;
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::syntax::ModelBlock;
+
+    /// The flat model's equations as text, `lhs = rhs` each.
+    fn equations(src: &str) -> Vec<String> {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let flat = crate::flatten::flatten(&block.models[0]).unwrap();
+        flat.equations.iter().map(|e| e.text.clone()).collect()
+    }
+
+    fn error(src: &str) -> String {
+        match syn::parse_str::<ModelBlock>(src) {
+            Ok(_) => panic!("`{src}` compiled"),
+            Err(e) => e
+                .into_iter()
+                .map(|e| super::demangle(&e.to_string()))
+                .collect::<Vec<_>>()
+                .join("\n"),
+        }
+    }
+
+    #[test]
+    fn a_for_equation_with_boundary_sections_unrolls() {
+        let eqs = equations(
+            "model Rod { const N = 3; param G = 2.0; var T[N](init = [1.0, 2.0, 3.0]);
+             equations { for i in 1..=N {
+                 if i == 1 { der(T[i]) = G * (T[i + 1] - T[i]); }
+                 else if i == N { der(T[i]) = G * (T[i - 1] - T[i]); }
+                 else { der(T[i]) = G * (T[i - 1] - 2 * T[i] + T[i + 1]); }
+             } } }",
+        );
+        assert_eq!(
+            eqs,
+            [
+                "der(T[1]) = G * (T[2] - T[1])",
+                "der(T[2]) = G * (T[1] - 2 * T[2] + T[3])",
+                "der(T[3]) = G * (T[2] - T[3])",
+            ]
+        );
+    }
+
+    #[test]
+    fn whole_array_equations_are_element_wise_and_reductions_written_out() {
+        let eqs = equations(
+            "model M { const N = 2; param G[N] = 10.0; param C[N] = [1.0, 2.0];
+             var T[N](init = 0.0), Q[N], s, m;
+             equations {
+                 der(T) = (Q - G .* T) ./ C;
+                 Q = [1.0, 2.0 * s];
+                 s = sum(T[1:N]) + product(T);
+                 m = max(T .^ 2);
+             } }",
+        );
+        assert_eq!(
+            eqs,
+            [
+                "der(T[1]) = (Q[1] - G[1] * T[1]) / C[1]",
+                "der(T[2]) = (Q[2] - G[2] * T[2]) / C[2]",
+                "Q[1] = 1",
+                "Q[2] = 2 * s",
+                "s = T[1] + T[2] + T[1] * T[2]",
+                "m = max(powi(T[1], 2), powi(T[2], 2))",
+            ]
+        );
+    }
+
+    #[test]
+    fn declarations_expand_per_element() {
+        let block: ModelBlock = syn::parse_str(
+            "model M { const N = 1 + 2; param k[N] = [1.0, 2.0, 3.0], A[2, 2] = [[1, 2], [3, 4]];
+             var x[N](init = k), y[2](start = 0.5);
+             equations { der(x) = -x; y = [A[1, 2], A[2][1]]; } }",
+        )
+        .unwrap();
+        let m = &block.models[0];
+        let names = |v: Vec<String>| {
+            v.into_iter()
+                .map(|n| super::demangle(&n))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            names(m.params.iter().map(|p| p.name.to_string()).collect()),
+            [
+                "k[1]", "k[2]", "k[3]", "A[1,1]", "A[1,2]", "A[2,1]", "A[2,2]"
+            ]
+        );
+        assert_eq!(
+            names(m.vars.iter().map(|v| v.name.to_string()).collect()),
+            ["x[1]", "x[2]", "x[3]", "y[1]", "y[2]"]
+        );
+        assert_eq!(super::shown(&m.vars[1].attrs[0].value), "k__2");
+        assert_eq!(m.consts[0].value, 3);
+        let eqs = equations(
+            "model M { param A[2, 2] = [[1, 2], [3, 4]]; var y[2];
+             equations { y = [A[1, 2], A[2][1]]; } }",
+        );
+        assert_eq!(eqs, ["y[1] = A[1,2]", "y[2] = A[2,1]"]);
+    }
+
+    #[test]
+    fn component_arrays_and_connections_in_loops() {
+        let block: ModelBlock = syn::parse_str(
+            "model L { const N = 3;
+               R: [Resistor(R = [1.0, 2.0, 3.0], T = 300.0); N];
+               equations { for i in 1..=N - 1 { connect(R[i].n, R[i + 1].p); } connect(p, R[1].p); } }",
+        )
+        .unwrap();
+        let m = &block.models[0];
+        assert_eq!(m.components.len(), 3);
+        assert_eq!(super::demangle(&m.components[2].name.to_string()), "R[3]");
+        assert_eq!(super::shown(&m.components[1].mods[0].value), "2.0");
+        assert_eq!(super::shown(&m.components[1].mods[1].value), "300.0");
+        let ends: Vec<String> = m
+            .connects
+            .iter()
+            .map(|c| {
+                let ends: Vec<String> = c
+                    .ends
+                    .iter()
+                    .map(|e| {
+                        e.iter()
+                            .map(|i| super::demangle(&i.to_string()))
+                            .collect::<Vec<_>>()
+                            .join(".")
+                    })
+                    .collect();
+                ends.join(" ~ ")
+            })
+            .collect();
+        assert_eq!(ends, ["R[1].n ~ R[2].p", "R[2].n ~ R[3].p", "p ~ R[1].p"]);
+    }
+
+    #[test]
+    fn errors_point_at_what_is_wrong() {
+        let with = |eq: &str| {
+            error(&format!(
+                "model M {{ const N = 3; param k = 1.0; var x[N], y; equations {{ {eq} }} }}"
+            ))
+        };
+        assert_eq!(with("y = x[4];"), "index 4 of `x` is out of range 1..=3");
+        assert_eq!(
+            with("for i in 1..=N { y = x[i + 1]; }"),
+            "index 4 of `x` is out of range 1..=3"
+        );
+        assert!(with("x = [1.0, 2.0];").starts_with(
+            "size mismatch: the left side `x` is an array of size [3] and the right side `[1.0, 2.0]` is an array of size [2]"
+        ));
+        assert!(with("y = x[2] + x[1:2] .* x;").starts_with("size mismatch in the element-wise"));
+        assert!(with("y = x;").contains("the left side `y` is a scalar"));
+        assert!(
+            with("y = x[k];").starts_with("the index `k` of `x` is not constant"),
+            "{}",
+            with("y = x[k];")
+        );
+        assert_eq!(
+            with("for i in 3..=1 { y = x[i]; }"),
+            "the range `3..=1` is empty"
+        );
+        assert!(with("y = k[1];").starts_with("`k` is not an array"));
+        assert!(with("y = sum(k);").starts_with("`sum` of one argument reduces an array"));
+        // The dead branch of an `if` on a loop index is not checked.
+        let block: ModelBlock = syn::parse_str(
+            "model M { const N = 3; var x[N]; equations { for i in 1..=N {
+               der(x[i]) = if i == N { 0.0 } else { x[i + 1] }; } } }",
+        )
+        .unwrap();
+        assert_eq!(block.models[0].equations.len(), 3);
+        let err = error("model M { param k[2] = 1.0; param p = k; }");
+        assert!(
+            err.starts_with("`k` is an array of size [2], used where a scalar is expected"),
+            "{err}"
+        );
+        let err = error("model M { var x__2; }");
+        assert!(
+            err.contains("has the form the compiler gives to array elements"),
+            "{err}"
+        );
+    }
+}

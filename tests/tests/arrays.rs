@@ -1,0 +1,219 @@
+//! Arrays in the modelling language: constants, array variables and
+//! parameters, for-equations with boundary sections, element-wise
+//! equations, reductions and arrays of components, against analytic
+//! solutions and against the same models written scalar by hand.
+
+use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Inductor, Resistor};
+use modia_runtime::{Model, Options, Simulation, model};
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+fn tight() -> Options {
+    Options::default().rtol(1e-11).atol(1e-13)
+}
+
+model! {
+    /// A rod of length `L` in `N` cells, its ends held at 0: the heat
+    /// flows `Q` through the faces, the cells' capacities `C`.
+    pub model HeatRod {
+        const N = 50;
+        param len = 1.0, a = 0.01;
+        param h = len / N;
+        param C[N] = h, G[N + 1] = a / h;
+        var T[N](init = 0.0), Q[N + 1];
+        equations {
+            Q[1] = 2 * G[1] * (0.0 - T[1]);
+            for i in 2..=N {
+                Q[i] = G[i] * (T[i - 1] - T[i]);
+            }
+            Q[N + 1] = 2 * G[N + 1] * (T[N] - 0.0);
+            C .* der(T) = Q[1:N] - Q[2:N + 1];
+        }
+    }
+}
+
+/// The rod's temperature at `x` and `t` as the continuous series
+/// (`modes` of (wave number, amplitude)), and as the `N`-cell
+/// discretisation gives it: the same sines are its eigenvectors, with
+/// eigenvalues -4a/h² sin²(kπh/2L) in place of -a(kπ/L)².
+fn rod_series(modes: &[(f64, f64)], x: f64, t: f64, h: Option<f64>) -> f64 {
+    let a = 0.01;
+    modes
+        .iter()
+        .map(|&(k, c)| {
+            let rate = match h {
+                Some(h) => 4.0 * a / (h * h) * (k * PI * h / 2.0).sin().powi(2),
+                None => a * (k * PI).powi(2),
+            };
+            c * (-rate * t).exp() * (k * PI * x).sin()
+        })
+        .sum()
+}
+
+#[test]
+fn the_heat_rod_follows_its_eigen_series() {
+    let n = 50;
+    let h = 1.0 / n as f64;
+    let modes = [(1.0, 1.0), (3.0, 0.5)];
+    let mut sim = Simulation::new(HeatRod);
+    for i in 1..=n {
+        let x = (i as f64 - 0.5) * h;
+        sim.set_init(&format!("T[{i}]"), rod_series(&modes, x, 0.0, None))
+            .unwrap();
+    }
+    assert_eq!(HeatRod::STATES.len(), n);
+    let t1 = 5.0;
+    let sol = sim.simulate(0.0, t1, &tight()).unwrap();
+    let mut discretisation: f64 = 0.0;
+    for i in 1..=n {
+        let x = (i as f64 - 0.5) * h;
+        let simulated = sol.at(&format!("T[{i}]"), t1).unwrap();
+        let discrete = rod_series(&modes, x, t1, Some(h));
+        let continuous = rod_series(&modes, x, t1, None);
+        // The discrete system exactly, to the solver's tolerance ...
+        assert!(
+            (simulated - discrete).abs() < 1e-8,
+            "T[{i}]: {simulated} vs {discrete}"
+        );
+        // ... and the rod to the discretisation's own accuracy.
+        let accuracy = (discrete - continuous).abs();
+        discretisation = discretisation.max(accuracy);
+        assert!((simulated - continuous).abs() <= accuracy + 1e-8, "T[{i}]");
+    }
+    // Second order in h: about (kπh)²/12 of the decay exponent.
+    assert!(
+        discretisation > 1e-6 && discretisation < 2e-3,
+        "{discretisation}"
+    );
+    // The flows are named as Modelica names elements.
+    assert!(sol.get("Q[51]").is_some() && sol.get("Q[52]").is_none());
+}
+
+model! {
+    /// N sections of R in series with L, C to ground, from arrays.
+    pub model ArrayLadder {
+        const N = 20;
+        V: ConstantVoltage(V = 1.0); ground: Ground;
+        R: [Resistor(R = 0.5); N];
+        L: [Inductor(L = 0.1, i(init = 0.0)); N];
+        C: [Capacitor(C = 0.2, v(init = 0.0)); N];
+        equations {
+            connect(V.p, R[1].p); connect(V.n, ground.p);
+            for k in 1..=N {
+                connect(R[k].n, L[k].p); connect(L[k].n, C[k].p); connect(C[k].n, ground.p);
+                if k < N { connect(L[k].n, R[k + 1].p); }
+            }
+        }
+    }
+
+    /// The same ladder written out by hand.
+    pub model ScalarLadder {
+        V: ConstantVoltage(V = 1.0); ground: Ground;
+        R1: Resistor(R = 0.5); R2: Resistor(R = 0.5); R3: Resistor(R = 0.5); R4: Resistor(R = 0.5); R5: Resistor(R = 0.5); R6: Resistor(R = 0.5); R7: Resistor(R = 0.5); R8: Resistor(R = 0.5); R9: Resistor(R = 0.5); R10: Resistor(R = 0.5);
+        R11: Resistor(R = 0.5); R12: Resistor(R = 0.5); R13: Resistor(R = 0.5); R14: Resistor(R = 0.5); R15: Resistor(R = 0.5); R16: Resistor(R = 0.5); R17: Resistor(R = 0.5); R18: Resistor(R = 0.5); R19: Resistor(R = 0.5); R20: Resistor(R = 0.5);
+        L1: Inductor(L = 0.1, i(init = 0.0)); L2: Inductor(L = 0.1, i(init = 0.0)); L3: Inductor(L = 0.1, i(init = 0.0)); L4: Inductor(L = 0.1, i(init = 0.0));
+        L5: Inductor(L = 0.1, i(init = 0.0)); L6: Inductor(L = 0.1, i(init = 0.0)); L7: Inductor(L = 0.1, i(init = 0.0)); L8: Inductor(L = 0.1, i(init = 0.0));
+        L9: Inductor(L = 0.1, i(init = 0.0)); L10: Inductor(L = 0.1, i(init = 0.0)); L11: Inductor(L = 0.1, i(init = 0.0)); L12: Inductor(L = 0.1, i(init = 0.0));
+        L13: Inductor(L = 0.1, i(init = 0.0)); L14: Inductor(L = 0.1, i(init = 0.0)); L15: Inductor(L = 0.1, i(init = 0.0)); L16: Inductor(L = 0.1, i(init = 0.0));
+        L17: Inductor(L = 0.1, i(init = 0.0)); L18: Inductor(L = 0.1, i(init = 0.0)); L19: Inductor(L = 0.1, i(init = 0.0)); L20: Inductor(L = 0.1, i(init = 0.0));
+        C1: Capacitor(C = 0.2, v(init = 0.0)); C2: Capacitor(C = 0.2, v(init = 0.0)); C3: Capacitor(C = 0.2, v(init = 0.0)); C4: Capacitor(C = 0.2, v(init = 0.0));
+        C5: Capacitor(C = 0.2, v(init = 0.0)); C6: Capacitor(C = 0.2, v(init = 0.0)); C7: Capacitor(C = 0.2, v(init = 0.0)); C8: Capacitor(C = 0.2, v(init = 0.0));
+        C9: Capacitor(C = 0.2, v(init = 0.0)); C10: Capacitor(C = 0.2, v(init = 0.0)); C11: Capacitor(C = 0.2, v(init = 0.0)); C12: Capacitor(C = 0.2, v(init = 0.0));
+        C13: Capacitor(C = 0.2, v(init = 0.0)); C14: Capacitor(C = 0.2, v(init = 0.0)); C15: Capacitor(C = 0.2, v(init = 0.0)); C16: Capacitor(C = 0.2, v(init = 0.0));
+        C17: Capacitor(C = 0.2, v(init = 0.0)); C18: Capacitor(C = 0.2, v(init = 0.0)); C19: Capacitor(C = 0.2, v(init = 0.0)); C20: Capacitor(C = 0.2, v(init = 0.0));
+        connect(V.p, R1.p); connect(V.n, ground.p);
+        connect(R1.n, L1.p); connect(L1.n, C1.p); connect(C1.n, ground.p); connect(L1.n, R2.p);
+        connect(R2.n, L2.p); connect(L2.n, C2.p); connect(C2.n, ground.p); connect(L2.n, R3.p);
+        connect(R3.n, L3.p); connect(L3.n, C3.p); connect(C3.n, ground.p); connect(L3.n, R4.p);
+        connect(R4.n, L4.p); connect(L4.n, C4.p); connect(C4.n, ground.p); connect(L4.n, R5.p);
+        connect(R5.n, L5.p); connect(L5.n, C5.p); connect(C5.n, ground.p); connect(L5.n, R6.p);
+        connect(R6.n, L6.p); connect(L6.n, C6.p); connect(C6.n, ground.p); connect(L6.n, R7.p);
+        connect(R7.n, L7.p); connect(L7.n, C7.p); connect(C7.n, ground.p); connect(L7.n, R8.p);
+        connect(R8.n, L8.p); connect(L8.n, C8.p); connect(C8.n, ground.p); connect(L8.n, R9.p);
+        connect(R9.n, L9.p); connect(L9.n, C9.p); connect(C9.n, ground.p); connect(L9.n, R10.p);
+        connect(R10.n, L10.p); connect(L10.n, C10.p); connect(C10.n, ground.p); connect(L10.n, R11.p);
+        connect(R11.n, L11.p); connect(L11.n, C11.p); connect(C11.n, ground.p); connect(L11.n, R12.p);
+        connect(R12.n, L12.p); connect(L12.n, C12.p); connect(C12.n, ground.p); connect(L12.n, R13.p);
+        connect(R13.n, L13.p); connect(L13.n, C13.p); connect(C13.n, ground.p); connect(L13.n, R14.p);
+        connect(R14.n, L14.p); connect(L14.n, C14.p); connect(C14.n, ground.p); connect(L14.n, R15.p);
+        connect(R15.n, L15.p); connect(L15.n, C15.p); connect(C15.n, ground.p); connect(L15.n, R16.p);
+        connect(R16.n, L16.p); connect(L16.n, C16.p); connect(C16.n, ground.p); connect(L16.n, R17.p);
+        connect(R17.n, L17.p); connect(L17.n, C17.p); connect(C17.n, ground.p); connect(L17.n, R18.p);
+        connect(R18.n, L18.p); connect(L18.n, C18.p); connect(C18.n, ground.p); connect(L18.n, R19.p);
+        connect(R19.n, L19.p); connect(L19.n, C19.p); connect(C19.n, ground.p); connect(L19.n, R20.p);
+        connect(R20.n, L20.p); connect(L20.n, C20.p); connect(C20.n, ground.p);
+    }
+}
+
+/// `exp(m)` by scaling and squaring of a Taylor series.
+fn expm(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let norm = m.abs().row_sum().max();
+    let squarings = (norm.max(1.0).log2().ceil() as i32 + 4).max(0);
+    let scaled = m / 2f64.powi(squarings);
+    let n = m.nrows();
+    let mut sum = DMatrix::identity(n, n);
+    let mut term = DMatrix::identity(n, n);
+    for k in 1..30 {
+        term = &term * &scaled / k as f64;
+        sum += &term;
+    }
+    for _ in 0..squarings {
+        sum = &sum * &sum;
+    }
+    sum
+}
+
+#[test]
+fn the_ladder_from_arrays_is_the_scalar_ladder_and_the_matrix_exponential() {
+    let n = 20;
+    let t1 = 3.0;
+    let arrays = Simulation::new(ArrayLadder)
+        .simulate(0.0, t1, &tight())
+        .unwrap();
+    let scalar = Simulation::new(ScalarLadder)
+        .simulate(0.0, t1, &tight())
+        .unwrap();
+    assert_eq!(ArrayLadder::STATES.len(), 2 * n);
+    // x = (i_1, v_1, ..., i_n, v_n): L i_k' = v_{k-1} - R i_k - v_k, C v_k' = i_k - i_{k+1}.
+    let (r, l, c) = (0.5, 0.1, 0.2);
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    let mut b = DVector::zeros(2 * n);
+    for k in 0..n {
+        let (i, v) = (2 * k, 2 * k + 1);
+        a[(i, i)] = -r / l;
+        a[(i, v)] = -1.0 / l;
+        if k > 0 {
+            a[(i, v - 2)] = 1.0 / l;
+        } else {
+            b[i] = 1.0 / l;
+        }
+        a[(v, i)] = 1.0 / c;
+        if k + 1 < n {
+            a[(v, i + 2)] = -1.0 / c;
+        }
+    }
+    // x(t) = A⁻¹ (e^{At} - I) b from rest.
+    let e = expm(&(&a * t1));
+    let exact = a
+        .clone()
+        .lu()
+        .solve(&((e - DMatrix::identity(2 * n, 2 * n)) * b))
+        .unwrap();
+    for k in 1..=n {
+        for (name, scalar_name, x) in [
+            (format!("C[{k}].v"), format!("C{k}.v"), exact[2 * k - 1]),
+            (format!("L[{k}].i"), format!("L{k}.i"), exact[2 * k - 2]),
+        ] {
+            let from_arrays = arrays.at(&name, t1).unwrap();
+            let by_hand = scalar.at(&scalar_name, t1).unwrap();
+            assert!(
+                (from_arrays - by_hand).abs() < 1e-12,
+                "{name}: {from_arrays} vs {by_hand}"
+            );
+            assert!(
+                (from_arrays - x).abs() < 1e-9,
+                "{name}: {from_arrays} vs {x}"
+            );
+        }
+    }
+}
