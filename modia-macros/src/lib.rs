@@ -274,7 +274,8 @@ fn compile_block(
     input: &proc_macro2::TokenStream,
     site: &str,
 ) -> syn::Result<proc_macro2::TokenStream> {
-    let (library, unresolved) = flatten::Library::build(block, site)?;
+    let specialised = flatten::Library::specialise(block, site)?;
+    let (library, unresolved) = flatten::Library::build(block, site, &specialised)?;
     let mut errors = diag::Errors::default();
     for path in unresolved.iter().filter(|p| !names_a_macro(p)) {
         let shown = quote::ToTokens::to_token_stream(path)

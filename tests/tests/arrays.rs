@@ -3,7 +3,9 @@
 //! equations, reductions and arrays of components, against analytic
 //! solutions and against the same models written scalar by hand.
 
-use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Inductor, Resistor};
+use modia_runtime::library::electrical::{
+    Capacitor, ConstantVoltage, Ground, Inductor, Pin, Resistor,
+};
 use modia_runtime::{Model, Options, Simulation, model};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
@@ -216,4 +218,142 @@ fn the_ladder_from_arrays_is_the_scalar_ladder_and_the_matrix_exponential() {
             );
         }
     }
+}
+
+model! {
+    /// A cell as an RC equivalent circuit: open-circuit voltage `E`, series
+    /// resistance `R0` and a polarisation pair `R1 ∥ C1`; `i` is the
+    /// discharge current (out of `p`).
+    pub model Cell {
+        p: Pin; n: Pin;
+        param E = 3.7, R0 = 0.01, R1 = 0.02, C1 = 100.0;
+        var v, i, v1(init = 0.0);
+        equations {
+            v = p.v - n.v; i = n.i; p.i + n.i = 0;
+            C1 * der(v1) = i - v1 / R1;
+            v = E - R0 * i - v1;
+        }
+    }
+
+    /// `N` cells in series, their voltages and polarisation resistances
+    /// as arrays handed to the cells element by element.
+    pub model Stack {
+        const N = 10;
+        p: Pin; n: Pin;
+        param E[N] = 3.6, R1[N] = 0.02;
+        cell: [Cell(E = E, R1 = R1, C1 = 100.0); N];
+        equations {
+            connect(n, cell[1].n);
+            for k in 1..=N - 1 { connect(cell[k].p, cell[k + 1].n); }
+            connect(cell[N].p, p);
+        }
+    }
+
+    /// Ten cells on a load, the first cell worn (a larger `R0`).
+    pub model Pack {
+        s: Stack(E = [3.60, 3.61, 3.62, 3.63, 3.64, 3.65, 3.66, 3.67, 3.68, 3.69],
+                 R1 = [0.020, 0.021, 0.022, 0.023, 0.024, 0.025, 0.026, 0.027, 0.028, 0.029],
+                 cell[1](R0 = 0.05));
+        load: Resistor(R = 2.0); ground: Ground;
+        connect(s.n, ground.p, load.n);
+        connect(s.p, load.p);
+    }
+
+    /// Four cells of the same stack: its constant overridden.
+    pub model SmallPack {
+        s: Stack(N = 4, E = 3.7);
+        load: Resistor(R = 1.0); ground: Ground;
+        connect(s.n, ground.p, load.n);
+        connect(s.p, load.p);
+    }
+}
+
+/// The pack's ODE by hand: one current `I = (ΣE - Σv1) / (R_load + ΣR0)`
+/// through every cell, `C1 v1_k' = I - v1_k / R1_k`; RK4 with step `dt`.
+fn pack_by_hand(e: &[f64], r0: &[f64], r1: &[f64], load: f64, t1: f64) -> Vec<f64> {
+    let current = |v1: &[f64]| {
+        (e.iter().sum::<f64>() - v1.iter().sum::<f64>()) / (load + r0.iter().sum::<f64>())
+    };
+    let rate = |v1: &[f64]| -> Vec<f64> {
+        let i = current(v1);
+        v1.iter()
+            .zip(r1)
+            .map(|(v, r)| (i - v / r) / 100.0)
+            .collect()
+    };
+    let dt = 1e-3;
+    let mut v1 = vec![0.0; e.len()];
+    for _ in 0..(t1 / dt).round() as usize {
+        let step = |v: &[f64], k: &[f64], h: f64| -> Vec<f64> {
+            v.iter().zip(k).map(|(v, k)| v + h * k).collect()
+        };
+        let k1 = rate(&v1);
+        let k2 = rate(&step(&v1, &k1, dt / 2.0));
+        let k3 = rate(&step(&v1, &k2, dt / 2.0));
+        let k4 = rate(&step(&v1, &k3, dt));
+        for j in 0..v1.len() {
+            v1[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+    }
+    v1
+}
+
+#[test]
+fn a_pack_of_cell_arrays_is_its_hand_written_ode() {
+    let t1 = 5.0;
+    let sol = Simulation::new(Pack).simulate(0.0, t1, &tight()).unwrap();
+    let e: Vec<f64> = (0..10).map(|k| 3.60 + 0.01 * k as f64).collect();
+    let r1: Vec<f64> = (0..10).map(|k| 0.020 + 0.001 * k as f64).collect();
+    let mut r0 = vec![0.01; 10];
+    r0[0] = 0.05;
+    let v1 = pack_by_hand(&e, &r0, &r1, 2.0, t1);
+    for k in 1..=10 {
+        let simulated = sol.at(&format!("s.cell[{k}].v1"), t1).unwrap();
+        assert!(
+            (simulated - v1[k - 1]).abs() < 1e-9,
+            "cell {k}: {simulated} vs {}",
+            v1[k - 1]
+        );
+    }
+    let current = (e.iter().sum::<f64>() - v1.iter().sum::<f64>()) / (2.0 + r0.iter().sum::<f64>());
+    assert!((sol.at("load.i", t1).unwrap() - current).abs() < 1e-9);
+
+    // `Stack(N = 4)`: four cells, the fill `E = 3.7` in each.
+    let small = Simulation::new(SmallPack)
+        .simulate(0.0, t1, &tight())
+        .unwrap();
+    let v1 = pack_by_hand(&[3.7; 4], &[0.01; 4], &[0.02; 4], 1.0, t1);
+    for k in 1..=4 {
+        let simulated = small.at(&format!("s.cell[{k}].v1"), t1).unwrap();
+        assert!((simulated - v1[k - 1]).abs() < 1e-9, "cell {k}");
+    }
+    assert!(small.get("s.cell[5].v1").is_none());
+    assert_eq!(SmallPack::STATES.len(), 4);
+}
+
+#[test]
+fn elements_are_named_as_in_modelica() {
+    assert!(Pack::PARAMETERS.contains(&"s.E[3]"));
+    assert!(Pack::PARAMETERS.contains(&"s.cell[3].R0"));
+    let mut sim = Simulation::new(Pack);
+    sim.set("s.E[2]", 4.0).unwrap();
+    let p = sim.parameters();
+    let at = |name: &str| Pack::PARAMETERS.iter().position(|n| *n == name).unwrap();
+    assert_eq!(p[at("s.E[2]")], 4.0);
+    // The cell's parameter follows the stack's array element.
+    assert_eq!(p[at("s.cell[2].E")], 4.0);
+    assert_eq!(p[at("s.cell[1].R0")], 0.05);
+    let err = sim.set("s.E[11]", 1.0).unwrap_err().to_string();
+    assert!(
+        err.starts_with("unknown parameter `s.E[11]`; valid parameter names: "),
+        "{err}"
+    );
+    assert!(err.contains(" s.E[10], "), "{err}");
+    let sol = sim.simulate(0.0, 0.1, &tight()).unwrap();
+    assert_eq!(sol["s.cell[3].v1"].len(), sol.len());
+    let err = sol.at("s.cell[11].v1", 0.1).unwrap_err().to_string();
+    assert!(
+        err.contains("unknown variable `s.cell[11].v1`") && err.contains("s.cell[10].v1"),
+        "{err}"
+    );
 }

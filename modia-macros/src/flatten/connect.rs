@@ -328,7 +328,7 @@ mod tests {
             model RC { r: R; }
             model Top { rc: RC; a: R; connect(a.p, rc.r.p); }";
         let block: crate::syntax::ModelBlock = syn::parse_str(src).unwrap();
-        let (lib, _) = crate::flatten::Library::build(&block, "s").unwrap();
+        let (lib, _) = crate::flatten::Library::build(&block, "s", &[]).unwrap();
         let errors: Vec<String> = crate::flatten::flatten_entry(&lib, 3)
             .unwrap_err()
             .into_iter()

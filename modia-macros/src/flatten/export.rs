@@ -101,7 +101,7 @@ mod tests {
             "connector Pin { potential v; flow i; } model Other { var x; } pub model R { p: Pin; }",
         )
         .unwrap();
-        let (lib, _) = Library::build(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &[]).unwrap();
         let text = exports(&lib, 2).to_string();
         assert!(
             text.contains(&format!("macro_rules ! __modia_{}", lib.entries[2].key)),

@@ -244,7 +244,7 @@ mod tests {
 
     fn merged_texts(src: &str, model: usize) -> Result<Vec<String>, Vec<String>> {
         let block: ModelBlock = syn::parse_str(src).unwrap();
-        let (lib, _) = Library::build(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &[]).unwrap();
         let mut errors = Errors::default();
         let m = merge(&lib, model, &mut errors);
         let texts = m

@@ -200,7 +200,7 @@ impl<'a> Walker<'_, 'a, '_> {
         for (i, p) in pending.iter().enumerate() {
             latest.insert(p.key(), i);
         }
-        let take = |key: &str, used: &mut Vec<bool>| -> Option<Value<'a>> {
+        let take_exact = |key: &str, used: &mut Vec<bool>| -> Option<Value<'a>> {
             let i = *latest.get(key)?;
             for (j, p) in pending.iter().enumerate() {
                 if p.key() == key {
@@ -208,6 +208,25 @@ impl<'a> Walker<'_, 'a, '_> {
                 }
             }
             Some(pending[i].value())
+        };
+        // An element `k__2` (or `x__2.init`) takes its own modification, or
+        // its element of one of the whole array (`k = [..]`, `x(init = [..])`).
+        let take = |key: &str, used: &mut Vec<bool>| -> Option<Value<'a>> {
+            if let Some(value) = take_exact(key, used) {
+                return Some(value);
+            }
+            let (name, attr) = key.split_once('.').map_or((key, ""), |(n, a)| (n, a));
+            let (array, indices) = crate::syntax::arrays::element(name)?;
+            let whole = if attr.is_empty() {
+                array.to_owned()
+            } else {
+                format!("{array}.{attr}")
+            };
+            let value = take_exact(&whole, used)?;
+            Some(Value {
+                expr: element_of(value.expr, &indices),
+                site: value.site,
+            })
         };
         let span_of = |ident: &Ident| anchor.map_or(ident.span(), |c| c.name.span());
 
@@ -283,9 +302,15 @@ impl<'a> Walker<'_, 'a, '_> {
                     });
                 }
             }
-            let Some(ty) = self.lib.resolve(from, &c.ty) else {
+            let Some(ty) = self.lib.component_type(from, c) else {
                 continue;
             };
+            // Constants were given by specialising the type.
+            let consts = &self.lib.entries[ty].def.consts;
+            down.retain(|p| {
+                let rest = p.rest();
+                !(rest.len() == 1 && consts.iter().any(|k| rest[0] == k.name))
+            });
             let child_prefix = format!("{prefix}{}.", c.name);
             let vars_before = self.out.vars.len();
             self.instance(ty, child_prefix, down, anchor.or(Some(c)));
@@ -313,6 +338,17 @@ impl<'a> Walker<'_, 'a, '_> {
                 &site.model,
             ));
         }
+    }
+}
+
+/// Element `indices` of an array literal, or `value` itself for a value
+/// that every element takes.
+fn element_of<'a>(value: &'a Expr, indices: &[usize]) -> &'a Expr {
+    match (value, indices.split_first()) {
+        (Expr::Array(a), Some((&i, rest))) if (1..=a.elems.len()).contains(&i) => {
+            element_of(&a.elems[i - 1], rest)
+        }
+        _ => value,
     }
 }
 

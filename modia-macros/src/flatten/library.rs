@@ -5,6 +5,7 @@
 use crate::diag::Errors;
 use crate::symbolic::DerivativeRule;
 use crate::syntax::{ModelBlock, ModelDef};
+use proc_macro2::TokenStream;
 use quote::ToTokens;
 use std::collections::HashMap;
 use syn::Path;
@@ -15,6 +16,29 @@ pub struct Library<'a> {
     pub entries: Vec<Entry<'a>>,
     /// The block's `derivative` rules, for every model it compiles.
     pub derivatives: Vec<DerivativeRule>,
+    /// Components whose modifications override constants of their type
+    /// (`L: Line(N = 50)`): (entry, component name) → the entry of the
+    /// type specialised to those values.
+    specialised: HashMap<(usize, String), usize>,
+}
+
+/// A definition specialised to other values of its constants: the
+/// definition as written parsed again with `overrides`.
+pub struct Specialised {
+    /// The key of the definition it specialises.
+    origin: String,
+    /// The constants' new values, by name.
+    overrides: Vec<(String, i64)>,
+    /// The specialised definition.
+    def: ModelDef,
+}
+
+/// What a component asks for: its type (by entry) with other constants.
+struct Request {
+    from: usize,
+    component: String,
+    origin: usize,
+    overrides: Vec<(String, i64)>,
 }
 
 /// One definition.
@@ -39,7 +63,11 @@ impl<'a> Library<'a> {
     /// The library of `block`, whose call site is described by `site` (it
     /// makes the keys of local definitions unique), and the references that
     /// still need an import.
-    pub fn build(block: &'a ModelBlock, site: &str) -> syn::Result<(Library<'a>, Unresolved<'a>)> {
+    pub fn build(
+        block: &'a ModelBlock,
+        site: &str,
+        specialised: &'a [Specialised],
+    ) -> syn::Result<(Library<'a>, Unresolved<'a>)> {
         let mut errors = Errors::default();
         let mut entries: Vec<Entry<'a>> = Vec::new();
         let mut by_key: HashMap<String, usize> = HashMap::new();
@@ -117,14 +145,132 @@ impl<'a> Library<'a> {
             }
         }
         let derivatives = super::resolve::derivative_rules(&block.derivatives, &mut errors);
-        let library = Library {
+        let mut library = Library {
             entries,
             derivatives,
+            specialised: HashMap::new(),
         };
         if unresolved.is_empty() {
             library.check_cycles(&mut errors);
         }
+        errors.take()?;
+        library.add_specialised(specialised, &mut errors);
         errors.finish((library, unresolved))
+    }
+
+    /// The definitions that the components of `block` need specialised to
+    /// other values of their constants (also those that the specialised
+    /// definitions need in turn), parsed.
+    pub fn specialise(block: &ModelBlock, site: &str) -> syn::Result<Vec<Specialised>> {
+        let mut done: Vec<Specialised> = Vec::new();
+        loop {
+            let mut errors = Errors::default();
+            let (lib, unresolved) = Library::build(block, site, &done)?;
+            if !unresolved.is_empty() {
+                return Ok(done);
+            }
+            let missing: Vec<(String, Vec<(String, i64)>, TokenStream)> = lib
+                .requests(&mut errors)
+                .into_iter()
+                .filter(|r| lib.find(&done, r).is_none())
+                .map(|r| {
+                    let origin = &lib.entries[r.origin];
+                    (origin.key.clone(), r.overrides, origin.def.tokens.clone())
+                })
+                .collect();
+            errors.take()?;
+            if missing.is_empty() {
+                return Ok(done);
+            }
+            for (origin, overrides, tokens) in missing {
+                if done
+                    .iter()
+                    .any(|d| d.origin == origin && d.overrides == overrides)
+                {
+                    continue;
+                }
+                let def = crate::syntax::reparse(tokens, &overrides)?;
+                done.push(Specialised {
+                    origin,
+                    overrides,
+                    def,
+                });
+            }
+        }
+    }
+
+    /// Every component whose modifications give constants of its type.
+    fn requests(&self, errors: &mut Errors) -> Vec<Request> {
+        let mut out = Vec::new();
+        for (from, entry) in self.entries.iter().enumerate() {
+            for c in &entry.def.components {
+                let Some(origin) = self.resolve(from, &c.ty) else {
+                    continue;
+                };
+                let consts = &self.entries[origin].def.consts;
+                let mut overrides: Vec<(String, i64)> = Vec::new();
+                for m in c.mods.iter().filter(|m| m.target.len() == 1) {
+                    let name = m.target[0].to_string();
+                    if consts.iter().any(|k| k.name == name) {
+                        match crate::syntax::arrays::const_value(entry.def, &m.value) {
+                            Ok(v) => overrides.push((name, v)),
+                            Err(e) => errors.push(e),
+                        }
+                    }
+                }
+                if !overrides.is_empty() {
+                    overrides.sort();
+                    out.push(Request {
+                        from,
+                        component: c.name.to_string(),
+                        origin,
+                        overrides,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The specialisation among `done` that answers `r`.
+    fn find(&self, done: &[Specialised], r: &Request) -> Option<usize> {
+        let key = &self.entries[r.origin].key;
+        done.iter()
+            .position(|d| d.origin == *key && d.overrides == r.overrides)
+    }
+
+    /// Adds the specialised definitions as entries (with the references of
+    /// the definitions they specialise) and points the components at them.
+    fn add_specialised(&mut self, specialised: &'a [Specialised], errors: &mut Errors) {
+        let first = self.entries.len();
+        for d in specialised {
+            let Some(origin) = self.entries[..first].iter().position(|e| e.key == d.origin) else {
+                continue;
+            };
+            let shown: Vec<String> = d.overrides.iter().map(|(n, v)| format!("{n}{v}")).collect();
+            let refs = self.entries[origin].refs.clone();
+            self.entries.push(Entry {
+                key: format!("{}_{}", d.origin, shown.join("_")),
+                def: &d.def,
+                local: false,
+                refs,
+            });
+        }
+        for r in self.requests(errors) {
+            if let Some(j) = self.find(specialised, &r) {
+                let k = first + j;
+                self.specialised.insert((r.from, r.component), k);
+            }
+        }
+    }
+
+    /// The entry of the type of component `c` of entry `from`: its type,
+    /// or the type specialised to the constants it gives.
+    pub fn component_type(&self, from: usize, c: &crate::syntax::Component) -> Option<usize> {
+        match self.specialised.get(&(from, c.name.to_string())) {
+            Some(&k) => Some(k),
+            None => self.resolve(from, &c.ty),
+        }
     }
 
     /// The library of a single definition that refers to no other model.
@@ -138,6 +284,7 @@ impl<'a> Library<'a> {
                 refs: Vec::new(),
             }],
             derivatives: Vec::new(),
+            specialised: HashMap::new(),
         }
     }
 
@@ -295,7 +442,7 @@ mod tests {
             "connector Pin { potential v; flow i; }
              model R { p: Pin; q: lib::Pin; extends other::Base; }",
         );
-        let (lib, unresolved) = Library::build(&b, "site").unwrap();
+        let (lib, unresolved) = Library::build(&b, "site", &[]).unwrap();
         assert_eq!(lib.entries.len(), 2);
         assert!(lib.entries[0].key.starts_with("Pin_"));
         let paths: Vec<String> = unresolved.iter().map(|p| path_key(p)).collect();
@@ -308,8 +455,8 @@ mod tests {
     #[test]
     fn keys_differ_by_site_and_definition() {
         let b = block("model A { var x; } model B { var x; }");
-        let (one, _) = Library::build(&b, "a.rs:1:1").unwrap();
-        let (two, _) = Library::build(&b, "a.rs:9:1").unwrap();
+        let (one, _) = Library::build(&b, "a.rs:1:1", &[]).unwrap();
+        let (two, _) = Library::build(&b, "a.rs:9:1", &[]).unwrap();
         assert_ne!(one.entries[0].key, two.entries[0].key);
         assert_ne!(one.entries[0].key, one.entries[1].key);
     }
@@ -317,7 +464,7 @@ mod tests {
     #[test]
     fn cycles_of_extends_and_containment_are_named() {
         let b = block("model A { extends B; } model B { extends C; } model C { a: A; }");
-        let Err(err) = Library::build(&b, "s") else {
+        let Err(err) = Library::build(&b, "s", &[]) else {
             panic!("a cycle")
         };
         assert!(
@@ -326,7 +473,7 @@ mod tests {
             "{err}"
         );
         let b = block("model A { extends A; }");
-        let Err(err) = Library::build(&b, "s") else {
+        let Err(err) = Library::build(&b, "s", &[]) else {
             panic!("a cycle")
         };
         assert!(
@@ -344,7 +491,7 @@ mod tests {
              }
              model Top { r: lib::R; }",
         );
-        let (lib, unresolved) = Library::build(&b, "s").unwrap();
+        let (lib, unresolved) = Library::build(&b, "s", &[]).unwrap();
         assert!(unresolved.is_empty());
         let r: Path = syn::parse_str("lib::R").unwrap();
         let k = lib.resolve(0, &r).unwrap();
@@ -359,7 +506,7 @@ mod tests {
             "model M { var x; equations { der(x) = -x; } }
              derivative my::f(a, b) = [2 * a, cos(b)];",
         );
-        let (lib, _) = Library::build(&b, "site").unwrap();
+        let (lib, _) = Library::build(&b, "site", &[]).unwrap();
         assert_eq!(lib.derivatives.len(), 1);
         use crate::symbolic::{BinOp, Expr, Func};
         assert_eq!(
@@ -371,7 +518,7 @@ mod tests {
         );
         let messages = |src: &str| -> Vec<String> {
             let b = block(src);
-            match Library::build(&b, "site") {
+            match Library::build(&b, "site", &[]) {
                 Ok(_) => Vec::new(),
                 Err(e) => e.into_iter().map(|e| e.to_string()).collect(),
             }

@@ -31,7 +31,7 @@ pub fn is_simulated(lib: &Library, k: usize) -> bool {
     let merged = extends::merge(lib, k, &mut crate::diag::Errors::default());
     merged.kind == crate::syntax::DefKind::Model
         && merged.components.iter().all(|&(from, c)| {
-            lib.resolve(from, &c.ty)
+            lib.component_type(from, c)
                 .is_none_or(|t| lib.entries[t].def.kind != crate::syntax::DefKind::Connector)
         })
 }

@@ -1159,7 +1159,7 @@ mod tests {
              model Top { r: Inductor; var a, b, c; equations { a = r.zz; b = r.p.w; c = s.v; r.u = r; } }",
         )
         .unwrap();
-        let (lib, _) = Library::build(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &[]).unwrap();
         let msgs: Vec<String> = flatten_entry(&lib, 2)
             .unwrap_err()
             .into_iter()

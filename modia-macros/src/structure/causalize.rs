@@ -737,7 +737,7 @@ mod tests {
         let run = |circuit: &str| {
             let src = format!("{parts} model Circuit {{ S: Source; R: Res; C: Cap; {circuit} }}");
             let block: ModelBlock = syn::parse_str(&src).unwrap();
-            let (lib, _) = crate::flatten::Library::build(&block, "s").unwrap();
+            let (lib, _) = crate::flatten::Library::build(&block, "s", &[]).unwrap();
             let flat = crate::flatten::flatten_entry(&lib, 6).unwrap();
             causalize(&flat, &[]).map(|_| ())
         };

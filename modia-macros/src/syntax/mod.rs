@@ -14,4 +14,5 @@ pub use ast::{
     Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause,
 };
 pub use check::check;
+pub use parse::reparse;
 pub use precedence::reassociate;

@@ -104,9 +104,15 @@ impl Parse for ModelDef {
     }
 }
 
+/// The definition as written in `tokens` (a [`ModelDef::tokens`]), parsed
+/// again with its constants overridden by `overrides`.
+pub fn reparse(tokens: TokenStream, overrides: &[(String, i64)]) -> syn::Result<ModelDef> {
+    (|input: ParseStream| parse_def(input, overrides)).parse2(tokens)
+}
+
 /// A definition with its constants overridden by `overrides` (name and
 /// value, as a component's modifications give them), scalarised.
-pub fn parse_def(input: ParseStream, overrides: &[(String, i64)]) -> syn::Result<ModelDef> {
+fn parse_def(input: ParseStream, overrides: &[(String, i64)]) -> syn::Result<ModelDef> {
     let begin = input.cursor();
     let attrs = input.call(Attribute::parse_outer)?;
     let vis: Visibility = input.parse()?;

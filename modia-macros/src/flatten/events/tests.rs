@@ -6,7 +6,7 @@ use crate::syntax::ModelBlock;
 /// The last definition of `src`, flattened, with its events lowered.
 fn lowered(src: &str) -> syn::Result<FlatModel> {
     let block: ModelBlock = syn::parse_str(src).unwrap();
-    let (lib, _) = Library::build(&block, "test").unwrap();
+    let (lib, _) = Library::build(&block, "test", &[]).unwrap();
     lower_events(crate::flatten::flatten_entry(&lib, block.models.len() - 1)?)
 }
 

@@ -15,7 +15,7 @@ use super::ast::{ConstDecl, EquationItem, ModelDef, VarAttr};
 use crate::diag::Errors;
 use consts::Env;
 use expand::{Decls, Scalariser, Value, index_tuples, size_text};
-pub use names::{demangle, has_mangled, mangle};
+pub use names::{demangle, element, has_mangled, mangle};
 use quote::ToTokens;
 use syn::{Expr, Ident};
 pub use tokens::rewrite_tokens;
@@ -121,6 +121,16 @@ fn constants(
         });
     }
     env
+}
+
+/// The value of the integer constant expression `e` written in `def`
+/// (a modification that gives a constant of a component's type).
+pub fn const_value(def: &ModelDef, e: &Expr) -> syn::Result<i64> {
+    let mut env = Env::default();
+    for c in &def.consts {
+        env.bind(&c.name.to_string(), c.value);
+    }
+    env.require(e, "a constant of a component")
 }
 
 /// Declared names of the inner form of elements are refused.

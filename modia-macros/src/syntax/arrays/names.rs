@@ -26,6 +26,16 @@ fn split(ident: &str) -> Option<(&str, &str)> {
     ok.then_some((base, rest))
 }
 
+/// The array and the indices (1-based) of an element's identifier.
+pub fn element(ident: &str) -> Option<(&str, Vec<usize>)> {
+    let (base, rest) = split(ident)?;
+    let indices = rest
+        .split('_')
+        .map(|i| i.parse().ok())
+        .collect::<Option<_>>()?;
+    Some((base, indices))
+}
+
 /// `text` with every element identifier in Modelica form: `C__3.v` reads
 /// `C[3].v`, `der(A__1_2)` reads `der(A[1,2])`.
 pub fn demangle(text: &str) -> String {
@@ -80,6 +90,8 @@ mod tests {
             assert!(!is_reserved(plain), "{plain}");
         }
         assert!(is_reserved("x__3"));
+        assert_eq!(element("A__1_2"), Some(("A", vec![1, 2])));
+        assert_eq!(element("A_1"), None);
         assert!(has_mangled("`T__1` is unknown"));
     }
 }
