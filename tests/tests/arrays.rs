@@ -3,10 +3,11 @@
 //! equations, reductions and arrays of components, against analytic
 //! solutions and against the same models written scalar by hand.
 
+use modia_runtime::ann::{Activation, Mlp};
 use modia_runtime::library::electrical::{
     Capacitor, ConstantVoltage, Ground, Inductor, Pin, Resistor,
 };
-use modia_runtime::{Model, Options, Simulation, model};
+use modia_runtime::{CheckpointMse, Method, Model, Options, Simulation, Wrt, model};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
@@ -356,4 +357,73 @@ fn elements_are_named_as_in_modelica() {
         err.contains("unknown variable `s.cell[11].v1`") && err.contains("s.cell[10].v1"),
         "{err}"
     );
+}
+
+model! {
+    /// Four cells in a row, cooled by a law of all their temperatures that
+    /// a slot takes over: its inputs are the whole array.
+    pub model CooledRow {
+        const N = 4;
+        param G = 0.5, h = 0.2;
+        var T[N](init = [1.0, 0.8, 0.6, 0.4]), q;
+        equations {
+            #[replace_with_ann(cooling, inputs = [T[1:N]])]
+            q = h * sum(T);
+            for i in 1..=N {
+                if i == 1 { der(T[i]) = G * (0.0 - T[i]) - q; }
+                else { der(T[i]) = G * (T[i - 1] - T[i]) - q; }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_slot_on_an_array_has_one_input_per_element_and_its_weight_gradient_is_right() {
+    let slot = CooledRow.structure().slot("cooling").unwrap().clone();
+    assert_eq!(slot.inputs, ["T[1]", "T[2]", "T[3]", "T[4]"]);
+    let net = Mlp::new(&[4, 3, 1], &[Activation::Tanh, Activation::Identity])
+        .unwrap()
+        .with_seed(3);
+    let mut sim = Simulation::with_slots(CooledRow, (net,)).unwrap();
+    let n = CooledRow::PARAMETERS.len();
+    let weights = sim.weights().to_vec();
+    assert_eq!(weights.len(), 4 * 3 + 3 + 3 + 1);
+    let loss = CheckpointMse::new(
+        &["T[1]", "T[4]"],
+        vec![0.5, 1.0, 2.0],
+        vec![vec![0.5, 0.2]; 3],
+    )
+    .unwrap();
+    let opts = Options::default().rtol(1e-11).atol(1e-13);
+    let wrt = Wrt::param_range(n..n + weights.len());
+    let value_at = |sim: &Simulation<CooledRow, (Mlp,)>| {
+        let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+        prob.gradient(&loss, &Wrt::params(&["G"]), Method::Forward { width: 1 })
+            .unwrap()
+            .value
+    };
+    let gradient = sim
+        .problem(0.0, 2.0, &opts)
+        .unwrap()
+        .gradient(&loss, &wrt, Method::Adjoint)
+        .unwrap()
+        .gradient;
+    let scale = gradient.iter().fold(0.0f64, |m, g| m.max(g.abs()));
+    assert!(scale > 1e-6, "{gradient:?}");
+    let eps = 1e-4;
+    for j in 0..weights.len() {
+        let mut w = weights.clone();
+        w[j] += eps;
+        sim.set_weights(&w).unwrap();
+        let up = value_at(&sim);
+        w[j] -= 2.0 * eps;
+        sim.set_weights(&w).unwrap();
+        let down = value_at(&sim);
+        let fd = (up - down) / (2.0 * eps);
+        assert!(
+            (gradient[j] - fd).abs() <= 1e-5 * scale,
+            "weight {j}: adjoint {}, finite differences {fd}",
+            gradient[j]
+        );
+    }
 }

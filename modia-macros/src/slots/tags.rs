@@ -106,7 +106,12 @@ fn parse_tag(input: ParseStream) -> syn::Result<Parsed> {
         .iter()
         .map(|e| {
             dotted(e)
-                .map(|n| (n, syn::spanned::Spanned::span(e)))
+                .map(|n| {
+                    (
+                        crate::syntax::arrays::demangle(&n),
+                        syn::spanned::Spanned::span(e),
+                    )
+                })
                 .ok_or_else(|| syn::Error::new_spanned(e, "expected a variable or parameter name"))
         })
         .collect::<syn::Result<_>>()?;

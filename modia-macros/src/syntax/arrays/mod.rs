@@ -67,6 +67,14 @@ pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -
     expand_params(def, &s, &decls, &mut errors);
     expand_components(def, &s, &decls, &mut errors);
     let unrolled = unroll::unroll(raw.items, &s, &mut errors);
+    for tag in &mut def.tags {
+        for attr in &mut tag.attrs {
+            match unroll::slot_inputs(attr, &s) {
+                Ok(a) => *attr = a,
+                Err(e) => errors.push(e),
+            }
+        }
+    }
     def.equations = unrolled.equations;
     def.connects = unrolled.connects;
     for when in &mut def.whens {

@@ -25,7 +25,9 @@ pub fn unroll(items: Vec<EquationItem>, s: &Scalariser, errors: &mut Errors) -> 
     let mut out = Unrolled::default();
     for item in items {
         match item {
-            EquationItem::Equation(eq) if !s.changes(&eq.lhs) && !s.changes(&eq.rhs) => {
+            EquationItem::Equation(eq)
+                if !s.changes(&eq.lhs) && !s.changes(&eq.rhs) && !has_slot(&eq.attrs) =>
+            {
                 out.equations.push(eq)
             }
             other => items_into(std::slice::from_ref(&other), s, false, &mut out, errors),
@@ -120,13 +122,25 @@ fn equation(eq: &Equation, s: &Scalariser, in_loop: bool, out: &mut Unrolled, er
     // A named equation that stands for several scalar ones names them
     // `n[1]`, `n[2]`, ... in the order they are unrolled.
     let numbered = in_loop || pairs.len() > 1;
+    let attrs = match eq
+        .attrs
+        .iter()
+        .map(|a| slot_inputs(a, s))
+        .collect::<syn::Result<Vec<_>>>()
+    {
+        Ok(attrs) => attrs,
+        Err(e) => {
+            errors.push(e);
+            return;
+        }
+    };
     for (lhs, rhs) in pairs {
         let attrs = if numbered {
             let k = out.counts.entry(eq as *const Equation).or_default();
             *k += 1;
-            eq.attrs.iter().map(|a| numbered_name(a, *k)).collect()
+            attrs.iter().map(|a| numbered_name(a, *k)).collect()
         } else {
-            eq.attrs.clone()
+            attrs.clone()
         };
         out.equations.push(Equation {
             attrs,
@@ -135,6 +149,49 @@ fn equation(eq: &Equation, s: &Scalariser, in_loop: bool, out: &mut Unrolled, er
             tokens: eq.tokens.clone(),
         });
     }
+}
+
+/// Whether `attrs` tag a slot.
+fn has_slot(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| a.path().is_ident("replace_with_ann"))
+}
+
+/// `#[replace_with_ann(slot, inputs = [..])]` with its inputs scalarised
+/// (`T[1:N]` becomes `T__1, ..., T__N`); other attributes, and slot
+/// attributes of another form (which the slot pass reports), as they are.
+pub fn slot_inputs(attr: &syn::Attribute, s: &Scalariser) -> syn::Result<syn::Attribute> {
+    use syn::parse::{ParseStream, Parser};
+    let syn::Meta::List(list) = &attr.meta else {
+        return Ok(attr.clone());
+    };
+    if !attr.path().is_ident("replace_with_ann") {
+        return Ok(attr.clone());
+    }
+    let tokens = super::rewrite_tokens(list.tokens.clone());
+    let parsed = (|input: ParseStream| {
+        let slot: Ident = input.parse()?;
+        input.parse::<syn::Token![,]>()?;
+        let key: Ident = input.parse()?;
+        input.parse::<syn::Token![=]>()?;
+        let inputs: syn::ExprArray = input.parse()?;
+        Ok((slot, key, inputs))
+    })
+    .parse2(tokens);
+    let Ok((slot, key, inputs)) = parsed else {
+        return Ok(attr.clone());
+    };
+    let mut names = Vec::new();
+    for e in &inputs.elems {
+        match s.value(e)? {
+            Value::Scalar(x) => names.push(x),
+            Value::Array(_, xs) => names.extend(xs),
+        }
+    }
+    let mut out = attr.clone();
+    if let syn::Meta::List(list) = &mut out.meta {
+        list.tokens = quote::quote!(#slot, #key = [#(#names),*]);
+    }
+    Ok(out)
 }
 
 /// `#[name(n)]` or `#[replaces(n)]` with `n` numbered `k`; other
