@@ -8,6 +8,8 @@
 #   - the time of the whole build of the crate (wall clock, cargo included);
 #   - the simulation of 0..1 s (Tsit5, default tolerances) in the built binary.
 # With MODIA_TIME_PASSES=1 the macro also prints the time of each of its passes.
+# With ARRAYS=1 the ladder is written with arrays (`const N`, arrays of
+# components and a for-equation: the same model, scalarised by the macro).
 #
 # Usage: tests/bench/rc_ladder.sh [N...]          (default: 10 100 1000)
 #   PROFILE=dev|release (default dev; dependencies at opt-level 2 in both,
@@ -39,12 +41,32 @@ opt-level = 2
 lto = false
 TOML
 
+# The model of an N-section ladder written with arrays.
+gen_arrays() {
+  local n=$1
+  cat <<RS
+model! { pub model Ladder {
+  const N = $n;
+  V: ConstantVoltage(V = 1.0); ground: Ground;
+  R: [Resistor(R = 1.0); N]; C: [Capacitor(C = 1.0); N];
+  equations {
+    connect(V.n, ground.p); connect(V.p, R[1].p);
+    for k in 1..=N {
+      connect(R[k].n, C[k].p); connect(C[k].n, ground.p);
+      if k < N { connect(R[k].n, R[k + 1].p); }
+    }
+  }
+} }
+RS
+}
+
 # The crate of an N-section ladder.
 gen() {
   local n=$1
   {
     echo 'use modia_runtime::library::electrical::{Capacitor, ConstantVoltage, Ground, Resistor};'
     echo 'use modia_runtime::{Model, Options, Simulation, model};'
+    if [ -n "${ARRAYS:-}" ]; then gen_arrays "$n"; else
     echo 'model! { pub model Ladder {'
     echo '  V: ConstantVoltage(V = 1.0); ground: Ground;'
     for ((k = 1; k <= n; k++)); do echo "  R$k: Resistor(R = 1.0); C$k: Capacitor(C = 1.0);"; done
@@ -54,6 +76,7 @@ gen() {
       if ((k < n)); then echo "  connect(R$k.n, R$((k + 1)).p);"; fi
     done
     echo '} }'
+    fi
     cat <<'RS'
 fn main() {
     let sim = Simulation::new(Ladder);
@@ -81,6 +104,7 @@ fn main() {
 }
 RS
   } > "$work/src/main.rs"
+  if [ -n "${ARRAYS:-}" ]; then sed -i 's/"C1\.v"/"C[1].v"/' "$work/src/main.rs"; fi
 }
 
 flag=()
