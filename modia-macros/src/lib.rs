@@ -172,7 +172,7 @@ fn element_names(err: syn::Error) -> syn::Error {
             errors.push(e);
         }
     }
-    errors.take().err().expect("at least one error")
+    errors.take().expect_err("at least one error")
 }
 
 /// Where this invocation stands, which makes the keys of its definitions

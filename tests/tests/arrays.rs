@@ -379,7 +379,7 @@ model! {
 
 #[test]
 fn a_slot_on_an_array_has_one_input_per_element_and_its_weight_gradient_is_right() {
-    let slot = CooledRow.structure().slot("cooling").unwrap().clone();
+    let slot = *CooledRow.structure().slot("cooling").unwrap();
     assert_eq!(slot.inputs, ["T[1]", "T[2]", "T[3]", "T[4]"]);
     let net = Mlp::new(&[4, 3, 1], &[Activation::Tanh, Activation::Identity])
         .unwrap()

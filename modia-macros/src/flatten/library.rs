@@ -33,6 +33,10 @@ pub struct Specialised {
     def: ModelDef,
 }
 
+/// A specialisation still to parse: the key of the definition, the
+/// constants, the definition as written.
+type Missing = (String, Vec<(String, i64)>, TokenStream);
+
 /// What a component asks for: its type (by entry) with other constants.
 struct Request {
     from: usize,
@@ -169,7 +173,7 @@ impl<'a> Library<'a> {
             if !unresolved.is_empty() {
                 return Ok(done);
             }
-            let missing: Vec<(String, Vec<(String, i64)>, TokenStream)> = lib
+            let missing: Vec<Missing> = lib
                 .requests(&mut errors)
                 .into_iter()
                 .filter(|r| lib.find(&done, r).is_none())

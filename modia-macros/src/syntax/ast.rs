@@ -176,7 +176,7 @@ pub struct RawConnect {
 #[derive(Debug)]
 pub enum EquationItem {
     /// `lhs = rhs;`, scalar or on whole arrays.
-    Equation(Equation),
+    Equation(Box<Equation>),
     /// `connect(..);`
     Connect(RawConnect),
     /// `for i in a..=b { items }`.

@@ -301,7 +301,7 @@ fn parse_equation_items(
         } else if input.peek(Token![if]) && input.fork().parse::<Equation>().is_err() {
             items.push(EquationItem::If(parse_if(input, whens)?));
         } else {
-            items.push(EquationItem::Equation(input.parse()?));
+            items.push(EquationItem::Equation(Box::new(input.parse()?)));
         }
     }
     Ok(items)

@@ -521,10 +521,11 @@ impl Scalariser<'_> {
                 )),
             };
         }
-        if call_is(c, "div") && c.args.len() == 2 {
-            if let Ok(v) = self.env.eval(e) {
-                return Ok(Value::Scalar(int_expr(v, e.span())));
-            }
+        if call_is(c, "div")
+            && c.args.len() == 2
+            && let Ok(v) = self.env.eval(e)
+        {
+            return Ok(Value::Scalar(int_expr(v, e.span())));
         }
         let args = c
             .args

@@ -28,7 +28,7 @@ pub fn unroll(items: Vec<EquationItem>, s: &Scalariser, errors: &mut Errors) -> 
             EquationItem::Equation(eq)
                 if !s.changes(&eq.lhs) && !s.changes(&eq.rhs) && !has_slot(&eq.attrs) =>
             {
-                out.equations.push(eq)
+                out.equations.push(*eq)
             }
             other => items_into(std::slice::from_ref(&other), s, false, &mut out, errors),
         }
