@@ -492,6 +492,39 @@ mod tests {
     }
 
     #[test]
+    fn arrays_of_ports_connect_element_by_element() {
+        let block: ModelBlock = syn::parse_str(
+            "model Bus { const N = 2; P: [Pin; N]; R: [Resistor; N]; n: Pin;
+               equations { connect(P, R.p); for k in 1..=N { connect(R[k].n, n); } } }",
+        )
+        .unwrap();
+        let ends: Vec<String> = block.models[0]
+            .connects
+            .iter()
+            .map(|c| {
+                let ends: Vec<String> = c
+                    .ends
+                    .iter()
+                    .map(|e| {
+                        e.iter()
+                            .map(|i| super::demangle(&i.to_string()))
+                            .collect::<Vec<_>>()
+                            .join(".")
+                    })
+                    .collect();
+                ends.join(" ~ ")
+            })
+            .collect();
+        assert_eq!(
+            ends,
+            ["P[1] ~ R[1].p", "P[2] ~ R[2].p", "R[1].n ~ n", "R[2].n ~ n"]
+        );
+        let err =
+            error("model Bus { P: [Pin; 2]; R: [Resistor; 3]; equations { connect(P, R.p); } }");
+        assert!(err.starts_with("size mismatch in `connect`"), "{err}");
+    }
+
+    #[test]
     fn errors_point_at_what_is_wrong() {
         let with = |eq: &str| {
             error(&format!(
