@@ -10,6 +10,9 @@
 # With MODIA_TIME_PASSES=1 the macro also prints the time of each of its passes.
 # With ARRAYS=1 the ladder is written with arrays (`const N`, arrays of
 # components and a for-equation: the same model, scalarised by the macro).
+# With CHECK=1 the crate is only checked (`cargo rustc --profile check`: no
+# code generation, no simulation), which times the macro at sizes whose
+# full build takes too long.
 #
 # Usage: tests/bench/rc_ladder.sh [N...]          (default: 10 100 1000)
 #   PROFILE=dev|release (default dev; dependencies at opt-level 2 in both,
@@ -117,6 +120,15 @@ cargo build "${flag[@]}" -q
 echo "profile $profile, $(nproc) cores, $(rustc --version)"
 for n in ${@:-10 100 1000}; do
   gen "$n"
+  if [ -n "${CHECK:-}" ]; then
+    start=$(date +%s.%N)
+    log=$(cargo rustc --profile check -q -- -Z time-passes 2>&1)
+    check=$(echo "$(date +%s.%N) - $start" | bc)
+    expand=$(awk '$1=="time:" && $NF=="expand_crate" {gsub(";","",$2); print $2}' <<<"$log")
+    if [ -n "${MODIA_TIME_PASSES:-}" ]; then grep '^modia' <<<"$log" || true; fi
+    printf 'N=%s: macro expansion %ss, check %.2fs\n' "$n" "$expand" "$check"
+    continue
+  fi
   start=$(date +%s.%N)
   log=$(cargo rustc "${flag[@]}" -q -- -Z time-passes 2>&1)
   build=$(echo "$(date +%s.%N) - $start" | bc)

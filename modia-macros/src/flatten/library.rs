@@ -20,6 +20,8 @@ pub struct Library<'a> {
     /// (`L: Line(N = 50)`): (entry, component name) → the entry of the
     /// type specialised to those values.
     specialised: HashMap<(usize, String), usize>,
+    /// Each entry's references by the text of their path, for [`Library::resolve`].
+    by_path: Vec<HashMap<String, usize>>,
 }
 
 /// A definition specialised to other values of its constants: the
@@ -149,10 +151,12 @@ impl<'a> Library<'a> {
             }
         }
         let derivatives = super::resolve::derivative_rules(&block.derivatives, &mut errors);
+        let by_path = entries.iter().map(paths_of).collect();
         let mut library = Library {
             entries,
             derivatives,
             specialised: HashMap::new(),
+            by_path,
         };
         if unresolved.is_empty() {
             library.check_cycles(&mut errors);
@@ -253,6 +257,7 @@ impl<'a> Library<'a> {
             };
             let shown: Vec<String> = d.overrides.iter().map(|(n, v)| format!("{n}{v}")).collect();
             let refs = self.entries[origin].refs.clone();
+            self.by_path.push(self.by_path[origin].clone());
             self.entries.push(Entry {
                 key: format!("{}_{}", d.origin, shown.join("_")),
                 def: &d.def,
@@ -289,17 +294,13 @@ impl<'a> Library<'a> {
             }],
             derivatives: Vec::new(),
             specialised: HashMap::new(),
+            by_path: vec![HashMap::new()],
         }
     }
 
     /// The entry that `path`, written in entry `from`, refers to.
     pub fn resolve(&self, from: usize, path: &Path) -> Option<usize> {
-        let wanted = path_key(path);
-        self.entries[from]
-            .refs
-            .iter()
-            .find(|(p, _)| path_key(p) == wanted)
-            .map(|&(_, k)| k)
+        self.by_path[from].get(&path_key(path)).copied()
     }
 
     /// The entries that entry `k` depends on, transitively, with `k` last
@@ -370,6 +371,16 @@ impl<'a> Library<'a> {
         stack.pop();
         state[k] = 2;
     }
+}
+
+/// The references of `entry` by the text of their path (the first of
+/// equal paths, which all resolve alike).
+fn paths_of(entry: &Entry) -> HashMap<String, usize> {
+    let mut map = HashMap::new();
+    for (path, k) in &entry.refs {
+        map.entry(path_key(path)).or_insert(*k);
+    }
+    map
 }
 
 /// The model references of a definition: its bases and component types.

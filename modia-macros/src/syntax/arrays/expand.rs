@@ -51,6 +51,15 @@ impl Value {
     }
 }
 
+/// A selection of sizes `dims` (none: one element) of `elems`.
+fn shaped(dims: Vec<usize>, mut elems: Vec<Expr>) -> Value {
+    if dims.is_empty() {
+        Value::Scalar(elems.pop().expect("one element"))
+    } else {
+        Value::Array(dims, elems)
+    }
+}
+
 /// `[..]` literal of `elems` with sizes `dims`.
 fn literal(dims: &[usize], elems: &[Expr]) -> Expr {
     let n: usize = dims[1..].iter().product();
@@ -362,13 +371,37 @@ impl Scalariser<'_> {
     }
 
     fn index(&self, ix: &syn::ExprIndex) -> syn::Result<Value> {
-        let base = self.value(&ix.expr)?;
         let written: Vec<&Expr> = match &*ix.index {
             Expr::Tuple(t) => t.elems.iter().collect(),
             other => vec![other],
         };
-        match base {
-            Value::Array(dims, elems) => self.select(ix, &dims, &elems, &written),
+        // An array of this definition by name: only the selected elements
+        // are named (`x[i]` in a loop costs one name, not `N`).
+        if let Expr::Path(p) = &*ix.expr
+            && let Some(ident) = p.path.get_ident()
+            && self.env.get(&ident.to_string()).is_none()
+            && let Some(dims) = self.decls.arrays.get(&ident.to_string())
+        {
+            let name = ident.to_string();
+            let (out_dims, picked) = self.select(ix, dims, &written)?;
+            let elems = picked
+                .iter()
+                .map(|at| {
+                    let at: Vec<usize> = at.iter().map(|i| i + 1).collect();
+                    ident_expr(&mangle(&name, &at), ident.span())
+                })
+                .collect();
+            return Ok(shaped(out_dims, elems));
+        }
+        match self.value(&ix.expr)? {
+            Value::Array(dims, elems) => {
+                let (out_dims, picked) = self.select(ix, &dims, &written)?;
+                let chosen = picked
+                    .iter()
+                    .map(|at| elems[offset(&dims, at)].clone())
+                    .collect();
+                Ok(shaped(out_dims, chosen))
+            }
             Value::Scalar(s) => {
                 // An array this definition does not declare (a component's,
                 // a base model's): its element by name, checked later.
@@ -407,14 +440,15 @@ impl Scalariser<'_> {
         }
     }
 
-    /// Elements of an array value (`dims`, `elems`) at the written indices.
+    /// The elements of an array of sizes `dims` at the written indices:
+    /// the sizes of the selection (none for one element) and the index
+    /// tuples (0-based) of its elements, row-major.
     fn select(
         &self,
         ix: &syn::ExprIndex,
         dims: &[usize],
-        elems: &[Expr],
         written: &[&Expr],
-    ) -> syn::Result<Value> {
+    ) -> syn::Result<(Vec<usize>, Vec<Vec<usize>>)> {
         let name = shown(&ix.expr);
         if written.len() > dims.len() {
             return Err(syn::Error::new_spanned(
@@ -492,17 +526,7 @@ impl Scalariser<'_> {
                 })
                 .collect();
         }
-        let chosen: Vec<Expr> = picked
-            .iter()
-            .map(|at| elems[offset(dims, at)].clone())
-            .collect();
-        if out_dims.is_empty() {
-            Ok(Value::Scalar(
-                chosen.into_iter().next().expect("one element"),
-            ))
-        } else {
-            Ok(Value::Array(out_dims, chosen))
-        }
+        Ok((out_dims, picked))
     }
 
     fn call(&self, e: &Expr, c: &syn::ExprCall) -> syn::Result<Value> {
