@@ -87,9 +87,10 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             }
         }
     });
+    let print = model.printer();
     let aliases = model.aliases.iter().map(|alias| {
         let name = &alias.name;
-        let value = model.print(&alias.value);
+        let value = print(&alias.value);
         quote!(::modia_runtime::AliasInfo { name: #name, value: #value })
     });
     let model_name = &model.name;

@@ -248,9 +248,15 @@ pub struct FlatEquation {
 impl FlatModel {
     /// `e` as readable text with this model's names.
     pub fn print(&self, e: &Expr) -> String {
+        self.printer()(e)
+    }
+
+    /// What [`FlatModel::print`] does, with the names collected once: for
+    /// printing many expressions (one per alias of a large model).
+    pub fn printer(&self) -> impl Fn(&Expr) -> String + '_ {
         let vars: Vec<String> = self.vars.iter().map(|v| v.name.clone()).collect();
         let params: Vec<String> = self.params.iter().map(|p| p.name.clone()).collect();
-        super::print::print_expr(e, &vars, &params)
+        move |e| super::print::print_expr(e, &vars, &params)
     }
 
     /// The relation `a op b` as readable text with this model's names.
