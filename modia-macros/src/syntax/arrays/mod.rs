@@ -450,6 +450,15 @@ mod tests {
             ["x[1]", "x[2]", "x[3]", "y[1]", "y[2]"]
         );
         assert_eq!(super::shown(&m.vars[1].attrs[0].value), "k__2");
+        let block: ModelBlock = syn::parse_str(
+            "model B { var x[2](init = 1.0); equations { der(x) = [x[2], -9.81];
+               when x[1] < 0 { reinit(x[2], -0.8 * pre(x[2])); } } }",
+        )
+        .unwrap();
+        let when = &block.models[0].whens[0];
+        assert_eq!(super::shown(&when.cond), "x__1 < 0");
+        assert_eq!(super::shown(&when.body[0].target), "x__2");
+        assert_eq!(super::shown(&when.body[0].value), "- 0.8 * pre(x__2)");
         assert_eq!(m.consts[0].value, 3);
         let eqs = equations(
             "model M { param A[2, 2] = [[1, 2], [3, 4]]; var y[2];
