@@ -52,8 +52,8 @@ impl<'a> MergedComponent<'a> {
     /// The entry of its model: the replacing one if it was replaced.
     pub fn model(&self, lib: &Library) -> Option<usize> {
         match self.replaced {
-            Some((from, r)) => lib.resolve(from, &r.ty),
-            None => lib.resolve(self.from, &self.decl.ty),
+            Some((from, r)) => lib.component_type(from, r),
+            None => lib.component_type(self.from, self.decl),
         }
     }
 
@@ -374,7 +374,7 @@ mod tests {
 
     fn merged_texts(src: &str, model: usize) -> Result<Vec<String>, Vec<String>> {
         let block: ModelBlock = syn::parse_str(src).unwrap();
-        let (lib, _) = Library::build(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &[]).unwrap();
         let mut errors = Errors::default();
         let m = merge(&lib, model, &mut errors);
         let texts = m
@@ -485,7 +485,7 @@ mod tests {
     /// The model of each component of entry `k` and its modifications.
     fn components(src: &str, k: usize) -> Result<Vec<(String, Vec<String>)>, Vec<String>> {
         let block: ModelBlock = syn::parse_str(src).unwrap();
-        let (lib, _) = Library::build(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &[]).unwrap();
         let mut errors = Errors::default();
         let m = merge(&lib, k, &mut errors);
         let out = m

@@ -3,6 +3,7 @@
 //! One `Parse` impl per construct; expressions stay `syn::Expr` here and are
 //! checked and resolved by [`crate::flatten`].
 
+pub mod arrays;
 mod ast;
 mod check;
 mod parse;
@@ -13,4 +14,5 @@ pub use ast::{
     Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause,
 };
 pub use check::check;
+pub use parse::reparse;
 pub use precedence::reassociate;
