@@ -260,21 +260,14 @@ fn run(args: &Args) -> Result<(), Box<dyn Error>> {
         }
         None => {
             paper(args, &references, &interrupt, &mut out)?;
-            let mut results = Vec::new();
-            let mut solutions = Vec::new();
-            for variant in &VARIANTS {
-                let (result, sols) = train_variant_into(
-                    variant,
-                    &setup,
-                    &study_dir,
-                    args.resume,
-                    &references,
-                    &interrupt,
-                    &mut out,
-                )?;
-                results.push(result);
-                solutions.push(sols);
-            }
+            let (results, solutions) = train_all(
+                &setup,
+                &study_dir,
+                args.resume,
+                &references,
+                &interrupt,
+                &mut out,
+            )?;
             study_figures(&results, &solutions, &references, &study_dir, &interrupt)?;
             report(&results, &setup, &study_dir, &mut out)?;
             if let Some((first, last)) = args.seeds {
@@ -398,6 +391,26 @@ fn train_variant_into(
         weights.display()
     )?;
     Ok((result, solutions))
+}
+
+/// Every variant trained into `dir` and validated ([`train_variant_into`]).
+fn train_all(
+    setup: &StudySetup,
+    dir: &Path,
+    resume: bool,
+    references: &[Solution],
+    interrupt: &Interrupt,
+    console: &mut impl Write,
+) -> Result<(Vec<VariantResult>, Vec<Validated>), Box<dyn Error>> {
+    let mut results = Vec::new();
+    let mut solutions = Vec::new();
+    for variant in &VARIANTS {
+        let (result, sols) =
+            train_variant_into(variant, setup, dir, resume, references, interrupt, console)?;
+        results.push(result);
+        solutions.push(sols);
+    }
+    Ok((results, solutions))
 }
 
 /// Reads the JSON file `path` into a `T`, naming the file in any error.
@@ -555,19 +568,7 @@ fn seeds(
             source,
         })?;
         let setup = study_setup(args, seed);
-        let mut of_seed = Vec::new();
-        for variant in &VARIANTS {
-            let (result, _) = train_variant_into(
-                variant,
-                &setup,
-                &folder,
-                args.resume,
-                references,
-                interrupt,
-                console,
-            )?;
-            of_seed.push(result);
-        }
+        let (of_seed, _) = train_all(&setup, &folder, args.resume, references, interrupt, console)?;
         runs.push((seed, of_seed));
     }
     let summary = seed_summary(&runs);

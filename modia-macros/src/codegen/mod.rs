@@ -166,18 +166,8 @@ impl<'a> Generator<'a> {
 
     /// Parameters in dependency order, each its override or its default.
     fn resolve_parameters(&self) -> syn::Result<TokenStream> {
-        let order = crate::flatten::parameter_order(self.model)?;
-        let emitter = self.emitter(quote!(f64));
         let n = index(self.model.params.len());
-        let lines = order.iter().map(|&i| {
-            let local = &self.locals.params[i];
-            let default = emitter.scalar(&self.model.params[i].default);
-            let i = index(i);
-            quote! {
-                let #local: f64 = match given[#i] { Some(value) => value, None => #default };
-                params[#i] = #local;
-            }
-        });
+        let lines = self.parameter_lines(quote!(f64), false)?;
         Ok(quote! {
             fn resolve_parameters(&self, given: &[Option<f64>], params: &mut [f64]) {
                 assert!(given.len() == #n && params.len() == #n, "resolve_parameters needs {} entries", #n);
@@ -199,34 +189,14 @@ impl<'a> Generator<'a> {
         if !dependent {
             return Ok(TokenStream::new());
         }
-        let order = crate::flatten::parameter_order(self.model)?;
-        let emitter = self.emitter(quote!(T));
         let n = index(self.model.params.len());
-        let lines = order.iter().map(|&i| {
-            let local = &self.locals.params[i];
-            let default = emitter.scalar(&self.model.params[i].default);
-            let i = index(i);
-            quote! {
-                let #local: T = match given[#i] {
-                    _ if seed == #i => {
-                        let value: T = match given[#i] { Some(value) => <T>::from(value), None => #default };
-                        <T as ::modia_runtime::Scalar>::with_partials(value.re(), &[1.0])
-                    }
-                    Some(value) => <T>::from(value),
-                    None => #default,
-                };
-                params[#i] = #local;
-            }
-        });
+        let lines = self.parameter_lines(quote!(::modia_runtime::__private::Dual64), true)?;
         Ok(quote! {
+            #[allow(non_snake_case)]
             fn parameter_partials(&self, given: &[Option<f64>], seed: usize) -> Vec<(usize, f64)> {
-                #[allow(non_snake_case, unused_variables)]
-                fn resolve<T: ::modia_runtime::Scalar>(given: &[Option<f64>], seed: usize, params: &mut [T]) {
-                    #(#lines)*
-                }
                 assert!(given.len() == #n, "parameter_partials needs {} entries", #n);
                 let mut params = vec![<::modia_runtime::__private::Dual64>::from(0.0); #n];
-                resolve(given, seed, &mut params);
+                #(#lines)*
                 params
                     .iter()
                     .enumerate()
@@ -235,6 +205,36 @@ impl<'a> Generator<'a> {
                     .collect()
             }
         })
+    }
+
+    /// Every parameter in dependency order, in `ty`: its override or its
+    /// default, stored in `params`; with `seeded`, parameter `seed` gets
+    /// the derivative part 1.
+    fn parameter_lines(&self, ty: TokenStream, seeded: bool) -> syn::Result<Vec<TokenStream>> {
+        let order = crate::flatten::parameter_order(self.model)?;
+        let emitter = self.emitter(ty.clone());
+        Ok(order
+            .iter()
+            .map(|&i| {
+                let local = &self.locals.params[i];
+                let default = emitter.scalar(&self.model.params[i].default);
+                let i = index(i);
+                let seed = seeded.then(|| {
+                    quote! {
+                        let #local: #ty = if seed == #i {
+                            <#ty as ::modia_runtime::Scalar>::with_partials(#local.re, &[1.0])
+                        } else {
+                            #local
+                        };
+                    }
+                });
+                quote! {
+                    let #local: #ty = match given[#i] { Some(value) => <#ty>::from(value), None => #default };
+                    #seed
+                    params[#i] = #local;
+                }
+            })
+            .collect())
     }
 
     fn initial_state(&self) -> TokenStream {
