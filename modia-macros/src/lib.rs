@@ -143,9 +143,15 @@ pub(crate) fn compile(
 ) -> Result<proc_macro2::TokenStream, diag::Errors> {
     // The block's trees are parsed, compiled and dropped on this stack.
     stack::entry(|| {
-        syn::parse2::<syntax::ModelBlock>(input.clone())
+        syntax::arrays::take_read_files();
+        let tokens = syn::parse2::<syntax::ModelBlock>(input.clone())
             .and_then(|block| compile_block(&block, &input, site))
-            .map_err(|err| diag::Errors::from(element_names(err)))
+            .map_err(|err| diag::Errors::from(element_names(err)))?;
+        // The tables read with `csv(..)`: included, so that cargo builds
+        // the block again when one changes.
+        let files = syntax::arrays::take_read_files();
+        let files = files.iter().map(|f| f.to_string_lossy().into_owned());
+        Ok(quote::quote! { #tokens #(const _: &[u8] = include_bytes!(#files);)* })
     })
 }
 

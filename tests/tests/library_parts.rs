@@ -1,9 +1,9 @@
 //! Sources, sensors and passive parts of every library domain, each in a
 //! circuit of library parts against its closed-form solution.
 
-use modia_runtime::library::blocks::{Constant, Derivative, PID, Product, Ramp, SecondOrder, Step};
+use modia_runtime::library::blocks::{CombiTimeTable, Constant, Integrator, Derivative, PID, Product, Ramp, SecondOrder, Step};
 use modia_runtime::library::electrical::{
-    Capacitor, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
+    Capacitor, Resistor, SignalVoltage, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
     VoltageSensor,
 };
 use modia_runtime::library::heat::{
@@ -11,7 +11,7 @@ use modia_runtime::library::heat::{
     TemperatureSensor,
 };
 use modia_runtime::library::{rotational, translational};
-use modia_runtime::{Options, Simulation, Solution, model};
+use modia_runtime::{Model, Options, Simulation, Solution, model};
 
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
@@ -411,4 +411,84 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Twist, &(), 3);
     vjp_check::check(&Push, &(), 4);
     vjp_check::check(&Heating, &(), 5);
+    vjp_check::check(&TableRc, &(), 12);
+    vjp_check::check(&HeldTable, &(), 13);
+}
+
+model! {
+    /// A two-column table: the first drives an RC lag (τ = 0.5 s), the
+    /// second is read as it is. Linear segments, continued linearly
+    /// after the last row (the default).
+    model TableRc {
+        tab: CombiTimeTable(table = [[0.0, 0.0, 1.0], [1.0, 2.0, 1.0], [2.0, 2.0, 0.0], [4.0, -1.0, 0.0]]);
+        source: SignalVoltage;
+        R: Resistor(R = 1.0);
+        C: Capacitor(C = 0.5, v(init = 0.0));
+        ground: Ground;
+        connect(tab.y[1], source.v);
+        connect(source.p, R.p);
+        connect(R.n, C.p);
+        connect(C.n, source.n, ground.p);
+    }
+
+    /// A table read from `tests/data/table.csv` (with a jump at 1), held
+    /// constant per segment and beyond its ends, shifted, stretched and
+    /// offset; its integral is exact.
+    model HeldTable {
+        tab: CombiTimeTable(table = csv("data/table.csv"), smoothness = 3, extrapolation = 1,
+            offset = 0.5, shiftTime = 1.0, timeScale = 2.0);
+        area: Integrator(x(init = 0.0));
+        connect(tab.y[1], area.u);
+    }
+}
+
+/// The RC lag's voltage driven by the piecewise-linear `u`, segment by
+/// segment: on `u = a + b s` from `v0`,
+/// `v = a + b s - b τ + (v0 - a + b τ) e^(-s/τ)`.
+fn rc_of_segments(segments: &[(f64, f64, f64, f64)], tau: f64) -> f64 {
+    let mut v = 0.0;
+    for &(t0, t1, a, b) in segments {
+        let s = t1 - t0;
+        v = a + b * s - b * tau + (v - a + b * tau) * (-s / tau).exp();
+    }
+    v
+}
+
+#[test]
+fn a_table_drives_an_rc_lag_as_its_piecewise_solution_says() {
+    let sol = Simulation::new(TableRc)
+        .simulate(0.0, 5.0, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    // Segments (start, end, u at start, slope); after t = 4 the last
+    // segment's slope -1.5 continues.
+    let exact = rc_of_segments(
+        &[(0.0, 1.0, 0.0, 2.0), (1.0, 2.0, 2.0, 0.0), (2.0, 4.0, 2.0, -1.5), (4.0, 5.0, -1.0, -1.5)],
+        0.5,
+    );
+    assert!((sol.at("C.v", 5.0).unwrap() - exact).abs() < 1e-8, "{} vs {exact}", sol.at("C.v", 5.0).unwrap());
+    for (t, y1, y2) in [(0.5, 1.0, 1.0), (1.5, 2.0, 0.5), (3.0, 0.5, 0.0), (5.0, -2.5, 0.0)] {
+        assert!((sol.at("tab.y[1].s", t).unwrap() - y1).abs() < 1e-12, "y[1] at {t}");
+        assert!((sol.at("tab.y[2].s", t).unwrap() - y2).abs() < 1e-12, "y[2] at {t}");
+    }
+    // Every breakpoint is a time event.
+    let events = TableRc.time_events(sol.parameters());
+    for t in [0.0, 1.0, 2.0, 4.0] {
+        assert!(events.contains(&t), "{t} not in {events:?}");
+    }
+}
+
+#[test]
+fn a_table_from_a_file_held_per_segment_and_beyond_its_ends() {
+    let sol = Simulation::new(HeldTable)
+        .simulate(0.0, 10.0, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    // τ = (t - 1) / 2: rows at τ = 0, 1, 1, 3 are t = 1, 3, 3, 7. Held:
+    // 1 before t = 3 (also before t = 1), then -2 (the later of the two
+    // rows at τ = 1) until t = 7, then 0.5; plus the offset 0.5.
+    let level = |t: f64| 0.5 + if t < 3.0 { 1.0 } else if t < 7.0 { -2.0 } else { 0.5 };
+    for t in [0.5, 2.0, 3.5, 6.9, 7.0, 9.0] {
+        assert!((sol.at("tab.y[1].s", t).unwrap() - level(t)).abs() < 1e-12, "at {t}");
+    }
+    let area = 3.0 * 1.5 + 4.0 * -1.5 + 3.0 * 1.0;
+    assert!((sol.at("area.x", 10.0).unwrap() - area).abs() < 1e-9);
 }

@@ -215,17 +215,21 @@ impl<'a> Library<'a> {
                 let Some(origin) = self.resolve(from, &c.ty) else {
                     continue;
                 };
-                let consts = &self.entries[origin].def.consts;
-                let mut overrides: Vec<(String, i64)> = Vec::new();
+                let ty = self.entries[origin].def;
+                let mut given: Vec<(String, i64)> = Vec::new();
+                let mut arrays: Vec<(String, &syn::Expr)> = Vec::new();
                 for m in c.mods.iter().filter(|m| m.target.len() == 1) {
                     let name = m.target[0].to_string();
-                    if consts.iter().any(|k| k.name == name) {
+                    if ty.consts.iter().any(|k| k.name == name) {
                         match crate::syntax::arrays::const_value(entry.def, &m.value) {
-                            Ok(v) => overrides.push((name, v)),
+                            Ok(v) => given.push((name, v)),
                             Err(e) => errors.push(e),
                         }
+                    } else if matches!(m.value, syn::Expr::Array(_)) {
+                        arrays.push((name, &m.value));
                     }
                 }
+                let mut overrides = crate::syntax::arrays::overridden_constants(ty, &given, &arrays);
                 if !overrides.is_empty() {
                     overrides.sort();
                     out.push(Request {

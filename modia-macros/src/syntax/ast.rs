@@ -152,6 +152,9 @@ pub struct ConstDecl {
     pub name: Ident,
     /// Its value.
     pub value: i64,
+    /// Its value as written (`20`, `size(table, 1)`), evaluated again
+    /// where a component's modifications give the arrays it measures.
+    pub written: Expr,
 }
 
 /// One leaf of a modification, with nesting flattened:

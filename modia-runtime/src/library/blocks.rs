@@ -162,4 +162,79 @@ crate::model! {
         param height = 1.0, offset = 0.0, start_time = 0.0;
         equations { y.s = offset + if time < start_time { 0.0 } else { height }; }
     }
+
+    /// Piecewise-linear interpolation in a table of time and values
+    /// (Modelica's `CombiTimeTable`): `table = [[t1, a1, b1], [t2, a2, b2], ..]`
+    /// (times non-decreasing in the first column, at least two rows; a time
+    /// written twice makes a jump) gives the outputs `y[1]`, `y[2]`, ...,
+    /// one per value column, each `offset` plus the table's column at
+    /// `(time - shiftTime) / timeScale`. The sizes follow the table it is
+    /// given, written inline or read from a file at build time
+    /// (`table = csv("drive.csv")`). Every breakpoint is a time event, so
+    /// the solver steps onto each kink exactly.
+    ///
+    /// `smoothness` (a constant): 1 linear segments (default), 3 constant
+    /// segments (each row's values held until the next row's time).
+    /// `extrapolation` (a constant) before the first and after the last
+    /// row: 1 holds the first/last row, 2 continues the first/last segment
+    /// linearly (the default, as in Modelica).
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{CombiTimeTable, Integrator};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// The integral of a triangle of height 2 from 0 to 2 s.
+    ///     model Area {
+    ///         input: CombiTimeTable(table = [[0.0, 0.0], [1.0, 2.0], [2.0, 0.0], [3.0, 0.0]]);
+    ///         area: Integrator(x(init = 0.0));
+    ///         connect(input.y[1], area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Area).simulate(0.0, 3.0, &Options::default()).unwrap();
+    /// assert!((sol.at("area.x", 3.0).unwrap() - 2.0).abs() < 1e-9);
+    /// ```
+    pub model CombiTimeTable {
+        const n = size(table, 1);
+        const m = size(table, 2) - 1;
+        const smoothness = 1;
+        const extrapolation = 2;
+        param table[n, m + 1] = [[0.0, 0.0], [1.0, 1.0]];
+        param offset = 0.0, shiftTime = 0.0, timeScale = 1.0;
+        y: [RealSignal; m];
+        var segment[m, n - 1];
+        equations {
+            for j in 1..=m {
+                for k in 1..=n - 1 {
+                    segment[j, k] = if time >= shiftTime + timeScale * table[k, 1]
+                        && time < shiftTime + timeScale * table[k + 1, 1]
+                    {
+                        if smoothness == 3 { table[k, j + 1] } else {
+                            table[k, j + 1] + (table[k + 1, j + 1] - table[k, j + 1])
+                                * ((time - shiftTime) / timeScale - table[k, 1])
+                                / (table[k + 1, 1] - table[k, 1])
+                        }
+                    } else {
+                        0.0
+                    };
+                }
+                y[j].s = offset + if time < shiftTime + timeScale * table[1, 1] {
+                    if extrapolation == 1 || smoothness == 3 { table[1, j + 1] } else {
+                        table[1, j + 1] + (table[2, j + 1] - table[1, j + 1])
+                            * ((time - shiftTime) / timeScale - table[1, 1])
+                            / (table[2, 1] - table[1, 1])
+                    }
+                } else if time >= shiftTime + timeScale * table[n, 1] {
+                    if extrapolation == 1 || smoothness == 3 { table[n, j + 1] } else {
+                        table[n, j + 1] + (table[n, j + 1] - table[n - 1, j + 1])
+                            * ((time - shiftTime) / timeScale - table[n, 1])
+                            / (table[n, 1] - table[n - 1, 1])
+                    }
+                } else {
+                    sum(segment[j, 1:n - 1])
+                };
+            }
+        }
+    }
 }

@@ -10,7 +10,7 @@
 //! | [`rotational`] | `Flange` (`phi`, `tau`) | Inertia, Spring, Damper, SpringDamper, IdealGear, Torque, ConstantTorque, SpeedSensor, AngleSensor, TorqueSensor, Friction (stuck/sliding, at events), Fixed |
 //! | [`translational`] | `Flange` (`s`, `f`) | Mass, Stop (hard limits, at events), Spring, Damper, SpringDamper, Force, Fixed, PositionSensor, SpeedSensor |
 //! | [`heat`] | `HeatPort` (`T`, `Q_flow`) | HeatCapacitor, ThermalConductor, Convection, FixedTemperature, PrescribedTemperature, FixedHeatFlow, PrescribedHeatFlow, TemperatureSensor |
-//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, SecondOrder, Integrator, Derivative, Gain, Constant, Feedback, Add, Product, PI, PID (limits, anti-windup), Limiter (PID and Limiter switch at events), Sine, Step, Ramp |
+//! | [`blocks`] | `RealSignal` (`s`) | FirstOrder, SecondOrder, Integrator, Derivative, Gain, Constant, Feedback, Add, Product, PI, PID (limits, anti-windup), Limiter (PID and Limiter switch at events), Sine, Step, Ramp, CombiTimeTable (a table inline or from a CSV file, breakpoints as time events) |
 //!
 //! Each module shows one complete example. Results are read by
 //! hierarchical name: `sol["C.v"]`, `sol["R.p.i"]`, `sol["ground.p.i"]`;

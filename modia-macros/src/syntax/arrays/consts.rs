@@ -9,6 +9,9 @@ use syn::{BinOp, Expr, UnOp};
 #[derive(Clone, Default)]
 pub struct Env {
     values: HashMap<String, i64>,
+    /// The sizes of the array literals that parameters default to or are
+    /// given, for `size(P, d)`.
+    shapes: HashMap<String, Vec<usize>>,
 }
 
 /// Why an expression is not an integer constant.
@@ -24,6 +27,12 @@ impl Env {
     /// Binds `name` to `value`, shadowing an earlier binding.
     pub fn bind(&mut self, name: &str, value: i64) {
         self.values.insert(name.to_owned(), value);
+    }
+
+    /// Records that parameter `name`'s value has the sizes `shape` (empty
+    /// for a scalar), which `size(name, d)` reads.
+    pub fn shape(&mut self, name: &str, shape: Vec<usize>) {
+        self.shapes.insert(name.to_owned(), shape);
     }
 
     /// The value of `name`, if it is a constant or loop index.
@@ -68,6 +77,7 @@ impl Env {
                     _ => Err(NotConst::Symbolic),
                 }
             }
+            Expr::Call(c) if c.args.len() == 2 && call_is(c, "size") => self.size(e, c),
             Expr::Call(c) if c.args.len() == 2 && call_is(c, "div") => {
                 let (l, r) = (self.eval(&c.args[0])?, self.eval(&c.args[1])?);
                 if r == 0 {
@@ -79,6 +89,32 @@ impl Env {
                 Ok(l.div_euclid(r))
             }
             _ => Err(NotConst::Symbolic),
+        }
+    }
+
+    /// `size(P, d)`: the size of dimension `d` of the array literal that
+    /// the parameter `P` has (Modelica's `size`), so that a model's sizes
+    /// follow the table it is given.
+    fn size(&self, e: &Expr, c: &syn::ExprCall) -> Result<i64, NotConst> {
+        let Expr::Path(p) = &c.args[0] else {
+            return Err(NotConst::Symbolic);
+        };
+        let Some(name) = p.path.get_ident().map(|i| i.to_string()) else {
+            return Err(NotConst::Symbolic);
+        };
+        let shape = self.shapes.get(&name).ok_or(NotConst::Symbolic)?;
+        let d = self.eval(&c.args[1])?;
+        match usize::try_from(d).ok().and_then(|d| shape.get(d.checked_sub(1)?)) {
+            Some(&n) => Ok(n as i64),
+            None => Err(NotConst::Error(syn::Error::new_spanned(
+                e,
+                format!(
+                    "`{name}` has {} dimension{}, so `{}` does not exist",
+                    shape.len(),
+                    if shape.len() == 1 { "" } else { "s" },
+                    super::shown(e)
+                ),
+            ))),
         }
     }
 
@@ -163,6 +199,42 @@ impl Env {
     }
 }
 
+/// The sizes of the array literal `e` (`[[1, 2], [3, 4]]` is `[2, 2]`),
+/// empty for anything else; a ragged literal measures its first rows.
+pub fn literal_shape(e: &Expr) -> Vec<usize> {
+    match e {
+        Expr::Array(a) => {
+            let mut shape = vec![a.elems.len()];
+            if let Some(first) = a.elems.first() {
+                shape.extend(literal_shape(first));
+            }
+            shape
+        }
+        Expr::Paren(p) => literal_shape(&p.expr),
+        Expr::Group(g) => literal_shape(&g.expr),
+        _ => Vec::new(),
+    }
+}
+
+/// The parameters whose sizes `e` measures (`P` of every `size(P, d)`).
+pub fn measured(e: &Expr) -> Vec<String> {
+    struct Finder(Vec<String>);
+    impl<'a> syn::visit::Visit<'a> for Finder {
+        fn visit_expr_call(&mut self, c: &'a syn::ExprCall) {
+            if call_is(c, "size")
+                && let Some(Expr::Path(p)) = c.args.first()
+                && let Some(name) = p.path.get_ident()
+            {
+                self.0.push(name.to_string());
+            }
+            syn::visit::visit_expr_call(self, c);
+        }
+    }
+    let mut finder = Finder(Vec::new());
+    syn::visit::Visit::visit_expr(&mut finder, e);
+    finder.0
+}
+
 /// Whether `call` calls the plain function `name`.
 pub fn call_is(call: &syn::ExprCall, name: &str) -> bool {
     matches!(&*call.func, Expr::Path(p) if p.path.is_ident(name))
@@ -203,6 +275,22 @@ mod tests {
                 .contains("20 / 3 is not an integer")
         );
         let cond = |s: &str| env().condition(&syn::parse_str(s).unwrap()).unwrap();
+        let mut shaped = env();
+        shaped.shape("table", vec![4, 3]);
+        let size = |s: &str| shaped.eval(&syn::parse_str(s).unwrap());
+        assert!(matches!(size("size(table, 1)"), Ok(4)));
+        assert!(matches!(size("size(table, 2) - 1"), Ok(2)));
+        assert!(matches!(size("size(other, 1)"), Err(NotConst::Symbolic)));
+        match size("size(table, 3)") {
+            Err(NotConst::Error(e)) => assert_eq!(
+                e.to_string(),
+                "`table` has 2 dimensions, so `size(table, 3)` does not exist"
+            ),
+            _ => panic!("size(table, 3) evaluated"),
+        }
+        assert_eq!(literal_shape(&syn::parse_str("[[1, 2, 3], [4, 5, 6]]").unwrap()), [2, 3]);
+        assert!(literal_shape(&syn::parse_str("1.5").unwrap()).is_empty());
+        assert_eq!(measured(&syn::parse_str("size(table, 2) - size(u, 1)").unwrap()), ["table", "u"]);
         assert_eq!(cond("i == 3 && N > 2"), Some(true));
         assert_eq!(cond("i == 1 || i == N"), Some(false));
         assert_eq!(cond("x > 1"), None);

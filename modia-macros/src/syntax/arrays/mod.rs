@@ -6,6 +6,7 @@
 //! ([`names`]).
 
 mod consts;
+mod csv;
 mod expand;
 mod names;
 mod tokens;
@@ -15,6 +16,7 @@ use super::ast::{ConstDecl, EquationItem, ModelDef, VarAttr};
 use crate::diag::Errors;
 use consts::Env;
 use expand::{Decls, Scalariser, Value, index_tuples, size_text};
+pub use csv::take_read_files;
 pub use names::{demangle, element, has_mangled, mangle};
 use quote::ToTokens;
 use syn::{Expr, Ident};
@@ -55,10 +57,12 @@ pub fn shown(e: &impl ToTokens) -> String {
 /// it holds only scalars; every error is reported at its span.
 pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -> syn::Result<()> {
     let mut errors = Errors::default();
-    let env = constants(def, &raw.consts, overrides, &mut errors);
+    csv::expand_files(def, &mut errors);
+    let (env, resized) = constants(def, &raw.consts, overrides, &mut errors);
     check_reserved(def, &mut errors);
     let decls = declarations(def, &env, &mut errors);
     errors.take()?;
+    drop_resized_defaults(def, &resized, &decls);
     let s = Scalariser {
         env: &env,
         decls: &decls,
@@ -94,15 +98,22 @@ pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -
     errors.take()
 }
 
-/// The constants' values in source order, `overrides` replacing defaults.
+/// The constants' values in source order, `overrides` replacing defaults;
+/// `size(P, d)` measures the array literal that parameter `P` defaults to.
+/// Also the parameters that an overridden constant measures (resized by
+/// the array a component is given).
 fn constants(
     def: &mut ModelDef,
     written: &[(Ident, Expr)],
     overrides: &[(String, i64)],
     errors: &mut Errors,
-) -> Env {
+) -> (Env, Vec<String>) {
+    let mut resized = Vec::new();
     let mut env = Env::default();
-    for (name, value) in written {
+    for p in &def.params {
+        env.shape(&p.name.to_string(), consts::literal_shape(&p.default));
+    }
+    for (name, expr) in written {
         let key = name.to_string();
         if def.consts.iter().any(|c| c.name == key) {
             errors.at(
@@ -112,9 +123,12 @@ fn constants(
             continue;
         }
         let given = overrides.iter().find(|(n, _)| *n == key).map(|&(_, v)| v);
+        if given.is_some() {
+            resized.extend(consts::measured(expr));
+        }
         let value = match given {
             Some(v) => v,
-            None => match env.require(value, &format!("the value of the constant `{key}`")) {
+            None => match env.require(expr, &format!("the value of the constant `{key}`")) {
                 Ok(v) => v,
                 Err(e) => {
                     errors.push(e);
@@ -126,9 +140,54 @@ fn constants(
         def.consts.push(ConstDecl {
             name: name.clone(),
             value,
+            written: expr.clone(),
         });
     }
-    env
+    (env, resized)
+}
+
+/// The default of a parameter that a component's array resized (`table`
+/// of `const n = size(table, 1)`, given 4 rows where it defaults to 2)
+/// no longer fits; it becomes a fill, never used, since the array given
+/// sets every element.
+fn drop_resized_defaults(def: &mut ModelDef, resized: &[String], decls: &Decls) {
+    for p in &mut def.params {
+        let name = p.name.to_string();
+        if resized.contains(&name)
+            && decls.arrays.get(&name).map(Vec::as_slice) != Some(&consts::literal_shape(&p.default))
+        {
+            p.default = syn::parse_quote_spanned!(p.name.span()=> 0.0);
+        }
+    }
+}
+
+/// The constants of `def`'s type `ty` that a component's modifications
+/// change: those it gives (`N = 50`, each `(name, value)` in `given`) and
+/// those that measure an array it gives (`const n = size(table, 1)` with
+/// `table = [[..], ..]` in `arrays`), with their values; the others keep
+/// their defaults.
+pub fn overridden_constants(
+    ty: &ModelDef,
+    given: &[(String, i64)],
+    arrays: &[(String, &Expr)],
+) -> Vec<(String, i64)> {
+    let mut env = Env::default();
+    for (name, value) in arrays {
+        env.shape(name, consts::literal_shape(value));
+    }
+    let mut out = Vec::new();
+    for c in &ty.consts {
+        let key = c.name.to_string();
+        let value = match given.iter().find(|(n, _)| *n == key) {
+            Some(&(_, v)) => v,
+            None => env.eval(&c.written).unwrap_or(c.value),
+        };
+        env.bind(&key, value);
+        if value != c.value || given.iter().any(|(n, _)| *n == key) {
+            out.push((key, value));
+        }
+    }
+    out
 }
 
 /// The value of the integer constant expression `e` written in `def`
