@@ -252,14 +252,19 @@ fn check_nesting(flat: &flatten::FlatModel) -> syn::Result<()> {
 
 /// Compiles entry `k` without its aliases. A structural error is reported
 /// on the model as written (before alias elimination), in the modeler's terms.
-fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro2::TokenStream> {
+/// Also the single-name user functions it calls, with their arities.
+fn compile_model(
+    library: &flatten::Library,
+    k: usize,
+) -> syn::Result<(proc_macro2::TokenStream, Vec<(syn::Ident, usize)>)> {
     let mut timer = PassTimer::new(&library.entries[k].def.name);
     let flat = flatten::lower_events(flatten::flatten_entry(library, k)?)?;
+    let calls = codegen::misspelt::user_calls(&flat);
     check_nesting(&flat)?;
     timer.pass("flatten");
     let flat = flatten::eliminate_aliases(flat);
     timer.pass("aliases");
-    compile_flat(&flat).map_err(|err| {
+    let tokens = compile_flat(&flat).map_err(|err| {
         let as_written = flatten::flatten_entry(library, k).and_then(|f| {
             let f = flatten::lower_events(f)?;
             let tags = slots::collect_tags(&f)?;
@@ -269,7 +274,8 @@ fn compile_model(library: &flatten::Library, k: usize) -> syn::Result<proc_macro
             Err(as_written) => as_written,
             Ok(_) => err,
         }
-    })
+    })?;
+    Ok((tokens, calls))
 }
 
 /// Compiles every definition of a block, or first asks the callback of a
@@ -298,10 +304,18 @@ fn compile_block(
     }
     let mut seen = std::collections::HashSet::new();
     let mut out = proc_macro2::TokenStream::new();
+    let mut calls: Vec<(syn::Ident, usize)> = Vec::new();
     for k in (0..library.entries.len()).filter(|&k| library.entries[k].local) {
         out.extend(flatten::exports(&library, k));
         let result = if flatten::is_simulated(&library, k) {
-            compile_model(&library, k)
+            compile_model(&library, k).map(|(tokens, called)| {
+                for (name, arity) in called {
+                    if !calls.iter().any(|(c, _)| *c == name) {
+                        calls.push((name, arity));
+                    }
+                }
+                tokens
+            })
         } else {
             flatten::flatten_entry(&library, k).map(|_| flatten::component_type(&library, k))
         };
@@ -314,5 +328,6 @@ fn compile_block(
                 .for_each(|e| errors.push(e)),
         }
     }
+    out.extend(codegen::misspelt::stand_ins(&calls, site));
     errors.finish(out)
 }

@@ -79,3 +79,24 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Accreting, &(), 1);
     vjp_check::check(&Powers, &(), 2);
 }
+
+/// A user function whose name looks like a misspelt built-in (`exp`):
+/// defined here, it shadows the stand-in that reports unknown functions
+/// (`tests/ui/unknown_function.rs`), so it is called as the user meant.
+fn expo<T: modia_runtime::Scalar>(x: T) -> T {
+    x * 2.0
+}
+
+model! {
+    /// `x' = -expo(x) = -2x`.
+    pub model OwnExpo {
+        var x(init = 1.0);
+        equations { der(x) = -expo(x); }
+    }
+}
+
+#[test]
+fn a_user_function_named_like_a_builtin_is_the_users() {
+    let sol = Simulation::new(OwnExpo).simulate(0.0, 1.0, &tight()).unwrap();
+    assert!((sol.at("x", 1.0).unwrap() - (-2.0f64).exp()).abs() < 1e-9);
+}

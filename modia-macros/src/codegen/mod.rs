@@ -5,6 +5,7 @@ mod events;
 mod expr;
 mod initial;
 mod loops;
+pub mod misspelt;
 mod names;
 mod pretty;
 mod report;
@@ -37,11 +38,14 @@ pub fn generate(
     let source = pretty::pretty(&quote! {
         impl ::modia_runtime::Model for #name { #(#items)* }
     });
+    // A misspelt built-in resolves to a deprecated stand-in: an error here.
+    let deny = misspelt::calls_a_stand_in(model).then(|| quote!(#[deny(deprecated)]));
     Ok(quote! {
         #(#docs)*
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
         #vis struct #name;
 
+        #deny
         #[allow(non_snake_case, unused_variables, unused_mut, unused_parens, unused_doc_comments, clippy::all)]
         impl ::modia_runtime::Model for #name {
             const SOURCE: &'static str = #source;
