@@ -60,7 +60,8 @@ pub use events::Events;
 pub use model::{INIT_TOLERANCE, Model, ModelError};
 pub use modia_macros::model;
 pub use nonlinear::{NewtonStats, newton_stats, reset_newton_stats};
-pub use options::{ErrorNorm, Options, SaveAt, Solver, Tolerance};
+pub use options::{ErrorNorm, Options, Solver};
+pub(crate) use options::{SaveAt, Tolerance};
 pub use parameters::SavedParameters;
 pub use scalar::Scalar;
 pub use sensitivity::{

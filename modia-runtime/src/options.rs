@@ -101,7 +101,7 @@ pub enum ErrorNorm {
 
 /// Absolute tolerance: one for all states, or one per state.
 #[derive(Debug, Clone, PartialEq)]
-pub enum Tolerance {
+pub(crate) enum Tolerance {
     /// The same absolute tolerance for every state.
     Scalar(f64),
     /// One absolute tolerance per state, in the order of
@@ -113,7 +113,7 @@ pub enum Tolerance {
 
 /// Where the result is saved.
 #[derive(Debug, Clone, PartialEq)]
-pub enum SaveAt {
+pub(crate) enum SaveAt {
     /// At the start and after every accepted step (the default).
     Steps,
     /// At these times (sorted on use; duplicates dropped), from the dense
@@ -125,45 +125,43 @@ pub enum SaveAt {
     Every(f64),
 }
 
-/// Options of a solve; build with [`Options::default`] and the setters.
-///
-/// The fields are public so that later stages (sensitivities, training) can
-/// read what was asked; they are validated only when a solve starts.
+/// Options of a solve; build with [`Options::default`] and the setters,
+/// the one way to set them. They are validated when a solve starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// Relative tolerance (default [`DEFAULT_RTOL`]).
-    pub rtol: f64,
+    pub(crate) rtol: f64,
     /// Absolute tolerance (default [`DEFAULT_ATOL`] for every state).
-    pub atol: Tolerance,
+    pub(crate) atol: Tolerance,
     /// Save points (default: every accepted step).
-    pub saveat: SaveAt,
+    pub(crate) saveat: SaveAt,
     /// Times the solver must step onto exactly, in addition to the model's
     /// [`crate::Model::time_events`].
-    pub tstops: Vec<f64>,
+    pub(crate) tstops: Vec<f64>,
     /// Budget of attempted steps, accepted and rejected (default [`DEFAULT_MAX_STEPS`]).
-    pub max_steps: usize,
+    pub(crate) max_steps: usize,
     /// First step size; `None` guesses one (Hairer's algorithm).
-    pub initial_step: Option<f64>,
+    pub(crate) initial_step: Option<f64>,
     /// Largest step size; `None` for no limit but the span.
-    pub max_step: Option<f64>,
+    pub(crate) max_step: Option<f64>,
     /// Integration method (default [`Solver::Tsit5`]).
-    pub solver: Solver,
+    pub(crate) solver: Solver,
     /// What the step-size controller measures (default [`ErrorNorm::WithPartials`]).
-    pub error_norm: ErrorNorm,
+    pub(crate) error_norm: ErrorNorm,
     /// Step-size control on (default). With `false`, Tsit5 and Rodas4 take constant
     /// steps of [`Options::initial_step`] (which must then be given), landing
     /// on tstops like RK4 does; meant for convergence studies.
-    pub adaptive: bool,
+    pub(crate) adaptive: bool,
     /// Keep the dense output of every step (default `true`), so a result can
     /// be evaluated at any time. Costs 8 state vectors per Tsit5 step; turn it
     /// off for long dual-number runs that only need the save points.
-    pub dense: bool,
+    pub(crate) dense: bool,
     /// The discrete adjoint's memory bound: `Some(k)` keeps the tapes (stages,
     /// and Rodas4's LU factors) of at most `k` steps at once, storing the
     /// state every `k` steps and recomputing each segment once in the
     /// backward sweep (one extra forward solve's work); `None` (default)
     /// keeps every step's tape. See [`crate::sensitivity::adjoint`].
-    pub adjoint_stored_steps: Option<usize>,
+    pub(crate) adjoint_stored_steps: Option<usize>,
 }
 
 impl Default for Options {

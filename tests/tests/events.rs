@@ -115,7 +115,7 @@ fn the_compiled_ball_bounces_as_the_closed_form() {
             .iter()
             .filter(|e| e.fired == ["h < 0"])
             .collect();
-        assert_eq!(impacts.len(), 10, "{:?}", opts.solver);
+        assert_eq!(impacts.len(), 10, "{:?}", opts);
         for (k, (event, &(t, u))) in impacts.iter().zip(&exact).enumerate() {
             assert!((event.t - t).abs() < 1e-9, "impact {k}");
             assert!((event.right[1] - u).abs() < 1e-9, "speed {k}");
@@ -229,12 +229,12 @@ fn a_relation_on_a_function_of_time_switches_at_located_events() {
         // The first event is the start, where the relation takes its value
         // (the sine leaves 0 upwards).
         let times: Vec<f64> = sol.events().iter().map(|e| e.t).collect();
-        assert_eq!(times.len(), 5, "{:?}: {times:?}", opts.solver);
+        assert_eq!(times.len(), 5, "{:?}: {times:?}", opts);
         for (k, t) in times.iter().enumerate() {
             assert!((t - 0.5 * k as f64).abs() < 1e-11, "{t}");
         }
         let x = *sol["x"].last().unwrap();
-        assert!((x - 0.25).abs() < 1e-10, "{:?}: {x}", opts.solver);
+        assert!((x - 0.25).abs() < 1e-10, "{:?}: {x}", opts);
     }
 }
 
@@ -254,7 +254,7 @@ fn crossings_inside_one_step_are_handled_in_time_order() {
             assert!(
                 (fin(name) - t).abs() < 1e-12,
                 "{:?} {name} = {}",
-                opts.solver,
+                opts,
                 fin(name)
             );
         }

@@ -89,7 +89,7 @@ struct Steps<'a> {
 fn check_steps<M: Model + Clone + Send + Sync + 'static>(model: M, want: &Steps) {
     let k = M::STATES.iter().position(|s| *s == want.state).unwrap();
     for opts in solvers() {
-        let solver = opts.solver;
+        let solver = &opts;
         let sol = Simulation::new(model.clone())
             .simulate(0.0, want.t1, &opts)
             .unwrap();

@@ -220,13 +220,13 @@ fn a_mass_against_a_hard_stop_is_the_piecewise_analytic_motion() {
     for opts in solvers(1e-10, 1e-4) {
         let sol = Simulation::new(Stop).simulate(0.0, t_end, &opts).unwrap();
         let events = sol.events();
-        assert_eq!(events.len(), crossings.len(), "{:?}", opts.solver);
+        assert_eq!(events.len(), crossings.len(), "{:?}", opts);
         for (e, &t) in events.iter().zip(&crossings) {
             assert_eq!(e.switched, ["s > s_max"]);
-            assert!((e.t - t).abs() < 1e-9, "{:?}: {} vs {t}", opts.solver, e.t);
+            assert!((e.t - t).abs() < 1e-9, "{:?}: {} vs {t}", opts, e.t);
         }
         let (ds, dv) = motion_error(&sol, t_end, |t| STOP.state(t));
-        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e}, {dv:e}", opts.solver);
+        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e}, {dv:e}", opts);
     }
 }
 
@@ -287,10 +287,10 @@ fn sign_friction_past_the_stop_is_a_chattering_error() {
         assert!((sol["s"].last().unwrap() - s).abs() < 1e-10);
         match Simulation::new(Coulomb).simulate(0.0, 2.0 * t_star, &opts) {
             Err(SimError::Chattering { t, relation, .. }) => {
-                assert_eq!(relation, "v > 0", "{:?}", opts.solver);
+                assert_eq!(relation, "v > 0", "{:?}", opts);
                 assert!((t - t_star).abs() < 1e-6, "{t} vs {t_star}");
             }
-            other => panic!("{:?}: {other:?}", opts.solver),
+            other => panic!("{:?}: {other:?}", opts),
         }
     }
 }
@@ -437,11 +437,11 @@ fn a_stuck_mass_stays_at_rest_where_it_stopped() {
     for opts in solvers(1e-10, 1e-3) {
         let sol = sim.simulate(0.0, t_end, &opts).unwrap();
         let events: Vec<_> = sol.events().iter().filter(|e| e.t > 0.0).collect();
-        assert_eq!(events.len(), 1, "{:?}: {events:?}", opts.solver);
+        assert_eq!(events.len(), 1, "{:?}: {events:?}", opts);
         assert!(
             (events[0].t - t_star).abs() < 1e-9,
             "{:?}: {}",
-            opts.solver,
+            opts,
             events[0].t
         );
         assert_eq!(*sol["mode"].last().unwrap(), 0.0);
@@ -449,7 +449,7 @@ fn a_stuck_mass_stays_at_rest_where_it_stopped() {
         let s_star = 0.5 * case.v0 * t_star;
         assert!((sol["s"].last().unwrap() - s_star).abs() < 1e-8);
         let (ds, dv) = motion_error(&sol, t_end, |t| case.state(&phases, t));
-        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e} {dv:e}", opts.solver);
+        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e} {dv:e}", opts);
     }
 }
 
@@ -492,19 +492,19 @@ fn a_stuck_mass_breaks_away_where_the_force_exceeds_static_friction() {
             .iter()
             .filter(|e| !e.fired.is_empty())
             .collect();
-        assert_eq!(events.len(), phases.len() - 1, "{:?}", opts.solver);
+        assert_eq!(events.len(), phases.len() - 1, "{:?}", opts);
         for (e, p) in events.iter().zip(&phases[1..]) {
             assert!(
                 (e.t - p.t0).abs() < 1e-9,
                 "{:?}: {} vs {}",
-                opts.solver,
+                opts,
                 e.t,
                 p.t0
             );
             assert_eq!(e.right[mode], p.mode);
         }
         let (ds, dv) = motion_error(&sol, t_end, |t| case.state(&phases, t));
-        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e} {dv:e}", opts.solver);
+        assert!(ds < 1e-8 && dv < 1e-8, "{:?}: {ds:e} {dv:e}", opts);
     }
 }
 
@@ -534,23 +534,23 @@ fn a_sampled_pi_controller_follows_its_recurrence() {
     for opts in solvers(1e-12, 1e-3) {
         let sol = Simulation::new(PiLoop).simulate(0.0, t_end, &opts).unwrap();
         let events = sol.events();
-        assert_eq!(events.len(), ticks.len(), "{:?}", opts.solver);
+        assert_eq!(events.len(), ticks.len(), "{:?}", opts);
         for (k, (e, &(y, u, integ))) in events.iter().zip(&ticks).enumerate() {
             assert!((e.t - ts * (k + 1) as f64).abs() < 1e-14);
             assert!(
                 (e.left[iy] - y).abs() < 1e-10,
                 "{:?} tick {k}: y",
-                opts.solver
+                opts
             );
             assert!(
                 (e.right[iu] - u).abs() < 1e-10,
                 "{:?} tick {k}: u",
-                opts.solver
+                opts
             );
             assert!(
                 (e.right[ii] - integ).abs() < 1e-10,
                 "{:?} tick {k}: I",
-                opts.solver
+                opts
             );
         }
         assert!((sol["y"].last().unwrap() - y_end).abs() < 1e-10);

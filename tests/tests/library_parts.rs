@@ -1,9 +1,9 @@
 //! Sources, sensors and passive parts of every library domain, each in a
 //! circuit of library parts against its closed-form solution.
 
-use modia_runtime::library::blocks::{CombiTimeTable, Constant, Integrator, Derivative, PID, Product, Ramp, SecondOrder, Step};
+use modia_runtime::library::blocks::{Add, CombiTimeTable, Constant, FirstOrder, Gain, Integrator, Sine, Derivative, PID, Product, Ramp, SecondOrder, Step};
 use modia_runtime::library::electrical::{
-    Capacitor, Resistor, SignalVoltage, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
+    Capacitor, ConstantCurrent, Resistor, SignalVoltage, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
     VoltageSensor,
 };
 use modia_runtime::library::heat::{
@@ -413,6 +413,44 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Heating, &(), 5);
     vjp_check::check(&TableRc, &(), 12);
     vjp_check::check(&HeldTable, &(), 13);
+    vjp_check::check(&SignalChain, &(), 14);
+}
+
+model! {
+    /// A delayed sine through a gain into a weighted sum with a constant,
+    /// the constant into a first-order lag, and a constant current into
+    /// a capacitor.
+    model SignalChain {
+        sine: Sine(amplitude = 2.0, f = 0.5, phase = 0.3, offset = 1.0, start_time = 0.5);
+        gain: Gain(k = 3.0);
+        c: Constant(k = 0.25);
+        add: Add(k1 = 2.0, k2 = -1.0);
+        lag: FirstOrder(k = 1.5, T = 0.4, x(init = 0.0));
+        I: ConstantCurrent(I = 0.5);
+        C: Capacitor(C = 0.25, v(init = 0.0));
+        ground: Ground;
+        connect(sine.y, gain.u);
+        connect(gain.y, add.u1);
+        connect(c.y, add.u2, lag.u);
+        connect(I.n, C.p);
+        connect(C.n, I.p, ground.p);
+    }
+}
+
+#[test]
+fn signal_blocks_and_a_current_source_follow_their_formulas() {
+    let sol = Simulation::new(SignalChain)
+        .simulate(0.0, 2.0, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    let pi = std::f64::consts::PI;
+    for t in [0.25, 0.5, 1.0, 1.7, 2.0] {
+        let sine = 1.0 + if t < 0.5 { 0.0 } else { 2.0 * (pi * (t - 0.5) + 0.3).sin() };
+        let add = 2.0 * 3.0 * sine - 0.25;
+        assert!((sol.at("add.y.s", t).unwrap() - add).abs() < 1e-12, "add at {t}");
+        let lag = 1.5 * 0.25 * (1.0 - (-t / 0.4).exp());
+        assert!((sol.at("lag.y.s", t).unwrap() - lag).abs() < 1e-9, "lag at {t}");
+        assert!((sol.at("C.v", t).unwrap() - 0.5 * t / 0.25).abs() < 1e-9, "C.v at {t}");
+    }
 }
 
 model! {

@@ -107,8 +107,8 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         whens: Vec::new(),
         mods: Vec::new(),
     };
-    for ext in &def.extends {
-        let Some(base) = lib.resolve(k, &ext.base) else {
+    for (index, ext) in def.extends.iter().enumerate() {
+        let Some(base) = lib.base_type(k, index, &ext.base) else {
             continue;
         };
         let inherited = merge(lib, base, errors);
@@ -140,7 +140,13 @@ pub fn merge<'a>(lib: &Library<'a>, k: usize, errors: &mut Errors) -> Merged<'a>
         merged.equations.extend(inherited.equations);
         merged.whens.extend(inherited.whens);
         merged.mods.extend(inherited.mods);
-        merged.mods.extend(&ext.mods);
+        // Constants were given by specialising the base.
+        let consts = &lib.entries[base].def.consts;
+        merged.mods.extend(
+            ext.mods
+                .iter()
+                .filter(|m| !(m.target.len() == 1 && consts.iter().any(|c| m.target[0] == c.name))),
+        );
     }
     remove_equations(&mut merged.equations, &def.removes, &def.name, errors);
     for tag in &def.tags {
@@ -390,6 +396,26 @@ mod tests {
         errors
             .finish(texts)
             .map_err(|e| e.into_iter().map(|e| e.to_string()).collect())
+    }
+
+    #[test]
+    fn a_base_is_specialised_to_the_constants_that_extends_gives() {
+        let src = "model Line { const N = 2; param k = 1.0; var x[N];
+                       equations { for i in 1..=N { der(x[i]) = -k * x[i]; } } }
+                   model Long { extends Line(N = 4, k = 2.0); }
+                   model Short { extends Line; }";
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let specialised = Library::specialise(&block, "s").unwrap();
+        let (lib, _) = Library::build(&block, "s", &specialised).unwrap();
+        let mut errors = Errors::default();
+        let long = merge(&lib, 1, &mut errors);
+        let short = merge(&lib, 2, &mut errors);
+        errors.take().unwrap();
+        assert_eq!((long.vars.len(), long.equations.len()), (4, 4));
+        assert_eq!((short.vars.len(), short.equations.len()), (2, 2));
+        // `N = 4` went into the specialisation; `k = 2.0` stays a modification.
+        let mods: Vec<String> = long.mods.iter().map(|m| m.target[0].to_string()).collect();
+        assert_eq!(mods, ["k"]);
     }
 
     const BASE: &str = "model Base { param k = 1; var x, y; equations { #[name(drag)] y = k * x; #[name(lift)] x = 1; der(x) = y; } }";

@@ -47,6 +47,12 @@ struct Request {
     overrides: Vec<(String, i64)>,
 }
 
+/// The key of the `index`-th `extends` among the uses of types that
+/// specialisation answers (component names never hold a `#`).
+fn base_key(index: usize) -> String {
+    format!("extends#{index}")
+}
+
 /// One definition.
 pub struct Entry<'a> {
     /// Unique across crates: the definition's name and a hash of where and
@@ -207,41 +213,66 @@ impl<'a> Library<'a> {
         }
     }
 
-    /// Every component whose modifications give constants of its type.
+    /// Every component, and every `extends`, whose modifications give
+    /// constants of its type (`line: Line(N = 50)`, `extends Line(N = 50)`,
+    /// or an array that a `size(..)` constant measures).
     fn requests(&self, errors: &mut Errors) -> Vec<Request> {
         let mut out = Vec::new();
         for (from, entry) in self.entries.iter().enumerate() {
-            for c in &entry.def.components {
-                let Some(origin) = self.resolve(from, &c.ty) else {
-                    continue;
-                };
-                let ty = self.entries[origin].def;
-                let mut given: Vec<(String, i64)> = Vec::new();
-                let mut arrays: Vec<(String, &syn::Expr)> = Vec::new();
-                for m in c.mods.iter().filter(|m| m.target.len() == 1) {
-                    let name = m.target[0].to_string();
-                    if ty.consts.iter().any(|k| k.name == name) {
-                        match crate::syntax::arrays::const_value(entry.def, &m.value) {
-                            Ok(v) => given.push((name, v)),
-                            Err(e) => errors.push(e),
-                        }
-                    } else if matches!(m.value, syn::Expr::Array(_)) {
-                        arrays.push((name, &m.value));
-                    }
-                }
-                let mut overrides = crate::syntax::arrays::overridden_constants(ty, &given, &arrays);
-                if !overrides.is_empty() {
-                    overrides.sort();
-                    out.push(Request {
-                        from,
-                        component: c.name.to_string(),
-                        origin,
-                        overrides,
-                    });
+            let uses = entry
+                .def
+                .components
+                .iter()
+                .map(|c| (&c.ty, &c.mods, c.name.to_string()))
+                .chain(
+                    (entry.def.extends.iter().enumerate())
+                        .map(|(i, e)| (&e.base, &e.mods, base_key(i))),
+                );
+            for (ty, mods, key) in uses {
+                if let Some(r) = self.request(from, ty, mods, key, errors) {
+                    out.push(r);
                 }
             }
         }
         out
+    }
+
+    /// The request of a use of the type `ty` in entry `from` with `mods`,
+    /// if they change its constants.
+    fn request(
+        &self,
+        from: usize,
+        ty: &Path,
+        mods: &[crate::syntax::Modification],
+        key: String,
+        errors: &mut Errors,
+    ) -> Option<Request> {
+        let origin = self.resolve(from, ty)?;
+        let def = self.entries[origin].def;
+        let mut given: Vec<(String, i64)> = Vec::new();
+        let mut arrays: Vec<(String, &syn::Expr)> = Vec::new();
+        for m in mods.iter().filter(|m| m.target.len() == 1) {
+            let name = m.target[0].to_string();
+            if def.consts.iter().any(|k| k.name == name) {
+                match crate::syntax::arrays::const_value(self.entries[from].def, &m.value) {
+                    Ok(v) => given.push((name, v)),
+                    Err(e) => errors.push(e),
+                }
+            } else if matches!(m.value, syn::Expr::Array(_)) {
+                arrays.push((name, &m.value));
+            }
+        }
+        let mut overrides = crate::syntax::arrays::overridden_constants(def, &given, &arrays);
+        if overrides.is_empty() {
+            return None;
+        }
+        overrides.sort();
+        Some(Request {
+            from,
+            component: key,
+            origin,
+            overrides,
+        })
     }
 
     /// The specialisation among `done` that answers `r`.
@@ -283,6 +314,15 @@ impl<'a> Library<'a> {
         match self.specialised.get(&(from, c.name.to_string())) {
             Some(&k) => Some(k),
             None => self.resolve(from, &c.ty),
+        }
+    }
+
+    /// The entry of the base of the `index`-th `extends` of entry `from`:
+    /// `path`, or the base specialised to the constants it gives.
+    pub fn base_type(&self, from: usize, index: usize, path: &Path) -> Option<usize> {
+        match self.specialised.get(&(from, base_key(index))) {
+            Some(&k) => Some(k),
+            None => self.resolve(from, path),
         }
     }
 

@@ -135,6 +135,11 @@ fn seeds() -> Vec<(String, Vec<Node>)> {
     for file in files {
         let source =
             std::fs::read_to_string(&file).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
+        // `csv("..")` reads relative to the seed's package, not this one.
+        let package = (file.ancestors())
+            .find(|d| d.join("Cargo.toml").exists())
+            .expect("a package");
+        let source = source.replace("csv(\"", &format!("csv(\"{}/", package.display()));
         let tokens =
             TokenStream::from_str(&source).unwrap_or_else(|e| panic!("{}: {e}", file.display()));
         let mut bodies = Vec::new();
