@@ -45,7 +45,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let loss = paper_loss(&maneuver, checkpoints())?;
     let sim = simulation(VehicleReference, &maneuver, &fitted_theta())?;
     let p = sim.parameters();
-    let x0 = sim.initial_state();
+    let x0 = sim.initial_state(0.0)?;
     let wrt = Wrt::param_range(sim.slot_weights("fxz")?);
     let opts = gbm_vehicle::experiment::options(&maneuver, 1e-3, 1e-6, 0.05).dense(false);
     let prob = sim.problem(0.0, 10.0, &opts)?;

@@ -30,7 +30,7 @@ fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
         sim.model(),
         &(),
         &sim.parameters(),
-        &sim.initial_state(),
+        &sim.initial_state(SPAN.0).unwrap(),
         SPAN.0,
         SPAN.1,
         &opts.clone().saveat(ts.clone()),

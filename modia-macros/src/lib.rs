@@ -192,7 +192,8 @@ fn compile_flat(flat: &flatten::FlatModel) -> syn::Result<proc_macro2::TokenStre
     let slots = slots::analyze(flat, &causal, &tags)?;
     let steps = slots::schedule(&causal, &slots);
     timer.pass("slots");
-    let tokens = codegen::generate(flat, &causal, &slots, &steps);
+    let starts = structure::initial_starts(flat, &causal)?;
+    let tokens = codegen::generate(flat, &causal, &slots, &steps, &starts);
     timer.pass("codegen");
     tokens
 }

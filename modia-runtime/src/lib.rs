@@ -30,6 +30,7 @@ pub mod dense;
 pub mod error;
 pub mod events;
 pub mod files;
+pub mod initial;
 #[doc = include_str!("../../docs/language.md")]
 pub mod language {}
 pub mod library;
@@ -71,7 +72,9 @@ pub use simulation::Simulation;
 pub use slots::{Constant, Slot, SlotShape, Slots, Weights};
 pub use solution::Solution;
 pub use solvers::solve;
-pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
+pub use structure::{
+    AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, StateStart, Structure,
+};
 pub use trajectory::{Event, Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.

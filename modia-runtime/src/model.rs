@@ -57,6 +57,28 @@ pub enum ModelError {
         /// The value computed from the initial state and the parameters.
         computed: f64,
     },
+    /// Newton on the initial equations did not converge (or reached a
+    /// non-finite residual) from the guesses of the states they determine.
+    InitialNotConverged {
+        /// The initial equations ([`Structure::initial_equations`]).
+        equations: Vec<&'static str>,
+        /// The states they determine.
+        states: Vec<&'static str>,
+        /// Norm of their residuals when the iteration stopped.
+        residual_norm: f64,
+    },
+    /// The Jacobian of the initial equations in the states they determine
+    /// is singular: near these values the equations do not determine them.
+    InitialSingular {
+        /// The initial equations ([`Structure::initial_equations`]).
+        equations: Vec<&'static str>,
+        /// The states they determine.
+        states: Vec<&'static str>,
+        /// The state whose column of the matrix depends on the others.
+        dependent: &'static str,
+        /// The values of the states where it happened.
+        at: Vec<f64>,
+    },
     /// A user's function or a slot refused its arguments.
     Evaluation {
         /// What failed, for the modeler.
@@ -119,6 +141,33 @@ impl fmt::Display for ModelError {
                 f,
                 "inconsistent initial value: `{variable}` is not a state; its init requests {requested}, but the initial states give {computed}"
             ),
+            ModelError::InitialNotConverged {
+                equations,
+                states,
+                residual_norm,
+            } => write!(
+                f,
+                "the initial equations ({}) did not converge for the states {}: Newton from their start values stopped at residual norm {residual_norm:e}; give these states `start` values nearer the solution",
+                equations.join("; "),
+                states.join(", ")
+            ),
+            ModelError::InitialSingular {
+                equations,
+                states,
+                dependent,
+                at,
+            } => {
+                let values: Vec<String> = (states.iter().zip(at))
+                    .map(|(v, x)| format!("{v} = {}", crate::error::num(*x)))
+                    .collect();
+                write!(
+                    f,
+                    "the initial equations ({}) have a singular Jacobian in the states {} at {}: they do not determine `{dependent}` there; give `{dependent}` a `start` value away from this point, or an `init`",
+                    equations.join("; "),
+                    states.join(", "),
+                    values.join(", ")
+                )
+            }
             ModelError::Evaluation { message } => f.write_str(message),
         }
     }
@@ -193,6 +242,24 @@ pub trait Model {
         slots: &S,
     ) -> Result<(), ModelError> {
         let _ = (t0, x0, p, slots);
+        Ok(())
+    }
+
+    /// The residuals `lhs − rhs` of the initial equations at time `t` and
+    /// state `x`, in the order of [`Structure::initial_equations`], into
+    /// `residuals`; every quantity in them is computed from `x` by the
+    /// model's equations. [`crate::initial::solve_initial`] solves them
+    /// for the states they determine. A model without initial equations
+    /// (the default) has none to write.
+    fn initial_residuals<T: Scalar, S: Slots>(
+        &self,
+        t: T,
+        x: &[T],
+        p: &[T],
+        slots: &S,
+        residuals: &mut [T],
+    ) -> Result<(), ModelError> {
+        let _ = (t, x, p, slots, residuals);
         Ok(())
     }
 

@@ -233,13 +233,16 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         p
     }
 
-    /// The initial state: the model's `init` values at the resolved
-    /// parameters, with the values set by [`Simulation::set_init`].
-    pub fn initial_state(&self) -> Vec<f64> {
-        self.initial_state_at(&self.parameters())
+    /// The initial state at the start time `t0`: the model's `init` values
+    /// at the resolved parameters, with the values set by
+    /// [`Simulation::set_init`], and the states that the initial equations
+    /// determine solved for (from those values as guesses); an error if
+    /// they cannot be solved.
+    pub fn initial_state(&self, t0: f64) -> Result<Vec<f64>, SimError> {
+        self.initial_state_at(t0, &self.parameters())
     }
 
-    fn initial_state_at(&self, p: &[f64]) -> Vec<f64> {
+    fn initial_state_at(&self, t0: f64, p: &[f64]) -> Result<Vec<f64>, SimError> {
         let mut x0 = vec![0.0; M::STATES.len()];
         self.model.initial_state(p, &mut x0);
         for (x, given) in x0.iter_mut().zip(&self.init) {
@@ -247,7 +250,9 @@ impl<M: Model, S: Slots> Simulation<M, S> {
                 *x = *v;
             }
         }
-        x0
+        crate::initial::solve_initial(&self.model, t0, p, &self.slots, &mut x0)
+            .map_err(|source| SimError::Model { t: t0, source })?;
+        Ok(x0)
     }
 
     /// The model.
@@ -270,7 +275,7 @@ impl<M: Model, S: Slots> Simulation<M, S> {
         S: Clone + Send + Sync + 'static,
     {
         let p = self.parameters();
-        let x0 = self.initial_state_at(&p);
+        let x0 = self.initial_state_at(t0, &p)?;
         self.model
             .check_initial(t0, &x0, &p, &self.slots)
             .map_err(|source| SimError::Model { t: t0, source })?;
@@ -351,10 +356,10 @@ mod tests {
         sim.set("w2", 4.0).unwrap();
         assert_eq!(sim.parameters(), vec![3.0, 4.0]);
         sim.set_init("v", 0.5).unwrap();
-        assert_eq!(sim.initial_state(), vec![1.0, 0.5]);
+        assert_eq!(sim.initial_state(0.0).unwrap(), vec![1.0, 0.5]);
         sim.reset();
         assert_eq!(
-            (sim.parameters(), sim.initial_state()),
+            (sim.parameters(), sim.initial_state(0.0).unwrap()),
             (vec![1.0, 1.0], vec![1.0, 0.0])
         );
     }

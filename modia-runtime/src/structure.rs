@@ -26,6 +26,47 @@ pub struct Structure {
     /// The relations, `when` clauses, clocks and discrete variables (the
     /// model's [`crate::Model::EVENTS`]).
     pub events: crate::Events,
+    /// The equations of `initial equations { }` (the model's own and its
+    /// components'), as flattened: at the start time they determine the
+    /// states that [`Structure::starts`] marks [`StateStart::Solved`].
+    pub initial_equations: &'static [&'static str],
+    /// How each state gets its initial value, in the order of
+    /// [`Structure::states`].
+    pub starts: &'static [StateStart],
+}
+
+/// How a state gets its initial value (see [`Structure::starts`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateStart {
+    /// Its `init` expression at the parameters.
+    Init,
+    /// Solved (by Newton, from its `start` value or 0) from the initial
+    /// equations, together with the other solved states; `equation` is the
+    /// one it was matched to (an index into [`Structure::initial_equations`]).
+    Solved {
+        /// The initial equation matched to this state.
+        equation: usize,
+    },
+    /// Its `start` expression: no `init`, and no initial equation determines it.
+    Start,
+    /// 0: it has neither `init` nor `start`, and no initial equation
+    /// determines it.
+    Default,
+}
+
+impl StateStart {
+    /// The report's words for a state that starts this way.
+    fn describe(self, equations: &[&str]) -> String {
+        match self {
+            StateStart::Init => "init".to_owned(),
+            StateStart::Solved { equation } => format!(
+                "solved from the initial equations, matched to [{equation}] {} (Newton from its start, or 0)",
+                equations.get(equation).copied().unwrap_or("?")
+            ),
+            StateStart::Start => "starts at its start value".to_owned(),
+            StateStart::Default => "starts at 0 (default)".to_owned(),
+        }
+    }
 }
 
 /// A variable removed by alias elimination and what it is computed from.
@@ -130,7 +171,23 @@ impl Structure {
             slots: &[],
             aliases: &[],
             events: crate::Events::NONE,
+            initial_equations: &[],
+            starts: &[],
         }
+    }
+
+    /// The initial equations as a system: the positions in the state
+    /// vector of the states they determine, each with the initial equation
+    /// it is matched to, in state order (empty without initial equations).
+    pub fn solved_starts(&self) -> Vec<(usize, usize)> {
+        self.starts
+            .iter()
+            .enumerate()
+            .filter_map(|(k, s)| match *s {
+                StateStart::Solved { equation } => Some((k, equation)),
+                _ => None,
+            })
+            .collect()
     }
 
     /// The alias that eliminated variable `name`, if alias elimination removed it.
@@ -241,11 +298,35 @@ impl fmt::Display for Structure {
         for slot in self.slots {
             write!(f, "{slot}")?;
         }
-        self.write_events(f)
+        self.write_events(f)?;
+        self.write_starts(f)
     }
 }
 
 impl Structure {
+    /// The initial values section of the report: the initial equations,
+    /// and how each state without `init` starts (nothing if every state
+    /// has an `init`).
+    fn write_starts(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if !self.initial_equations.is_empty() {
+            writeln!(f, "initial equations:")?;
+        }
+        for (k, eq) in self.initial_equations.iter().enumerate() {
+            writeln!(f, "  [{k}] {eq}")?;
+        }
+        let free: Vec<(&str, StateStart)> = (self.states.iter().zip(self.starts))
+            .filter(|(_, s)| **s != StateStart::Init)
+            .map(|(name, s)| (*name, *s))
+            .collect();
+        if !free.is_empty() {
+            writeln!(f, "initial values of the states without init:")?;
+        }
+        for (name, start) in free {
+            writeln!(f, "  {name}: {}", start.describe(self.initial_equations))?;
+        }
+        Ok(())
+    }
+
     /// The events section of the report: zero crossings, `when` clauses
     /// with what they assign, clocks and discrete variables.
     fn write_events(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

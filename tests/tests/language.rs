@@ -6,7 +6,7 @@
 #[path = "common/vjp_check.rs"]
 mod vjp_check;
 
-use modia_runtime::{Options, Simulation, model};
+use modia_runtime::{CheckpointMse, Method, Model, Options, Simulation, StateStart, Wrt, model};
 
 model! {
     /// A mass whose momentum `m·v` the force changes, with `m(t) = m0 +
@@ -78,4 +78,177 @@ fn powers_bind_tightest_and_log_is_natural() {
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Accreting, &(), 1);
     vjp_check::check(&Powers, &(), 2);
+    vjp_check::check(&SteadySpring, &(), 3);
+    vjp_check::check(&Tank, &(), 4);
+}
+
+model! {
+    /// A mass on a spring with a damper, pushed by a constant force and
+    /// started at rest where the spring holds the force: x = F/k, v = 0.
+    /// `n` has neither `init` nor `start`, and no initial equation.
+    pub model SteadySpring {
+        param m = 2.0, k = 4.0, d = 1.5, F = 3.0;
+        var x, v, n;
+        equations {
+            m * der(v) = F - k * x - d * v;
+            der(x) = v;
+            der(n) = -n;
+        }
+        initial equations { der(x) = 0; der(v) = 0; }
+    }
+
+    /// A tank filled at the rate q (growing with time) and drained
+    /// through k·√h, started full to its steady level (q/k)² at t = 0.
+    pub model Tank {
+        param A = 2.0, q = 0.3, k = 0.5, ramp = 0.4;
+        var h(start = 1.0);
+        equations { A * der(h) = q * (1 + ramp * time) - k * sqrt(h); }
+        initial equations { der(h) = 0; }
+    }
+
+    /// A first-order lag started where its output y = 2·x + 1 is 2.
+    pub model LagOutput {
+        param T = 0.5, u = 1.0;
+        var x, y;
+        equations { T * der(x) = u - x; y = 2 * x + 1; }
+        initial equations { y = 2.0; }
+    }
+
+    /// A lag that starts in its steady state, as a component.
+    pub model SteadyLag {
+        param T = 1.0, u = 1.0;
+        var x;
+        equations { T * der(x) = u - x; }
+        initial equations { der(x) = 0; }
+    }
+
+    /// Two steady lags with different inputs, and one inherited.
+    pub model TwoLags {
+        extends SteadyLag(u = 3.0);
+        a: SteadyLag(u = 2.0);
+        b: SteadyLag(T = 0.5, u = -1.0);
+        var s;
+        equations { s = a.x + b.x; }
+    }
+
+    /// `y = x²` made 1 from x = 0, where the Jacobian 2·x vanishes.
+    pub model SquareFromZero {
+        var x(start = 0.0), y;
+        equations { der(x) = -x; y = x * x; }
+        initial equations { y = 1.0; }
+    }
+}
+
+#[test]
+fn a_steady_state_start_has_zero_derivatives_and_stays_there() {
+    let sim = Simulation::new(SteadySpring);
+    let sol = sim.simulate(0.0, 5.0, &tight()).unwrap();
+    for name in ["der(x)", "der(v)"] {
+        let d = sol.at(name, 0.0).unwrap();
+        assert!(d.abs() < 1e-10, "{name} at 0: {d}");
+    }
+    for t in [0.0, 2.5, 5.0] {
+        assert!((sol.at("x", t).unwrap() - 0.75).abs() < 1e-10, "x at {t}");
+        assert!(sol.at("v", t).unwrap().abs() < 1e-10, "v at {t}");
+    }
+    let report = SteadySpring.structure().to_string();
+    assert!(
+        report.contains(
+            "initial equations:\n  [0] der(x) = 0\n  [1] der(v) = 0\ninitial values of the states without init:\n  x: solved from the initial equations, matched to [1] der(v) = 0 (Newton from its start, or 0)\n  v: solved from the initial equations, matched to [0] der(x) = 0 (Newton from its start, or 0)\n  n: starts at 0 (default)\n"
+        ),
+        "{report}"
+    );
+    assert_eq!(
+        SteadySpring.structure().starts,
+        [
+            StateStart::Solved { equation: 1 },
+            StateStart::Solved { equation: 0 },
+            StateStart::Default
+        ]
+    );
+}
+
+#[test]
+fn a_nonlinear_initial_equation_is_solved_by_newton_from_start() {
+    let sim = Simulation::new(Tank);
+    let h0 = sim.initial_state(0.0).unwrap()[0];
+    assert!((h0 - 0.36).abs() < 1e-12, "h0 = {h0}");
+    let sol = sim.simulate(0.0, 1.0, &tight()).unwrap();
+    assert!(sol.at("der(h)", 0.0).unwrap().abs() < 1e-10);
+    // The inflow grows: the level rises from the steady one.
+    assert!(sol.at("h", 1.0).unwrap() > 0.36);
+    // A start where the Jacobian is singular is an error naming the point.
+    let err = Simulation::new(SquareFromZero)
+        .simulate(0.0, 1.0, &tight())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("the initial equations (y = 1) have a singular Jacobian in the states x at x = 0: they do not determine `x` there"),
+        "{err}"
+    );
+    // A negative inflow has no level to settle at: an error at t0, never a silent start.
+    let mut dry = Simulation::new(Tank);
+    dry.set("q", -0.3).unwrap();
+    let err = dry.simulate(0.0, 1.0, &tight()).unwrap_err().to_string();
+    assert!(
+        err.contains("the initial equations (der(h) = 0) did not converge for the states h"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_initial_equation_on_an_algebraic_variable_fixes_the_state_it_comes_from() {
+    let sol = Simulation::new(LagOutput)
+        .simulate(0.0, 1.0, &tight())
+        .unwrap();
+    for t in [0.0, 0.3, 1.0] {
+        let x = 1.0 - 0.5 * (-t / 0.5f64).exp();
+        assert!((sol.at("x", t).unwrap() - x).abs() < 1e-8, "x at {t}");
+    }
+    assert!((sol.at("y", 0.0).unwrap() - 2.0).abs() < 1e-12);
+}
+
+/// The steady level (q/k)² moves with q and k: forward mode and the
+/// adjoint include dh0/dq = 2q/k² and dh0/dk = −2q²/k³ (A only changes
+/// the dynamics), as central differences of the loss do.
+#[test]
+fn the_gradient_follows_the_steady_state_through_the_parameters() {
+    let times = vec![0.0, 0.5, 1.0, 2.0];
+    let loss = CheckpointMse::new(&["h"], times.clone(), vec![vec![0.5]; 4]).unwrap();
+    let opts = tight();
+    let value = |name: &str, v: f64| {
+        let mut sim = Simulation::new(Tank);
+        sim.set(name, v).unwrap();
+        let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+        prob.gradient(&loss, &Wrt::params(&["q"]), Method::Forward { width: 1 })
+            .unwrap()
+            .value
+    };
+    let sim = Simulation::new(Tank);
+    let prob = sim.problem(0.0, 2.0, &opts).unwrap();
+    let wrt = Wrt::params(&["q", "k", "A"]);
+    for method in [Method::Forward { width: 4 }, Method::Adjoint] {
+        let g = prob.gradient(&loss, &wrt, method).unwrap().gradient;
+        for (j, (name, p)) in [("q", 0.3), ("k", 0.5), ("A", 2.0)].into_iter().enumerate() {
+            let h = 1e-5 * p;
+            let fd = (value(name, p + h) - value(name, p - h)) / (2.0 * h);
+            assert!(
+                (g[j] - fd).abs() <= 1e-5 * fd.abs(),
+                "{method:?}, d/d{name}: {} vs central differences {fd}",
+                g[j]
+            );
+        }
+    }
+}
+
+/// Each instance of a component brings its initial equations, with its
+/// names prefixed, and a base model its own.
+#[test]
+fn a_component_with_initial_equations_starts_steady_in_each_instance() {
+    let sim = Simulation::new(TwoLags);
+    assert_eq!(sim.initial_state(0.0).unwrap(), vec![3.0, 2.0, -1.0]);
+    assert_eq!(
+        TwoLags.structure().initial_equations,
+        ["der(x) = 0", "der(a.x) = 0", "der(b.x) = 0"]
+    );
 }

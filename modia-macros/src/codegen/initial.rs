@@ -1,5 +1,6 @@
-//! The run-time check of the `init` values of variables that did not
-//! become states, and of aliases whose `init` stayed with them because
+//! The initial equations' residuals (`Model::initial_residuals`, which the
+//! runtime solves for the states they determine), and the run-time check
+//! of the `init` values of variables that did not become states, and of aliases whose `init` stayed with them because
 //! their representative has its own (`Model::check_initial`): each is
 //! computed by `observe`
 //! from the initial state and compared with its `init` expression at the
@@ -55,6 +56,71 @@ impl Generator<'_> {
                     ::modia_runtime::__private::split_parameters(params, slots)?;
                 #(#loads)*
                 #(#checks)*
+                Ok(())
+            }
+        }
+    }
+}
+
+impl Generator<'_> {
+    /// `fn initial_residuals`: `lhs − rhs` of each initial equation, with
+    /// its variables and derivatives read from `observe` at the state
+    /// (which computes them as the simulation does); nothing (the trait's
+    /// default) for a model without initial equations.
+    pub(super) fn initial_residuals(&self) -> TokenStream {
+        let initial = &self.model.initial;
+        if initial.is_empty() {
+            return TokenStream::new();
+        }
+        let signals = self.signals();
+        let sides: Vec<&Expr> = initial.iter().flat_map(|eq| [&eq.lhs, &eq.rhs]).collect();
+        let mut used = vec![false; signals.len()];
+        for side in &sides {
+            side.visit(&mut |e| {
+                let signal = signals.iter().position(|s| match (s, e) {
+                    (Signal::Value(v), Expr::Var(u)) | (Signal::Derivative(v), Expr::Der(u)) => {
+                        v == u
+                    }
+                    _ => false,
+                });
+                if let Some(k) = signal {
+                    used[k] = true;
+                }
+            });
+        }
+        let reads = signals.iter().enumerate().filter(|(k, _)| used[*k]).map(|(k, s)| {
+            let local = match s {
+                Signal::Derivative(v) => &self.locals.ders[*v],
+                Signal::Value(v) => &self.locals.vars[*v],
+                Signal::Alias(a) => &self.locals.aliases[*a],
+            };
+            let k = index(k);
+            quote!(let #local = out[#k];)
+        });
+        let loads = self.load_params(&sides);
+        let emitter = self.emitter(quote!(T));
+        let residuals = initial.iter().enumerate().map(|(k, eq)| {
+            let (k, lhs, rhs) = (index(k), emitter.scalar(&eq.lhs), emitter.scalar(&eq.rhs));
+            quote!(residuals[#k] = (#lhs) - (#rhs);)
+        });
+        let (n_out, n_p, n_r) = (
+            index(signals.len()),
+            index(self.model.params.len()),
+            index(initial.len()),
+        );
+        quote! {
+            fn initial_residuals<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                &self, time: T, states: &[T], params: &[T], slots: &S, residuals: &mut [T],
+            ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                let mut out = [<T>::from(0.0); #n_out];
+                ::modia_runtime::Model::observe(self, time, states, params, slots, &mut out)?;
+                let (params, _): (&[T; #n_p], &[T]) =
+                    ::modia_runtime::__private::split_parameters(params, slots)?;
+                let residuals: &mut [T; #n_r] =
+                    ::modia_runtime::__private::fixed_mut(residuals, "initial residuals")?;
+                #(#reads)*
+                #(#loads)*
+                #(#residuals)*
                 Ok(())
             }
         }

@@ -14,7 +14,7 @@ mod vjp;
 
 use crate::flatten::FlatModel;
 use crate::slots::{Slot, Step};
-use crate::structure::{Block, Causal};
+use crate::structure::{Block, Causal, Start};
 use crate::symbolic::Expr;
 use crate::symbolic::cse::{self, Def};
 use expr::Emitter;
@@ -22,18 +22,20 @@ use names::Locals;
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 
-/// The generated type and its `Model` implementation.
+/// The generated type and its `Model` implementation; `starts` says how
+/// each state starts (`structure::initial_starts`).
 pub fn generate(
     model: &FlatModel,
     causal: &Causal,
     slots: &[Slot],
     steps: &[Step],
+    starts: &[Start],
 ) -> syn::Result<TokenStream> {
     let generator = Generator::new(model, causal, slots, steps);
     let name = &model.name;
     let vis = &model.vis;
     let docs = &model.docs;
-    let items = generator.items()?;
+    let items = generator.items(starts)?;
     let source = pretty::pretty(&quote! {
         impl ::modia_runtime::Model for #name { #(#items)* }
     });
@@ -123,7 +125,7 @@ impl<'a> Generator<'a> {
         }
     }
 
-    fn items(&self) -> syn::Result<Vec<TokenStream>> {
+    fn items(&self, starts: &[Start]) -> syn::Result<Vec<TokenStream>> {
         let name = self.model.name.to_string();
         let states: Vec<&str> = self
             .causal
@@ -133,7 +135,7 @@ impl<'a> Generator<'a> {
             .collect();
         let params: Vec<&str> = self.model.params.iter().map(|p| p.name.as_str()).collect();
         let variables: Vec<String> = self.signals().iter().map(|s| self.signal_name(s)).collect();
-        let structure = report::structure(self.model, self.causal, self.slots);
+        let structure = report::structure(self.model, self.causal, self.slots, starts);
         let resolve = self.resolve_parameters()?;
         let partials = self.parameter_partials()?;
         let initial = self.initial_state();
@@ -150,6 +152,7 @@ impl<'a> Generator<'a> {
             partials,
             initial,
             self.check_initial(),
+            self.initial_residuals(),
             derivatives,
             vjp.unwrap_or_default(),
             observe,

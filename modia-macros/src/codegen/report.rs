@@ -2,12 +2,13 @@
 
 use crate::flatten::FlatModel;
 use crate::slots::{Input, Slot};
-use crate::structure::{Block, Causal};
+use crate::structure::{Block, Causal, Start};
 use proc_macro2::TokenStream;
 use quote::quote;
 
-/// A `modia_runtime::Structure` expression for `static` initialisation.
-pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStream {
+/// A `modia_runtime::Structure` expression for `static` initialisation;
+/// `starts` says how each state starts.
+pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot], starts: &[Start]) -> TokenStream {
     let unknown = |v: usize| {
         let name = &model.vars[v].name;
         if causal.is_state[v] {
@@ -93,6 +94,13 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
         let value = print(&alias.value);
         quote!(::modia_runtime::AliasInfo { name: #name, value: #value })
     });
+    let initial = model.initial.iter().map(|eq| &eq.text);
+    let starts = starts.iter().map(|s| match *s {
+        Start::Init => quote!(::modia_runtime::StateStart::Init),
+        Start::Solved(equation) => quote!(::modia_runtime::StateStart::Solved { equation: #equation }),
+        Start::Guess => quote!(::modia_runtime::StateStart::Start),
+        Start::Default => quote!(::modia_runtime::StateStart::Default),
+    });
     let model_name = &model.name;
     quote! {
         ::modia_runtime::Structure {
@@ -103,6 +111,8 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             slots: &[#(#slots),*],
             aliases: &[#(#aliases),*],
             events: <#model_name as ::modia_runtime::Model>::EVENTS,
+            initial_equations: &[#(#initial),*],
+            starts: &[#(#starts),*],
         }
     }
 }

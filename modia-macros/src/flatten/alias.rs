@@ -84,6 +84,14 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
             });
         }
     }
+    let initial = std::mem::take(&mut model.initial)
+        .into_iter()
+        .map(|eq| crate::flatten::flat::FlatEquation {
+            lhs: subst(&eq.lhs, &mut classes),
+            rhs: subst(&eq.rhs, &mut classes),
+            ..eq
+        })
+        .collect();
     let mut vars: Vec<Option<super::flat::FlatVar>> = std::mem::take(&mut model.vars)
         .into_iter()
         .map(Some)
@@ -117,6 +125,7 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
     FlatModel {
         vars: vars.into_iter().flatten().collect(),
         equations,
+        initial,
         aliases,
         connection_sets: Vec::new(),
         ..model

@@ -21,6 +21,10 @@ pub struct FlatModel {
     /// Equations in source order (a model's own, then its components',
     /// then those of the connections).
     pub equations: Vec<FlatEquation>,
+    /// The equations of `initial equations { }` sections (the model's own
+    /// and its components'), in the same order: they hold at the start
+    /// only, and take no part in matching the equations above.
+    pub initial: Vec<FlatEquation>,
     /// Variables removed by alias elimination ([`super::eliminate_aliases`]):
     /// still observed under their own names, computed from `value`.
     pub aliases: Vec<FlatAlias>,

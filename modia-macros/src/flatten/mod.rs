@@ -18,7 +18,7 @@ mod resolve;
 pub use alias::eliminate_aliases;
 pub use events::lower_events;
 pub use export::{callback_call, component_type, exports};
-pub use flat::{ConnectionSet, EventTerm, FlatModel};
+pub use flat::{ConnectionSet, EventTerm, FlatEquation, FlatModel};
 pub use library::Library;
 pub use params::parameter_order;
 #[cfg(test)]

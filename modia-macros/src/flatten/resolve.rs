@@ -118,6 +118,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
         params,
         vars,
         equations: Vec::new(),
+        initial: Vec::new(),
         aliases: Vec::new(),
         derivatives: lib.derivatives.clone(),
         connection_sets,
@@ -133,7 +134,14 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             print_expr(&eq.rhs, &var_names, &param_names)
         );
     }
-    errors.finish(FlatModel { equations, ..model })
+    let (initial, equations) = equations
+        .into_iter()
+        .partition(|eq| crate::syntax::is_initial(&eq.attrs));
+    errors.finish(FlatModel {
+        equations,
+        initial,
+        ..model
+    })
 }
 
 /// Checks and lowers the `derivative` rules of a block; `Var(i)` stands
@@ -218,7 +226,13 @@ pub fn derivative_rules(decls: &[DerivativeDecl], errors: &mut Errors) -> Vec<De
 /// Attributes an equation may carry; later passes interpret them.
 /// The attributes an equation may carry; `doc` (a `///` comment) is
 /// documentation only.
-const EQUATION_ATTRIBUTES: [&str; 4] = ["name", "replaces", "replace_with_ann", "doc"];
+const EQUATION_ATTRIBUTES: [&str; 5] = [
+    "name",
+    "replaces",
+    "replace_with_ann",
+    "doc",
+    crate::syntax::INITIAL,
+];
 
 fn check_attributes(attrs: &[syn::Attribute], errors: &mut Errors) {
     for attr in attrs {

@@ -6,6 +6,7 @@ mod blt;
 mod cancel;
 mod causalize;
 mod index_reduction;
+mod initial;
 mod linear_rank;
 mod matching;
 mod pantelides;
@@ -16,4 +17,5 @@ mod units;
 #[cfg(test)]
 pub use causalize::torn_blocks;
 pub use causalize::{Block, Causal, Inner, Torn, causalize};
+pub use initial::{Start, initial_starts};
 pub use units::Unit;

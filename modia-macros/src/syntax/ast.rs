@@ -282,6 +282,15 @@ pub struct Equation {
     pub tokens: TokenStream,
 }
 
+/// The attribute that marks the equations of an `initial equations { }`
+/// section (the parser adds it; users cannot write it).
+pub const INITIAL: &str = "initial";
+
+/// Whether equation attributes `attrs` mark an initial equation.
+pub fn is_initial(attrs: &[Attribute]) -> bool {
+    attrs.iter().any(|a| a.path().is_ident(INITIAL))
+}
+
 impl Equation {
     /// The name given by `#[name(x)]`, if any.
     pub fn name(&self) -> Option<Ident> {

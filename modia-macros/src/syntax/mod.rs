@@ -11,7 +11,7 @@ mod precedence;
 
 pub use ast::{
     Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef,
-    Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause,
+    Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause, INITIAL, is_initial,
 };
 pub use check::check;
 pub use parse::reparse;

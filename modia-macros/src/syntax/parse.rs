@@ -2,6 +2,7 @@
 
 use super::arrays::{self, RawDef};
 use super::ast::{
+    INITIAL,
     Assignment, Component, DefKind, DerivativeDecl, Equation, EquationItem, Extends, ForEquation,
     IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl, RawConnect, Tag,
     VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
@@ -33,6 +34,7 @@ mod kw {
     syn::custom_keyword!(derivative);
     syn::custom_keyword!(discrete);
     syn::custom_keyword!(when);
+    syn::custom_keyword!(initial);
 }
 
 impl Parse for ModelBlock {
@@ -263,20 +265,24 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
         def.tags.push(body.parse()?);
     } else if lookahead.peek(kw::equations) {
         body.parse::<kw::equations>()?;
-        let eqs;
-        let brace = braced!(eqs in body);
-        // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
-        // in braces that stand where the closing one does, so that a
-        // missing `;` at the end is reported there.
-        let tokens = arrays::rewrite_tokens(eqs.parse::<TokenStream>()?);
-        let mut group = proc_macro2::Group::new(proc_macro2::Delimiter::Brace, tokens);
-        group.set_span(brace.span.close());
-        let items = (|input: ParseStream| {
-            let inner;
-            braced!(inner in input);
-            parse_equation_items(&inner, &mut def.whens)
-        })
-        .parse2(proc_macro2::TokenTree::Group(group).into())?;
+        raw.items.extend(parse_section(body, &mut def.whens)?);
+    } else if lookahead.peek(kw::initial) {
+        let keyword = body.call(Ident::parse_any)?;
+        body.parse::<kw::equations>().map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                "expected `equations` after `initial`: `initial equations { der(x) = 0; }`",
+            )
+        })?;
+        let mut whens = Vec::new();
+        let mut items = parse_section(body, &mut whens)?;
+        if let Some(when) = whens.first() {
+            return Err(syn::Error::new_spanned(
+                &when.tokens,
+                "a `when` clause belongs in `equations { }`, not in `initial equations { }`",
+            ));
+        }
+        mark_initial(&mut items, &keyword)?;
         raw.items.extend(items);
     } else {
         let mut err = lookahead.error();
@@ -285,6 +291,77 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
             "or a component `name: Model(modifications);`",
         ));
         return Err(err);
+    }
+    Ok(())
+}
+
+/// The braced items of an `equations { }` or `initial equations { }`
+/// section (after its keywords); `when` clauses go to `whens`.
+fn parse_section(body: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<Vec<EquationItem>> {
+    let eqs;
+    let brace = braced!(eqs in body);
+    // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
+    // in braces that stand where the closing one does, so that a
+    // missing `;` at the end is reported there.
+    let tokens = arrays::rewrite_tokens(eqs.parse::<TokenStream>()?);
+    let mut group = proc_macro2::Group::new(proc_macro2::Delimiter::Brace, tokens);
+    group.set_span(brace.span.close());
+    let items = (|input: ParseStream| {
+        let inner;
+        braced!(inner in input);
+        parse_equation_items(&inner, whens)
+    })
+    .parse2(proc_macro2::TokenTree::Group(group).into())?;
+    reject_initial_attribute(&items)?;
+    Ok(items)
+}
+
+/// Rejects `#[initial]` written on an equation: the attribute is how the
+/// parser marks the equations of `initial equations { }`, not a user's.
+fn reject_initial_attribute(items: &[EquationItem]) -> syn::Result<()> {
+    for item in items {
+        match item {
+            EquationItem::Equation(eq) => {
+                if let Some(attr) = eq.attrs.iter().find(|a| a.path().is_ident(INITIAL)) {
+                    return Err(syn::Error::new_spanned(
+                        attr,
+                        "`#[initial]` is not an equation attribute: write initial equations in an `initial equations { }` section",
+                    ));
+                }
+            }
+            EquationItem::Connect(_) => {}
+            EquationItem::For(f) => reject_initial_attribute(&f.body)?,
+            EquationItem::If(i) => {
+                reject_initial_attribute(&i.then)?;
+                reject_initial_attribute(&i.otherwise)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Marks the equations of an `initial equations { }` section with
+/// `#[initial]` (at the keyword `initial`), which carries them through
+/// arrays, `extends` and components to [`crate::flatten`]; a `connect`
+/// among them is an error.
+fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> {
+    for item in items {
+        match item {
+            EquationItem::Equation(eq) => {
+                eq.attrs.push(syn::parse_quote_spanned!(keyword.span()=> #[initial]));
+            }
+            EquationItem::Connect(c) => {
+                return Err(syn::Error::new_spanned(
+                    &c.tokens,
+                    "`connect` belongs in the model body or in `equations { }`, not in `initial equations { }`",
+                ));
+            }
+            EquationItem::For(f) => mark_initial(&mut f.body, keyword)?,
+            EquationItem::If(i) => {
+                mark_initial(&mut i.then, keyword)?;
+                mark_initial(&mut i.otherwise, keyword)?;
+            }
+        }
     }
     Ok(())
 }

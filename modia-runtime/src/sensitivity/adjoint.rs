@@ -297,23 +297,37 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
     /// the given initial values, and the initial values asked for moved
     /// along `probe`; checked against the model's other `init` values.
     fn initial_state<T: Scalar>(&self, probe: &[f64]) -> Result<Vec<T>, SimError> {
-        let n = M::STATES.len();
-        let mut x0 = vec![T::zero(); n];
+        let p = self.parameters::<T>(probe);
+        let x0 = self.start(&p, |j| probe.get(j).map(|&r| T::with_partials(0.0, &[r])))?;
+        let x0_values: Vec<f64> = x0.iter().map(Scalar::value).collect();
         self.model
-            .initial_state(&self.parameters::<T>(probe), &mut x0);
+            .check_initial(self.t0, &x0_values, self.p, self.slots)
+            .map_err(|source| SimError::Model { t: self.t0, source })?;
+        Ok(x0)
+    }
+
+    /// The initial state in `T` at the parameters `p`: the `init` values,
+    /// the given initial values, `seed(j)` added to the initial value that
+    /// direction `j` asks for (the directions of `seed`'s chunk only), and
+    /// the states that the initial equations determine solved for.
+    fn start<T: Scalar>(
+        &self,
+        p: &[T],
+        seed: impl Fn(usize) -> Option<T>,
+    ) -> Result<Vec<T>, SimError> {
+        let mut x0 = vec![T::zero(); M::STATES.len()];
+        self.model.initial_state(p, &mut x0);
         for (x, given) in x0.iter_mut().zip(self.init) {
             if let Some(v) = given {
                 *x = T::constant(*v);
             }
         }
-        for (d, &r) in self.dirs.iter().zip(probe) {
-            if let Direction::Init(i) = *d {
-                x0[i] += T::with_partials(0.0, &[r]);
+        for (j, d) in self.dirs.iter().enumerate() {
+            if let (Direction::Init(i), Some(s)) = (*d, seed(j)) {
+                x0[i] += s;
             }
         }
-        let x0_values: Vec<f64> = x0.iter().map(Scalar::value).collect();
-        self.model
-            .check_initial(self.t0, &x0_values, self.p, self.slots)
+        crate::initial::solve_initial(self.model, self.t0, p, self.slots, &mut x0)
             .map_err(|source| SimError::Model { t: self.t0, source })?;
         Ok(x0)
     }
@@ -352,7 +366,7 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
             &mut p_direct,
         )?;
         let adj = rec.sweep(self.model, self.slots, self.p, &bars.saved, &bars.last)?;
-        let mut grad = self.initial_state_part(&adj.x0_bar);
+        let mut grad = self.initial_state_part(&adj.x0_bar)?;
         for (g, d) in grad.iter_mut().zip(self.dirs) {
             if let Direction::Param(i) = *d {
                 *g += adj.p_bar[i] + p_direct[i];
@@ -361,41 +375,27 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
         Ok((grad, adj.evaluations))
     }
 
-    /// The gradient's part through the initial state: `x̄₀` itself for
-    /// initial values asked for, `(∂x₀/∂p)ᵀ x̄₀` through the `init`
-    /// expressions of the states not given in `init`.
-    fn initial_state_part(&self, x0_bar: &[f64]) -> Vec<f64> {
-        let n = x0_bar.len();
+    /// The gradient's part through the initial state, `(∂x₀/∂d)ᵀ x̄₀` for
+    /// each direction `d`: `x̄₀` itself for an initial value asked for (and
+    /// what the initial equations make of it), through the `init`
+    /// expressions and the initial equations for a parameter.
+    fn initial_state_part(&self, x0_bar: &[f64]) -> Result<Vec<f64>, SimError> {
         let mut grad = vec![0.0; self.dirs.len()];
-        let params: Vec<(usize, usize)> = self
-            .dirs
-            .iter()
-            .enumerate()
-            .filter_map(|(j, d)| match *d {
-                Direction::Param(i) => Some((j, i)),
-                Direction::Init(_) => None,
-            })
-            .collect();
-        for chunk in params.chunks(LANES) {
+        let directions: Vec<usize> = (0..self.dirs.len()).collect();
+        for chunk in directions.chunks(LANES) {
             let mut pt: Vec<Lane> = self.p.iter().map(|&v| Lane::constant(v)).collect();
-            for (lane, &(_, i)) in chunk.iter().enumerate() {
-                pt[i] += unit(lane);
+            for (lane, &j) in chunk.iter().enumerate() {
+                if let Direction::Param(i) = self.dirs[j] {
+                    pt[i] += unit(lane);
+                }
             }
-            let mut x0 = vec![Lane::constant(0.0); n];
-            self.model.initial_state(&pt, &mut x0);
-            for (lane, &(j, _)) in chunk.iter().enumerate() {
-                grad[j] = (0..n)
-                    .filter(|&s| self.init[s].is_none())
-                    .map(|s| x0[s].partial(lane) * x0_bar[s])
-                    .sum();
-            }
-        }
-        for (g, d) in grad.iter_mut().zip(self.dirs) {
-            if let Direction::Init(i) = *d {
-                *g = x0_bar[i];
+            let lane = |j: usize| chunk.iter().position(|&c| c == j).map(unit);
+            let x0 = self.start(&pt, lane)?;
+            for (lane, &j) in chunk.iter().enumerate() {
+                grad[j] = x0.iter().zip(x0_bar).map(|(x, b)| x.partial(lane) * b).sum();
             }
         }
-        grad
+        Ok(grad)
     }
 }
 

@@ -139,6 +139,8 @@ impl<M: Model, S: Slots> Passes<'_, M, S> {
                 x0[i] = seeded(j, x0[i].value());
             }
         }
+        crate::initial::solve_initial(model, t0, &pt, slots, &mut x0)
+            .map_err(|source| SimError::Model { t: t0, source })?;
         let x0_values: Vec<f64> = x0.iter().map(|x| x.value()).collect();
         model
             .check_initial(t0, &x0_values, p, slots)

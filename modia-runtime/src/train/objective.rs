@@ -262,11 +262,15 @@ impl<M: Model + Clone + Sync, S: Slots + Clone + Sync> Objective<M, S> {
             let span = (experiment.t0(), *starts.last().expect("not empty"));
             let solved = if self.from_physics {
                 let physics = sim.physics();
-                let (p, x0) = (physics.parameters(), physics.initial_state());
-                crate::solve(physics.model(), &(), &p, &x0, span.0, span.1, &opts)
+                let p = physics.parameters();
+                physics.initial_state(span.0).and_then(|x0| {
+                    crate::solve(physics.model(), &(), &p, &x0, span.0, span.1, &opts)
+                })
             } else {
-                let (p, x0) = (sim.parameters(), sim.initial_state());
-                crate::solve(sim.model(), sim.slots(), &p, &x0, span.0, span.1, &opts)
+                let p = sim.parameters();
+                sim.initial_state(span.0).and_then(|x0| {
+                    crate::solve(sim.model(), sim.slots(), &p, &x0, span.0, span.1, &opts)
+                })
             };
             let traj = solved.map_err(|source| TrainError::Failed {
                 iteration: 0,

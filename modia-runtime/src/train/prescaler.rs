@@ -88,7 +88,7 @@ pub(crate) fn fit_range<M: Model + Clone>(
             None => e.t1(),
         };
         let p = sim.parameters();
-        let x0 = sim.initial_state();
+        let x0 = sim.initial_state(e.t0()).map_err(failed)?;
         let opts = options.clone().save_steps().dense(false);
         let traj = crate::solve(sim.model(), &(), &p, &x0, e.t0(), t1, &opts).map_err(failed)?;
         for k in 0..traj.len() {
