@@ -859,6 +859,7 @@ fn parse_value(input: ParseStream) -> syn::Result<Expr> {
 mod tests {
     use super::*;
     use quote::ToTokens;
+    use crate::syntax::is_initial;
 
     fn parse(src: &str) -> syn::Result<ModelBlock> {
         syn::parse_str(src)
@@ -948,6 +949,36 @@ mod tests {
             err.to_string()
                 .contains("expected `tag` after an attribute"),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn initial_equations_are_marked_and_kept_apart_from_what_they_may_not_hold() {
+        let block = parse(
+            "model M { var x; equations { der(x) = -x; } initial equations { der(x) = 0; for i in 1..=2 { x = i; } } initial: Pin; }",
+        )
+        .unwrap();
+        let m = &block.models[0];
+        let marked: Vec<bool> = m.equations.iter().map(|e| is_initial(&e.attrs)).collect();
+        assert_eq!(marked, [false, true, true, true]);
+        // `initial` stays usable as a component name.
+        assert_eq!(m.components[0].name, "initial");
+        let message = |src: &str| parse(src).unwrap_err().to_string();
+        assert_eq!(
+            message("model M { var x; equations { #[initial] der(x) = -x; } }"),
+            "`#[initial]` is not an equation attribute: write initial equations in an `initial equations { }` section"
+        );
+        assert_eq!(
+            message("model M { var x; initial equations { when x > 1 { reinit(x, 0); } } }"),
+            "a `when` clause belongs in `equations { }`, not in `initial equations { }`"
+        );
+        assert_eq!(
+            message("model M { a: P; b: P; initial equations { connect(a, b); } }"),
+            "`connect` belongs in the model body or in `equations { }`, not in `initial equations { }`"
+        );
+        assert_eq!(
+            message("model M { var x; initial { der(x) = 0; } }"),
+            "expected `equations` after `initial`: `initial equations { der(x) = 0; }`"
         );
     }
 }
