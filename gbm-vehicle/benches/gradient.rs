@@ -21,7 +21,10 @@ fn setup() -> (Simulation<VehicleReference>, Options, CheckpointMse) {
     let maneuver = Maneuver::P1;
     let mut sim = Simulation::new(VehicleReference);
     configure(&mut sim, &maneuver).expect("p1 parameters exist");
-    let (p, x0) = (sim.parameters(), sim.initial_state(SPAN.0).expect("the vehicle starts"));
+    let (p, x0) = (
+        sim.parameters(),
+        sim.initial_state(SPAN.0).expect("the vehicle starts"),
+    );
     let ts: Vec<f64> = (1..=32).map(|k| 10.0 / 32.0 * k as f64).collect();
     let opts = options(&maneuver, 1e-6, 1e-8, 0.05)
         .dense(false)
@@ -63,7 +66,10 @@ fn forward(width: usize) -> Method {
 fn bench_gradient(c: &mut Criterion) {
     assert_eq!(VehicleReference::STATES.len(), 8);
     let (sim, opts, loss) = setup();
-    let (p, x0) = (sim.parameters(), sim.initial_state(SPAN.0).expect("the vehicle starts"));
+    let (p, x0) = (
+        sim.parameters(),
+        sim.initial_state(SPAN.0).expect("the vehicle starts"),
+    );
     let prob = sim.problem(SPAN.0, SPAN.1, &opts).expect("a valid span");
     let ten = Wrt::params(&PHYSICAL);
     let all = Wrt::all_params();

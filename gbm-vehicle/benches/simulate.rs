@@ -12,7 +12,10 @@ fn bench_simulate(c: &mut Criterion) {
     let maneuver = Maneuver::P1;
     let sim = simulation(&maneuver).expect("p1 parameters exist");
     let opts = options(&maneuver, 1e-6, 1e-8, 0.05).dense(false);
-    let (p, x0) = (sim.parameters(), sim.initial_state(SPAN.0).expect("the vehicle starts"));
+    let (p, x0) = (
+        sim.parameters(),
+        sim.initial_state(SPAN.0).expect("the vehicle starts"),
+    );
     let steps = solve(sim.model(), &(), &p, &x0, SPAN.0, SPAN.1, &opts)
         .expect("p1 solves")
         .stats();

@@ -171,3 +171,62 @@ impl<M: Model, S: Slots> System<'_, M, S> {
 fn norm(r: &[f64]) -> f64 {
     r.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::DualSVec64;
+
+    crate::model! {
+        /// `der(x) = y` at the start: `a − b·x³ = y0`, so
+        /// `x0 = ((a − y0)/b)^(1/3)`.
+        model Cubic {
+            param a = 2.0, b = 0.25;
+            var x(start = 1.0), y(init = 0.5);
+            equations { der(x) = a - b * x^3; der(y) = -y; }
+            initial equations { der(x) = y; }
+        }
+    }
+
+    #[test]
+    fn newton_from_start_then_one_dual_step_gives_the_implicit_derivatives() {
+        type D = DualSVec64<2>;
+        // Derivative parts: with respect to a, and to the initial value of y.
+        let p = [D::with_partials(2.0, &[1.0]), D::from(0.25)];
+        let mut x0 = [D::from(1.0), D::with_partials(0.5, &[0.0, 1.0])];
+        solve_initial(&Cubic, 0.0, &p, &(), &mut x0).unwrap();
+        let x = 6f64.cbrt();
+        let dx = 1.0 / (3.0 * 0.25 * x * x);
+        assert!((x0[0].value() - x).abs() < 1e-14, "{}", x0[0].value());
+        assert!(
+            (x0[0].partial(0) - dx).abs() < 1e-12,
+            "dx/da {}",
+            x0[0].partial(0)
+        );
+        assert!(
+            (x0[0].partial(1) + dx).abs() < 1e-12,
+            "dx/dy0 {}",
+            x0[0].partial(1)
+        );
+        assert_eq!(x0[1].value(), 0.5, "a state with init is left as it is");
+    }
+
+    #[test]
+    fn a_vanishing_jacobian_is_an_error_naming_the_equations_and_the_point() {
+        let mut x0 = [1.0, 0.5];
+        let err = solve_initial(&Cubic, 0.0, &[2.0, 0.0], &(), &mut x0).unwrap_err();
+        assert_eq!(
+            err,
+            ModelError::InitialSingular {
+                equations: vec!["der(x) = y"],
+                states: vec!["x"],
+                dependent: "x",
+                at: vec![1.0],
+            }
+        );
+        assert_eq!(
+            err.to_string(),
+            "the initial equations (der(x) = y) have a singular Jacobian in the states x at x = 1: they do not determine `x` there; give `x` a `start` value away from this point, or an `init`"
+        );
+    }
+}

@@ -88,15 +88,19 @@ impl Generator<'_> {
                 }
             });
         }
-        let reads = signals.iter().enumerate().filter(|(k, _)| used[*k]).map(|(k, s)| {
-            let local = match s {
-                Signal::Derivative(v) => &self.locals.ders[*v],
-                Signal::Value(v) => &self.locals.vars[*v],
-                Signal::Alias(a) => &self.locals.aliases[*a],
-            };
-            let k = index(k);
-            quote!(let #local = out[#k];)
-        });
+        let reads = signals
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| used[*k])
+            .map(|(k, s)| {
+                let local = match s {
+                    Signal::Derivative(v) => &self.locals.ders[*v],
+                    Signal::Value(v) => &self.locals.vars[*v],
+                    Signal::Alias(a) => &self.locals.aliases[*a],
+                };
+                let k = index(k);
+                quote!(let #local = out[#k];)
+            });
         let loads = self.load_params(&sides);
         let emitter = self.emitter(quote!(T));
         let residuals = initial.iter().enumerate().map(|(k, eq)| {

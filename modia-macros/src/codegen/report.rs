@@ -8,7 +8,12 @@ use quote::quote;
 
 /// A `modia_runtime::Structure` expression for `static` initialisation;
 /// `starts` says how each state starts.
-pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot], starts: &[Start]) -> TokenStream {
+pub fn structure(
+    model: &FlatModel,
+    causal: &Causal,
+    slots: &[Slot],
+    starts: &[Start],
+) -> TokenStream {
     let unknown = |v: usize| {
         let name = &model.vars[v].name;
         if causal.is_state[v] {
@@ -97,7 +102,9 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot], starts: &[S
     let initial = model.initial.iter().map(|eq| &eq.text);
     let starts = starts.iter().map(|s| match *s {
         Start::Init => quote!(::modia_runtime::StateStart::Init),
-        Start::Solved(equation) => quote!(::modia_runtime::StateStart::Solved { equation: #equation }),
+        Start::Solved(equation) => {
+            quote!(::modia_runtime::StateStart::Solved { equation: #equation })
+        }
         Start::Guess => quote!(::modia_runtime::StateStart::Start),
         Start::Default => quote!(::modia_runtime::StateStart::Default),
     });

@@ -68,12 +68,10 @@ pub fn initial_starts(model: &FlatModel, causal: &Causal) -> syn::Result<Vec<Sta
             .iter()
             .map(|&k| match matching.unknown_to_equation[k] {
                 _ if !free[k] => format!("`{}` has `init`", name(k)),
-                Some(j) => format!(
-                    "`{}` is determined by `{}`",
-                    name(k),
-                    model.initial[j].text
-                ),
-                None => unreachable!("a maximum matching leaves no free state of an unmatched equation"),
+                Some(j) => format!("`{}` is determined by `{}`", name(k), model.initial[j].text),
+                None => {
+                    unreachable!("a maximum matching leaves no free state of an unmatched equation")
+                }
             })
             .collect();
         let message = if reasons.is_empty() {

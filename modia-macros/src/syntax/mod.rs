@@ -10,8 +10,8 @@ mod parse;
 mod precedence;
 
 pub use ast::{
-    Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, ModelBlock, ModelDef,
-    Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause, INITIAL, is_initial,
+    Assignment, Component, Connect, DefKind, DerivativeDecl, Equation, INITIAL, ModelBlock,
+    ModelDef, Modification, ParamDecl, Tag, VarDecl, VarKind, WhenClause, is_initial,
 };
 pub use check::check;
 pub use parse::reparse;

@@ -2,10 +2,9 @@
 
 use super::arrays::{self, RawDef};
 use super::ast::{
-    INITIAL,
     Assignment, Component, DefKind, DerivativeDecl, Equation, EquationItem, Extends, ForEquation,
-    IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl, RawConnect, Tag,
-    VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
+    INITIAL, IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl,
+    RawConnect, Tag, VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
 };
 use proc_macro2::TokenStream;
 use syn::ext::IdentExt;
@@ -348,7 +347,8 @@ fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> 
     for item in items {
         match item {
             EquationItem::Equation(eq) => {
-                eq.attrs.push(syn::parse_quote_spanned!(keyword.span()=> #[initial]));
+                eq.attrs
+                    .push(syn::parse_quote_spanned!(keyword.span()=> #[initial]));
             }
             EquationItem::Connect(c) => {
                 return Err(syn::Error::new_spanned(
@@ -858,8 +858,8 @@ fn parse_value(input: ParseStream) -> syn::Result<Expr> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use quote::ToTokens;
     use crate::syntax::is_initial;
+    use quote::ToTokens;
 
     fn parse(src: &str) -> syn::Result<ModelBlock> {
         syn::parse_str(src)

@@ -392,7 +392,11 @@ impl<M: Model, S: Slots> Adjoint<'_, M, S> {
             let lane = |j: usize| chunk.iter().position(|&c| c == j).map(unit);
             let x0 = self.start(&pt, lane)?;
             for (lane, &j) in chunk.iter().enumerate() {
-                grad[j] = x0.iter().zip(x0_bar).map(|(x, b)| x.partial(lane) * b).sum();
+                grad[j] = x0
+                    .iter()
+                    .zip(x0_bar)
+                    .map(|(x, b)| x.partial(lane) * b)
+                    .sum();
             }
         }
         Ok(grad)
