@@ -1,13 +1,17 @@
-//! The initial equations' residuals (`Model::initial_residuals`, which the
-//! runtime solves for the states they determine), and the run-time check
-//! of the `init` values of variables that did not become states, and of aliases whose `init` stayed with them because
-//! their representative has its own (`Model::check_initial`): each is
-//! computed by `observe`
-//! from the initial state and compared with its `init` expression at the
-//! parameters, so that a consistent `init` is honoured and an inconsistent
-//! one is an error naming the variable, the requested and the computed
-//! value (Modia's behaviour). The values depend on the parameters, so the
-//! check cannot be done at compile time.
+//! What the start of a simulation needs beyond the `init` values:
+//!
+//! - the residuals of the initial equations (`Model::initial_residuals`),
+//!   with every quantity read from `observe` at the state, which the
+//!   runtime solves for the states they determine;
+//! - the run-time check of the `init` values of variables that did not
+//!   become states, and of aliases whose `init` stayed with them because
+//!   their representative has its own (`Model::check_initial`): each is
+//!   computed by `observe` from the initial state and compared with its
+//!   `init` expression at the parameters, so that a consistent `init` is
+//!   honoured and an inconsistent one is an error naming the variable,
+//!   the requested and the computed value (Modia's behaviour). The values
+//!   depend on the parameters, so the check cannot be done at compile
+//!   time.
 
 use super::{Generator, Signal, index};
 use crate::symbolic::Expr;
@@ -60,9 +64,7 @@ impl Generator<'_> {
             }
         }
     }
-}
 
-impl Generator<'_> {
     /// `fn initial_residuals`: `lhs − rhs` of each initial equation, with
     /// its variables and derivatives read from `observe` at the state
     /// (which computes them as the simulation does); nothing (the trait's

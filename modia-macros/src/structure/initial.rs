@@ -43,6 +43,17 @@ pub fn initial_starts(model: &FlatModel, causal: &Causal) -> syn::Result<Vec<Sta
         .map(|&v| model.vars[v].init.is_none())
         .collect();
     let mut errors = Errors::default();
+    for eq in &model.initial {
+        if let Some(tag) = (eq.attrs.iter()).find(|a| a.path().is_ident("replace_with_ann")) {
+            errors.spanned(
+                tag,
+                format!(
+                    "`#[replace_with_ann]` cannot tag the initial equation `{}`: a slot replaces equations of the simulation, and initial equations hold at the start only",
+                    eq.text
+                ),
+            );
+        }
+    }
     let incidence: Vec<Vec<usize>> = if model.initial.is_empty() {
         Vec::new()
     } else {
@@ -269,6 +280,21 @@ mod tests {
                 "the initial equation `der(y) = 0` has no state left to determine: `y` is determined by `y = 1` (the initial values are over-determined; remove an equation or an `init`)".to_owned(),
                 "the initial equation `z = 2` depends on no state: it cannot determine the start of the model; an initial equation must involve a state without `init`".to_owned(),
             ])
+        );
+    }
+
+    #[test]
+    fn a_slot_cannot_tag_an_initial_equation() {
+        let got = starts(
+            "model M {
+                var x;
+                equations { der(x) = 1 - x; }
+                initial equations { #[replace_with_ann(s)] der(x) = 0; }
+            }",
+        );
+        assert_eq!(
+            got,
+            Err(vec!["`#[replace_with_ann]` cannot tag the initial equation `der(x) = 0`: a slot replaces equations of the simulation, and initial equations hold at the start only".to_owned()])
         );
     }
 
