@@ -3,8 +3,8 @@
 use super::arrays::{self, RawDef};
 use super::ast::{
     Assignment, Component, DefKind, DerivativeDecl, Equation, EquationItem, Extends, ForEquation,
-    IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl, RawConnect, Tag,
-    VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
+    INITIAL, IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl,
+    RawConnect, Tag, VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
 };
 use proc_macro2::TokenStream;
 use syn::ext::IdentExt;
@@ -33,6 +33,7 @@ mod kw {
     syn::custom_keyword!(derivative);
     syn::custom_keyword!(discrete);
     syn::custom_keyword!(when);
+    syn::custom_keyword!(initial);
 }
 
 impl Parse for ModelBlock {
@@ -263,20 +264,24 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
         def.tags.push(body.parse()?);
     } else if lookahead.peek(kw::equations) {
         body.parse::<kw::equations>()?;
-        let eqs;
-        let brace = braced!(eqs in body);
-        // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
-        // in braces that stand where the closing one does, so that a
-        // missing `;` at the end is reported there.
-        let tokens = arrays::rewrite_tokens(eqs.parse::<TokenStream>()?);
-        let mut group = proc_macro2::Group::new(proc_macro2::Delimiter::Brace, tokens);
-        group.set_span(brace.span.close());
-        let items = (|input: ParseStream| {
-            let inner;
-            braced!(inner in input);
-            parse_equation_items(&inner, &mut def.whens)
-        })
-        .parse2(proc_macro2::TokenTree::Group(group).into())?;
+        raw.items.extend(parse_section(body, &mut def.whens)?);
+    } else if lookahead.peek(kw::initial) {
+        let keyword = body.call(Ident::parse_any)?;
+        body.parse::<kw::equations>().map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                "expected `equations` after `initial`: `initial equations { der(x) = 0; }`",
+            )
+        })?;
+        let mut whens = Vec::new();
+        let mut items = parse_section(body, &mut whens)?;
+        if let Some(when) = whens.first() {
+            return Err(syn::Error::new_spanned(
+                &when.tokens,
+                "a `when` clause belongs in `equations { }`, not in `initial equations { }`",
+            ));
+        }
+        mark_initial(&mut items, &keyword)?;
         raw.items.extend(items);
     } else {
         let mut err = lookahead.error();
@@ -285,6 +290,78 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
             "or a component `name: Model(modifications);`",
         ));
         return Err(err);
+    }
+    Ok(())
+}
+
+/// The braced items of an `equations { }` or `initial equations { }`
+/// section (after its keywords); `when` clauses go to `whens`.
+fn parse_section(body: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<Vec<EquationItem>> {
+    let eqs;
+    let brace = braced!(eqs in body);
+    // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
+    // in braces that stand where the closing one does, so that a
+    // missing `;` at the end is reported there.
+    let tokens = arrays::rewrite_tokens(eqs.parse::<TokenStream>()?);
+    let mut group = proc_macro2::Group::new(proc_macro2::Delimiter::Brace, tokens);
+    group.set_span(brace.span.close());
+    let items = (|input: ParseStream| {
+        let inner;
+        braced!(inner in input);
+        parse_equation_items(&inner, whens)
+    })
+    .parse2(proc_macro2::TokenTree::Group(group).into())?;
+    reject_initial_attribute(&items)?;
+    Ok(items)
+}
+
+/// Rejects `#[initial]` written on an equation: the attribute is how the
+/// parser marks the equations of `initial equations { }`, not a user's.
+fn reject_initial_attribute(items: &[EquationItem]) -> syn::Result<()> {
+    for item in items {
+        match item {
+            EquationItem::Equation(eq) => {
+                if let Some(attr) = eq.attrs.iter().find(|a| a.path().is_ident(INITIAL)) {
+                    return Err(syn::Error::new_spanned(
+                        attr,
+                        "`#[initial]` is not an equation attribute: write initial equations in an `initial equations { }` section",
+                    ));
+                }
+            }
+            EquationItem::Connect(_) => {}
+            EquationItem::For(f) => reject_initial_attribute(&f.body)?,
+            EquationItem::If(i) => {
+                reject_initial_attribute(&i.then)?;
+                reject_initial_attribute(&i.otherwise)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Marks the equations of an `initial equations { }` section with
+/// `#[initial]` (at the keyword `initial`), which carries them through
+/// arrays, `extends` and components to [`crate::flatten`]; a `connect`
+/// among them is an error.
+fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> {
+    for item in items {
+        match item {
+            EquationItem::Equation(eq) => {
+                eq.attrs
+                    .push(syn::parse_quote_spanned!(keyword.span()=> #[initial]));
+            }
+            EquationItem::Connect(c) => {
+                return Err(syn::Error::new_spanned(
+                    &c.tokens,
+                    "`connect` belongs in the model body or in `equations { }`, not in `initial equations { }`",
+                ));
+            }
+            EquationItem::For(f) => mark_initial(&mut f.body, keyword)?,
+            EquationItem::If(i) => {
+                mark_initial(&mut i.then, keyword)?;
+                mark_initial(&mut i.otherwise, keyword)?;
+            }
+        }
     }
     Ok(())
 }
@@ -781,6 +858,7 @@ fn parse_value(input: ParseStream) -> syn::Result<Expr> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::syntax::is_initial;
     use quote::ToTokens;
 
     fn parse(src: &str) -> syn::Result<ModelBlock> {
@@ -871,6 +949,36 @@ mod tests {
             err.to_string()
                 .contains("expected `tag` after an attribute"),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn initial_equations_are_marked_and_kept_apart_from_what_they_may_not_hold() {
+        let block = parse(
+            "model M { var x; equations { der(x) = -x; } initial equations { der(x) = 0; for i in 1..=2 { x = i; } } initial: Pin; }",
+        )
+        .unwrap();
+        let m = &block.models[0];
+        let marked: Vec<bool> = m.equations.iter().map(|e| is_initial(&e.attrs)).collect();
+        assert_eq!(marked, [false, true, true, true]);
+        // `initial` stays usable as a component name.
+        assert_eq!(m.components[0].name, "initial");
+        let message = |src: &str| parse(src).unwrap_err().to_string();
+        assert_eq!(
+            message("model M { var x; equations { #[initial] der(x) = -x; } }"),
+            "`#[initial]` is not an equation attribute: write initial equations in an `initial equations { }` section"
+        );
+        assert_eq!(
+            message("model M { var x; initial equations { when x > 1 { reinit(x, 0); } } }"),
+            "a `when` clause belongs in `equations { }`, not in `initial equations { }`"
+        );
+        assert_eq!(
+            message("model M { a: P; b: P; initial equations { connect(a, b); } }"),
+            "`connect` belongs in the model body or in `equations { }`, not in `initial equations { }`"
+        );
+        assert_eq!(
+            message("model M { var x; initial { der(x) = 0; } }"),
+            "expected `equations` after `initial`: `initial equations { der(x) = 0; }`"
         );
     }
 }
