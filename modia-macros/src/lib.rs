@@ -18,6 +18,7 @@ use proc_macro::TokenStream;
 mod budget;
 mod codegen;
 mod diag;
+mod dimensions;
 mod flatten;
 #[cfg(test)]
 mod fuzz;

@@ -107,15 +107,32 @@ pub fn eliminate_aliases(mut model: FlatModel) -> FlatModel {
             if target.init.is_none() {
                 target.init = init.take().map(signed);
             }
+            if target.unit.is_none() {
+                target.unit = var.unit.clone();
+            }
         }
         aliases.push(FlatAlias {
             name: var.name,
             value: subst(&Expr::Var(v), &mut classes),
             init: init.map(|e| subst(&e, &mut classes)),
+            unit: var.unit,
         });
     }
+    let vars: Vec<super::flat::FlatVar> = vars.into_iter().flatten().collect();
+    // An alias without a unit of its own reports its representative's.
+    for alias in aliases.iter_mut().filter(|a| a.unit.is_none()) {
+        let unsigned = match &alias.value {
+            Expr::Neg(e) => &**e,
+            e => e,
+        };
+        alias.unit = match unsigned {
+            Expr::Var(k) => vars[*k].unit.clone(),
+            Expr::Param(k) => model.params[*k].unit.clone(),
+            _ => None,
+        };
+    }
     FlatModel {
-        vars: vars.into_iter().flatten().collect(),
+        vars,
         equations,
         aliases,
         connection_sets: Vec::new(),

@@ -1,5 +1,6 @@
 //! The flat model: parameters, variables and equations, all by index.
 
+use crate::dimensions::Unit;
 use crate::symbolic::{CmpOp, DerivativeRule, Expr};
 use crate::syntax::Assignment;
 use proc_macro2::{Span, TokenStream};
@@ -201,6 +202,8 @@ pub struct FlatAlias {
     /// Its `init`, when that could not move to its representative (which
     /// has one of its own, or is a constant): checked at the start.
     pub init: Option<Expr>,
+    /// Its declared unit, or else its representative's.
+    pub unit: Option<Unit>,
 }
 
 /// A parameter with its default expression (over other parameters).
@@ -212,6 +215,8 @@ pub struct FlatParam {
     pub span: Span,
     /// The default value.
     pub default: Expr,
+    /// Its declared unit, if any.
+    pub unit: Option<Unit>,
 }
 
 /// An unknown of the model.
@@ -227,6 +232,9 @@ pub struct FlatVar {
     pub start: Option<Expr>,
     /// Declared `discrete var`: changed only by `when` clauses.
     pub discrete: bool,
+    /// Its declared unit, if any (after alias elimination, one of an alias
+    /// it represents if it declared none itself).
+    pub unit: Option<Unit>,
 }
 
 /// One scalar equation `lhs = rhs`.

@@ -6,6 +6,7 @@
 use super::extends::merge;
 use super::library::Library;
 use crate::diag::Errors;
+use crate::dimensions::Unit;
 use crate::syntax::{Component, Connect, DefKind, Equation, Modification, VarKind, WhenClause};
 use proc_macro2::{Span, TokenStream};
 use std::collections::HashMap;
@@ -38,6 +39,8 @@ pub struct ParamInst<'a> {
     pub span: Span,
     /// The default, or the modification that overrides it.
     pub value: Value<'a>,
+    /// Its declared unit.
+    pub unit: Option<&'a Unit>,
     /// The instance that declares it.
     pub owner: Rc<Site>,
 }
@@ -56,6 +59,8 @@ pub struct VarInst<'a> {
     pub start: Option<Value<'a>>,
     /// Declared `discrete var`.
     pub discrete: bool,
+    /// Its declared unit.
+    pub unit: Option<&'a Unit>,
     /// The instance that declares it.
     pub owner: Rc<Site>,
 }
@@ -239,6 +244,7 @@ impl<'a> Walker<'_, 'a, '_> {
                 name: format!("{prefix}{}", p.name),
                 span: span_of(&p.name),
                 value,
+                unit: p.unit.as_ref(),
                 owner: site.clone(),
             });
         }
@@ -259,6 +265,7 @@ impl<'a> Walker<'_, 'a, '_> {
                 init,
                 start,
                 discrete: v.discrete,
+                unit: v.unit.as_ref(),
                 owner: site.clone(),
             });
         }

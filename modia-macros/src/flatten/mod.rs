@@ -21,6 +21,7 @@ pub use export::{callback_call, component_type, exports};
 pub use flat::{ConnectionSet, EventTerm, FlatModel};
 pub use library::Library;
 pub use params::parameter_order;
+pub use print::format_number;
 #[cfg(test)]
 pub use resolve::flatten;
 pub use resolve::flatten_entry;

@@ -37,6 +37,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             span: p.span,
             default: Scope::new(names, components, Context::Parameter, &p.value.site)
                 .expr(p.value.expr, &mut errors),
+            unit: p.unit.cloned(),
         })
         .collect();
     let vars = inst
@@ -55,6 +56,7 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
                 init: attr(&v.init),
                 start: attr(&v.start),
                 discrete: v.discrete,
+                unit: v.unit.cloned(),
             }
         })
         .collect();
@@ -133,7 +135,9 @@ pub fn flatten_entry(lib: &Library, k: usize) -> syn::Result<FlatModel> {
             print_expr(&eq.rhs, &var_names, &param_names)
         );
     }
-    errors.finish(FlatModel { equations, ..model })
+    let model = FlatModel { equations, ..model };
+    crate::dimensions::check(&model, &mut errors);
+    errors.finish(model)
 }
 
 /// Checks and lowers the `derivative` rules of a block; `Var(i)` stands

@@ -1,5 +1,6 @@
 //! The model AST: what the user wrote, with spans, before name resolution.
 
+use crate::dimensions::Unit;
 use proc_macro2::TokenStream;
 use syn::{Attribute, Expr, Ident, Path, Visibility};
 
@@ -231,6 +232,9 @@ pub struct ParamDecl {
     pub dims: Vec<Expr>,
     /// Its default value; may refer to other parameters.
     pub default: Expr,
+    /// `unit = "Ohm"` in parentheses after the name: an attribute for
+    /// dimensional checking, which never changes the value.
+    pub unit: Option<Unit>,
 }
 
 /// What a variable is in connections.
@@ -258,6 +262,8 @@ pub struct VarDecl {
     pub discrete: bool,
     /// Attributes given in parentheses.
     pub attrs: Vec<VarAttr>,
+    /// `unit = "V"` among the attributes: for dimensional checking only.
+    pub unit: Option<Unit>,
 }
 
 /// An attribute of a variable declaration.

@@ -6,6 +6,7 @@ use super::ast::{
     IfEquation, Import, KeyedDef, ModelBlock, ModelDef, Modification, ParamDecl, RawConnect, Tag,
     VarAttr, VarDecl, VarKind, WhenClause, WhenStatement,
 };
+use crate::dimensions::Unit;
 use proc_macro2::TokenStream;
 use syn::ext::IdentExt;
 use syn::parse::{Parse, ParseStream, Parser};
@@ -27,6 +28,7 @@ mod kw {
     syn::custom_keyword!(tag);
     syn::custom_keyword!(replace);
     syn::custom_keyword!(init);
+    syn::custom_keyword!(unit);
     syn::custom_keyword!(start);
     syn::custom_keyword!(import);
     syn::custom_keyword!(def);
@@ -625,15 +627,36 @@ fn parse_modification(
 }
 
 impl Parse for ParamDecl {
+    /// `R = 10.0`, `R(unit = "Ohm") = 10.0`, `k[3](unit = "m") = [..]`.
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let name = input.parse()?;
         let dims = parse_dims(input)?;
+        let mut unit = None;
+        if input.peek(syn::token::Paren) {
+            let inner;
+            parenthesized!(inner in input);
+            while !inner.is_empty() {
+                if !inner.peek(kw::unit) {
+                    return Err(inner.error(
+                        "a parameter takes only a `unit` attribute: `R(unit = \"Ohm\") = 10.0`",
+                    ));
+                }
+                parse_unit_attr(&inner, &mut unit)?;
+                if inner.parse::<Option<Token![,]>>()?.is_none() {
+                    break;
+                }
+            }
+            if !inner.is_empty() {
+                return Err(inner.error("expected `,` or `)` after a parameter attribute"));
+            }
+        }
         input.parse::<Token![=]>()?;
         let default = parse_value(input)?;
         Ok(ParamDecl {
             name,
             dims,
             default,
+            unit,
         })
     }
 }
@@ -643,11 +666,16 @@ impl Parse for VarDecl {
         let name = input.parse()?;
         let dims = parse_dims(input)?;
         let mut attrs = Vec::new();
+        let mut unit = None;
         if input.peek(syn::token::Paren) {
             let inner;
             parenthesized!(inner in input);
             while !inner.is_empty() {
-                attrs.push(inner.parse()?);
+                if inner.peek(kw::unit) {
+                    parse_unit_attr(&inner, &mut unit)?;
+                } else {
+                    attrs.push(inner.parse()?);
+                }
                 if inner.parse::<Option<Token![,]>>()?.is_none() {
                     break;
                 }
@@ -662,14 +690,35 @@ impl Parse for VarDecl {
             kind: VarKind::Plain,
             discrete: false,
             attrs,
+            unit,
         })
     }
+}
+
+/// `unit = "N.m"` into `unit`: the string must be a Modelica unit
+/// ([`crate::dimensions`]) and given once.
+fn parse_unit_attr(input: ParseStream, unit: &mut Option<Unit>) -> syn::Result<()> {
+    let key = input.parse::<kw::unit>()?;
+    if unit.is_some() {
+        return Err(syn::Error::new(key.span, "`unit` is given twice"));
+    }
+    input.parse::<Token![=]>()?;
+    let text: syn::LitStr = input.parse().map_err(|e| {
+        syn::Error::new(
+            e.span(),
+            "expected a unit string in double quotes: `unit = \"N.m\"`",
+        )
+    })?;
+    *unit = Some(Unit::new(&text.value()).map_err(|e| syn::Error::new(text.span(), e))?);
+    Ok(())
 }
 
 impl Parse for VarAttr {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let lookahead = input.lookahead1();
         if !(lookahead.peek(kw::init) || lookahead.peek(kw::start)) {
+            // Listed among the expected attributes, though parsed by `VarDecl`.
+            lookahead.peek(kw::unit);
             return Err(lookahead.error());
         }
         let key: Ident = input.parse()?;
@@ -872,5 +921,50 @@ mod tests {
                 .contains("expected `tag` after an attribute"),
             "{err}"
         );
+    }
+    #[test]
+    fn parses_units_of_parameters_variables_arrays_and_connectors() {
+        let block = parse(
+            r#"connector Pin { potential v(unit = "V"); flow i(unit = "A"); }
+             model M { const N = 2; param R(unit = "Ohm") = 10.0, k[N](unit = "N.m/rad") = [1, 2], g = 9.81;
+               var x(init = 0.1, unit = "m"), y[N](unit = "m/s2"), z; equations { der(x) = z; } }"#,
+        )
+        .unwrap();
+        let unit = |u: &Option<Unit>| u.as_ref().map(|u| u.text.clone());
+        let pin = &block.models[0];
+        assert_eq!(unit(&pin.vars[0].unit).as_deref(), Some("V"));
+        assert_eq!(unit(&pin.vars[1].unit).as_deref(), Some("A"));
+        let m = &block.models[1];
+        let params: Vec<_> = m.params.iter().map(|p| unit(&p.unit)).collect();
+        let n_m = Some("N.m/rad".to_owned());
+        assert_eq!(params, [Some("Ohm".to_owned()), n_m.clone(), n_m, None]);
+        let vars: Vec<_> = m.vars.iter().map(|v| unit(&v.unit)).collect();
+        let acc = Some("m/s2".to_owned());
+        assert_eq!(vars, [Some("m".to_owned()), acc.clone(), acc, None]);
+        assert_eq!(m.vars[0].attrs[0].key, "init");
+    }
+
+    #[test]
+    fn bad_unit_attributes_are_errors_at_the_string() {
+        let err = parse(r#"model M { var v(unit = "Volt"); }"#).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with("in the unit \"Volt\": `Volt` is not a unit"),
+            "{err}"
+        );
+        let err = parse(r#"model M { param R(unit = "Ohm", unit = "V") = 1; }"#).unwrap_err();
+        assert_eq!(err.to_string(), "`unit` is given twice");
+        let err = parse(r#"model M { param R(init = 1) = 1; }"#).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "a parameter takes only a `unit` attribute: `R(unit = \"Ohm\") = 10.0`"
+        );
+        let err = parse(r#"model M { var v(unit = V); }"#).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "expected a unit string in double quotes: `unit = \"N.m\"`"
+        );
+        let err = parse(r#"model M { var v(units = "V"); }"#).unwrap_err();
+        assert_eq!(err.to_string(), "expected one of: `init`, `start`, `unit`");
     }
 }

@@ -191,6 +191,7 @@ impl Lowering {
             init,
             start: None,
             discrete: false,
+            unit: None,
         });
         self.readable.push(false);
         self.model.vars.len() - 1

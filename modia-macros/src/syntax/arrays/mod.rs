@@ -255,6 +255,7 @@ fn expand_vars(def: &mut ModelDef, s: &Scalariser, decls: &Decls, errors: &mut E
                 dims: Vec::new(),
                 kind: v.kind,
                 discrete: v.discrete,
+                unit: v.unit.clone(),
                 attrs: attrs
                     .iter()
                     .map(|(key, values)| VarAttr {
@@ -290,6 +291,7 @@ fn expand_params(def: &mut ModelDef, s: &Scalariser, decls: &Decls, errors: &mut
                         name: Ident::new(&mangle(&name, at), p.name.span()),
                         dims: Vec::new(),
                         default,
+                        unit: p.unit.clone(),
                     });
                 }
             }
