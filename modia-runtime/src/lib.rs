@@ -71,7 +71,7 @@ pub use simulation::Simulation;
 pub use slots::{Constant, Slot, SlotShape, Slots, Weights};
 pub use solution::Solution;
 pub use solvers::solve;
-pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure};
+pub use structure::{AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, Structure, UnitInfo};
 pub use trajectory::{Event, Stats, Trajectory};
 
 /// Dual-number types and traits used by generated code and by users.

@@ -116,6 +116,8 @@ pub struct Solution {
     parameters: Vec<f64>,
     trajectory: Trajectory<f64>,
     observer: Arc<dyn Observer>,
+    /// The declared units ([`crate::Structure::units`]).
+    units: &'static [crate::UnitInfo],
 }
 
 impl Solution {
@@ -155,6 +157,7 @@ impl Solution {
             .map(|(k, &name)| (name, k))
             .collect();
         let computed = computed(&model, &slots);
+        let units = model.structure().units;
         let checked: Vec<usize> = (0..computed.len()).filter(|&j| computed[j]).collect();
         let observer: Arc<dyn Observer> = Arc::new(Bound {
             model,
@@ -193,6 +196,7 @@ impl Solution {
             parameters,
             trajectory,
             observer,
+            units,
         })
     }
 
@@ -283,21 +287,47 @@ impl Solution {
         &self.trajectory
     }
 
+    /// The declared unit (`unit = "V"`) of the variable, state
+    /// derivative or parameter `name` (a Modelica unit string such as `V`
+    /// or `N.m/rad`), `None` if it has none or is not a name of the model.
+    /// An alias has its own unit, or else its representative's; `der(x)`
+    /// the unit of `x` per second.
+    pub fn unit(&self, name: &str) -> Option<&'static str> {
+        self.units.iter().find(|u| u.name == name).map(|u| u.unit)
+    }
+
     /// Writes every variable at the save points to the CSV file `path`, as
     /// OpenModelica writes its results: a header `"time","x",...` with the
     /// names quoted, then one row per save point, every number in the
     /// shortest form that reads back to the same `f64`.
     ///
+    /// A model that declares units has a second header row with them,
+    /// quoted, under the names: `"s"` for `time`, `""` for a name without
+    /// a unit (`"time","C.v","k"` then `"s","V",""`). The names row stays
+    /// as it is, so readers look names up as before; the units row tells
+    /// itself apart by its first cell, `"s"`, which is no number
+    /// ([`crate::train::Experiment::read_csv`] skips it). A model without
+    /// units writes the names row only, as OpenModelica does.
+    ///
     /// The file is written atomically ([`crate::files::write_atomic`]): on
     /// failure no partial file is left and the error names `path`.
     pub fn write_csv(&self, path: &std::path::Path) -> Result<(), crate::files::FileError> {
         use std::io::Write;
+        let quoted = |n: &str| format!("\"{}\"", n.replace('"', "\"\""));
         crate::files::write_atomic(path, |out| {
             let header: Vec<String> = std::iter::once("time")
                 .chain(self.names.iter().copied())
-                .map(|n| format!("\"{}\"", n.replace('"', "\"\"")))
+                .map(quoted)
                 .collect();
             writeln!(out, "{}", header.join(","))?;
+            let units: Vec<Option<&str>> = self.names.iter().map(|n| self.unit(n)).collect();
+            if units.iter().any(Option::is_some) {
+                let row: Vec<String> = std::iter::once(Some("s"))
+                    .chain(units)
+                    .map(|u| quoted(u.unwrap_or("")))
+                    .collect();
+                writeln!(out, "{}", row.join(","))?;
+            }
             let len = self.len();
             for (k, t) in self.t().iter().enumerate() {
                 write!(out, "{t:?}")?;

@@ -23,6 +23,11 @@ pub struct Structure {
     /// declaration order. Their equations are not in [`Structure::equations`];
     /// the observer still reports each under its own name.
     pub aliases: &'static [AliasInfo],
+    /// The declared units (`unit = "V"`) of the reported names: states,
+    /// variables, aliases (their own unit, or else their representative's),
+    /// state derivatives `der(x)` (the unit of `x` per second) and
+    /// parameters. Names without a unit are not listed.
+    pub units: &'static [UnitInfo],
     /// The relations, `when` clauses, clocks and discrete variables (the
     /// model's [`crate::Model::EVENTS`]).
     pub events: crate::Events,
@@ -36,6 +41,15 @@ pub struct AliasInfo {
     /// Its value in terms of what remains: `±` a variable, `±` a
     /// parameter or a constant (`C.v`, `-R.i`, `V.V`, `0`).
     pub value: &'static str,
+}
+
+/// The unit of one reported name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct UnitInfo {
+    /// The name, as [`crate::Solution`] and [`crate::Model::PARAMETERS`] give it.
+    pub name: &'static str,
+    /// Its unit, a Modelica unit string (`V`, `N.m/rad`, `m/s`).
+    pub unit: &'static str,
 }
 
 impl fmt::Display for AliasInfo {
@@ -129,6 +143,7 @@ impl Structure {
             dummy_derivatives: &[],
             slots: &[],
             aliases: &[],
+            units: &[],
             events: crate::Events::NONE,
         }
     }
@@ -136,6 +151,12 @@ impl Structure {
     /// The alias that eliminated variable `name`, if alias elimination removed it.
     pub fn alias(&self, name: &str) -> Option<&'static AliasInfo> {
         self.aliases.iter().find(|a| a.name == name)
+    }
+
+    /// The declared unit of the state, variable, alias, derivative or
+    /// parameter `name`, if it has one.
+    pub fn unit(&self, name: &str) -> Option<&'static str> {
+        self.units.iter().find(|u| u.name == name).map(|u| u.unit)
     }
 
     /// The slot called `name`.
@@ -237,6 +258,12 @@ impl fmt::Display for Structure {
             for alias in self.aliases {
                 writeln!(f, "  {alias}")?;
             }
+        }
+        if !self.units.is_empty() {
+            let units: Vec<String> = (self.units.iter())
+                .map(|u| format!("{} [{}]", u.name, u.unit))
+                .collect();
+            writeln!(f, "units: {}", units.join(", "))?;
         }
         for slot in self.slots {
             write!(f, "{slot}")?;

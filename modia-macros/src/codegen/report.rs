@@ -93,6 +93,9 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
         let value = print(&alias.value);
         quote!(::modia_runtime::AliasInfo { name: #name, value: #value })
     });
+    let units = units(model, causal)
+        .into_iter()
+        .map(|(name, unit)| quote!(::modia_runtime::UnitInfo { name: #name, unit: #unit }));
     let model_name = &model.name;
     quote! {
         ::modia_runtime::Structure {
@@ -102,7 +105,32 @@ pub fn structure(model: &FlatModel, causal: &Causal, slots: &[Slot]) -> TokenStr
             dummy_derivatives: &[#(#dummies),*],
             slots: &[#(#slots),*],
             aliases: &[#(#aliases),*],
+            units: &[#(#units),*],
             events: <#model_name as ::modia_runtime::Model>::EVENTS,
         }
     }
+}
+
+/// The declared units of the reported names: variables, then aliases,
+/// state derivatives (`der(x)` in the unit of `x` per second) and
+/// parameters, each with a unit.
+fn units(model: &FlatModel, causal: &Causal) -> Vec<(String, String)> {
+    let vars = model.vars.iter().enumerate();
+    let own = vars
+        .clone()
+        .filter_map(|(_, v)| Some((v.name.clone(), v.unit.as_ref()?.text.clone())));
+    let aliases = (model.aliases.iter())
+        .filter_map(|a| Some((a.name.clone(), a.unit.as_ref()?.text.clone())));
+    let ders = vars
+        .filter(|&(v, _)| causal.is_state[v])
+        .filter_map(|(_, v)| {
+            let unit = &v.unit.as_ref()?.text;
+            Some((
+                format!("der({})", v.name),
+                crate::dimensions::per_second(unit),
+            ))
+        });
+    let params =
+        (model.params.iter()).filter_map(|p| Some((p.name.clone(), p.unit.as_ref()?.text.clone())));
+    own.chain(aliases).chain(ders).chain(params).collect()
 }

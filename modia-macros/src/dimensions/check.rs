@@ -165,7 +165,7 @@ fn agree(
             }
             let name = |k: &Known| k.text.clone().unwrap_or_else(|| k.dimension.to_string());
             Err(format!(
-                "{message}: unit mismatch: {} vs {}, the same dimension at another scale, so the numbers would be wrong; convert one of them explicitly",
+                "{message}: unit mismatch: {} vs {}, the same dimension at another scale, so the numbers would be wrong; declare both in one unit, or convert with a parameter whose unit is the ratio (`param k(unit = \"m/km\") = 1000;` makes `k * x` of `x` in km a value in m)",
                 name(&a),
                 name(&b)
             ))
@@ -532,7 +532,7 @@ mod tests {
                 r#"var x(unit = "km"), y(unit = "m");"#,
                 "x = y; der(y) = 1;"
             ),
-            "equation `x = y`: the left side has unit km (1000 m), the right side m: unit mismatch: km vs m, the same dimension at another scale, so the numbers would be wrong; convert one of them explicitly"
+            "equation `x = y`: the left side has unit km (1000 m), the right side m: unit mismatch: km vs m, the same dimension at another scale, so the numbers would be wrong; declare both in one unit, or convert with a parameter whose unit is the ratio (`param k(unit = \"m/km\") = 1000;` makes `k * x` of `x` in km a value in m)"
         );
     }
 

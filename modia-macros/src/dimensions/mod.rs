@@ -141,9 +141,33 @@ impl Unit {
     }
 }
 
+/// The unit string of a derivative with respect to time of a quantity in
+/// `unit`: `V/s`, `(m/s)/s`, `1/s`.
+pub fn per_second(unit: &str) -> String {
+    if unit.contains('/') {
+        format!("({unit})/s")
+    } else {
+        format!("{unit}/s")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn units_per_second_are_unit_strings() {
+        for (unit, per) in [
+            ("V", "V/s"),
+            ("m/s", "(m/s)/s"),
+            ("1", "1/s"),
+            ("N.m", "N.m/s"),
+        ] {
+            assert_eq!(per_second(unit), per);
+            let derivative = parse_unit(per).unwrap();
+            assert!(derivative.same_unit(&parse_unit(unit).unwrap().div(Dimension::SECOND)));
+        }
+    }
 
     #[test]
     fn base_unit_forms_are_written_as_modelica_writes_units() {

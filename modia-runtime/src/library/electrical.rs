@@ -26,14 +26,14 @@
 
 crate::model! {
     /// An electrical port: potential `v` and the current `i` into the component.
-    pub connector Pin { potential v; flow i; }
+    pub connector Pin { potential v(unit = "V"); flow i(unit = "A"); }
 
     /// Two pins with the voltage `v = p.v - n.v` between them and the
     /// current `i` from `p` through the component to `n`.
     pub partial model OnePort {
         p: Pin;
         n: Pin;
-        var v, i;
+        var v(unit = "V"), i(unit = "A");
         equations {
             v = p.v - n.v;
             0 = p.i + n.i;
@@ -42,36 +42,37 @@ crate::model! {
     }
 
     /// An ideal resistor: `R * i = v`.
-    pub model Resistor { extends OnePort; param R = 1.0; equations { R * i = v; } }
+    pub model Resistor { extends OnePort; param R(unit = "Ohm") = 1.0; equations { R * i = v; } }
 
     /// An ideal conductor: `i = G * v`.
-    pub model Conductor { extends OnePort; param G = 1.0; equations { i = G * v; } }
+    pub model Conductor { extends OnePort; param G(unit = "S") = 1.0; equations { i = G * v; } }
 
     /// An ideal capacitor: `C * der(v) = i`; set the initial voltage with `v(init = ..)`.
-    pub model Capacitor { extends OnePort; param C = 1.0; equations { C * der(v) = i; } }
+    pub model Capacitor { extends OnePort; param C(unit = "F") = 1.0; equations { C * der(v) = i; } }
 
     /// An ideal inductor: `L * der(i) = v`; set the initial current with `i(init = ..)`.
-    pub model Inductor { extends OnePort; param L = 1.0; equations { L * der(i) = v; } }
+    pub model Inductor { extends OnePort; param L(unit = "H") = 1.0; equations { L * der(i) = v; } }
 
     /// A constant voltage source: `v = V`.
-    pub model ConstantVoltage { extends OnePort; param V = 1.0; equations { v = V; } }
+    pub model ConstantVoltage { extends OnePort; param V(unit = "V") = 1.0; equations { v = V; } }
 
     /// A sine voltage source: `v = offset + V * sin(2π f time + phase)`.
     pub model SineVoltage {
         extends OnePort;
-        param V = 1.0, f = 1.0, phase = 0.0, offset = 0.0;
+        param V(unit = "V") = 1.0, f(unit = "Hz") = 1.0, phase(unit = "rad") = 0.0;
+        param offset(unit = "V") = 0.0;
         equations { v = offset + V * sin(6.283185307179586 * f * time + phase); }
     }
 
     /// A voltage step: `v = offset` before `startTime`, `offset + V` from then on.
     pub model StepVoltage {
         extends OnePort;
-        param V = 1.0, offset = 0.0, startTime = 0.0;
+        param V(unit = "V") = 1.0, offset(unit = "V") = 0.0, startTime(unit = "s") = 0.0;
         equations { v = offset + if time < startTime { 0.0 } else { V }; }
     }
 
     /// A constant current source: `i = I` from `p` to `n` through the source.
-    pub model ConstantCurrent { extends OnePort; param I = 1.0; equations { i = I; } }
+    pub model ConstantCurrent { extends OnePort; param I(unit = "A") = 1.0; equations { i = I; } }
 
     /// The reference potential: `p.v = 0`.
     pub model Ground { p: Pin; equations { p.v = 0.0; } }
@@ -82,7 +83,7 @@ crate::model! {
         p: Pin;
         n: Pin;
         i: super::blocks::RealSignal;
-        var v;
+        var v(unit = "V");
         equations { v = p.v - n.v; 0 = p.i + n.i; p.i = i.s; }
     }
 
@@ -127,8 +128,8 @@ crate::model! {
     pub model EMF {
         extends OnePort;
         flange: super::rotational::Flange;
-        param k = 1.0;
-        var w;
+        param k(unit = "N.m/A") = 1.0;
+        var w(unit = "rad/s");
         equations { w = der(flange.phi); v = k * w; flange.tau = -k * i; }
     }
 
@@ -137,7 +138,7 @@ crate::model! {
         p: Pin;
         n: Pin;
         v: super::blocks::RealSignal;
-        var i;
+        var i(unit = "A");
         equations { v.s = p.v - n.v; 0 = p.i + n.i; i = p.i; }
     }
 
@@ -147,7 +148,7 @@ crate::model! {
     /// overflow. Smooth: it makes no events.
     pub model Diode {
         extends OnePort;
-        param Ids = 1e-6, Vt = 0.04, Maxexp = 15.0, R = 1e8;
+        param Ids(unit = "A") = 1e-6, Vt(unit = "V") = 0.04, Maxexp = 15.0, R(unit = "Ohm") = 1e8;
         equations {
             i = noEvent(if v / Vt > Maxexp {
                 Ids * (exp(Maxexp) * (1 + v / Vt - Maxexp) - 1)
@@ -164,7 +165,7 @@ crate::model! {
     /// + Goff · Vknee` with `off = s < 0`, a state event where it switches.
     pub model IdealDiode {
         extends OnePort;
-        param Ron = 1e-5, Goff = 1e-5, Vknee = 0.0;
+        param Ron(unit = "Ohm") = 1e-5, Goff(unit = "S") = 1e-5, Vknee(unit = "V") = 0.0;
         var s;
         equations {
             v = s * (if s < 0 { 1.0 } else { Ron }) + Vknee;
@@ -179,7 +180,7 @@ crate::model! {
     pub model IdealSwitch {
         extends OnePort;
         control: super::blocks::RealSignal;
-        param Ron = 1e-5, Goff = 1e-5;
+        param Ron(unit = "Ohm") = 1e-5, Goff(unit = "S") = 1e-5;
         var s;
         equations {
             v = s * (if control.s > 0.5 { Ron } else { 1.0 });

@@ -23,14 +23,14 @@
 
 crate::model! {
     /// A thermal port: temperature `T` and the heat flow `Q_flow` into the component.
-    pub connector HeatPort { potential T; flow Q_flow; }
+    pub connector HeatPort { potential T(unit = "K"); flow Q_flow(unit = "W"); }
 
     /// A lumped heat capacity: `C * der(T) = port.Q_flow`; set the initial
     /// temperature with `T(init = ..)`.
     pub model HeatCapacitor {
         port: HeatPort;
-        param C = 1.0;
-        var T;
+        param C(unit = "J/K") = 1.0;
+        var T(unit = "K");
         equations { T = port.T; C * der(T) = port.Q_flow; }
     }
 
@@ -38,8 +38,8 @@ crate::model! {
     pub model ThermalConductor {
         port_a: HeatPort;
         port_b: HeatPort;
-        param G = 1.0;
-        var Q_flow, dT;
+        param G(unit = "W/K") = 1.0;
+        var Q_flow(unit = "W"), dT(unit = "K");
         equations {
             dT = port_a.T - port_b.T;
             port_a.Q_flow = Q_flow;
@@ -54,7 +54,7 @@ crate::model! {
         solid: HeatPort;
         fluid: HeatPort;
         Gc: super::blocks::RealSignal;
-        var Q_flow, dT;
+        var Q_flow(unit = "W"), dT(unit = "K");
         equations {
             dT = solid.T - fluid.T;
             solid.Q_flow = Q_flow;
@@ -67,7 +67,7 @@ crate::model! {
     pub model PrescribedTemperature { port: HeatPort; T: super::blocks::RealSignal; equations { port.T = T.s; } }
 
     /// A fixed heat flow `Q_flow` (W) into the component at `port`.
-    pub model FixedHeatFlow { port: HeatPort; param Q_flow = 1.0; equations { port.Q_flow = -Q_flow; } }
+    pub model FixedHeatFlow { port: HeatPort; param Q_flow(unit = "W") = 1.0; equations { port.Q_flow = -Q_flow; } }
 
     /// A heat flow from the signal `Q_flow` (W) into the component at `port`.
     pub model PrescribedHeatFlow {
@@ -84,5 +84,5 @@ crate::model! {
     }
 
     /// A fixed temperature: `port.T = T`.
-    pub model FixedTemperature { port: HeatPort; param T = 293.15; equations { port.T = T; } }
+    pub model FixedTemperature { port: HeatPort; param T(unit = "K") = 293.15; equations { port.T = T; } }
 }

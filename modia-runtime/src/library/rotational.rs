@@ -26,14 +26,14 @@
 
 crate::model! {
     /// A rotational port: angle `phi` and the torque `tau` acting on the component.
-    pub connector Flange { potential phi; flow tau; }
+    pub connector Flange { potential phi(unit = "rad"); flow tau(unit = "N.m"); }
 
     /// A rigid body rotating with both flanges: `J * der(w) = flange_a.tau + flange_b.tau`.
     pub model Inertia {
         flange_a: Flange;
         flange_b: Flange;
-        param J = 1.0;
-        var phi, w, a;
+        param J(unit = "kg.m2") = 1.0;
+        var phi(unit = "rad"), w(unit = "rad/s"), a(unit = "rad/s2");
         equations {
             phi = flange_a.phi;
             phi = flange_b.phi;
@@ -48,7 +48,7 @@ crate::model! {
     pub partial model Compliant {
         flange_a: Flange;
         flange_b: Flange;
-        var phi_rel, tau;
+        var phi_rel(unit = "rad"), tau(unit = "N.m");
         equations {
             phi_rel = flange_b.phi - flange_a.phi;
             flange_b.tau = tau;
@@ -57,22 +57,22 @@ crate::model! {
     }
 
     /// A linear torsion spring: `tau = c * (phi_rel - phi_rel0)`.
-    pub model Spring { extends Compliant; param c = 1.0, phi_rel0 = 0.0; equations { tau = c * (phi_rel - phi_rel0); } }
+    pub model Spring { extends Compliant; param c(unit = "N.m/rad") = 1.0, phi_rel0(unit = "rad") = 0.0; equations { tau = c * (phi_rel - phi_rel0); } }
 
     /// A linear damper: `tau = d * w_rel` with the relative angular velocity
     /// `w_rel = der(flange_b.phi) - der(flange_a.phi)`.
     pub model Damper {
         extends Compliant;
-        param d = 1.0;
-        var w_rel;
+        param d(unit = "N.m.s/rad") = 1.0;
+        var w_rel(unit = "rad/s");
         equations { w_rel = der(flange_b.phi) - der(flange_a.phi); tau = d * w_rel; }
     }
 
     /// A spring and a damper in parallel: `tau = c (phi_rel - phi_rel0) + d w_rel`.
     pub model SpringDamper {
         extends Compliant;
-        param c = 1.0, d = 1.0, phi_rel0 = 0.0;
-        var w_rel;
+        param c(unit = "N.m/rad") = 1.0, d(unit = "N.m.s/rad") = 1.0, phi_rel0(unit = "rad") = 0.0;
+        var w_rel(unit = "rad/s");
         equations {
             w_rel = der(flange_b.phi) - der(flange_a.phi);
             tau = c * (phi_rel - phi_rel0) + d * w_rel;
@@ -110,9 +110,9 @@ crate::model! {
     pub model Friction {
         flange_a: Flange;
         flange_b: Flange;
-        param tau_c = 1.0, tau_s = 1.0;
+        param tau_c(unit = "N.m") = 1.0, tau_s(unit = "N.m") = 1.0;
         discrete var mode(init = 0.0);
-        var phi, w, a, tau, sa;
+        var phi(unit = "rad"), w(unit = "rad/s"), a(unit = "rad/s2"), tau(unit = "N.m"), sa;
         equations {
             phi = flange_a.phi;
             phi = flange_b.phi;
@@ -135,7 +135,7 @@ crate::model! {
     }
 
     /// A constant torque `tau_constant` (N·m) driving `flange`.
-    pub model ConstantTorque { flange: Flange; param tau_constant = 1.0; equations { flange.tau = -tau_constant; } }
+    pub model ConstantTorque { flange: Flange; param tau_constant(unit = "N.m") = 1.0; equations { flange.tau = -tau_constant; } }
 
     /// The angle `phi = flange.phi` as a signal (no torque on the flange).
     pub model AngleSensor {
@@ -162,5 +162,5 @@ crate::model! {
     }
 
     /// The housing: `flange.phi = phi0`.
-    pub model Fixed { flange: Flange; param phi0 = 0.0; equations { flange.phi = phi0; } }
+    pub model Fixed { flange: Flange; param phi0(unit = "rad") = 0.0; equations { flange.phi = phi0; } }
 }

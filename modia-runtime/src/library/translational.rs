@@ -25,14 +25,14 @@
 
 crate::model! {
     /// A translational port: position `s` and the force `f` acting on the component.
-    pub connector Flange { potential s; flow f; }
+    pub connector Flange { potential s(unit = "m"); flow f(unit = "N"); }
 
     /// A sliding mass moving with both flanges: `m * der(v) = flange_a.f + flange_b.f`.
     pub model Mass {
         flange_a: Flange;
         flange_b: Flange;
-        param m = 1.0;
-        var s, v, a;
+        param m(unit = "kg") = 1.0;
+        var s(unit = "m"), v(unit = "m/s"), a(unit = "m/s2");
         equations {
             s = flange_a.s;
             s = flange_b.s;
@@ -52,9 +52,9 @@ crate::model! {
     pub model Stop {
         flange_a: Flange;
         flange_b: Flange;
-        param m = 1.0, smax = 1.0, smin = -1.0;
+        param m(unit = "kg") = 1.0, smax(unit = "m") = 1.0, smin(unit = "m") = -1.0;
         discrete var mode(init = 0.0);
-        var s, v, a, f;
+        var s(unit = "m"), v(unit = "m/s"), a(unit = "m/s2"), f(unit = "N");
         equations {
             s = flange_a.s;
             s = flange_b.s;
@@ -78,7 +78,7 @@ crate::model! {
     pub partial model Compliant {
         flange_a: Flange;
         flange_b: Flange;
-        var s_rel, f;
+        var s_rel(unit = "m"), f(unit = "N");
         equations {
             s_rel = flange_b.s - flange_a.s;
             flange_b.f = f;
@@ -87,7 +87,7 @@ crate::model! {
     }
 
     /// A linear spring: `f = c * (s_rel - s_rel0)`.
-    pub model Spring { extends Compliant; param c = 1.0, s_rel0 = 0.0; equations { f = c * (s_rel - s_rel0); } }
+    pub model Spring { extends Compliant; param c(unit = "N/m") = 1.0, s_rel0(unit = "m") = 0.0; equations { f = c * (s_rel - s_rel0); } }
 
     /// A linear damper: `f = d * v_rel` with the relative velocity
     /// `v_rel = der(flange_b.s) - der(flange_a.s)` (written with the
@@ -95,16 +95,16 @@ crate::model! {
     /// the connected masses).
     pub model Damper {
         extends Compliant;
-        param d = 1.0;
-        var v_rel;
+        param d(unit = "N.s/m") = 1.0;
+        var v_rel(unit = "m/s");
         equations { v_rel = der(flange_b.s) - der(flange_a.s); #[name(law)] f = d * v_rel; }
     }
 
     /// A spring and a damper in parallel: `f = c (s_rel - s_rel0) + d v_rel`.
     pub model SpringDamper {
         extends Compliant;
-        param c = 1.0, d = 1.0, s_rel0 = 0.0;
-        var v_rel;
+        param c(unit = "N/m") = 1.0, d(unit = "N.s/m") = 1.0, s_rel0(unit = "m") = 0.0;
+        var v_rel(unit = "m/s");
         equations { v_rel = der(flange_b.s) - der(flange_a.s); f = c * (s_rel - s_rel0) + d * v_rel; }
     }
 
@@ -130,5 +130,5 @@ crate::model! {
     }
 
     /// The housing: `flange.s = s0`.
-    pub model Fixed { flange: Flange; param s0 = 0.0; equations { flange.s = s0; } }
+    pub model Fixed { flange: Flange; param s0(unit = "m") = 0.0; equations { flange.s = s0; } }
 }

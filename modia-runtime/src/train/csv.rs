@@ -1,7 +1,9 @@
 //! The CSV form of an experiment's measurements: a header
 //! `time,<variable>,...` (names optionally double-quoted, as
 //! [`crate::Solution::write_csv`] writes them, a quote inside a quoted name
-//! doubled), then one row per sample, cells separated by commas with
+//! doubled), optionally a row of units that starts with `"s"` (the unit of
+//! time, which `write_csv` writes for a model with units; skipped), then
+//! one row per sample, cells separated by commas with
 //! optional surrounding whitespace, an empty cell for a missing sample;
 //! blank lines may follow the last row.
 //!
@@ -17,8 +19,8 @@ use crate::files::write_atomic;
 use std::io::Write;
 use std::path::Path;
 
-/// The line of the first sample (the header is line 1); sample `k` is on
-/// line `FIRST_SAMPLE_LINE + k`.
+/// The line of the first sample (the header is line 1) of a file without
+/// a row of units, and of a table made in code.
 pub(super) const FIRST_SAMPLE_LINE: usize = 2;
 
 /// The columns and rows of a CSV file of measurements, as written: no
@@ -31,6 +33,9 @@ pub(super) struct Table {
     pub times: Vec<f64>,
     /// The other cells of every row, `None` where empty.
     pub samples: Vec<Vec<Option<f64>>>,
+    /// The line of the first sample: sample `k` is on line `first_line + k`
+    /// ([`FIRST_SAMPLE_LINE`], or one more after a row of units).
+    pub first_line: usize,
 }
 
 /// Reads the table of the CSV file `path`.
@@ -71,13 +76,19 @@ pub(super) fn read(path: &Path) -> Result<Table, DatasetError> {
         .iter()
         .rposition(|l| !l.trim().is_empty())
         .unwrap_or(0);
+    // The units under the names, as `Solution::write_csv` writes them.
+    let units_row = lines
+        .get(1)
+        .is_some_and(|line| fields(line)[0].trim() == "\"s\"");
+    let first_line = FIRST_SAMPLE_LINE + usize::from(units_row);
     let mut table = Table {
         variables: names[1..].to_vec(),
         times: Vec::new(),
         samples: Vec::new(),
+        first_line,
     };
-    for (k, line) in lines[1..=last].iter().enumerate() {
-        let n = k + FIRST_SAMPLE_LINE;
+    for (k, line) in lines[first_line - 1..=last].iter().enumerate() {
+        let n = k + first_line;
         if line.trim().is_empty() {
             return Err(DatasetError::BlankLine { at: at(n, 1) });
         }
@@ -209,6 +220,20 @@ mod tests {
     }
 
     #[test]
+    fn a_row_of_units_under_the_names_is_skipped() {
+        let dir = folder("csv-units");
+        let text = "\"time\",\"C.v\",\"k\"\n\"s\",\"V\",\"\"\n0,1,2\n1,x,3\n";
+        let err = read(&file(&dir, "m.csv", text)).unwrap_err();
+        // The samples start on line 3.
+        assert_eq!(message(err, &dir), "DIR/m.csv:4:2: `x` is not a number");
+        let text = "\"time\",\"C.v\"\n\"s\",\"V\"\n0,1\n0.5,2\n";
+        let table = read(&file(&dir, "m.csv", text)).unwrap();
+        assert_eq!((table.times, table.first_line), (vec![0.0, 0.5], 3));
+        assert_eq!(table.samples, [[Some(1.0)], [Some(2.0)]]);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn writes_what_it_reads_bit_for_bit() {
         let dir = folder("csv-write");
         let path = dir.join("w.csv");
@@ -221,6 +246,7 @@ mod tests {
                 vec![None, Some(tiny)],
                 vec![Some(-1.0 / 3.0), Some(-0.0)],
             ],
+            first_line: FIRST_SAMPLE_LINE,
         };
         write(&path, &table.variables, &table.times, &table.samples).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();

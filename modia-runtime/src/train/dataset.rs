@@ -154,6 +154,7 @@ impl Experiment {
             variables: variables.iter().map(|v| v.to_string()).collect(),
             times,
             samples,
+            first_line: csv::FIRST_SAMPLE_LINE,
         };
         Experiment::build(name, Origin::default(), table)
     }
@@ -198,7 +199,9 @@ impl Experiment {
     /// Reads a CSV file of measurements: a header `time,<variable>,...`
     /// (names may be double-quoted as [`Solution::write_csv`] writes them,
     /// e.g. `"der(x)"` or `"C[3].v"`; the first column must be `time`),
-    /// then one row per sample, cells separated by commas with optional
+    /// optionally the row of units that [`Solution::write_csv`] writes
+    /// for a model with units (starting with `"s"`, skipped), then one row
+    /// per sample, cells separated by commas with optional
     /// surrounding whitespace, an empty cell for a missing sample; blank
     /// lines may follow the last row. The span and weights are those of
     /// [`Experiment::new`].
@@ -207,7 +210,7 @@ impl Experiment {
     pub fn read_csv(name: &str, path: &Path) -> Result<Self, DatasetError> {
         let table = csv::read(path)?;
         let origin = Origin {
-            csv: Some((path.to_owned(), csv::FIRST_SAMPLE_LINE)),
+            csv: Some((path.to_owned(), table.first_line)),
             manifest: None,
         };
         Experiment::build(name, origin, table)
