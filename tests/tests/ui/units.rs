@@ -11,8 +11,8 @@ model! {
 model! {
     pub model WrongExponent {
         param R(unit = "Ohm") = 10.0;
-        var v(unit = "V"), i(unit = "A", init = 1.0);
-        equations { v = R * i^3; der(i) = -i; }
+        var v(unit = "V"), i(unit = "A");
+        equations { v = R * i^3; i = 1.0; }
     }
 }
 
