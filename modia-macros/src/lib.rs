@@ -6,7 +6,8 @@
 //!
 //! 1. [`syntax`]: tokens → model AST (`syn::Parse`);
 //! 2. [`flatten`]: name resolution and checks → a flat system of scalar
-//!    equations over indexed variables and parameters;
+//!    equations over indexed variables and parameters, whose units
+//!    [`dimensions`] checks;
 //! 3. [`structure`]: incidence, maximum matching (Hopcroft–Karp), BLT
 //!    (Tarjan), symbolic solution of each block;
 //! 4. [`codegen`]: a type implementing `modia_runtime::Model`, with

@@ -314,3 +314,31 @@ impl Structure {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_are_looked_up_by_name_and_listed_in_the_report() {
+        let with_units = Structure {
+            units: &[
+                UnitInfo {
+                    name: "x",
+                    unit: "m",
+                },
+                UnitInfo {
+                    name: "der(x)",
+                    unit: "m/s",
+                },
+            ],
+            ..Structure::states_only(&["x"])
+        };
+        assert_eq!(with_units.unit("der(x)"), Some("m/s"));
+        assert_eq!(with_units.unit("y"), None);
+        let report = with_units.to_string();
+        assert!(report.ends_with("units: x [m], der(x) [m/s]\n"), "{report}");
+        let without = Structure::states_only(&["x"]).to_string();
+        assert!(!without.contains("units"), "{without}");
+    }
+}

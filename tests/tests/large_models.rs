@@ -192,10 +192,12 @@ model! {
     /// The ladder, extended by a slot that reads it in the middle.
     pub model ProbedLadder {
         extends Ladder;
+        // `r0` (1 Ohm) makes the current a voltage: V plus A is a unit error.
+        param r0(unit = "Ohm") = 1.0;
         var w, z(init = 0.0);
         equations {
             #[replace_with_ann(probe)]
-            w = 2 * C40.v + R41.i;
+            w = 2 * C40.v + r0 * R41.i;
             der(z) = w - z;
         }
     }
