@@ -74,7 +74,7 @@ pub use slots::{Constant, Slot, SlotShape, Slots, Weights};
 pub use solution::Solution;
 pub use solvers::solve;
 pub use structure::{
-    AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, StateStart, Structure,
+    AliasInfo, BlockInfo, BlockKind, EquationInfo, SlotInfo, StateStart, Structure, UnitInfo,
 };
 pub use trajectory::{Event, Stats, Trajectory};
 
