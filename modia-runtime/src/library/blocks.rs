@@ -28,9 +28,45 @@ crate::model! {
     pub partial model SISO { u: RealSignal; y: RealSignal; }
 
     /// `y = k * u`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Gain, Integrator, Sine};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `3 · sin(2π t)`, integrated: `3 (1 - cos(2π t)) / (2π)`.
+    ///     model Use {
+    ///         wave: Sine(amplitude = 1.0, f = 1.0); k: Gain(k = 3.0); area: Integrator(x(init = 0.0));
+    ///         connect(wave.y, k.u); connect(k.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// let w = 2.0 * std::f64::consts::PI;
+    /// assert!((sol.at("k.y.s", 0.1)? - 3.0 * (w * 0.1).sin()).abs() < 1e-12);
+    /// assert!((sol.at("area.x", 0.3)? - 3.0 * (1.0 - (w * 0.3).cos()) / w).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Gain { extends SISO; param k = 1.0; equations { y.s = k * u.s; } }
 
     /// `der(x) = k * u`, `y = x`; set the initial value with `x(init = ..)`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, Integrator};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `2 ∫ 1.5 dt` from 1: `1 + 3 t`.
+    ///     model Use {
+    ///         level: Constant(k = 1.5); area: Integrator(k = 2.0, x(init = 1.0));
+    ///         connect(level.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("area.y.s", 1.0)? - 4.0).abs() < 1e-10);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Integrator {
         extends SISO;
         param k = 1.0;
@@ -39,6 +75,23 @@ crate::model! {
     }
 
     /// The first-order lag `T * der(x) + x = k * u`, `y = x`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, FirstOrder};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// A unit input into `2 / (0.5 s + 1)` from 0: `2 (1 - e^(-2 t))`.
+    ///     model Use {
+    ///         level: Constant(k = 1.0); lag: FirstOrder(k = 2.0, T = 0.5, x(init = 0.0));
+    ///         connect(level.y, lag.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("lag.y.s", 1.0)? - 2.0 * (1.0 - (-2.0f64).exp())).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model FirstOrder {
         extends SISO;
         param k = 1.0, T = 1.0;
@@ -47,6 +100,28 @@ crate::model! {
     }
 
     /// `y = offset + amplitude * sin(2π f (time - start_time) + phase)` from `start_time` on, `offset` before.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Integrator, Sine};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `0.5 + 2 sin(π (t - 0.2) + 0.1)` from 0.2 s, 0.5 before; integrated.
+    ///     model Use {
+    ///         wave: Sine(amplitude = 2.0, f = 0.5, phase = 0.1, offset = 0.5, start_time = 0.2);
+    ///         area: Integrator(x(init = 0.0));
+    ///         connect(wave.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// let pi = std::f64::consts::PI;
+    /// assert_eq!(sol.at("wave.y.s", 0.1)?, 0.5);
+    /// assert!((sol.at("wave.y.s", 0.7)? - (0.5 + 2.0 * (pi * 0.5 + 0.1).sin())).abs() < 1e-12);
+    /// let exact = 0.5 + 2.0 * (0.1f64.cos() - (pi * 0.8 + 0.1).cos()) / pi;
+    /// assert!((sol.at("area.x", 1.0)? - exact).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Sine {
         y: RealSignal;
         param amplitude = 1.0, f = 1.0, phase = 0.0, offset = 0.0, start_time = 0.0;
@@ -58,9 +133,44 @@ crate::model! {
     }
 
     /// `y = k`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, Integrator};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `y = 4`, integrated: `4 t`.
+    ///     model Use {
+    ///         level: Constant(k = 4.0); area: Integrator(x(init = 0.0));
+    ///         connect(level.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert_eq!(sol.at("level.y.s", 0.5)?, 4.0);
+    /// assert!((sol.at("area.x", 1.0)? - 4.0).abs() < 1e-10);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Constant { y: RealSignal; param k = 1.0; equations { y.s = k; } }
 
     /// `y = u1 - u2`: the control error of a feedback loop.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, Feedback, Integrator};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// An integrator closing the loop on 1: `x' = 1 - x`, `x = 1 - e^(-t)`.
+    ///     model Use {
+    ///         setpoint: Constant(k = 1.0); error: Feedback; x: Integrator(x(init = 0.0));
+    ///         connect(setpoint.y, error.u1); connect(x.y, error.u2); connect(error.y, x.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("x.y.s", 1.0)? - (1.0 - (-1.0f64).exp())).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Feedback {
         u1: RealSignal;
         u2: RealSignal;
@@ -69,6 +179,23 @@ crate::model! {
     }
 
     /// `y = u1 * u2`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Integrator, Product, Ramp};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `t · t` integrated: `t³ / 3`.
+    ///     model Use {
+    ///         t: Ramp(height = 10.0, duration = 10.0); square: Product; area: Integrator(x(init = 0.0));
+    ///         connect(t.y, square.u1, square.u2); connect(square.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("area.x", 1.0)? - 1.0 / 3.0).abs() < 1e-10);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Product {
         u1: RealSignal;
         u2: RealSignal;
@@ -77,6 +204,23 @@ crate::model! {
     }
 
     /// `y = k1 * u1 + k2 * u2`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Add, Constant, Integrator};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// `2 · 1.5 - 1 · 0.5 = 2.5`, integrated: `2.5 t`.
+    ///     model Use {
+    ///         a: Constant(k = 1.5); b: Constant(k = 0.5); sum: Add(k1 = 2.0, k2 = -1.0); area: Integrator(x(init = 0.0));
+    ///         connect(a.y, sum.u1); connect(b.y, sum.u2); connect(sum.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("area.x", 1.0)? - 2.5).abs() < 1e-10);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Add {
         u1: RealSignal;
         u2: RealSignal;
@@ -87,6 +231,27 @@ crate::model! {
 
     /// The PI controller `y = k (u + x / T)`, `der(x) = u` (Modelica's
     /// `PI` with `k` and `T`); set the integral's start with `x(init = ..)`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, FirstOrder, Feedback, PI};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// A PI (k = 1, T = 1) on the plant `1 / (s + 1)`: the loop is
+    ///     /// `1 / (s + 1)` from the setpoint 1 (a pole-zero cancellation), so
+    ///     /// `y = 1 - e^(-t)` and the error goes to 0.
+    ///     model Use {
+    ///         setpoint: Constant(k = 1.0); error: Feedback; control: PI(k = 1.0, T = 1.0, x(init = 0.0));
+    ///         plant: FirstOrder(k = 1.0, T = 1.0, x(init = 0.0));
+    ///         connect(setpoint.y, error.u1); connect(plant.y, error.u2);
+    ///         connect(error.y, control.u); connect(control.y, plant.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 2.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("plant.y.s", 2.0)? - (1.0 - (-2.0f64).exp())).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model PI {
         extends SISO;
         param k = 1.0, T = 1.0;
@@ -96,6 +261,24 @@ crate::model! {
 
     /// The filtered derivative `y ≈ k · du/dt`: `T der(x) = u - x`,
     /// `y = (k / T) (u - x)` (Modelica's `Derivative`; `T` the filter time).
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Derivative, Ramp};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// The filtered derivative of `t`: `1 - e^(-t / T)` with T = 0.01.
+    ///     model Use {
+    ///         t: Ramp(height = 10.0, duration = 10.0); rate: Derivative(k = 1.0, T = 0.01, x(init = 0.0));
+    ///         connect(t.y, rate.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("rate.y.s", 0.02)? - (1.0 - (-2.0f64).exp())).abs() < 1e-8);
+    /// assert!((sol.at("rate.y.s", 1.0)? - 1.0).abs() < 1e-6);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Derivative {
         extends SISO;
         param k = 1.0, T = 0.01;
@@ -106,6 +289,24 @@ crate::model! {
     /// The second-order system `y'' + 2 D w y' + w² y = k w² u` (Modelica's
     /// `SecondOrder` with gain `k`, angular frequency `w` and damping `D`);
     /// set the start with `y_(init = ..)`, `yd(init = ..)`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, SecondOrder};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// A unit step into `w² / (s² + 2 D w s + w²)`, critically damped (D = 1,
+    ///     /// w = 2): `y = 1 - (1 + 2 t) e^(-2 t)`.
+    ///     model Use {
+    ///         step: Constant(k = 1.0); filter: SecondOrder(k = 1.0, w = 2.0, D = 1.0, y_(init = 0.0), yd(init = 0.0));
+    ///         connect(step.y, filter.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("filter.y.s", 1.0)? - (1.0 - 3.0 * (-2.0f64).exp())).abs() < 1e-8);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model SecondOrder {
         extends SISO;
         param k = 1.0, w = 1.0, D = 1.0;
@@ -120,6 +321,30 @@ crate::model! {
     /// the integral while the output is limited), the filtered derivative
     /// `D = Nd (wd·u_s − u_m − x_d)`, `(Td / Nd) der(x_d) = wd·u_s − u_m − x_d`,
     /// and `y = v` limited to `[yMin, yMax]` (switching at state events).
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Constant, Integrator, PID};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// A PID (k = 1, Ti = 1, no derivative: Td tiny, wd = 0) holding an
+    ///     /// integrator `x' = u` at the setpoint 1: the loop `x'' + x' + x = 1`
+    ///     /// (within the limits ±10) from `x = 0`, `x' = 1`:
+    ///     /// `x = 1 - e^(-t/2) (cos(ω t) - sin(ω t) / (2ω))`, ω = √3 / 2.
+    ///     model Use {
+    ///         setpoint: Constant(k = 1.0); control: PID(k = 1.0, Ti = 1.0, Td = 1e-4, Nd = 10.0, wd = 0.0,
+    ///             yMax = 10.0, yMin = -10.0, x_i(init = 0.0), x_d(init = 0.0));
+    ///         x: Integrator(x(init = 0.0));
+    ///         connect(setpoint.y, control.u_s); connect(x.y, control.u_m); connect(control.y, x.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-8).solver(modia_runtime::Solver::Rodas4))?;
+    /// let w = 3f64.sqrt() / 2.0;
+    /// let exact = 1.0 - (-0.5f64).exp() * (w.cos() - w.sin() / (2.0 * w));
+    /// assert!((sol.at("x.y.s", 1.0)? - exact).abs() < 1e-3);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model PID {
         u_s: RealSignal;
         u_m: RealSignal;
@@ -136,6 +361,24 @@ crate::model! {
     }
 
     /// `y = u` limited to `[uMin, uMax]`; the limits switch at state events.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Integrator, Limiter, Ramp};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// A ramp `t` clipped at 0.5, integrated: `t² / 2` to 0.5 s, then `0.125 + 0.5 (t - 0.5)`.
+    ///     model Use {
+    ///         t: Ramp(height = 10.0, duration = 10.0); clip: Limiter(uMax = 0.5, uMin = -0.5);
+    ///         area: Integrator(x(init = 0.0));
+    ///         connect(t.y, clip.u); connect(clip.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 1.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("area.x", 1.0)? - 0.375).abs() < 1e-9);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Limiter {
         extends SISO;
         param uMax = 1.0, uMin = -1.0;
@@ -144,6 +387,24 @@ crate::model! {
 
     /// A ramp: `y = offset` before `start_time`, rising by `height` over
     /// `duration`, then `offset + height`.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Integrator, Ramp};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// 1 → 3 from 0.5 s to 1.5 s (offset 1, height 2), integrated to 2 s: `1·2 + 2·(0.5 + 0.5)`.
+    ///     model Use {
+    ///         ramp: Ramp(offset = 1.0, height = 2.0, duration = 1.0, start_time = 0.5); area: Integrator(x(init = 0.0));
+    ///         connect(ramp.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 2.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("ramp.y.s", 1.0)? - 2.0).abs() < 1e-12);
+    /// assert!((sol.at("area.x", 2.0)? - 4.0).abs() < 1e-9);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Ramp {
         y: RealSignal;
         param height = 1.0, duration = 1.0, offset = 0.0, start_time = 0.0;
@@ -157,6 +418,23 @@ crate::model! {
     }
 
     /// `y = offset` before `start_time`, `offset + height` from then on.
+    ///
+    /// ```
+    /// use modia_runtime::library::blocks::{Integrator, Step};
+    /// use modia_runtime::{Options, Simulation, model};
+    ///
+    /// model! {
+    ///     /// 0.5 before 1 s, 2.5 after (offset 0.5, height 2), integrated to 2 s: `0.5 + 2.5`.
+    ///     model Use {
+    ///         step: Step(offset = 0.5, height = 2.0, start_time = 1.0); area: Integrator(x(init = 0.0));
+    ///         connect(step.y, area.u);
+    ///     }
+    /// }
+    ///
+    /// let sol = Simulation::new(Use).simulate(0.0, 2.0, &Options::default().rtol(1e-10).atol(1e-12))?;
+    /// assert!((sol.at("area.x", 2.0)? - 3.0).abs() < 1e-9);
+    /// # Ok::<(), modia_runtime::SimError>(())
+    /// ```
     pub model Step {
         y: RealSignal;
         param height = 1.0, offset = 0.0, start_time = 0.0;
