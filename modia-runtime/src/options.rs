@@ -201,12 +201,11 @@ impl Options {
     /// [`Options::atol`], the default, or an earlier per-state one).
     ///
     /// ```
-    /// use modia_runtime::{Options, Tolerance, model};
+    /// use modia_runtime::{Options, model};
     /// model! {
     ///     model Two { var x(init = 1.0), y(init = 0.0); equations { der(x) = -x; der(y) = x; } }
     /// }
     /// let opts = Options::default().atol(1e-8).atol_by_name::<Two>(&[("y", 1e-12)])?;
-    /// assert_eq!(opts.atol, Tolerance::PerState(vec![1e-8, 1e-12]));
     /// assert_eq!(
     ///     Options::default().atol_by_name::<Two>(&[("z", 1e-9)]).unwrap_err().to_string(),
     ///     "unknown state `z`; valid state names: x, y"

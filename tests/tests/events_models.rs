@@ -494,13 +494,7 @@ fn a_stuck_mass_breaks_away_where_the_force_exceeds_static_friction() {
             .collect();
         assert_eq!(events.len(), phases.len() - 1, "{:?}", opts);
         for (e, p) in events.iter().zip(&phases[1..]) {
-            assert!(
-                (e.t - p.t0).abs() < 1e-9,
-                "{:?}: {} vs {}",
-                opts,
-                e.t,
-                p.t0
-            );
+            assert!((e.t - p.t0).abs() < 1e-9, "{:?}: {} vs {}", opts, e.t, p.t0);
             assert_eq!(e.right[mode], p.mode);
         }
         let (ds, dv) = motion_error(&sol, t_end, |t| case.state(&phases, t));
@@ -537,16 +531,8 @@ fn a_sampled_pi_controller_follows_its_recurrence() {
         assert_eq!(events.len(), ticks.len(), "{:?}", opts);
         for (k, (e, &(y, u, integ))) in events.iter().zip(&ticks).enumerate() {
             assert!((e.t - ts * (k + 1) as f64).abs() < 1e-14);
-            assert!(
-                (e.left[iy] - y).abs() < 1e-10,
-                "{:?} tick {k}: y",
-                opts
-            );
-            assert!(
-                (e.right[iu] - u).abs() < 1e-10,
-                "{:?} tick {k}: u",
-                opts
-            );
+            assert!((e.left[iy] - y).abs() < 1e-10, "{:?} tick {k}: y", opts);
+            assert!((e.right[iu] - u).abs() < 1e-10, "{:?} tick {k}: u", opts);
             assert!(
                 (e.right[ii] - integ).abs() < 1e-10,
                 "{:?} tick {k}: I",

@@ -306,7 +306,9 @@ model! {
 
 #[test]
 fn a_user_function_named_like_a_builtin_is_the_users() {
-    let sol = Simulation::new(OwnExpo).simulate(0.0, 1.0, &tight()).unwrap();
+    let sol = Simulation::new(OwnExpo)
+        .simulate(0.0, 1.0, &tight())
+        .unwrap();
     assert!((sol.at("x", 1.0).unwrap() - (-2.0f64).exp()).abs() < 1e-9);
 }
 

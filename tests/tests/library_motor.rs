@@ -110,7 +110,11 @@ model! {
 /// and checks that the load speed, the current and the switching times of
 /// the limit agree to 1e-8; the limit `limited` is active at the start
 /// and releases; the controller removes the error (2 rad/s at the end).
-fn same_drive<A: Model + Copy + Send + Sync + 'static, B: Model + Copy + Send + Sync + 'static>(lib: A, ode: B, limited: &str) {
+fn same_drive<A: Model + Copy + Send + Sync + 'static, B: Model + Copy + Send + Sync + 'static>(
+    lib: A,
+    ode: B,
+    limited: &str,
+) {
     for solver in [Solver::Tsit5, Solver::Rodas4] {
         let opts = Options::default()
             .rtol(1e-10)

@@ -1,10 +1,13 @@
 //! Sources, sensors and passive parts of every library domain, each in a
 //! circuit of library parts against its closed-form solution.
 
-use modia_runtime::library::blocks::{Add, CombiTimeTable, Constant, FirstOrder, Gain, Integrator, Sine, Derivative, PID, Product, Ramp, SecondOrder, Step};
+use modia_runtime::library::blocks::{
+    Add, CombiTimeTable, Constant, Derivative, FirstOrder, Gain, Integrator, PID, Product, Ramp,
+    SecondOrder, Sine, Step,
+};
 use modia_runtime::library::electrical::{
-    Capacitor, ConstantCurrent, Resistor, SignalVoltage, Conductor, CurrentSensor, Ground, PowerSensor, SignalCurrent, StepVoltage,
-    VoltageSensor,
+    Capacitor, Conductor, ConstantCurrent, CurrentSensor, Ground, PowerSensor, Resistor,
+    SignalCurrent, SignalVoltage, StepVoltage, VoltageSensor,
 };
 use modia_runtime::library::heat::{
     Convection, FixedHeatFlow, HeatCapacitor, PrescribedHeatFlow, PrescribedTemperature,
@@ -444,12 +447,26 @@ fn signal_blocks_and_a_current_source_follow_their_formulas() {
         .unwrap();
     let pi = std::f64::consts::PI;
     for t in [0.25, 0.5, 1.0, 1.7, 2.0] {
-        let sine = 1.0 + if t < 0.5 { 0.0 } else { 2.0 * (pi * (t - 0.5) + 0.3).sin() };
+        let sine = 1.0
+            + if t < 0.5 {
+                0.0
+            } else {
+                2.0 * (pi * (t - 0.5) + 0.3).sin()
+            };
         let add = 2.0 * 3.0 * sine - 0.25;
-        assert!((sol.at("add.y.s", t).unwrap() - add).abs() < 1e-12, "add at {t}");
+        assert!(
+            (sol.at("add.y.s", t).unwrap() - add).abs() < 1e-12,
+            "add at {t}"
+        );
         let lag = 1.5 * 0.25 * (1.0 - (-t / 0.4).exp());
-        assert!((sol.at("lag.y.s", t).unwrap() - lag).abs() < 1e-9, "lag at {t}");
-        assert!((sol.at("C.v", t).unwrap() - 0.5 * t / 0.25).abs() < 1e-9, "C.v at {t}");
+        assert!(
+            (sol.at("lag.y.s", t).unwrap() - lag).abs() < 1e-9,
+            "lag at {t}"
+        );
+        assert!(
+            (sol.at("C.v", t).unwrap() - 0.5 * t / 0.25).abs() < 1e-9,
+            "C.v at {t}"
+        );
     }
 }
 
@@ -500,13 +517,33 @@ fn a_table_drives_an_rc_lag_as_its_piecewise_solution_says() {
     // Segments (start, end, u at start, slope); after t = 4 the last
     // segment's slope -1.5 continues.
     let exact = rc_of_segments(
-        &[(0.0, 1.0, 0.0, 2.0), (1.0, 2.0, 2.0, 0.0), (2.0, 4.0, 2.0, -1.5), (4.0, 5.0, -1.0, -1.5)],
+        &[
+            (0.0, 1.0, 0.0, 2.0),
+            (1.0, 2.0, 2.0, 0.0),
+            (2.0, 4.0, 2.0, -1.5),
+            (4.0, 5.0, -1.0, -1.5),
+        ],
         0.5,
     );
-    assert!((sol.at("C.v", 5.0).unwrap() - exact).abs() < 1e-8, "{} vs {exact}", sol.at("C.v", 5.0).unwrap());
-    for (t, y1, y2) in [(0.5, 1.0, 1.0), (1.5, 2.0, 0.5), (3.0, 0.5, 0.0), (5.0, -2.5, 0.0)] {
-        assert!((sol.at("tab.y[1].s", t).unwrap() - y1).abs() < 1e-12, "y[1] at {t}");
-        assert!((sol.at("tab.y[2].s", t).unwrap() - y2).abs() < 1e-12, "y[2] at {t}");
+    assert!(
+        (sol.at("C.v", 5.0).unwrap() - exact).abs() < 1e-8,
+        "{} vs {exact}",
+        sol.at("C.v", 5.0).unwrap()
+    );
+    for (t, y1, y2) in [
+        (0.5, 1.0, 1.0),
+        (1.5, 2.0, 0.5),
+        (3.0, 0.5, 0.0),
+        (5.0, -2.5, 0.0),
+    ] {
+        assert!(
+            (sol.at("tab.y[1].s", t).unwrap() - y1).abs() < 1e-12,
+            "y[1] at {t}"
+        );
+        assert!(
+            (sol.at("tab.y[2].s", t).unwrap() - y2).abs() < 1e-12,
+            "y[2] at {t}"
+        );
     }
     // Every breakpoint is a time event.
     let events = TableRc.time_events(sol.parameters());
@@ -523,9 +560,20 @@ fn a_table_from_a_file_held_per_segment_and_beyond_its_ends() {
     // τ = (t - 1) / 2: rows at τ = 0, 1, 1, 3 are t = 1, 3, 3, 7. Held:
     // 1 before t = 3 (also before t = 1), then -2 (the later of the two
     // rows at τ = 1) until t = 7, then 0.5; plus the offset 0.5.
-    let level = |t: f64| 0.5 + if t < 3.0 { 1.0 } else if t < 7.0 { -2.0 } else { 0.5 };
+    let level = |t: f64| {
+        0.5 + if t < 3.0 {
+            1.0
+        } else if t < 7.0 {
+            -2.0
+        } else {
+            0.5
+        }
+    };
     for t in [0.5, 2.0, 3.5, 6.9, 7.0, 9.0] {
-        assert!((sol.at("tab.y[1].s", t).unwrap() - level(t)).abs() < 1e-12, "at {t}");
+        assert!(
+            (sol.at("tab.y[1].s", t).unwrap() - level(t)).abs() < 1e-12,
+            "at {t}"
+        );
     }
     let area = 3.0 * 1.5 + 4.0 * -1.5 + 3.0 * 1.0;
     assert!((sol.at("area.x", 10.0).unwrap() - area).abs() < 1e-9);

@@ -20,9 +20,15 @@ use quote::{format_ident, quote_spanned};
 const MODELICA: [(&str, &str); 7] = [
     ("log10", "`ln(x) / ln(10)`"),
     ("integer", "`floor(x)`"),
-    ("rem", "`x - y * (if x / y < 0 { ceil(x / y) } else { floor(x / y) })`"),
+    (
+        "rem",
+        "`x - y * (if x / y < 0 { ceil(x / y) } else { floor(x / y) })`",
+    ),
     ("smooth", "the expression itself: `smooth(n, e)` is `e`"),
-    ("homotopy", "the actual expression: `homotopy(actual, simplified)` is `actual`"),
+    (
+        "homotopy",
+        "the actual expression: `homotopy(actual, simplified)` is `actual`",
+    ),
     ("semiLinear", "`if x >= 0 { x * a } else { x * b }`"),
     ("delay", "a state of its own (a delay line is not built in)"),
 ];
@@ -61,7 +67,11 @@ pub fn suggestion(name: &str) -> Option<String> {
     // (`tahn` is a swap away from `tanh`, a deletion from `tan`).
     let (distance, _, nearest) = builtins
         .map(|b| {
-            let d = if lower == b { 0 } else { edit_distance(name, b) };
+            let d = if lower == b {
+                0
+            } else {
+                edit_distance(name, b)
+            };
             (d, name.len().abs_diff(b.len()), b)
         })
         .min()?;
@@ -82,13 +92,15 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=b.len() {
-        d[0][j] = j;
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
     }
     for i in 1..=a.len() {
         for j in 1..=b.len() {
             let cost = usize::from(a[i - 1] != b[j - 1]);
-            let mut best = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            let mut best = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
             if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
                 best = best.min(d[i - 2][j - 2] + 1);
             }
@@ -112,9 +124,9 @@ pub fn stand_ins(calls: &[(Ident, usize)], site: &str) -> TokenStream {
     if items.is_empty() {
         return TokenStream::new();
     }
-    let hash = site
-        .bytes()
-        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    let hash = site.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    });
     let module = format_ident!("__modia_unknown_functions_{hash:016x}");
     quote_spanned! {Span::call_site()=>
         #[doc(hidden)]
@@ -166,7 +178,9 @@ mod tests {
         assert_eq!(suggestion("Exp").as_deref(), Some("did you mean `exp`?"));
         assert!(suggestion("log10").unwrap().contains("`ln(x) / ln(10)`"));
         // The built-ins themselves, and names of the user's.
-        for name in ["tanh", "sqrt", "log", "sq", "sqr", "steer", "tyre", "len", "f", "drag", "sat"] {
+        for name in [
+            "tanh", "sqrt", "log", "sq", "sqr", "steer", "tyre", "len", "f", "drag", "sat",
+        ] {
             assert_eq!(suggestion(name), None, "{name}");
         }
     }
@@ -181,10 +195,7 @@ mod tests {
 
     #[test]
     fn only_suspicious_names_get_a_stand_in() {
-        let calls = vec![
-            (format_ident!("tahn"), 1),
-            (format_ident!("my_law"), 2),
-        ];
+        let calls = vec![(format_ident!("tahn"), 1), (format_ident!("my_law"), 2)];
         let text = stand_ins(&calls, "a.rs:1:1").to_string();
         assert!(text.contains("pub fn tahn"), "{text}");
         assert!(!text.contains("my_law"), "{text}");

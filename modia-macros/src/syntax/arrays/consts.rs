@@ -104,7 +104,10 @@ impl Env {
         };
         let shape = self.shapes.get(&name).ok_or(NotConst::Symbolic)?;
         let d = self.eval(&c.args[1])?;
-        match usize::try_from(d).ok().and_then(|d| shape.get(d.checked_sub(1)?)) {
+        match usize::try_from(d)
+            .ok()
+            .and_then(|d| shape.get(d.checked_sub(1)?))
+        {
             Some(&n) => Ok(n as i64),
             None => Err(NotConst::Error(syn::Error::new_spanned(
                 e,
@@ -288,9 +291,15 @@ mod tests {
             ),
             _ => panic!("size(table, 3) evaluated"),
         }
-        assert_eq!(literal_shape(&syn::parse_str("[[1, 2, 3], [4, 5, 6]]").unwrap()), [2, 3]);
+        assert_eq!(
+            literal_shape(&syn::parse_str("[[1, 2, 3], [4, 5, 6]]").unwrap()),
+            [2, 3]
+        );
         assert!(literal_shape(&syn::parse_str("1.5").unwrap()).is_empty());
-        assert_eq!(measured(&syn::parse_str("size(table, 2) - size(u, 1)").unwrap()), ["table", "u"]);
+        assert_eq!(
+            measured(&syn::parse_str("size(table, 2) - size(u, 1)").unwrap()),
+            ["table", "u"]
+        );
         assert_eq!(cond("i == 3 && N > 2"), Some(true));
         assert_eq!(cond("i == 1 || i == N"), Some(false));
         assert_eq!(cond("x > 1"), None);

@@ -15,8 +15,8 @@ mod unroll;
 use super::ast::{ConstDecl, EquationItem, ModelDef, VarAttr};
 use crate::diag::Errors;
 use consts::Env;
-use expand::{Decls, Scalariser, Value, index_tuples, size_text};
 pub use csv::take_read_files;
+use expand::{Decls, Scalariser, Value, index_tuples, size_text};
 pub use names::{demangle, element, has_mangled, mangle};
 use quote::ToTokens;
 use syn::{Expr, Ident};
@@ -154,7 +154,8 @@ fn drop_resized_defaults(def: &mut ModelDef, resized: &[String], decls: &Decls) 
     for p in &mut def.params {
         let name = p.name.to_string();
         if resized.contains(&name)
-            && decls.arrays.get(&name).map(Vec::as_slice) != Some(&consts::literal_shape(&p.default))
+            && decls.arrays.get(&name).map(Vec::as_slice)
+                != Some(&consts::literal_shape(&p.default))
         {
             p.default = syn::parse_quote_spanned!(p.name.span()=> 0.0);
         }
