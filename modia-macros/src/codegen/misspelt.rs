@@ -124,10 +124,14 @@ pub fn stand_ins(calls: &[(Ident, usize)], site: &str) -> TokenStream {
     if items.is_empty() {
         return TokenStream::new();
     }
-    let hash = site.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
-    });
-    let module = format_ident!("__modia_unknown_functions_{hash:016x}");
+    // Named by the block's line and column (the end of `site`), which
+    // tell apart the blocks of one module, wherever the crate is built.
+    let at: Vec<&str> = site.rsplit(':').take(2).collect();
+    let module = format_ident!(
+        "__modia_unknown_functions_{}_{}",
+        at.get(1).copied().unwrap_or("0"),
+        at.first().copied().unwrap_or("0")
+    );
     quote_spanned! {Span::call_site()=>
         #[doc(hidden)]
         #[allow(non_snake_case, non_camel_case_types, dead_code)]
