@@ -14,13 +14,9 @@ mod event_times;
 mod vjp_check;
 
 model! {
-    /// The drive: 2 rad/s asked of the load from rest (the motor needs 10 V
-    /// of the 12 V the clip allows).
-    model Drive {
-        reference: Constant(k = 2.0);
-        error: Feedback;
-        controller: PI(k = 20.0, T = 0.1, x(init = 0.0));
-        clip: Limiter(uMax = 12.0, uMin = -12.0);
+    /// The plant both drives control: a DC motor (driven by the signal
+    /// `source.v`) geared to a load whose speed `speed.w` is measured.
+    partial model Plant {
         source: SignalVoltage;
         R: Resistor(R = 1.0);
         L: Inductor(L = 0.01, i(init = 0.0));
@@ -30,11 +26,6 @@ model! {
         gear: IdealGear(ratio = 10.0);
         load: Inertia(J = 0.5);
         speed: SpeedSensor;
-        connect(reference.y, error.u1);
-        connect(speed.w, error.u2);
-        connect(error.y, controller.u);
-        connect(controller.y, clip.u);
-        connect(clip.y, source.v);
         connect(source.p, R.p);
         connect(R.n, L.p);
         connect(L.n, emf.p);
@@ -43,6 +34,21 @@ model! {
         connect(motor.flange_b, gear.flange_a);
         connect(gear.flange_b, load.flange_a);
         connect(load.flange_b, speed.flange);
+    }
+
+    /// The drive: 2 rad/s asked of the load from rest (the motor needs 10 V
+    /// of the 12 V the clip allows).
+    model Drive {
+        extends Plant;
+        reference: Constant(k = 2.0);
+        error: Feedback;
+        controller: PI(k = 20.0, T = 0.1, x(init = 0.0));
+        clip: Limiter(uMax = 12.0, uMin = -12.0);
+        connect(reference.y, error.u1);
+        connect(speed.w, error.u2);
+        connect(error.y, controller.u);
+        connect(controller.y, clip.u);
+        connect(clip.y, source.v);
     }
 
     /// By hand: the load seen at the motor shaft adds `J2 / n²`; the
@@ -63,29 +69,13 @@ model! {
     /// The same drive held by a PID (Modelica's `LimPID`) whose output is
     /// limited to ±12 V, with anti-windup.
     model DrivePid {
+        extends Plant;
         reference: Constant(k = 2.0);
         controller: PID(k = 20.0, Ti = 0.1, Td = 0.02, Nd = 10.0, Ni = 0.9,
             yMax = 12.0, yMin = -12.0, x_i(init = 0.0), x_d(init = 0.0));
-        source: SignalVoltage;
-        R: Resistor(R = 1.0);
-        L: Inductor(L = 0.01, i(init = 0.0));
-        emf: EMF(k = 0.5);
-        ground: Ground;
-        motor: Inertia(J = 0.01, phi(init = 0.0), w(init = 0.0));
-        gear: IdealGear(ratio = 10.0);
-        load: Inertia(J = 0.5);
-        speed: SpeedSensor;
         connect(reference.y, controller.u_s);
         connect(speed.w, controller.u_m);
         connect(controller.y, source.v);
-        connect(source.p, R.p);
-        connect(R.n, L.p);
-        connect(L.n, emf.p);
-        connect(emf.n, source.n, ground.p);
-        connect(emf.flange, motor.flange_a);
-        connect(motor.flange_b, gear.flange_a);
-        connect(gear.flange_b, load.flange_a);
-        connect(load.flange_b, speed.flange);
     }
 
     /// By hand: the PID's integral bleeds by `(u - v) / (k Ni)` while the
