@@ -25,6 +25,7 @@ mod flatten;
 mod fuzz;
 #[cfg(test)]
 mod limits;
+mod reroll;
 mod slots;
 mod stack;
 mod structure;

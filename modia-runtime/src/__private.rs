@@ -7,6 +7,8 @@
 //! so it needs no imports in the user's scope.
 
 pub use crate::math::*;
-pub use crate::model::{check_init, fixed, fixed_mut, split_parameters, split_parameters_mut};
+pub use crate::model::{
+    check_init, fixed, fixed_mut, split_parameters, split_parameters_mut, zeros,
+};
 pub use crate::nonlinear::{TornBlock, solve_linear, solve_nonlinear, torn_vjp};
 pub use num_dual::Dual64;

@@ -410,3 +410,14 @@ pub fn split_parameters_mut<'a, T, S: crate::Slots, const N: usize>(
     let (physical, weights) = params.split_at_mut(N);
     Ok((physical.try_into().expect("length checked"), weights))
 }
+
+/// `N` zeros on the heap: the computed values that the loops of a large
+/// re-rolled model read and write (too many for the stack in dual numbers).
+/// A fixed-size array, so that the loops index it without bounds checks.
+#[doc(hidden)]
+pub fn zeros<T: crate::Scalar, const N: usize>() -> Box<[T; N]> {
+    vec![T::from(0.0); N]
+        .into_boxed_slice()
+        .try_into()
+        .unwrap_or_else(|_| unreachable!("the vector has N entries"))
+}

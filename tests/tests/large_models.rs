@@ -21,87 +21,100 @@ fn c(k: usize) -> f64 {
 }
 
 model! {
+    /// A capacitor with one variable more (twice its voltage).
+    pub model TaggedCapacitor {
+        extends Capacitor;
+        var tag;
+        equations { tag = 2 * v; }
+    }
+}
+
+model! {
     /// A 1 V source driving N sections (R_k in series, C_k to ground).
+    /// Every third and seventh capacitor carries a variable more, so the
+    /// sections lie at irregular distances in the arrays: no run of its
+    /// assignments moves by constant strides, its code stays straight and
+    /// is split into parts (`ArrayLadder` below is rolled into loops).
     pub model Ladder {
         V: ConstantVoltage(V = 1.0); ground: Ground;
         R1: Resistor(R = 1.01); C1: Capacitor(C = 0.995);
         R2: Resistor(R = 1.02); C2: Capacitor(C = 0.99);
-        R3: Resistor(R = 1.03); C3: Capacitor(C = 0.985);
+        R3: Resistor(R = 1.03); C3: TaggedCapacitor(C = 0.985);
         R4: Resistor(R = 1.04); C4: Capacitor(C = 0.98);
         R5: Resistor(R = 1.05); C5: Capacitor(C = 0.975);
-        R6: Resistor(R = 1.06); C6: Capacitor(C = 0.97);
-        R7: Resistor(R = 1.07); C7: Capacitor(C = 0.965);
+        R6: Resistor(R = 1.06); C6: TaggedCapacitor(C = 0.97);
+        R7: Resistor(R = 1.07); C7: TaggedCapacitor(C = 0.965);
         R8: Resistor(R = 1.08); C8: Capacitor(C = 0.96);
-        R9: Resistor(R = 1.09); C9: Capacitor(C = 0.955);
+        R9: Resistor(R = 1.09); C9: TaggedCapacitor(C = 0.955);
         R10: Resistor(R = 1.1); C10: Capacitor(C = 0.95);
         R11: Resistor(R = 1.11); C11: Capacitor(C = 0.945);
-        R12: Resistor(R = 1.12); C12: Capacitor(C = 0.94);
+        R12: Resistor(R = 1.12); C12: TaggedCapacitor(C = 0.94);
         R13: Resistor(R = 1.13); C13: Capacitor(C = 0.935);
-        R14: Resistor(R = 1.1400000000000001); C14: Capacitor(C = 0.9299999999999999);
-        R15: Resistor(R = 1.15); C15: Capacitor(C = 0.925);
+        R14: Resistor(R = 1.1400000000000001); C14: TaggedCapacitor(C = 0.9299999999999999);
+        R15: Resistor(R = 1.15); C15: TaggedCapacitor(C = 0.925);
         R16: Resistor(R = 1.16); C16: Capacitor(C = 0.92);
         R17: Resistor(R = 1.17); C17: Capacitor(C = 0.915);
-        R18: Resistor(R = 1.18); C18: Capacitor(C = 0.91);
+        R18: Resistor(R = 1.18); C18: TaggedCapacitor(C = 0.91);
         R19: Resistor(R = 1.19); C19: Capacitor(C = 0.905);
         R20: Resistor(R = 1.2); C20: Capacitor(C = 0.9);
-        R21: Resistor(R = 1.21); C21: Capacitor(C = 0.895);
+        R21: Resistor(R = 1.21); C21: TaggedCapacitor(C = 0.895);
         R22: Resistor(R = 1.22); C22: Capacitor(C = 0.89);
         R23: Resistor(R = 1.23); C23: Capacitor(C = 0.885);
-        R24: Resistor(R = 1.24); C24: Capacitor(C = 0.88);
+        R24: Resistor(R = 1.24); C24: TaggedCapacitor(C = 0.88);
         R25: Resistor(R = 1.25); C25: Capacitor(C = 0.875);
         R26: Resistor(R = 1.26); C26: Capacitor(C = 0.87);
-        R27: Resistor(R = 1.27); C27: Capacitor(C = 0.865);
-        R28: Resistor(R = 1.28); C28: Capacitor(C = 0.86);
+        R27: Resistor(R = 1.27); C27: TaggedCapacitor(C = 0.865);
+        R28: Resistor(R = 1.28); C28: TaggedCapacitor(C = 0.86);
         R29: Resistor(R = 1.29); C29: Capacitor(C = 0.855);
-        R30: Resistor(R = 1.3); C30: Capacitor(C = 0.85);
+        R30: Resistor(R = 1.3); C30: TaggedCapacitor(C = 0.85);
         R31: Resistor(R = 1.31); C31: Capacitor(C = 0.845);
         R32: Resistor(R = 1.32); C32: Capacitor(C = 0.84);
-        R33: Resistor(R = 1.33); C33: Capacitor(C = 0.835);
+        R33: Resistor(R = 1.33); C33: TaggedCapacitor(C = 0.835);
         R34: Resistor(R = 1.34); C34: Capacitor(C = 0.83);
-        R35: Resistor(R = 1.35); C35: Capacitor(C = 0.825);
-        R36: Resistor(R = 1.3599999999999999); C36: Capacitor(C = 0.8200000000000001);
+        R35: Resistor(R = 1.35); C35: TaggedCapacitor(C = 0.825);
+        R36: Resistor(R = 1.3599999999999999); C36: TaggedCapacitor(C = 0.8200000000000001);
         R37: Resistor(R = 1.37); C37: Capacitor(C = 0.815);
         R38: Resistor(R = 1.38); C38: Capacitor(C = 0.81);
-        R39: Resistor(R = 1.3900000000000001); C39: Capacitor(C = 0.8049999999999999);
+        R39: Resistor(R = 1.3900000000000001); C39: TaggedCapacitor(C = 0.8049999999999999);
         R40: Resistor(R = 1.4); C40: Capacitor(C = 0.8);
         R41: Resistor(R = 1.4100000000000001); C41: Capacitor(C = 0.7949999999999999);
-        R42: Resistor(R = 1.42); C42: Capacitor(C = 0.79);
+        R42: Resistor(R = 1.42); C42: TaggedCapacitor(C = 0.79);
         R43: Resistor(R = 1.43); C43: Capacitor(C = 0.785);
         R44: Resistor(R = 1.44); C44: Capacitor(C = 0.78);
-        R45: Resistor(R = 1.45); C45: Capacitor(C = 0.775);
+        R45: Resistor(R = 1.45); C45: TaggedCapacitor(C = 0.775);
         R46: Resistor(R = 1.46); C46: Capacitor(C = 0.77);
         R47: Resistor(R = 1.47); C47: Capacitor(C = 0.765);
-        R48: Resistor(R = 1.48); C48: Capacitor(C = 0.76);
-        R49: Resistor(R = 1.49); C49: Capacitor(C = 0.755);
+        R48: Resistor(R = 1.48); C48: TaggedCapacitor(C = 0.76);
+        R49: Resistor(R = 1.49); C49: TaggedCapacitor(C = 0.755);
         R50: Resistor(R = 1.5); C50: Capacitor(C = 0.75);
-        R51: Resistor(R = 1.51); C51: Capacitor(C = 0.745);
+        R51: Resistor(R = 1.51); C51: TaggedCapacitor(C = 0.745);
         R52: Resistor(R = 1.52); C52: Capacitor(C = 0.74);
         R53: Resistor(R = 1.53); C53: Capacitor(C = 0.735);
-        R54: Resistor(R = 1.54); C54: Capacitor(C = 0.73);
+        R54: Resistor(R = 1.54); C54: TaggedCapacitor(C = 0.73);
         R55: Resistor(R = 1.55); C55: Capacitor(C = 0.725);
-        R56: Resistor(R = 1.56); C56: Capacitor(C = 0.72);
-        R57: Resistor(R = 1.57); C57: Capacitor(C = 0.715);
+        R56: Resistor(R = 1.56); C56: TaggedCapacitor(C = 0.72);
+        R57: Resistor(R = 1.57); C57: TaggedCapacitor(C = 0.715);
         R58: Resistor(R = 1.58); C58: Capacitor(C = 0.71);
         R59: Resistor(R = 1.5899999999999999); C59: Capacitor(C = 0.7050000000000001);
-        R60: Resistor(R = 1.6); C60: Capacitor(C = 0.7);
+        R60: Resistor(R = 1.6); C60: TaggedCapacitor(C = 0.7);
         R61: Resistor(R = 1.6099999999999999); C61: Capacitor(C = 0.6950000000000001);
         R62: Resistor(R = 1.62); C62: Capacitor(C = 0.69);
-        R63: Resistor(R = 1.63); C63: Capacitor(C = 0.685);
+        R63: Resistor(R = 1.63); C63: TaggedCapacitor(C = 0.685);
         R64: Resistor(R = 1.6400000000000001); C64: Capacitor(C = 0.6799999999999999);
         R65: Resistor(R = 1.65); C65: Capacitor(C = 0.675);
-        R66: Resistor(R = 1.6600000000000001); C66: Capacitor(C = 0.6699999999999999);
+        R66: Resistor(R = 1.6600000000000001); C66: TaggedCapacitor(C = 0.6699999999999999);
         R67: Resistor(R = 1.67); C67: Capacitor(C = 0.665);
         R68: Resistor(R = 1.6800000000000002); C68: Capacitor(C = 0.6599999999999999);
-        R69: Resistor(R = 1.69); C69: Capacitor(C = 0.655);
-        R70: Resistor(R = 1.7000000000000002); C70: Capacitor(C = 0.6499999999999999);
+        R69: Resistor(R = 1.69); C69: TaggedCapacitor(C = 0.655);
+        R70: Resistor(R = 1.7000000000000002); C70: TaggedCapacitor(C = 0.6499999999999999);
         R71: Resistor(R = 1.71); C71: Capacitor(C = 0.645);
-        R72: Resistor(R = 1.72); C72: Capacitor(C = 0.64);
+        R72: Resistor(R = 1.72); C72: TaggedCapacitor(C = 0.64);
         R73: Resistor(R = 1.73); C73: Capacitor(C = 0.635);
         R74: Resistor(R = 1.74); C74: Capacitor(C = 0.63);
-        R75: Resistor(R = 1.75); C75: Capacitor(C = 0.625);
+        R75: Resistor(R = 1.75); C75: TaggedCapacitor(C = 0.625);
         R76: Resistor(R = 1.76); C76: Capacitor(C = 0.62);
-        R77: Resistor(R = 1.77); C77: Capacitor(C = 0.615);
-        R78: Resistor(R = 1.78); C78: Capacitor(C = 0.61);
+        R77: Resistor(R = 1.77); C77: TaggedCapacitor(C = 0.615);
+        R78: Resistor(R = 1.78); C78: TaggedCapacitor(C = 0.61);
         R79: Resistor(R = 1.79); C79: Capacitor(C = 0.605);
         R80: Resistor(R = 1.8); C80: Capacitor(C = 0.6);
         connect(V.n, ground.p); connect(V.p, R1.p);
@@ -198,6 +211,61 @@ model! {
         equations {
             #[replace_with_ann(probe)]
             w = 2 * C40.v + r0 * R41.i;
+            der(z) = w - z;
+        }
+    }
+}
+
+model! {
+    /// The ladder of [`Ladder`], written with arrays: its straight-line
+    /// code is rolled into loops again.
+    pub model ArrayLadder {
+        const N = 80;
+        param Rs[N] = [
+            1.01, 1.02, 1.03, 1.04, 1.05, 1.06, 1.07, 1.08,
+            1.09, 1.1, 1.11, 1.12, 1.13, 1.1400000000000001, 1.15, 1.16,
+            1.17, 1.18, 1.19, 1.2, 1.21, 1.22, 1.23, 1.24,
+            1.25, 1.26, 1.27, 1.28, 1.29, 1.3, 1.31, 1.32,
+            1.33, 1.34, 1.35, 1.3599999999999999, 1.37, 1.38, 1.3900000000000001, 1.4,
+            1.4100000000000001, 1.42, 1.43, 1.44, 1.45, 1.46, 1.47, 1.48,
+            1.49, 1.5, 1.51, 1.52, 1.53, 1.54, 1.55, 1.56,
+            1.57, 1.58, 1.5899999999999999, 1.6, 1.6099999999999999, 1.62, 1.63, 1.6400000000000001,
+            1.65, 1.6600000000000001, 1.67, 1.6800000000000002, 1.69, 1.7000000000000002, 1.71, 1.72,
+            1.73, 1.74, 1.75, 1.76, 1.77, 1.78, 1.79, 1.8,
+        ];
+        param Cs[N] = [
+            0.995, 0.99, 0.985, 0.98, 0.975, 0.97, 0.965, 0.96,
+            0.955, 0.95, 0.945, 0.94, 0.935, 0.9299999999999999, 0.925, 0.92,
+            0.915, 0.91, 0.905, 0.9, 0.895, 0.89, 0.885, 0.88,
+            0.875, 0.87, 0.865, 0.86, 0.855, 0.85, 0.845, 0.84,
+            0.835, 0.83, 0.825, 0.8200000000000001, 0.815, 0.81, 0.8049999999999999, 0.8,
+            0.7949999999999999, 0.79, 0.785, 0.78, 0.775, 0.77, 0.765, 0.76,
+            0.755, 0.75, 0.745, 0.74, 0.735, 0.73, 0.725, 0.72,
+            0.715, 0.71, 0.7050000000000001, 0.7, 0.6950000000000001, 0.69, 0.685, 0.6799999999999999,
+            0.675, 0.6699999999999999, 0.665, 0.6599999999999999, 0.655, 0.6499999999999999, 0.645, 0.64,
+            0.635, 0.63, 0.625, 0.62, 0.615, 0.61, 0.605, 0.6,
+        ];
+        V: ConstantVoltage(V = 1.0); ground: Ground;
+        R: [Resistor(R = Rs); N]; C: [Capacitor(C = Cs); N];
+        equations {
+            connect(V.n, ground.p); connect(V.p, R[1].p);
+            for k in 1..=N {
+                connect(R[k].n, C[k].p); connect(C[k].n, ground.p);
+                if k < N { connect(R[k].n, R[k + 1].p); }
+            }
+        }
+    }
+}
+
+model! {
+    /// The array ladder with the slot of [`ProbedLadder`] in the middle.
+    pub model ArrayProbedLadder {
+        extends ArrayLadder;
+        param r0(unit = "Ohm") = 1.0;
+        var w, z(init = 0.0);
+        equations {
+            #[replace_with_ann(probe)]
+            w = 2 * C[40].v + r0 * R[41].i;
             der(z) = w - z;
         }
     }
@@ -358,4 +426,225 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     vjp_check::check(&Ladder, &(), 1);
     vjp_check::check(&ProbedLadder, &(), 2);
     vjp_check::check(&ProbedLadder, &(net,), 3);
+}
+
+/// `name` of the array ladders in the scalar ladders' names: `C[3].v` is
+/// `C3.v`.
+fn scalar_name(name: &str) -> String {
+    name.replace(['[', ']'], "")
+}
+
+/// Values of `names` (of a scalar ladder) at the positions of `of` (names of
+/// an array ladder): the scalar model's vector in the array model's order.
+fn reorder(values: &[f64], names: &[&str], of: &[&str]) -> Vec<f64> {
+    of.iter()
+        .map(|n| {
+            let scalar = scalar_name(n);
+            let k = names.iter().position(|s| scalar_name(s) == scalar);
+            values[k.unwrap_or_else(|| panic!("no {scalar} for {n}"))]
+        })
+        .collect()
+}
+
+#[test]
+fn the_array_ladder_is_rolled_into_loops() {
+    let src = ArrayLadder::SOURCE;
+    for needle in [
+        "for c in 0..79",
+        "zeros::<T,",
+        "R[2].R * R[2].i = R[2].v (79 times)",
+    ] {
+        assert!(src.contains(needle), "no `{needle}` in\n{src}");
+    }
+    assert!(!src.contains("derivatives_part_1"), "{src}");
+    // Loops have no reverse code yet: forward mode stays.
+    assert!(!src.contains("fn derivatives_vjp"), "{src}");
+    // `derivatives` and `observe` in lines: a fraction of the straight code.
+    let lines = |src: &str| {
+        ["fn derivatives<", "fn observe<"]
+            .iter()
+            .map(|f| {
+                let body = &src[src.find(f).unwrap()..];
+                let end = body[1..].find("\n    fn ").map_or(body.len(), |e| e + 1);
+                body[..end].lines().count()
+            })
+            .sum::<usize>()
+    };
+    let (rolled, straight) = (lines(src), lines(Ladder::SOURCE));
+    assert!(
+        rolled * 4 < straight,
+        "{rolled} lines rolled against {straight} straight"
+    );
+}
+
+#[test]
+fn every_output_of_the_rolled_ladder_is_the_straight_ladders() {
+    let (array, scalar) = (ArrayLadder::VARIABLES, Ladder::VARIABLES);
+    // The straight ladder has the tagged capacitors' variables besides.
+    let tags = scalar.iter().filter(|s| s.ends_with(".tag")).count();
+    assert_eq!(array.len() + tags, scalar.len());
+    let v: Vec<f64> = (1..=N).map(|k| (0.37 * k as f64).sin()).collect();
+    let x_scalar: Vec<f64> = {
+        let at = voltage_states();
+        let mut x = vec![0.0; N];
+        for k in 0..N {
+            x[at[k]] = v[k];
+        }
+        x
+    };
+    let x = reorder(&x_scalar, Ladder::STATES, ArrayLadder::STATES);
+    let mut ders = vec![0.0; N];
+    let p = parameters(&ArrayLadder);
+    ArrayLadder
+        .derivatives(0.0, &x, &p, &(), &mut ders)
+        .unwrap();
+    let exact = exact_derivatives(&v);
+    for (k, name) in ArrayLadder::STATES.iter().enumerate() {
+        let section: usize = name[2..name.find(']').unwrap()].parse().unwrap();
+        let e = exact[section - 1];
+        assert!(
+            (ders[k] - e).abs() < 1e-12,
+            "der({name}) = {}, not {e}",
+            ders[k]
+        );
+    }
+    let mut out_scalar = vec![0.0; scalar.len()];
+    let p_scalar = parameters(&Ladder);
+    Ladder
+        .observe(0.0, &x_scalar, &p_scalar, &(), &mut out_scalar)
+        .unwrap();
+    let expected = reorder(&out_scalar, scalar, array);
+    let mut out = vec![0.0; array.len()];
+    ArrayLadder.observe(0.0, &x, &p, &(), &mut out).unwrap();
+    for (k, name) in array.iter().enumerate() {
+        assert!(
+            (out[k] - expected[k]).abs() < 1e-12,
+            "{name} = {}, not {}",
+            out[k],
+            expected[k]
+        );
+    }
+}
+
+#[test]
+fn the_rolled_ladder_in_dual_numbers_is_the_circuits_jacobian() {
+    use modia_runtime::num_dual::Dual64;
+    let p: Vec<Dual64> = parameters(&ArrayLadder)
+        .into_iter()
+        .map(Dual64::from)
+        .collect();
+    let exact_zero = exact_derivatives(&vec![0.0; N]);
+    for section in [1, 2, 41, N] {
+        let name = format!("C[{section}].v");
+        let j = ArrayLadder::STATES.iter().position(|s| *s == name).unwrap();
+        let x: Vec<Dual64> = (0..N)
+            .map(|k| Dual64::new(0.0, if k == j { 1.0 } else { 0.0 }))
+            .collect();
+        let mut ders = vec![Dual64::from(0.0); N];
+        ArrayLadder
+            .derivatives(Dual64::from(0.0), &x, &p, &(), &mut ders)
+            .unwrap();
+        let mut unit = vec![0.0; N];
+        unit[section - 1] = 1.0;
+        let column: Vec<f64> = (exact_derivatives(&unit).iter().zip(&exact_zero))
+            .map(|(a, b)| a - b)
+            .collect();
+        for (k, d) in ders.iter().enumerate() {
+            let s = ArrayLadder::STATES[k];
+            let row: usize = s[2..s.find(']').unwrap()].parse().unwrap();
+            assert!(
+                (d.eps - column[row - 1]).abs() < 1e-12,
+                "d der({s}) / d {name} = {}, not {}",
+                d.eps,
+                column[row - 1]
+            );
+        }
+    }
+}
+
+#[test]
+fn the_rolled_ladder_simulates_as_the_straight_one() {
+    let options = Options::default().rtol(1e-10).atol(1e-12);
+    let rolled = Simulation::new(ArrayLadder)
+        .simulate(0.0, 2.0, &options)
+        .unwrap();
+    let straight = Simulation::new(Ladder)
+        .simulate(0.0, 2.0, &options)
+        .unwrap();
+    for k in [1, 2, 10, 40, N] {
+        let (a, b) = (
+            rolled.at(&format!("C[{k}].v"), 2.0).unwrap(),
+            straight.at(&format!("C{k}.v"), 2.0).unwrap(),
+        );
+        assert!((a - b).abs() < 1e-10, "C[{k}].v(2) = {a}, not {b}");
+    }
+}
+
+#[test]
+fn a_slot_in_a_rolled_model_reads_the_loops_results() {
+    let p = parameters(&ArrayProbedLadder);
+    let x: Vec<f64> = (0..ArrayProbedLadder::STATES.len())
+        .map(|k| (0.61 * k as f64).cos())
+        .collect();
+    let value = |names: &[&str], values: &[f64], name: &str| {
+        values[names.iter().position(|s| *s == name).unwrap()]
+    };
+    let mut ders = vec![0.0; x.len()];
+    ArrayProbedLadder
+        .derivatives(0.5, &x, &p, &(), &mut ders)
+        .unwrap();
+    let mut out = vec![0.0; ArrayProbedLadder::VARIABLES.len()];
+    ArrayProbedLadder
+        .observe(0.5, &x, &p, &(), &mut out)
+        .unwrap();
+    let (states, vars) = (ArrayProbedLadder::STATES, ArrayProbedLadder::VARIABLES);
+    let w = 2.0 * value(states, &x, "C[40].v")
+        + (value(states, &x, "C[40].v") - value(states, &x, "C[41].v")) / r(41);
+    assert!((value(vars, &out, "w") - w).abs() < 1e-12);
+    let der_z = value(states, &ders, "z");
+    assert!((der_z - (w - value(states, &x, "z"))).abs() < 1e-12);
+    assert_eq!(value(vars, &out, "der(z)"), der_z);
+    // With a network in the slot, the rolled model is the straight one.
+    let inputs = ArrayProbedLadder
+        .structure()
+        .slot("probe")
+        .unwrap()
+        .inputs
+        .len();
+    let net = modia_runtime::ann::Mlp::new(
+        &[inputs, 3, 1],
+        &[
+            modia_runtime::ann::Activation::Tanh,
+            modia_runtime::ann::Activation::Identity,
+        ],
+    )
+    .unwrap();
+    let slots = (net,);
+    let with_weights = |mut p: Vec<f64>| {
+        p.extend(modia_runtime::Slots::initial_weights(&slots));
+        p
+    };
+    let x_straight = reorder(&x, states, ProbedLadder::STATES);
+    let mut straight = vec![0.0; x.len()];
+    ProbedLadder
+        .derivatives(
+            0.5,
+            &x_straight,
+            &with_weights(parameters(&ProbedLadder)),
+            &slots,
+            &mut straight,
+        )
+        .unwrap();
+    ArrayProbedLadder
+        .derivatives(0.5, &x, &with_weights(p), &slots, &mut ders)
+        .unwrap();
+    let expected = reorder(&straight, ProbedLadder::STATES, states);
+    for (k, name) in states.iter().enumerate() {
+        assert!(
+            (ders[k] - expected[k]).abs() < 1e-12,
+            "der({name}) = {}, not {}",
+            ders[k],
+            expected[k]
+        );
+    }
 }

@@ -9,6 +9,7 @@ pub mod misspelt;
 mod names;
 mod pretty;
 mod report;
+mod rolled;
 mod slot;
 mod split;
 mod vjp;
@@ -296,6 +297,18 @@ impl<'a> Generator<'a> {
     fn derivatives(&self) -> TokenStream {
         let steps = self.derivative_steps();
         let checks = self.dimension_checks(quote!(ders), "derivatives", self.causal.states.len());
+        if let Some(rolled) = self.rolled(&steps) {
+            let body = self.rolled_derivatives(&steps, &rolled);
+            return quote! {
+                fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                    &self, time: T, states: &[T], params: &[T], slots: &S, ders: &mut [T],
+                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                    #checks
+                    #body
+                    Ok(())
+                }
+            };
+        }
         if steps.len() > split::SPLIT_ABOVE {
             let position: std::collections::HashMap<usize, usize> = (self.causal.states)
                 .iter()
@@ -339,6 +352,18 @@ impl<'a> Generator<'a> {
     fn observe(&self) -> TokenStream {
         let signals = self.signals();
         let checks = self.dimension_checks(quote!(out), "outputs", signals.len());
+        if let Some(rolled) = self.rolled(self.steps) {
+            let body = self.rolled_observe(&rolled);
+            return quote! {
+                fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
+                    &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
+                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
+                    #checks
+                    #body
+                    Ok(())
+                }
+            };
+        }
         if self.steps.len() > split::SPLIT_ABOVE {
             let position = split::observe_positions(&signals);
             let store = |value: split::Value| position.get(&value).copied();

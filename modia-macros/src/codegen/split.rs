@@ -63,20 +63,20 @@ pub(super) struct Part<'s> {
 }
 
 /// What one step reads and computes.
-struct StepIo {
+pub(super) struct StepIo {
     /// Computed values that the step reads.
-    reads: Vec<Value>,
+    pub reads: Vec<Value>,
     /// States whose values the step reads.
-    states: Vec<usize>,
+    pub states: Vec<usize>,
     /// Parameters the step reads (as expressions, for `load_params`).
-    params: Vec<Expr>,
+    pub params: Vec<Expr>,
     /// The values the step computes.
-    defines: Vec<Value>,
+    pub defines: Vec<Value>,
 }
 
 impl Generator<'_> {
     /// The value variable `v`'s equation computes: its derivative for a state.
-    fn computed(&self, v: usize) -> Value {
+    pub(super) fn computed(&self, v: usize) -> Value {
         if self.causal.is_state[v] {
             Value::Der(v)
         } else {
@@ -84,14 +84,14 @@ impl Generator<'_> {
         }
     }
 
-    fn value_local(&self, value: Value) -> &Ident {
+    pub(super) fn value_local(&self, value: Value) -> &Ident {
         match value {
             Value::Var(v) => &self.locals.vars[v],
             Value::Der(v) => &self.locals.ders[v],
         }
     }
 
-    fn step_io(&self, step: &Step) -> StepIo {
+    pub(super) fn step_io(&self, step: &Step) -> StepIo {
         let mut exprs: Vec<Expr> = Vec::new();
         let defines: Vec<usize> = match step {
             Step::Block(b) => {
@@ -303,7 +303,7 @@ impl Generator<'_> {
 
 /// An alias's value (`±` a variable, a constant or `±` a parameter),
 /// reading the variable from `out`.
-fn alias_from_out(value: &Expr, position: &HashMap<Value, usize>) -> TokenStream {
+pub(super) fn alias_from_out(value: &Expr, position: &HashMap<Value, usize>) -> TokenStream {
     match value {
         Expr::Var(v) => {
             let at = index(position[&Value::Var(*v)]);

@@ -70,6 +70,10 @@ impl Generator<'_> {
     /// is split into parts gets one reverse function per part.
     pub(super) fn derivatives_vjp(&self) -> Option<TokenStream> {
         let steps = self.derivative_steps();
+        if self.rolled(&steps).is_some() {
+            // Loops have no reverse code yet: forward mode stays.
+            return None;
+        }
         let body = if steps.len() > super::split::SPLIT_ABOVE {
             self.split_vjp(&steps)?
         } else {
