@@ -798,14 +798,19 @@ mod tests {
         );
     }
 
-    /// `x' = a_250` with `a_1 = sin(x)`, `a_k = a_(k−1)·x`: 251 steps, split
-    /// into three parts of which each reads the last value of the one before.
+    /// `x' = a_250` with `a_1 = sin(x)`, `a_k = a_(k−1)·x` (`+ x` where 3 or
+    /// 7 divides `k`, so that no run is regular enough for a loop): 251
+    /// steps, split into three parts of which each reads the last value of
+    /// the one before.
     #[test]
     fn a_split_model_reverses_its_parts_last_first_passing_adjoints_back() {
         let n = 250;
         let vars: Vec<String> = (1..=n).map(|k| format!("a{k}")).collect();
         let equations: String = (2..=n)
-            .map(|k| format!("a{k} = a{} * x; ", k - 1))
+            .map(|k| {
+                let op = if k % 3 == 0 || k % 7 == 0 { '+' } else { '*' };
+                format!("a{k} = a{} {op} x; ", k - 1)
+            })
             .collect();
         let src = vjp_source(&format!(
             "model M {{ var x(init = 1), {}; equations {{ a1 = sin(x); {equations} der(x) = a{n}; }} }}",
