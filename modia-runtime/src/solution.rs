@@ -132,18 +132,22 @@ impl Solution {
         // assigned values: `$…`) are not results.
         let listed = |name: &&str| !name.starts_with('$');
         let mut names: Vec<&'static str> = M::VARIABLES.iter().copied().filter(listed).collect();
+        // By hash, not by search: a model of 10⁴ sections has 10⁵ names.
+        let state_of: HashMap<&str, usize> =
+            M::STATES.iter().enumerate().map(|(i, &s)| (s, i)).collect();
         let mut sources: Vec<Source> = M::VARIABLES
             .iter()
             .enumerate()
             .filter(|(_, name)| listed(name))
             .map(|(v, name)| Source {
                 variable: Some(v),
-                state: M::STATES.iter().position(|s| s == name),
+                state: state_of.get(name).copied(),
             })
             .collect();
         // A state missing from VARIABLES is still a result.
+        let variables: std::collections::HashSet<&str> = names.iter().copied().collect();
         for (i, s) in M::STATES.iter().enumerate() {
-            if listed(s) && !names.contains(s) {
+            if listed(s) && !variables.contains(s) {
                 names.push(s);
                 sources.push(Source {
                     variable: None,

@@ -408,8 +408,9 @@ fn a_slot_in_a_split_model_is_its_physics() {
     assert_eq!(value(vars, &out, "der(z)"), der_z);
 }
 
-/// The generated reverse sweep of every model of this file equals the
-/// dual-number vector–Jacobian product to 1e-12 at random points.
+/// The generated reverse sweep of every model of this file, split or
+/// rolled, equals the dual-number vector–Jacobian product to 1e-12 at
+/// random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     let inputs = ProbedLadder.structure().slot("probe").unwrap().inputs.len();
@@ -425,7 +426,10 @@ fn the_generated_vjp_of_every_model_matches_dual_numbers() {
     assert!(Ladder::SOURCE.contains("fn derivatives_vjp_part_2"));
     vjp_check::check(&Ladder, &(), 1);
     vjp_check::check(&ProbedLadder, &(), 2);
-    vjp_check::check(&ProbedLadder, &(net,), 3);
+    vjp_check::check(&ProbedLadder, &(net.clone(),), 3);
+    vjp_check::check(&ArrayLadder, &(), 4);
+    vjp_check::check(&ArrayProbedLadder, &(), 5);
+    vjp_check::check(&ArrayProbedLadder, &(net,), 6);
 }
 
 /// `name` of the array ladders in the scalar ladders' names: `C[3].v` is
@@ -457,8 +461,8 @@ fn the_array_ladder_is_rolled_into_loops() {
         assert!(src.contains(needle), "no `{needle}` in\n{src}");
     }
     assert!(!src.contains("derivatives_part_1"), "{src}");
-    // Loops have no reverse code yet: forward mode stays.
-    assert!(!src.contains("fn derivatives_vjp"), "{src}");
+    // The reverse sweep counts the loops backwards.
+    assert!(src.contains("for c in (0..79).rev()"), "{src}");
     // `derivatives` and `observe` in lines: a fraction of the straight code.
     let lines = |src: &str| {
         ["fn derivatives<", "fn observe<"]

@@ -10,6 +10,7 @@ mod names;
 mod pretty;
 mod report;
 mod rolled;
+mod rolled_vjp;
 mod slot;
 mod split;
 mod vjp;

@@ -23,7 +23,7 @@ use crate::reroll::runs::{Run, runs};
 use crate::reroll::{Place, Row, Space};
 use crate::slots::Step;
 use crate::structure::Block;
-use crate::symbolic::{Cond, Expr};
+use crate::symbolic::Expr;
 use proc_macro2::{Ident, TokenStream};
 use quote::{format_ident, quote};
 use std::collections::{HashMap, HashSet};
@@ -34,17 +34,20 @@ const MIN_RUN: usize = 8;
 /// A step list planned with loops.
 pub(super) struct Rolled {
     /// The runs and units over step indices.
-    plan: Plan,
+    pub(super) plan: Plan,
     /// The shape of each explicit step: its template (leaves as
     /// `Expr::Shared(j)`) and its row.
-    shapes: HashMap<usize, (Expr, Row)>,
+    pub(super) shapes: HashMap<usize, (Expr, Row)>,
 }
 
 /// Which function the code is for.
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Target {
+pub(super) enum Target {
     Derivatives,
     Observe,
+    /// The forward sweep of `derivatives_vjp`: every computed value kept
+    /// for the reverse sweep, no outputs.
+    Vjp,
 }
 
 impl Generator<'_> {
@@ -59,7 +62,7 @@ impl Generator<'_> {
         }
     }
 
-    fn state_index(&self, v: usize) -> usize {
+    pub(super) fn state_index(&self, v: usize) -> usize {
         self.causal
             .states
             .iter()
@@ -182,7 +185,8 @@ impl Generator<'_> {
         let mut fresh = self.locals.fresh();
         let values = fresh.name("values");
         let body = self.rolled_units(steps, rolled, Target::Derivatives, &values, &mut fresh);
-        let n = index(self.causal.is_state.len() + self.causal.states.len());
+        // The layout holds the algebraic variables, then the derivatives.
+        let n = index(self.causal.is_state.len());
         let n = if body.uses_values {
             quote!(let mut #values = ::modia_runtime::__private::zeros::<T, #n>();)
         } else {
@@ -210,7 +214,7 @@ impl Generator<'_> {
 
     /// The code of the units of `rolled` for `target`; `store` names the
     /// array of computed values (`values`, or `out` in `observe`).
-    fn rolled_units(
+    pub(super) fn rolled_units(
         &self,
         steps: &[Step],
         rolled: &Rolled,
@@ -240,7 +244,7 @@ impl Generator<'_> {
         // `derivatives` what loops read, and what they compute that
         // straight-line code reads.
         let stored: HashSet<Value> = match target {
-            Target::Observe => ios.iter().flat_map(|io| io.defines.clone()).collect(),
+            Target::Observe | Target::Vjp => ios.iter().flat_map(|io| io.defines.clone()).collect(),
             Target::Derivatives => {
                 let single_reads = reads_of(false);
                 let mut stored = reads_of(true);
@@ -249,7 +253,7 @@ impl Generator<'_> {
             }
         };
         let offset = |p: usize| match target {
-            Target::Derivatives => p,
+            Target::Derivatives | Target::Vjp => p,
             Target::Observe => self.out_pos(p),
         };
         // Loads of the states and parameters that straight-line code reads.
@@ -363,7 +367,7 @@ impl Generator<'_> {
             .collect();
         let at = |j: usize, extra: usize| affine(run.start[j] + extra, run.stride[j], counter);
         let offset_of = |p: usize| match target {
-            Target::Derivatives => 0,
+            Target::Derivatives | Target::Vjp => 0,
             Target::Observe => self.out_pos(p) - p,
         };
         let loads = (first_leaf..row.places.len())
@@ -433,19 +437,19 @@ struct Loop<'r> {
 
 /// The code of a rolled function body, and whether it uses the array of
 /// computed values.
-struct Body {
-    code: TokenStream,
-    uses_values: bool,
+pub(super) struct Body {
+    pub(super) code: TokenStream,
+    pub(super) uses_values: bool,
 }
 
 /// Positions of the computed values in the layout, both ways.
-struct Positions {
+pub(super) struct Positions {
     of: HashMap<Value, usize>,
     at: Vec<Value>,
 }
 
 impl Positions {
-    fn new(g: &Generator<'_>) -> Positions {
+    pub(super) fn new(g: &Generator<'_>) -> Positions {
         let algebraic = (0..g.model.vars.len())
             .filter(|&v| !g.causal.is_state[v])
             .map(Value::Var);
@@ -455,7 +459,7 @@ impl Positions {
         Positions { of, at }
     }
 
-    fn of(&self, v: Value) -> usize {
+    pub(super) fn of(&self, v: Value) -> usize {
         self.of[&v]
     }
 
@@ -467,59 +471,22 @@ impl Positions {
 /// `e` with every variable, derivative and parameter replaced by
 /// `Expr::Shared(j)`, `j` its position in `leaves` (first appearance).
 fn abstract_leaves(e: &Expr, leaves: &mut Vec<Expr>) -> Expr {
-    crate::stack::deep(|| match e {
+    e.rewrite(&mut |e| match e {
         Expr::Var(_) | Expr::Der(_) | Expr::Param(_) => {
             let j = leaves.iter().position(|l| l == e).unwrap_or_else(|| {
                 leaves.push(e.clone());
                 leaves.len() - 1
             });
-            Expr::Shared(j)
+            Some(Expr::Shared(j))
         }
-        Expr::Const(_) | Expr::Time | Expr::Shared(_) => e.clone(),
-        Expr::Neg(a) => Expr::Neg(Box::new(abstract_leaves(a, leaves))),
-        Expr::Powi(a, n) => Expr::Powi(Box::new(abstract_leaves(a, leaves)), *n),
-        Expr::Bin(op, a, b) => Expr::Bin(
-            *op,
-            Box::new(abstract_leaves(a, leaves)),
-            Box::new(abstract_leaves(b, leaves)),
-        ),
-        Expr::Call(f, args) => Expr::Call(
-            *f,
-            args.iter().map(|a| abstract_leaves(a, leaves)).collect(),
-        ),
-        Expr::User(p, args) => Expr::User(
-            p.clone(),
-            args.iter().map(|a| abstract_leaves(a, leaves)).collect(),
-        ),
-        Expr::If(c, a, b) => Expr::If(
-            Box::new(abstract_cond(c, leaves)),
-            Box::new(abstract_leaves(a, leaves)),
-            Box::new(abstract_leaves(b, leaves)),
-        ),
+        _ => None,
     })
-}
-
-fn abstract_cond(c: &Cond, leaves: &mut Vec<Expr>) -> Cond {
-    match c {
-        Cond::Cmp(op, a, b) => {
-            Cond::Cmp(*op, abstract_leaves(a, leaves), abstract_leaves(b, leaves))
-        }
-        Cond::And(a, b) => Cond::And(
-            Box::new(abstract_cond(a, leaves)),
-            Box::new(abstract_cond(b, leaves)),
-        ),
-        Cond::Or(a, b) => Cond::Or(
-            Box::new(abstract_cond(a, leaves)),
-            Box::new(abstract_cond(b, leaves)),
-        ),
-        Cond::Not(a) => Cond::Not(Box::new(abstract_cond(a, leaves))),
-    }
 }
 
 impl Generator<'_> {
     /// Loads of the states and parameters that the straight-line steps
     /// `singles` read.
-    fn single_loads(&self, singles: &[Step]) -> TokenStream {
+    pub(super) fn single_loads(&self, singles: &[Step]) -> TokenStream {
         let (mut states, mut params) = (HashSet::new(), Vec::new());
         for s in singles {
             let io = self.step_io(s);
@@ -650,7 +617,7 @@ fn family(name: &str) -> String {
 }
 
 /// The index `start + stride · counter` as tokens.
-fn affine(start: usize, stride: isize, counter: &Ident) -> TokenStream {
+pub(super) fn affine(start: usize, stride: isize, counter: &Ident) -> TokenStream {
     let start = index(start);
     let m = index(stride.unsigned_abs());
     match stride {
@@ -659,5 +626,53 @@ fn affine(start: usize, stride: isize, counter: &Ident) -> TokenStream {
         -1 => quote!(#start - #counter),
         d if d > 0 => quote!(#start + #m * #counter),
         _ => quote!(#start - #m * #counter),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::line_of;
+    use super::*;
+    use crate::syntax::ModelBlock;
+
+    /// `derivatives` and `derivatives_vjp` of the first model in `src`.
+    fn sources(src: &str) -> (String, String) {
+        let block: ModelBlock = syn::parse_str(src).unwrap();
+        let flat = crate::flatten::flatten(&block.models[0]).unwrap();
+        let causal = crate::structure::causalize(&flat, &[]).unwrap();
+        let steps: Vec<Step> = (0..causal.blocks.len()).map(Step::Block).collect();
+        let g = Generator::new(&flat, &causal, &[], &steps);
+        let (d, v) = (g.derivatives(), g.derivatives_vjp().unwrap());
+        let pretty = |item| super::super::pretty::pretty(&quote!(impl M for N { #item }));
+        (pretty(d), pretty(v))
+    }
+
+    /// `x' = a_250` with `a_1 = sin(x)` and `a_k = a_(k−1)·x`: a recurrence,
+    /// one loop that reads the value its previous pass wrote.
+    #[test]
+    fn a_recurrence_becomes_one_loop_forwards_and_one_backwards() {
+        let n = 250;
+        let vars: Vec<String> = (1..=n).map(|k| format!("a{k}")).collect();
+        let equations: String = (2..=n)
+            .map(|k| format!("a{k} = a{} * x; ", k - 1))
+            .collect();
+        let (d, v) = sources(&format!(
+            "model M {{ var x(init = 1), {}; equations {{ a1 = sin(x); {equations} der(x) = a{n}; }} }}",
+            vars.join(", ")
+        ));
+        let find = |src: &str, line: &str| line_of(src, line);
+        let head = find(&d, "/// a2 = a1 * x (249 times)");
+        let each = find(&d, "let leaf_0 = values[0 + c];");
+        find(&d, "let value = leaf_0 * leaf_1;");
+        find(&d, "values[1 + c] = value;");
+        assert!(head < each, "{d}");
+        // The last value is read back for the derivative.
+        find(&d, "let a250 = values[249];");
+        find(&d, "ders[0] = der_x;");
+        // The reverse counts down, adding to the adjoint of the previous pass.
+        find(&v, "for c in (0..249).rev() {");
+        find(&v, "let value_bar = bar[1 + c];");
+        find(&v, "bar[0 + c] += value_bar * leaf_1;");
+        find(&v, "states_bar[0] += value_bar * leaf_0;");
     }
 }

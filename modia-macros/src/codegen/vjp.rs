@@ -39,23 +39,23 @@ enum Item<'s, 'e> {
 }
 
 /// The two sweeps of a run of steps.
-struct Sweep {
+pub(super) struct Sweep {
     /// The forward sweep: the steps' code in `f64`, sharing sub-expressions
     /// with the reverse.
-    forward: Vec<TokenStream>,
+    pub(super) forward: Vec<TokenStream>,
     /// The reverse sweep, after the seeds' adjoints are defined.
-    reverse: Vec<TokenStream>,
+    pub(super) reverse: Vec<TokenStream>,
     /// The locals of the seeds' adjoints, which the caller defines
     /// (mutable) between the sweeps.
-    seeds: Vec<Ident>,
+    pub(super) seeds: Vec<Ident>,
     /// Every leaf that the reverse sweep accumulates an adjoint for outside
     /// the argument arrays, with its local.
-    adjoints: Vec<(Expr, Ident)>,
+    pub(super) adjoints: Vec<(Expr, Ident)>,
 }
 
 impl Sweep {
     /// The local of `leaf`'s adjoint, if anything adds to it.
-    fn adjoint(&self, leaf: &Expr) -> Option<&Ident> {
+    pub(super) fn adjoint(&self, leaf: &Expr) -> Option<&Ident> {
         self.adjoints
             .iter()
             .find(|(l, _)| l == leaf)
@@ -70,11 +70,9 @@ impl Generator<'_> {
     /// is split into parts gets one reverse function per part.
     pub(super) fn derivatives_vjp(&self) -> Option<TokenStream> {
         let steps = self.derivative_steps();
-        if self.rolled(&steps).is_some() {
-            // Loops have no reverse code yet: forward mode stays.
-            return None;
-        }
-        let body = if steps.len() > super::split::SPLIT_ABOVE {
+        let body = if let Some(rolled) = self.rolled(&steps) {
+            self.rolled_vjp(&steps, &rolled)?
+        } else if steps.len() > super::split::SPLIT_ABOVE {
             self.split_vjp(&steps)?
         } else {
             let seeds: Vec<Expr> = self.causal.states.iter().map(|&v| Expr::Der(v)).collect();
@@ -214,7 +212,7 @@ impl Generator<'_> {
     /// The forward and reverse sweeps of `steps`, whose outputs are the
     /// leaves `seeds`; `None` where a slot's physics holds a torn loop or a
     /// user function takes more than eight arguments.
-    fn sweep(&self, steps: &[Step], seeds: &[Expr]) -> Option<Sweep> {
+    pub(super) fn sweep(&self, steps: &[Step], seeds: &[Expr]) -> Option<Sweep> {
         let mut units: Vec<Unit> = Vec::new();
         let mut forward: Vec<Forward> = Vec::new();
         // The forward sweep: per step, the pass's view and the code (`None`

@@ -272,6 +272,37 @@ impl Expr {
         })
     }
 
+    /// This expression with every node for which `f` gives a replacement
+    /// replaced (outermost first; replacements are not visited again),
+    /// conditions included.
+    pub fn rewrite(&self, f: &mut impl FnMut(&Expr) -> Option<Expr>) -> Expr {
+        if let Some(e) = f(self) {
+            return e;
+        }
+        crate::stack::deep(|| match self {
+            Expr::Const(_)
+            | Expr::Time
+            | Expr::Param(_)
+            | Expr::Var(_)
+            | Expr::Der(_)
+            | Expr::Shared(_) => self.clone(),
+            Expr::Neg(a) => Expr::Neg(Box::new(a.rewrite(f))),
+            Expr::Powi(a, n) => Expr::Powi(Box::new(a.rewrite(f)), *n),
+            Expr::Bin(op, a, b) => Expr::Bin(*op, Box::new(a.rewrite(f)), Box::new(b.rewrite(f))),
+            Expr::Call(func, args) => {
+                Expr::Call(*func, args.iter().map(|a| a.rewrite(f)).collect())
+            }
+            Expr::User(p, args) => {
+                Expr::User(p.clone(), args.iter().map(|a| a.rewrite(f)).collect())
+            }
+            Expr::If(c, a, b) => Expr::If(
+                Box::new(c.rewrite(f)),
+                Box::new(a.rewrite(f)),
+                Box::new(b.rewrite(f)),
+            ),
+        })
+    }
+
     /// Whether `pred` holds for this expression or any sub-expression.
     pub fn any(&self, pred: &impl Fn(&Expr) -> bool) -> bool {
         let mut found = false;
@@ -305,6 +336,16 @@ fn balanced(terms: &mut [Option<Expr>], ops: &[BinOp], lo: usize, hi: usize, fli
 }
 
 impl Cond {
+    /// The condition with its expressions rewritten by `f` ([`Expr::rewrite`]).
+    pub fn rewrite(&self, f: &mut impl FnMut(&Expr) -> Option<Expr>) -> Cond {
+        match self {
+            Cond::Cmp(op, a, b) => Cond::Cmp(*op, a.rewrite(f), b.rewrite(f)),
+            Cond::And(a, b) => Cond::And(Box::new(a.rewrite(f)), Box::new(b.rewrite(f))),
+            Cond::Or(a, b) => Cond::Or(Box::new(a.rewrite(f)), Box::new(b.rewrite(f))),
+            Cond::Not(a) => Cond::Not(Box::new(a.rewrite(f))),
+        }
+    }
+
     /// Calls `f` on every expression in the condition.
     pub fn visit(&self, f: &mut impl FnMut(&Expr)) {
         match self {
