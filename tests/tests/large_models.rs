@@ -652,3 +652,49 @@ fn a_slot_in_a_rolled_model_reads_the_loops_results() {
         );
     }
 }
+
+#[test]
+fn the_rolled_parameter_defaults_and_start_values_are_the_elements() {
+    // `R[k].R = Rs[k]` and `C[k].C = Cs[k]` lie one after the other: one
+    // loop of 160.
+    let src = ArrayLadder::SOURCE;
+    let at = src.find("fn resolve_parameters").unwrap();
+    let end = at + src[at..].find("\n    fn ").unwrap();
+    assert!(
+        src[at..end].contains("for c in 0..160 {"),
+        "{}",
+        &src[at..end]
+    );
+    let p = parameters(&ArrayLadder);
+    let named = |name: &str| {
+        p[ArrayLadder::PARAMETERS
+            .iter()
+            .position(|s| *s == name)
+            .unwrap()]
+    };
+    for k in 1..=N {
+        assert_eq!(named(&format!("R[{k}].R")), r(k), "R[{k}].R");
+        assert_eq!(named(&format!("C[{k}].C")), c(k), "C[{k}].C");
+    }
+    // A value set from outside is kept, and the bound element follows it.
+    let mut given = vec![None; p.len()];
+    let rs3 = ArrayLadder::PARAMETERS
+        .iter()
+        .position(|s| *s == "Rs[3]")
+        .unwrap();
+    let r3 = ArrayLadder::PARAMETERS
+        .iter()
+        .position(|s| *s == "R[3].R")
+        .unwrap();
+    given[rs3] = Some(7.5);
+    let mut set = vec![0.0; p.len()];
+    ArrayLadder.resolve_parameters(&given, &mut set);
+    assert_eq!((set[rs3], set[r3]), (7.5, 7.5));
+    // The partials of the defaults: R[3].R moves with Rs[3], nothing else.
+    assert_eq!(ArrayLadder.parameter_partials(&given, rs3), vec![(r3, 1.0)]);
+    assert_eq!(ArrayLadder.parameter_partials(&given, r3), vec![]);
+    // Start values: every capacitor starts at 0 (the default).
+    let mut x0 = vec![1.0; N];
+    ArrayLadder.initial_state(&p, &mut x0);
+    assert_eq!(x0, vec![0.0; N]);
+}

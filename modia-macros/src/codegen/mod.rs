@@ -10,6 +10,7 @@ mod names;
 mod pretty;
 mod report;
 mod rolled;
+mod rolled_lists;
 mod rolled_vjp;
 mod slot;
 mod split;
@@ -75,6 +76,10 @@ struct Generator<'a> {
     slots: &'a [Slot],
     steps: &'a [Step],
     locals: Locals,
+    /// Each variable's position among the states, if it is one.
+    state_of: Vec<Option<usize>>,
+    /// The equation of the explicit block that computes each variable.
+    explicit_of: Vec<Option<usize>>,
 }
 
 /// Signals of `observe`, in `Model::VARIABLES` order.
@@ -87,12 +92,24 @@ enum Signal {
 
 impl<'a> Generator<'a> {
     fn new(model: &'a FlatModel, causal: &'a Causal, slots: &'a [Slot], steps: &'a [Step]) -> Self {
+        let mut state_of = vec![None; model.vars.len()];
+        for (k, &v) in causal.states.iter().enumerate() {
+            state_of[v] = Some(k);
+        }
+        let mut explicit_of = vec![None; model.vars.len()];
+        for block in &causal.blocks {
+            if let Block::Explicit { equation, var, .. } = block {
+                explicit_of[*var] = Some(*equation);
+            }
+        }
         Generator {
             model,
             causal,
             slots,
             steps,
             locals: Locals::new(model),
+            state_of,
+            explicit_of,
         }
     }
 
@@ -221,6 +238,9 @@ impl<'a> Generator<'a> {
     /// the derivative part 1.
     fn parameter_lines(&self, ty: TokenStream, seeded: bool) -> syn::Result<Vec<TokenStream>> {
         let order = crate::flatten::parameter_order(self.model)?;
+        if let Some(lines) = self.rolled_parameter_lines(&order, &ty, seeded) {
+            return Ok(lines);
+        }
         let emitter = self.emitter(ty.clone());
         Ok(order
             .iter()
@@ -246,7 +266,76 @@ impl<'a> Generator<'a> {
             .collect())
     }
 
+    /// [`Self::parameter_lines`] as loops where the defaults are regular:
+    /// each reads the parameters it uses from `params`.
+    fn rolled_parameter_lines(
+        &self,
+        order: &[usize],
+        ty: &TokenStream,
+        seeded: bool,
+    ) -> Option<Vec<TokenStream>> {
+        let entries: Vec<rolled_lists::Entry> = order
+            .iter()
+            .map(|&i| rolled_lists::Entry {
+                pos: i,
+                value: &self.model.params[i].default,
+            })
+            .collect();
+        let mut at_order = vec![0; self.model.params.len()];
+        for (s, &i) in order.iter().enumerate() {
+            at_order[i] = s;
+        }
+        let reads: Vec<Vec<usize>> = order
+            .iter()
+            .map(|&i| {
+                let mut reads = Vec::new();
+                self.model.params[i].default.visit(&mut |e| {
+                    if let Expr::Param(j) = e {
+                        reads.push(at_order[*j]);
+                    }
+                });
+                reads
+            })
+            .collect();
+        let body = |at: &TokenStream, default: TokenStream| {
+            let seed = seeded.then(|| {
+                quote! {
+                    let value: #ty = if seed == #at {
+                        <#ty as ::modia_runtime::Scalar>::with_partials(value.re, &[1.0])
+                    } else {
+                        value
+                    };
+                }
+            });
+            quote! {
+                let value: #ty = match given[#at] { Some(value) => <#ty>::from(value), None => #default };
+                #seed
+                params[#at] = value;
+            }
+        };
+        self.rolled_list(&entries, &reads, ty, &body)
+    }
+
     fn initial_state(&self) -> TokenStream {
+        let zero = Expr::Const(0.0);
+        let entries: Vec<rolled_lists::Entry> = (self.causal.states.iter().enumerate())
+            .map(|(k, &v)| {
+                let var = &self.model.vars[v];
+                rolled_lists::Entry {
+                    pos: k,
+                    value: var.init.as_ref().or(var.start.as_ref()).unwrap_or(&zero),
+                }
+            })
+            .collect();
+        let reads = vec![Vec::new(); entries.len()];
+        let store = |at: &TokenStream, value: TokenStream| quote!(x0[#at] = #value;);
+        if let Some(lines) = self.rolled_list(&entries, &reads, &quote!(T), &store) {
+            return quote! {
+                fn initial_state<T: ::modia_runtime::Scalar>(&self, params: &[T], x0: &mut [T]) {
+                    #(#lines)*
+                }
+            };
+        }
         let emitter = self.emitter(quote!(T));
         let values: Vec<TokenStream> = self
             .causal

@@ -63,11 +63,7 @@ impl Generator<'_> {
     }
 
     pub(super) fn state_index(&self, v: usize) -> usize {
-        self.causal
-            .states
-            .iter()
-            .position(|&s| s == v)
-            .expect("a state")
+        self.state_of[v].expect("a state")
     }
 
     /// The plan of `steps` with loops, if the model is large and has runs.

@@ -348,15 +348,7 @@ impl Generator<'_> {
             Expr::Var(v) | Expr::Der(v) => *v,
             _ => unreachable!("assignments target variables"),
         };
-        let equation = self
-            .causal
-            .blocks
-            .iter()
-            .find_map(|b| match b {
-                Block::Explicit { equation, var, .. } if *var == v => Some(*equation),
-                _ => None,
-            })
-            .expect("an explicit block computes the target");
+        let equation = self.explicit_of[v].expect("an explicit block computes the target");
         (v, format!(" {}", self.model.equations[equation].text))
     }
 
@@ -584,13 +576,7 @@ impl Generator<'_> {
     fn accumulator(&self, leaf: &Expr, local: &Ident) -> (TokenStream, bool) {
         match leaf {
             Expr::Var(v) if self.causal.is_state[*v] => {
-                let k = self
-                    .causal
-                    .states
-                    .iter()
-                    .position(|s| s == v)
-                    .expect("a state");
-                let k = index(k);
+                let k = index(self.state_of[*v].expect("a state"));
                 (quote!(states_bar[#k]), true)
             }
             Expr::Param(i) => {
