@@ -427,3 +427,54 @@ fn a_slot_on_an_array_has_one_input_per_element_and_its_weight_gradient_is_right
         );
     }
 }
+
+model! {
+    /// Three balls dropped from the heights `h0`, each bouncing off the
+    /// floor by its own `when` clause of one for-equation.
+    pub model Balls {
+        const N = 3;
+        param g = 9.81, e = 0.8, h0[N] = [1.0, 2.0, 0.5];
+        var h[N](init = h0), v[N](init = 0.0);
+        equations {
+            for i in 1..=N {
+                der(h[i]) = v[i];
+                der(v[i]) = -g;
+                when h[i] < 0 { reinit(v[i], -e * pre(v[i])); }
+            }
+        }
+    }
+}
+
+/// Each ball's first impact is at `sqrt(2 h0 / g)` with the speed
+/// `sqrt(2 g h0)`, and leaves the floor at `e` times that speed; the
+/// clauses are one per ball, named by their elements.
+#[test]
+fn a_when_in_a_for_equation_bounces_each_ball_on_its_own() {
+    let (g, e, h0): (f64, f64, [f64; 3]) = (9.81, 0.8, [1.0, 2.0, 0.5]);
+    let texts: Vec<&str> = Balls::EVENTS.whens.iter().map(|w| w.text).collect();
+    assert_eq!(texts, ["h[1] < 0", "h[2] < 0", "h[3] < 0"]);
+    let sol = Simulation::new(Balls)
+        .simulate(0.0, 0.8, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    for (k, h0) in h0.iter().enumerate() {
+        let i = k + 1;
+        let fired = format!("h[{i}] < 0");
+        let first = sol
+            .events()
+            .iter()
+            .find(|ev| ev.fired == [fired.as_str()])
+            .unwrap_or_else(|| panic!("ball {i} never bounced: {:?}", sol.events()));
+        let t = (2.0 * h0 / g).sqrt();
+        assert!((first.t - t).abs() < 1e-9, "ball {i}: {} vs {t}", first.t);
+        let v = Balls::STATES
+            .iter()
+            .position(|n| *n == format!("v[{i}]"))
+            .unwrap();
+        let speed = (2.0 * g * h0).sqrt();
+        assert!((first.left[v] + speed).abs() < 1e-9, "ball {i} lands");
+        assert!(
+            (first.right[v] - e * speed).abs() < 1e-9,
+            "ball {i} rebounds"
+        );
+    }
+}

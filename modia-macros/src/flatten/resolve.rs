@@ -777,7 +777,7 @@ impl<'a> Scope<'a> {
             })
             .collect();
         FlatWhen {
-            text: written(&clause.cond),
+            text: demangle(&written(&clause.cond)),
             cond,
             actions,
             tokens: tokens(&clause.tokens),

@@ -93,7 +93,8 @@ pub struct ModelDef {
     pub connects: Vec<Connect>,
     /// Equations of all `equations { }` sections, in source order.
     pub equations: Vec<Equation>,
-    /// `when` clauses of all `equations { }` sections, in source order.
+    /// `when` clauses of all `equations { }` sections, in source order;
+    /// one per index value for a clause inside a for-equation.
     pub whens: Vec<WhenClause>,
     /// Names of inherited equations that `remove a, b;` drops.
     pub removes: Vec<Ident>,
@@ -191,6 +192,9 @@ pub enum EquationItem {
     For(ForEquation),
     /// `if cond { items } else { items }` on loop indices and constants.
     If(IfEquation),
+    /// `when cond { statements }`, scalarised like an equation (once per
+    /// index value inside a for-equation).
+    When(WhenClause),
 }
 
 /// `for i in a..=b { items }`: the items once for each index.

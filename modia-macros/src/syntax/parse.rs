@@ -266,7 +266,7 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
         def.tags.push(body.parse()?);
     } else if lookahead.peek(kw::equations) {
         body.parse::<kw::equations>()?;
-        raw.items.extend(parse_section(body, &mut def.whens)?);
+        raw.items.extend(parse_section(body)?);
     } else if lookahead.peek(kw::initial) {
         let keyword = body.call(Ident::parse_any)?;
         body.parse::<kw::equations>().map_err(|e| {
@@ -275,14 +275,7 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
                 "expected `equations` after `initial`: `initial equations { der(x) = 0; }`",
             )
         })?;
-        let mut whens = Vec::new();
-        let mut items = parse_section(body, &mut whens)?;
-        if let Some(when) = whens.first() {
-            return Err(syn::Error::new_spanned(
-                &when.tokens,
-                "a `when` clause belongs in `equations { }`, not in `initial equations { }`",
-            ));
-        }
+        let mut items = parse_section(body)?;
         mark_initial(&mut items, &keyword)?;
         raw.items.extend(items);
     } else {
@@ -297,8 +290,8 @@ fn parse_model_item(body: ParseStream, def: &mut ModelDef, raw: &mut RawDef) -> 
 }
 
 /// The braced items of an `equations { }` or `initial equations { }`
-/// section (after its keywords); `when` clauses go to `whens`.
-fn parse_section(body: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<Vec<EquationItem>> {
+/// section (after its keywords).
+fn parse_section(body: ParseStream) -> syn::Result<Vec<EquationItem>> {
     let eqs;
     let brace = braced!(eqs in body);
     // `.*`, `./` and `a:b` in brackets, which syn cannot read, first;
@@ -310,7 +303,7 @@ fn parse_section(body: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<
     let items = (|input: ParseStream| {
         let inner;
         braced!(inner in input);
-        parse_equation_items(&inner, whens)
+        parse_equation_items(&inner)
     })
     .parse2(proc_macro2::TokenTree::Group(group).into())?;
     reject_initial_attribute(&items)?;
@@ -330,7 +323,7 @@ fn reject_initial_attribute(items: &[EquationItem]) -> syn::Result<()> {
                     ));
                 }
             }
-            EquationItem::Connect(_) => {}
+            EquationItem::Connect(_) | EquationItem::When(_) => {}
             EquationItem::For(f) => reject_initial_attribute(&f.body)?,
             EquationItem::If(i) => {
                 reject_initial_attribute(&i.then)?;
@@ -344,7 +337,7 @@ fn reject_initial_attribute(items: &[EquationItem]) -> syn::Result<()> {
 /// Marks the equations of an `initial equations { }` section with
 /// `#[initial]` (at the keyword `initial`), which carries them through
 /// arrays, `extends` and components to [`crate::flatten`]; a `connect`
-/// among them is an error.
+/// or a `when` among them is an error.
 fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> {
     for item in items {
         match item {
@@ -358,6 +351,12 @@ fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> 
                     "`connect` belongs in the model body or in `equations { }`, not in `initial equations { }`",
                 ));
             }
+            EquationItem::When(w) => {
+                return Err(syn::Error::new_spanned(
+                    &w.tokens,
+                    "a `when` clause belongs in `equations { }`, not in `initial equations { }`",
+                ));
+            }
             EquationItem::For(f) => mark_initial(&mut f.body, keyword)?,
             EquationItem::If(i) => {
                 mark_initial(&mut i.then, keyword)?;
@@ -369,21 +368,18 @@ fn mark_initial(items: &mut [EquationItem], keyword: &Ident) -> syn::Result<()> 
 }
 
 /// The items of an `equations { }` section or of the body of a `for` or
-/// `if` in it; `when` clauses (only at the top) go to `whens`.
-fn parse_equation_items(
-    input: ParseStream,
-    whens: &mut Vec<WhenClause>,
-) -> syn::Result<Vec<EquationItem>> {
+/// `if` in it.
+fn parse_equation_items(input: ParseStream) -> syn::Result<Vec<EquationItem>> {
     let mut items = Vec::new();
     while !input.is_empty() {
         if input.peek(kw::connect) && input.peek2(syn::token::Paren) {
             items.push(EquationItem::Connect(input.parse()?));
         } else if input.peek(kw::when) && !input.peek2(Token![=]) {
-            whens.push(input.parse()?);
+            items.push(EquationItem::When(input.parse()?));
         } else if input.peek(Token![for]) {
-            items.push(EquationItem::For(parse_for(input, whens)?));
+            items.push(EquationItem::For(parse_for(input)?));
         } else if input.peek(Token![if]) && input.fork().parse::<Equation>().is_err() {
-            items.push(EquationItem::If(parse_if(input, whens)?));
+            items.push(EquationItem::If(parse_if(input)?));
         } else {
             items.push(EquationItem::Equation(Box::new(input.parse()?)));
         }
@@ -392,32 +388,32 @@ fn parse_equation_items(
 }
 
 /// `for i in a..=b { items }`.
-fn parse_for(input: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<ForEquation> {
+fn parse_for(input: ParseStream) -> syn::Result<ForEquation> {
     input.parse::<Token![for]>()?;
     let index: Ident = input.parse()?;
     input.parse::<Token![in]>()?;
     let range = Expr::parse_without_eager_brace(input)?;
     let body;
     braced!(body in input);
-    let body = parse_equation_items(&body, whens)?;
+    let body = parse_equation_items(&body)?;
     Ok(ForEquation { index, range, body })
 }
 
 /// `if cond { items } else if cond { items } else { items }`.
-fn parse_if(input: ParseStream, whens: &mut Vec<WhenClause>) -> syn::Result<IfEquation> {
+fn parse_if(input: ParseStream) -> syn::Result<IfEquation> {
     input.parse::<Token![if]>()?;
     let cond = Expr::parse_without_eager_brace(input)?;
     let then;
     braced!(then in input);
-    let then = parse_equation_items(&then, whens)?;
+    let then = parse_equation_items(&then)?;
     let mut otherwise = Vec::new();
     if input.parse::<Option<Token![else]>>()?.is_some() {
         if input.peek(Token![if]) {
-            otherwise.push(EquationItem::If(parse_if(input, whens)?));
+            otherwise.push(EquationItem::If(parse_if(input)?));
         } else {
             let inner;
             braced!(inner in input);
-            otherwise = parse_equation_items(&inner, whens)?;
+            otherwise = parse_equation_items(&inner)?;
         }
     }
     Ok(IfEquation {

@@ -11,6 +11,7 @@ model! {
             y = T[k];
             z = T;
             for i in N..=1 { der(T[i]) = 0.0; }
+            for i in 1..=N { when T[i] > 1.0 && T[i + 1] < 0.5 { reinit(T[i], 0.0); } }
         }
     }
 }

@@ -81,20 +81,7 @@ pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -
     }
     def.equations = unrolled.equations;
     def.connects = unrolled.connects;
-    for when in &mut def.whens {
-        match s.scalar(&when.cond, "the condition of `when`") {
-            Ok(c) => when.cond = c,
-            Err(e) => errors.push(e),
-        }
-        for st in &mut when.body {
-            for e in [&mut st.target, &mut st.value] {
-                match s.scalar(e, "a statement of `when`") {
-                    Ok(x) => *e = x,
-                    Err(err) => errors.push(err),
-                }
-            }
-        }
-    }
+    def.whens = unrolled.whens;
     errors.take()
 }
 
@@ -527,6 +514,86 @@ mod tests {
              equations { y = [A[1, 2], A[2][1]]; } }",
         );
         assert_eq!(eqs, ["y[1] = A[1,2]", "y[2] = A[2,1]"]);
+    }
+
+    #[test]
+    fn a_when_in_a_for_equation_is_one_clause_per_index() {
+        let block: ModelBlock = syn::parse_str(
+            "model Balls { const N = 3; param e = 0.8; var h[N](init = [1.0, 2.0, 3.0]), v[N](init = 0.0);
+               discrete var n[N](init = 0.0);
+               equations {
+                 for i in 1..=N {
+                   der(h[i]) = v[i]; der(v[i]) = -9.81;
+                   when h[i] < 0 { reinit(v[i], -e * pre(v[i])); n[i] = pre(n[i]) + i; }
+                   if i > 1 { when h[i] < h[i - 1] { n[i - 1] = 0; } }
+                 }
+                 when h[N] > 5 { reinit(h[N], 5.0); }
+               } }",
+        )
+        .unwrap();
+        let whens = &block.models[0].whens;
+        let text = |e: &syn::Expr| super::demangle(&super::shown(e));
+        let conds: Vec<String> = whens.iter().map(|w| text(&w.cond)).collect();
+        assert_eq!(
+            conds,
+            [
+                "h[1] < 0",
+                "h[2] < 0",
+                "h[2] < h[1]",
+                "h[3] < 0",
+                "h[3] < h[2]",
+                "h[3] > 5"
+            ]
+        );
+        let statements: Vec<Vec<String>> = whens
+            .iter()
+            .map(|w| {
+                w.body
+                    .iter()
+                    .map(|st| format!("{} := {}", text(&st.target), text(&st.value)))
+                    .collect()
+            })
+            .collect();
+        assert_eq!(
+            statements[0],
+            ["v[1] := - e * pre(v[1])", "n[1] := pre(n[1]) + 1"]
+        );
+        assert_eq!(
+            statements[3],
+            ["v[3] := - e * pre(v[3])", "n[3] := pre(n[3]) + 3"]
+        );
+        assert_eq!(statements[4], ["n[2] := 0"]);
+        assert_eq!(statements[5], ["h[3] := 5.0"]);
+        let with = |eqs: &str| {
+            error(&format!(
+                "model M {{ const N = 3; param k = 1.0; var h[N], v[N]; discrete var n[N]; equations {{ {eqs} }} }}"
+            ))
+        };
+        assert_eq!(
+            with("for i in 1..=N { when h[i] < 0 { reinit(v[i + 1], 0.0); } }"),
+            "index 4 of `v` is out of range 1..=3"
+        );
+        assert_eq!(
+            with("for i in 0..=N - 1 { when h[i] < 0 { n[i + 1] = 1; } }"),
+            "index 0 of `h` is out of range 1..=3"
+        );
+        assert!(
+            with("for i in 1..=N { when h[k] < 0 { reinit(v[i], 0.0); } }")
+                .starts_with("the index `k` of `h` is not constant"),
+        );
+        // Once per index value (rustc shows identical errors once).
+        let whole = with("for i in 1..=N { when h < 0 { reinit(v[i], 0.0); } }");
+        assert_eq!(whole.lines().count(), 3);
+        assert_eq!(
+            whole.lines().next().unwrap(),
+            "`h < 0` is an array of size [3], used where a scalar is expected (the condition of `when`); take an element `x[i]` or a reduction such as `sum(..)`"
+        );
+        assert_eq!(
+            error(
+                "model M { var x[2]; initial equations { for i in 1..=2 { when x[i] > 1 { reinit(x[i], 0); } } } }"
+            ),
+            "a `when` clause belongs in `equations { }`, not in `initial equations { }`"
+        );
     }
 
     #[test]

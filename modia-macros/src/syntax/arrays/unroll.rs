@@ -1,7 +1,8 @@
 //! For-equations unrolled, `if` on loop indices decided, and equations and
-//! `connect`s on whole arrays expanded into scalar ones, in source order.
+//! `connect`s on whole arrays expanded into scalar ones, in source order;
+//! a `when` clause inside a for-equation once per index value.
 
-use super::super::ast::{Connect, Equation, EquationItem, RawConnect};
+use super::super::ast::{Connect, Equation, EquationItem, RawConnect, WhenClause, WhenStatement};
 use super::expand::{Scalariser, Value, empty_range, size_text};
 use super::names::mangle;
 use super::shown;
@@ -15,6 +16,8 @@ pub struct Unrolled {
     pub equations: Vec<Equation>,
     /// Connections between scalar connectors.
     pub connects: Vec<Connect>,
+    /// `when` clauses on scalars, in source order.
+    pub whens: Vec<WhenClause>,
     /// How many scalar equations each written equation has given so far.
     counts: std::collections::HashMap<*const Equation, usize>,
 }
@@ -47,6 +50,7 @@ fn items_into(
         match item {
             EquationItem::Equation(eq) => equation(eq, s, in_loop, out, errors),
             EquationItem::Connect(c) => connect(c, s, out, errors),
+            EquationItem::When(w) => when(w, s, out, errors),
             EquationItem::For(f) => {
                 let values = match s.env.range(&f.range, "the range of a for-equation") {
                     Ok(v) if v.is_empty() => {
@@ -149,6 +153,34 @@ fn equation(eq: &Equation, s: &Scalariser, in_loop: bool, out: &mut Unrolled, er
             tokens: eq.tokens.clone(),
         });
     }
+}
+
+/// Appends `w` with its condition and statements on scalars: indices
+/// (loop indices among them) folded into element names and checked.
+fn when(w: &WhenClause, s: &Scalariser, out: &mut Unrolled, errors: &mut Errors) {
+    let scalar = |e: &Expr, what: &str, errors: &mut Errors| match s.scalar(e, what) {
+        Ok(x) => x,
+        Err(err) => {
+            errors.push(err);
+            e.clone()
+        }
+    };
+    let cond = scalar(&w.cond, "the condition of `when`", errors);
+    let body = w
+        .body
+        .iter()
+        .map(|st| WhenStatement {
+            kind: st.kind,
+            target: scalar(&st.target, "a statement of `when`", errors),
+            value: scalar(&st.value, "a statement of `when`", errors),
+            tokens: st.tokens.clone(),
+        })
+        .collect();
+    out.whens.push(WhenClause {
+        cond,
+        body,
+        tokens: w.tokens.clone(),
+    });
 }
 
 /// Whether `attrs` tag a slot.
