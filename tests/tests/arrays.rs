@@ -478,3 +478,55 @@ fn a_when_in_a_for_equation_bounces_each_ball_on_its_own() {
         );
     }
 }
+
+model! {
+    /// A linear system in state-space form: `*` of a matrix is the matrix
+    /// product, `.*` stays element by element.
+    pub model StateSpace {
+        param A[3, 3] = [[-1.0, 0.5, 0.0], [0.2, -2.0, 1.0], [0.0, 0.3, -0.5]];
+        param C[2, 3] = [[1.0, 0.0, 1.0], [0.0, 2.0, 0.0]], D[2] = [0.5, 0.0];
+        var x[3](init = [1.0, -1.0, 2.0]), y[2], u, energy;
+        equations {
+            der(x) = A * x;
+            u = sin(time);
+            y = C * x + D * u;
+            energy = sum(x .* x);
+        }
+    }
+}
+
+/// `x(t) = exp(A t) x0` and `y = C x + D u` against the matrix exponential.
+#[test]
+fn a_matrix_times_the_state_is_the_matrix_exponential() {
+    let a = DMatrix::from_row_slice(3, 3, &[-1.0, 0.5, 0.0, 0.2, -2.0, 1.0, 0.0, 0.3, -0.5]);
+    let c = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 1.0, 0.0, 2.0, 0.0]);
+    let d = DVector::from_row_slice(&[0.5, 0.0]);
+    let x0 = DVector::from_row_slice(&[1.0, -1.0, 2.0]);
+    let sol = Simulation::new(StateSpace)
+        .simulate(0.0, 2.0, &tight())
+        .unwrap();
+    for t in [0.5, 1.0, 2.0] {
+        let x = expm(&(&a * t)) * &x0;
+        let y = &c * &x + &d * t.sin();
+        for i in 0..3 {
+            let got = sol.at(&format!("x[{}]", i + 1), t).unwrap();
+            assert!(
+                (got - x[i]).abs() < 1e-9,
+                "x[{}]({t}): {got} vs {}",
+                i + 1,
+                x[i]
+            );
+        }
+        for i in 0..2 {
+            let got = sol.at(&format!("y[{}]", i + 1), t).unwrap();
+            assert!(
+                (got - y[i]).abs() < 1e-9,
+                "y[{}]({t}): {got} vs {}",
+                i + 1,
+                y[i]
+            );
+        }
+        let energy = sol.at("energy", t).unwrap();
+        assert!((energy - x.norm_squared()).abs() < 1e-9, "energy({t})");
+    }
+}

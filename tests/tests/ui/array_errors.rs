@@ -24,4 +24,12 @@ model! {
     }
 }
 
+model! {
+    pub model Products {
+        param A[2, 3] = 1.0;
+        var x[2](init = 0.0), y[2];
+        equations { der(x) = -x; y = A * x; }
+    }
+}
+
 fn main() {}

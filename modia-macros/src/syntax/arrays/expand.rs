@@ -1,16 +1,16 @@
 //! Scalarisation of one expression: an expression over arrays becomes the
 //! array of its elements' scalar expressions (row-major), with constant
 //! indices folded into element names (`x[i + 1]` → `x__4` at `i = 3`),
-//! element-wise arithmetic broadcast, and reductions (`sum`, `product`,
-//! `min`, `max`) written out.
+//! element-wise arithmetic broadcast, and matrix products ([`super::matrix`])
+//! and reductions (`sum`, `product`, `min`, `max`) written out.
 
 use super::consts::{Env, NotConst, call_is};
 use super::names::mangle;
-use super::shown;
+use super::{matrix, shown, tokens};
 use proc_macro2::Span;
 use std::collections::{HashMap, HashSet};
 use syn::spanned::Spanned;
-use syn::{Expr, Ident};
+use syn::{BinOp, Expr, Ident};
 
 /// An expression after scalarisation.
 #[derive(Clone, Debug)]
@@ -110,7 +110,8 @@ pub fn int_expr(v: i64, span: Span) -> Expr {
     }))
 }
 
-fn paren(e: Expr) -> Expr {
+/// `(e)`.
+pub(super) fn paren(e: Expr) -> Expr {
     Expr::Paren(syn::ExprParen {
         attrs: Vec::new(),
         paren_token: Default::default(),
@@ -186,7 +187,7 @@ impl Scalariser<'_> {
     /// Scalar expressions pass through as they are (and cost no copy).
     pub fn changes(&self, e: &Expr) -> bool {
         crate::stack::deep(|| match e {
-            Expr::Lit(_) => false,
+            Expr::Lit(_) => tokens::is_mark(e),
             Expr::Path(p) => p.path.get_ident().is_some_and(|i| {
                 let name = i.to_string();
                 self.env.get(&name).is_some() || self.decls.arrays.contains_key(&name)
@@ -290,19 +291,7 @@ impl Scalariser<'_> {
                     })
                 }))
             }
-            Expr::Binary(b) => {
-                let (l, r) = (self.value(&b.left)?, self.value(&b.right)?);
-                self.zip(e, vec![l, r], |mut args| {
-                    let right = Box::new(args.pop().expect("two"));
-                    let left = Box::new(args.pop().expect("two"));
-                    Expr::Binary(syn::ExprBinary {
-                        attrs: b.attrs.clone(),
-                        left,
-                        op: b.op,
-                        right,
-                    })
-                })
-            }
+            Expr::Binary(b) => self.binary(e, b),
             Expr::Call(c) => self.call(e, c),
             Expr::If(i) => self.if_expr(e, i),
             Expr::Block(b) => self.block(e, &b.block),
@@ -317,8 +306,46 @@ impl Scalariser<'_> {
                     values.iter().map(|&v| int_expr(v, e.span())).collect(),
                 ))
             }
+            Expr::Lit(_) if tokens::is_mark(e) => Err(syn::Error::new_spanned(
+                e,
+                "`.*` multiplies two operands element by element: `a .* b`",
+            )),
             _ => Ok(Value::Scalar(e.clone())),
         }
+    }
+
+    /// `a op b`: element by element, or the matrix product for `*` with a
+    /// matrix on one side (`.*` stays element-wise). A `^` that Rust read
+    /// in its own precedence is read again in Modelica's first, so that
+    /// `A * x ^ 2` multiplies `A` by `x ^ 2`.
+    fn binary(&self, e: &Expr, b: &syn::ExprBinary) -> syn::Result<Value> {
+        if matches!(b.op, BinOp::BitXor(_))
+            && let Some(read) = crate::syntax::reassociate(e)?
+        {
+            return self.value(&read);
+        }
+        let marked = match b.op {
+            BinOp::Mul(_) => tokens::element_wise(&b.left),
+            _ => None,
+        };
+        let left = marked.unwrap_or(&b.left);
+        let (l, r) = (self.value(left)?, self.value(&b.right)?);
+        if matches!(b.op, BinOp::Mul(_))
+            && marked.is_none()
+            && let Some(product) = matrix::product(e, (left, &l), (&b.right, &r))
+        {
+            return product;
+        }
+        self.zip(e, vec![l, r], |mut args| {
+            let right = Box::new(args.pop().expect("two"));
+            let left = Box::new(args.pop().expect("two"));
+            Expr::Binary(syn::ExprBinary {
+                attrs: b.attrs.clone(),
+                left,
+                op: b.op,
+                right,
+            })
+        })
     }
 
     /// Applies `f` to the scalar or to every element.
@@ -652,7 +679,7 @@ impl Scalariser<'_> {
 
 /// `e` ready to be an operand: names, numbers and calls as they are,
 /// anything else parenthesised.
-fn operand(e: Expr) -> Expr {
+pub(super) fn operand(e: Expr) -> Expr {
     match e {
         Expr::Path(_) | Expr::Lit(_) | Expr::Call(_) | Expr::Field(_) | Expr::Paren(_) => e,
         other => paren(other),
@@ -668,8 +695,9 @@ fn block_of(e: Expr) -> syn::Block {
 }
 
 /// The reduction `r` of `elems`: a sum or product written left to right
-/// (as a written sum parses), `min`/`max` as a balanced tree of calls.
-fn reduce(r: &str, func: &Expr, mut elems: Vec<Expr>) -> Expr {
+/// (as a written sum parses) with the span of `func`, `min`/`max` as a
+/// balanced tree of calls of `func`.
+pub(super) fn reduce(r: &str, func: &Expr, mut elems: Vec<Expr>) -> Expr {
     let op = |span| match r {
         "sum" => syn::BinOp::Add(syn::Token![+](span)),
         _ => syn::BinOp::Mul(syn::Token![*](span)),

@@ -8,6 +8,7 @@
 mod consts;
 mod csv;
 mod expand;
+mod matrix;
 mod names;
 mod tokens;
 mod unroll;
@@ -48,7 +49,7 @@ pub fn shown(e: &impl ToTokens) -> String {
             chars.next();
         }
     }
-    out.replace(" ..= ", "..=").replace("..= ", "..=")
+    tokens::shown_marks(&out.replace(" ..= ", "..=").replace("..= ", "..="))
 }
 
 /// Scalarises `def` in place: evaluates its constants (`overrides` first),
@@ -471,6 +472,73 @@ mod tests {
                 "s = T[1] + T[2] + T[1] * T[2]",
                 "m = max(powi(T[1], 2), powi(T[2], 2))",
             ]
+        );
+    }
+
+    #[test]
+    fn star_of_a_matrix_is_the_matrix_product_and_dot_star_element_wise() {
+        let eqs = equations(
+            "model M { param A[2, 2] = [[1, 2], [3, 4]], B[2, 3] = 1.0, C[1, 2] = [[1, 0]], D = 0.5;
+             var x[2](init = 1.0), y[3], z, w[2], P[2, 3], Q[2, 2], u;
+             equations {
+                 der(x) = A * x;
+                 y = x * B;
+                 z = (C * x + D * u)[1];
+                 w = A .* A * x .* x;
+                 P = (A + A) * B;
+                 Q = A .* A;
+                 u = sum(x .* x) + x[1] .* 2;
+             } }",
+        );
+        assert_eq!(
+            eqs,
+            [
+                "der(x[1]) = A[1,1] * x[1] + A[1,2] * x[2]",
+                "der(x[2]) = A[2,1] * x[1] + A[2,2] * x[2]",
+                "y[1] = x[1] * B[1,1] + x[2] * B[2,1]",
+                "y[2] = x[1] * B[1,2] + x[2] * B[2,2]",
+                "y[3] = x[1] * B[1,3] + x[2] * B[2,3]",
+                "z = C[1,1] * x[1] + C[1,2] * x[2] + D * u",
+                "w[1] = (A[1,1] * A[1,1] * x[1] + A[1,2] * A[1,2] * x[2]) * x[1]",
+                "w[2] = (A[2,1] * A[2,1] * x[1] + A[2,2] * A[2,2] * x[2]) * x[2]",
+                "P[1,1] = (A[1,1] + A[1,1]) * B[1,1] + (A[1,2] + A[1,2]) * B[2,1]",
+                "P[1,2] = (A[1,1] + A[1,1]) * B[1,2] + (A[1,2] + A[1,2]) * B[2,2]",
+                "P[1,3] = (A[1,1] + A[1,1]) * B[1,3] + (A[1,2] + A[1,2]) * B[2,3]",
+                "P[2,1] = (A[2,1] + A[2,1]) * B[1,1] + (A[2,2] + A[2,2]) * B[2,1]",
+                "P[2,2] = (A[2,1] + A[2,1]) * B[1,2] + (A[2,2] + A[2,2]) * B[2,2]",
+                "P[2,3] = (A[2,1] + A[2,1]) * B[1,3] + (A[2,2] + A[2,2]) * B[2,3]",
+                "Q[1,1] = A[1,1] * A[1,1]",
+                "Q[1,2] = A[1,2] * A[1,2]",
+                "Q[2,1] = A[2,1] * A[2,1]",
+                "Q[2,2] = A[2,2] * A[2,2]",
+                "u = x[1] * x[1] + x[2] * x[2] + x[1] * 2",
+            ]
+        );
+        // `^` binds tighter than the product, as in Modelica.
+        let eqs = equations(
+            "model M { param A[2, 2] = 1.0; var x[2](init = 1.0);
+             equations { der(x) = A * x ^ 2; } }",
+        );
+        assert_eq!(
+            eqs[0],
+            "der(x[1]) = A[1,1] * powi(x[1], 2) + A[1,2] * powi(x[2], 2)"
+        );
+        let with = |eq: &str| {
+            error(&format!(
+                "model M {{ param A[2, 3] = 1.0; var x[2], y[2], z[2, 3]; equations {{ {eq} }} }}"
+            ))
+        };
+        assert_eq!(
+            with("y = A * x;"),
+            "size mismatch in the matrix product `A * x`: `A` has size [2, 3] and `x` has size [2], so the columns of the left (3) differ from the elements of the right (2); `.*` multiplies element by element"
+        );
+        assert_eq!(
+            with("z = A * A;"),
+            "size mismatch in the matrix product `A * A`: `A` has size [2, 3] and `A` has size [2, 3], so the columns of the left (3) differ from the rows of the right (2); `.*` multiplies element by element"
+        );
+        assert_eq!(
+            with("z = A .* x;"),
+            "size mismatch in the element-wise `A .* x`: an array of size [2, 3] and one of size [2]"
         );
     }
 

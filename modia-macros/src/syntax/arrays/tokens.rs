@@ -1,15 +1,40 @@
 //! Two spellings of the array syntax that Rust's tokens carry but syn's
 //! expression grammar does not, rewritten before the equations are parsed:
 //!
-//! - the element-wise operators `.*`, `./` and `.^` become `*`, `/` and
-//!   `^`, which act element by element on arrays of one shape anyway
-//!   (there is no matrix product), so both spellings mean the same;
+//! - the element-wise operators `./` and `.^` become `/` and `^`, which
+//!   act element by element on arrays of one shape anyway; `.*` becomes
+//!   `* ".*" *`, a product with a mark that [`element_wise`] recognises
+//!   (Rust reads `a .* b` as `(a * ".*") * b`, in the precedence of `*`),
+//!   since `*` of a matrix is the matrix product;
 //! - a range `a:b` between brackets (`x[2:N]`, `inputs = [T[1:N]]`)
 //!   becomes `a..=b`, inclusive as in Modelica;
 //! - the indices of an element of a two-dimensional array, `A[i, j]`,
 //!   become one tuple, `A[(i, j)]` (an array literal `[a, b]` stays).
 
-use proc_macro2::{Delimiter, Group, Punct, Spacing, TokenStream, TokenTree};
+use proc_macro2::{Delimiter, Group, Literal, Punct, Spacing, TokenStream, TokenTree};
+use syn::{BinOp, Expr};
+
+/// The string that marks a product as element-wise.
+const MARK: &str = ".*";
+
+/// The left operand of `a .* b` (read `(a * ".*") * b`) when `e` is
+/// the left operand `a * ".*"` of such a product.
+pub fn element_wise(e: &Expr) -> Option<&Expr> {
+    match e {
+        Expr::Binary(b) if matches!(b.op, BinOp::Mul(_)) && is_mark(&b.right) => Some(&b.left),
+        _ => None,
+    }
+}
+
+/// Whether `e` is the mark of `.*`.
+pub fn is_mark(e: &Expr) -> bool {
+    matches!(e, Expr::Lit(syn::ExprLit { lit: syn::Lit::Str(s), .. }) if s.value() == MARK)
+}
+
+/// `text`, an expression as tokens print it, with `.*` as written.
+pub fn shown_marks(text: &str) -> String {
+    text.replace(&format!(" * {MARK:?} * "), " .* ")
+}
 
 /// `tokens` with `.*`, `./`, `.^` and bracketed `a:b` rewritten.
 pub fn rewrite_tokens(tokens: TokenStream) -> TokenStream {
@@ -33,8 +58,18 @@ fn rewrite(tokens: TokenStream, in_brackets: bool) -> TokenStream {
                 group.set_span(g.span());
                 out.push(TokenTree::Group(group));
             }
-            // `.*` → `*`: the dot is dropped.
-            TokenTree::Punct(p) if p.as_char() == '.' && element_wise(trees.get(k + 1)) => {}
+            // `.*` → `* ".*" *`: the mark and a `*` before the written one.
+            TokenTree::Punct(p) if p.as_char() == '.' && is_punct_at(&trees, k + 1, '*') => {
+                let mut times = Punct::new('*', Spacing::Alone);
+                times.set_span(p.span());
+                let mut mark = Literal::string(MARK);
+                mark.set_span(p.span());
+                out.extend([TokenTree::Punct(times), TokenTree::Literal(mark)]);
+            }
+            // `./` → `/`, `.^` → `^`: the dot is dropped.
+            TokenTree::Punct(p)
+                if p.as_char() == '.'
+                    && (is_punct_at(&trees, k + 1, '/') || is_punct_at(&trees, k + 1, '^')) => {}
             TokenTree::Punct(p) if in_brackets && p.as_char() == ':' && lone_colon(&trees, k) => {
                 for (c, spacing) in [
                     ('.', Spacing::Joint),
@@ -70,9 +105,9 @@ fn is_punct(tree: &TokenTree, c: char) -> bool {
     matches!(tree, TokenTree::Punct(p) if p.as_char() == c)
 }
 
-/// Whether the token after a `.` makes it an element-wise operator.
-fn element_wise(next: Option<&TokenTree>) -> bool {
-    next.is_some_and(|t| is_punct(t, '*') || is_punct(t, '/') || is_punct(t, '^'))
+/// Whether the token at `k` is the punctuation `c`.
+fn is_punct_at(trees: &[TokenTree], k: usize, c: char) -> bool {
+    trees.get(k).is_some_and(|t| is_punct(t, c))
 }
 
 /// Whether the `:` at `k` is neither half of a `::`.
@@ -96,8 +131,19 @@ mod tests {
     fn element_wise_operators_and_bracketed_ranges() {
         assert_eq!(
             rewritten("der(T) = (Q - G .* T) ./ C"),
-            "der (T) = (Q - G * T) / C"
+            "der (T) = (Q - G * \".*\" * T) / C"
         );
+        let product: Expr = syn::parse2(rewrite_tokens("a .* b + c".parse().unwrap())).unwrap();
+        let Expr::Binary(sum) = &product else {
+            panic!("{product:?}")
+        };
+        let Expr::Binary(times) = &*sum.left else {
+            panic!("{product:?}")
+        };
+        let a = element_wise(&times.left).expect("marked");
+        assert!(matches!(a, Expr::Path(p) if p.path.is_ident("a")));
+        assert!(element_wise(&sum.right).is_none());
+        assert_eq!(shown_marks("G * \".*\" * T"), "G .* T");
         assert_eq!(rewritten("y = x.^2"), "y = x ^ 2");
         assert_eq!(rewritten("s = sum(x[2:N])"), "s = sum (x [2 ..= N])");
         assert_eq!(
