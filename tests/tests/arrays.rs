@@ -427,3 +427,106 @@ fn a_slot_on_an_array_has_one_input_per_element_and_its_weight_gradient_is_right
         );
     }
 }
+
+model! {
+    /// Three balls dropped from the heights `h0`, each bouncing off the
+    /// floor by its own `when` clause of one for-equation.
+    pub model Balls {
+        const N = 3;
+        param g = 9.81, e = 0.8, h0[N] = [1.0, 2.0, 0.5];
+        var h[N](init = h0), v[N](init = 0.0);
+        equations {
+            for i in 1..=N {
+                der(h[i]) = v[i];
+                der(v[i]) = -g;
+                when h[i] < 0 { reinit(v[i], -e * pre(v[i])); }
+            }
+        }
+    }
+}
+
+/// Each ball's first impact is at `sqrt(2 h0 / g)` with the speed
+/// `sqrt(2 g h0)`, and leaves the floor at `e` times that speed; the
+/// clauses are one per ball, named by their elements.
+#[test]
+fn a_when_in_a_for_equation_bounces_each_ball_on_its_own() {
+    let (g, e, h0): (f64, f64, [f64; 3]) = (9.81, 0.8, [1.0, 2.0, 0.5]);
+    let texts: Vec<&str> = Balls::EVENTS.whens.iter().map(|w| w.text).collect();
+    assert_eq!(texts, ["h[1] < 0", "h[2] < 0", "h[3] < 0"]);
+    let sol = Simulation::new(Balls)
+        .simulate(0.0, 0.8, &Options::default().rtol(1e-10).atol(1e-12))
+        .unwrap();
+    for (k, h0) in h0.iter().enumerate() {
+        let i = k + 1;
+        let fired = format!("h[{i}] < 0");
+        let first = sol
+            .events()
+            .iter()
+            .find(|ev| ev.fired == [fired.as_str()])
+            .unwrap_or_else(|| panic!("ball {i} never bounced: {:?}", sol.events()));
+        let t = (2.0 * h0 / g).sqrt();
+        assert!((first.t - t).abs() < 1e-9, "ball {i}: {} vs {t}", first.t);
+        let v = Balls::STATES
+            .iter()
+            .position(|n| *n == format!("v[{i}]"))
+            .unwrap();
+        let speed = (2.0 * g * h0).sqrt();
+        assert!((first.left[v] + speed).abs() < 1e-9, "ball {i} lands");
+        assert!(
+            (first.right[v] - e * speed).abs() < 1e-9,
+            "ball {i} rebounds"
+        );
+    }
+}
+
+model! {
+    /// A linear system in state-space form: `*` of a matrix is the matrix
+    /// product, `.*` stays element by element.
+    pub model StateSpace {
+        param A[3, 3] = [[-1.0, 0.5, 0.0], [0.2, -2.0, 1.0], [0.0, 0.3, -0.5]];
+        param C[2, 3] = [[1.0, 0.0, 1.0], [0.0, 2.0, 0.0]], D[2] = [0.5, 0.0];
+        var x[3](init = [1.0, -1.0, 2.0]), y[2], u, energy;
+        equations {
+            der(x) = A * x;
+            u = sin(time);
+            y = C * x + D * u;
+            energy = sum(x .* x);
+        }
+    }
+}
+
+/// `x(t) = exp(A t) x0` and `y = C x + D u` against the matrix exponential.
+#[test]
+fn a_matrix_times_the_state_is_the_matrix_exponential() {
+    let a = DMatrix::from_row_slice(3, 3, &[-1.0, 0.5, 0.0, 0.2, -2.0, 1.0, 0.0, 0.3, -0.5]);
+    let c = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 1.0, 0.0, 2.0, 0.0]);
+    let d = DVector::from_row_slice(&[0.5, 0.0]);
+    let x0 = DVector::from_row_slice(&[1.0, -1.0, 2.0]);
+    let sol = Simulation::new(StateSpace)
+        .simulate(0.0, 2.0, &tight())
+        .unwrap();
+    for t in [0.5, 1.0, 2.0] {
+        let x = expm(&(&a * t)) * &x0;
+        let y = &c * &x + &d * t.sin();
+        for i in 0..3 {
+            let got = sol.at(&format!("x[{}]", i + 1), t).unwrap();
+            assert!(
+                (got - x[i]).abs() < 1e-9,
+                "x[{}]({t}): {got} vs {}",
+                i + 1,
+                x[i]
+            );
+        }
+        for i in 0..2 {
+            let got = sol.at(&format!("y[{}]", i + 1), t).unwrap();
+            assert!(
+                (got - y[i]).abs() < 1e-9,
+                "y[{}]({t}): {got} vs {}",
+                i + 1,
+                y[i]
+            );
+        }
+        let energy = sol.at("energy", t).unwrap();
+        assert!((energy - x.norm_squared()).abs() < 1e-9, "energy({t})");
+    }
+}

@@ -11,6 +11,7 @@ model! {
             y = T[k];
             z = T;
             for i in N..=1 { der(T[i]) = 0.0; }
+            for i in 1..=N { when T[i] > 1.0 && T[i + 1] < 0.5 { reinit(T[i], 0.0); } }
         }
     }
 }
@@ -20,6 +21,14 @@ model! {
         param G[2] = 1.0, p = G;
         var x[2](init = [1.0, 2.0, 3.0]);
         equations { der(x) = -x; }
+    }
+}
+
+model! {
+    pub model Products {
+        param A[2, 3] = 1.0;
+        var x[2](init = 0.0), y[2];
+        equations { der(x) = -x; y = A * x; }
     }
 }
 

@@ -8,6 +8,7 @@
 mod consts;
 mod csv;
 mod expand;
+mod matrix;
 mod names;
 mod tokens;
 mod unroll;
@@ -48,7 +49,7 @@ pub fn shown(e: &impl ToTokens) -> String {
             chars.next();
         }
     }
-    out.replace(" ..= ", "..=").replace("..= ", "..=")
+    tokens::shown_marks(&out.replace(" ..= ", "..=").replace("..= ", "..="))
 }
 
 /// Scalarises `def` in place: evaluates its constants (`overrides` first),
@@ -81,20 +82,7 @@ pub fn scalarise(def: &mut ModelDef, raw: RawDef, overrides: &[(String, i64)]) -
     }
     def.equations = unrolled.equations;
     def.connects = unrolled.connects;
-    for when in &mut def.whens {
-        match s.scalar(&when.cond, "the condition of `when`") {
-            Ok(c) => when.cond = c,
-            Err(e) => errors.push(e),
-        }
-        for st in &mut when.body {
-            for e in [&mut st.target, &mut st.value] {
-                match s.scalar(e, "a statement of `when`") {
-                    Ok(x) => *e = x,
-                    Err(err) => errors.push(err),
-                }
-            }
-        }
-    }
+    def.whens = unrolled.whens;
     errors.take()
 }
 
@@ -488,6 +476,73 @@ mod tests {
     }
 
     #[test]
+    fn star_of_a_matrix_is_the_matrix_product_and_dot_star_element_wise() {
+        let eqs = equations(
+            "model M { param A[2, 2] = [[1, 2], [3, 4]], B[2, 3] = 1.0, C[1, 2] = [[1, 0]], D = 0.5;
+             var x[2](init = 1.0), y[3], z, w[2], P[2, 3], Q[2, 2], u;
+             equations {
+                 der(x) = A * x;
+                 y = x * B;
+                 z = (C * x + D * u)[1];
+                 w = A .* A * x .* x;
+                 P = (A + A) * B;
+                 Q = A .* A;
+                 u = sum(x .* x) + x[1] .* 2;
+             } }",
+        );
+        assert_eq!(
+            eqs,
+            [
+                "der(x[1]) = A[1,1] * x[1] + A[1,2] * x[2]",
+                "der(x[2]) = A[2,1] * x[1] + A[2,2] * x[2]",
+                "y[1] = x[1] * B[1,1] + x[2] * B[2,1]",
+                "y[2] = x[1] * B[1,2] + x[2] * B[2,2]",
+                "y[3] = x[1] * B[1,3] + x[2] * B[2,3]",
+                "z = C[1,1] * x[1] + C[1,2] * x[2] + D * u",
+                "w[1] = (A[1,1] * A[1,1] * x[1] + A[1,2] * A[1,2] * x[2]) * x[1]",
+                "w[2] = (A[2,1] * A[2,1] * x[1] + A[2,2] * A[2,2] * x[2]) * x[2]",
+                "P[1,1] = (A[1,1] + A[1,1]) * B[1,1] + (A[1,2] + A[1,2]) * B[2,1]",
+                "P[1,2] = (A[1,1] + A[1,1]) * B[1,2] + (A[1,2] + A[1,2]) * B[2,2]",
+                "P[1,3] = (A[1,1] + A[1,1]) * B[1,3] + (A[1,2] + A[1,2]) * B[2,3]",
+                "P[2,1] = (A[2,1] + A[2,1]) * B[1,1] + (A[2,2] + A[2,2]) * B[2,1]",
+                "P[2,2] = (A[2,1] + A[2,1]) * B[1,2] + (A[2,2] + A[2,2]) * B[2,2]",
+                "P[2,3] = (A[2,1] + A[2,1]) * B[1,3] + (A[2,2] + A[2,2]) * B[2,3]",
+                "Q[1,1] = A[1,1] * A[1,1]",
+                "Q[1,2] = A[1,2] * A[1,2]",
+                "Q[2,1] = A[2,1] * A[2,1]",
+                "Q[2,2] = A[2,2] * A[2,2]",
+                "u = x[1] * x[1] + x[2] * x[2] + x[1] * 2",
+            ]
+        );
+        // `^` binds tighter than the product, as in Modelica.
+        let eqs = equations(
+            "model M { param A[2, 2] = 1.0; var x[2](init = 1.0);
+             equations { der(x) = A * x ^ 2; } }",
+        );
+        assert_eq!(
+            eqs[0],
+            "der(x[1]) = A[1,1] * powi(x[1], 2) + A[1,2] * powi(x[2], 2)"
+        );
+        let with = |eq: &str| {
+            error(&format!(
+                "model M {{ param A[2, 3] = 1.0; var x[2], y[2], z[2, 3]; equations {{ {eq} }} }}"
+            ))
+        };
+        assert_eq!(
+            with("y = A * x;"),
+            "size mismatch in the matrix product `A * x`: `A` has size [2, 3] and `x` has size [2], so the columns of the left (3) differ from the elements of the right (2); `.*` multiplies element by element"
+        );
+        assert_eq!(
+            with("z = A * A;"),
+            "size mismatch in the matrix product `A * A`: `A` has size [2, 3] and `A` has size [2, 3], so the columns of the left (3) differ from the rows of the right (2); `.*` multiplies element by element"
+        );
+        assert_eq!(
+            with("z = A .* x;"),
+            "size mismatch in the element-wise `A .* x`: an array of size [2, 3] and one of size [2]"
+        );
+    }
+
+    #[test]
     fn declarations_expand_per_element() {
         let block: ModelBlock = syn::parse_str(
             "model M { const N = 1 + 2; param k[N] = [1.0, 2.0, 3.0], A[2, 2] = [[1, 2], [3, 4]];
@@ -527,6 +582,86 @@ mod tests {
              equations { y = [A[1, 2], A[2][1]]; } }",
         );
         assert_eq!(eqs, ["y[1] = A[1,2]", "y[2] = A[2,1]"]);
+    }
+
+    #[test]
+    fn a_when_in_a_for_equation_is_one_clause_per_index() {
+        let block: ModelBlock = syn::parse_str(
+            "model Balls { const N = 3; param e = 0.8; var h[N](init = [1.0, 2.0, 3.0]), v[N](init = 0.0);
+               discrete var n[N](init = 0.0);
+               equations {
+                 for i in 1..=N {
+                   der(h[i]) = v[i]; der(v[i]) = -9.81;
+                   when h[i] < 0 { reinit(v[i], -e * pre(v[i])); n[i] = pre(n[i]) + i; }
+                   if i > 1 { when h[i] < h[i - 1] { n[i - 1] = 0; } }
+                 }
+                 when h[N] > 5 { reinit(h[N], 5.0); }
+               } }",
+        )
+        .unwrap();
+        let whens = &block.models[0].whens;
+        let text = |e: &syn::Expr| super::demangle(&super::shown(e));
+        let conds: Vec<String> = whens.iter().map(|w| text(&w.cond)).collect();
+        assert_eq!(
+            conds,
+            [
+                "h[1] < 0",
+                "h[2] < 0",
+                "h[2] < h[1]",
+                "h[3] < 0",
+                "h[3] < h[2]",
+                "h[3] > 5"
+            ]
+        );
+        let statements: Vec<Vec<String>> = whens
+            .iter()
+            .map(|w| {
+                w.body
+                    .iter()
+                    .map(|st| format!("{} := {}", text(&st.target), text(&st.value)))
+                    .collect()
+            })
+            .collect();
+        assert_eq!(
+            statements[0],
+            ["v[1] := - e * pre(v[1])", "n[1] := pre(n[1]) + 1"]
+        );
+        assert_eq!(
+            statements[3],
+            ["v[3] := - e * pre(v[3])", "n[3] := pre(n[3]) + 3"]
+        );
+        assert_eq!(statements[4], ["n[2] := 0"]);
+        assert_eq!(statements[5], ["h[3] := 5.0"]);
+        let with = |eqs: &str| {
+            error(&format!(
+                "model M {{ const N = 3; param k = 1.0; var h[N], v[N]; discrete var n[N]; equations {{ {eqs} }} }}"
+            ))
+        };
+        assert_eq!(
+            with("for i in 1..=N { when h[i] < 0 { reinit(v[i + 1], 0.0); } }"),
+            "index 4 of `v` is out of range 1..=3"
+        );
+        assert_eq!(
+            with("for i in 0..=N - 1 { when h[i] < 0 { n[i + 1] = 1; } }"),
+            "index 0 of `h` is out of range 1..=3"
+        );
+        assert!(
+            with("for i in 1..=N { when h[k] < 0 { reinit(v[i], 0.0); } }")
+                .starts_with("the index `k` of `h` is not constant"),
+        );
+        // Once per index value (rustc shows identical errors once).
+        let whole = with("for i in 1..=N { when h < 0 { reinit(v[i], 0.0); } }");
+        assert_eq!(whole.lines().count(), 3);
+        assert_eq!(
+            whole.lines().next().unwrap(),
+            "`h < 0` is an array of size [3], used where a scalar is expected (the condition of `when`); take an element `x[i]` or a reduction such as `sum(..)`"
+        );
+        assert_eq!(
+            error(
+                "model M { var x[2]; initial equations { for i in 1..=2 { when x[i] > 1 { reinit(x[i], 0); } } } }"
+            ),
+            "a `when` clause belongs in `equations { }`, not in `initial equations { }`"
+        );
     }
 
     #[test]
