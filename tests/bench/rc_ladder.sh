@@ -6,7 +6,8 @@
 #   - macro expansion time: rustc's `expand_crate` pass (-Z time-passes,
 #     enabled on stable through RUSTC_BOOTSTRAP), i.e. the `model!` macro;
 #   - the time of the whole build of the crate (wall clock, cargo included);
-#   - the simulation of 0..1 s (Tsit5, default tolerances) in the built binary.
+#   - the lines of the generated code (`Ladder::SOURCE`) and the simulation
+#     of 0..1 s (Tsit5, default tolerances, best of 5) in the built binary.
 # With MODIA_TIME_PASSES=1 the macro also prints the time of each of its passes.
 # With ARRAYS=1 the ladder is written with arrays (`const N`, arrays of
 # components and a for-equation: the same model, scalarised by the macro).
@@ -15,8 +16,9 @@
 # full build takes too long.
 #
 # Usage: tests/bench/rc_ladder.sh [N...]          (default: 10 100 1000)
-#   PROFILE=dev|release (default dev; dependencies at opt-level 2 in both,
-#   the model crate at opt-level 0 in dev, 3 in release without LTO)
+#   PROFILE=dev|release (default dev; dependencies and the macro at
+#   opt-level 2 in both, the model crate at opt-level 0 in dev, 3 in release
+#   without LTO)
 #   LADDER_DIR=/tmp/rc-ladder   where the generated crate and its target live
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
@@ -42,6 +44,10 @@ debug = false
 opt-level = 2
 [profile.release]
 lto = false
+# The macro itself optimised, as in dev (cargo builds proc macros at
+# opt-level 0 in release unless told).
+[profile.release.build-override]
+opt-level = 2
 TOML
 
 # The model of an N-section ladder written with arrays.
@@ -96,10 +102,11 @@ fn main() {
     let sol = sol.unwrap();
     let s = Ladder.structure();
     println!(
-        "states {}, equations left {}, aliases {}, simulation {:.3} ms ({} steps), C1.v(1) = {:.6}",
+        "states {}, equations left {}, aliases {}, generated code {} lines, simulation {:.3} ms ({} steps), C1.v(1) = {:.6}",
         Ladder::STATES.len(),
         s.equations.len(),
         s.aliases.len(),
+        Ladder::SOURCE.lines().count(),
         best * 1e3,
         sol.stats().accepted_steps,
         sol.at("C1.v", 1.0).unwrap()

@@ -455,7 +455,8 @@ fn the_array_ladder_is_rolled_into_loops() {
     let src = ArrayLadder::SOURCE;
     for needle in [
         "for c in 0..79",
-        "zeros::<T,",
+        // 320 computed values: on the stack.
+        "let mut values = [<T>::from(0.0); 320];",
         "R[2].R * R[2].i = R[2].v (79 times)",
     ] {
         assert!(src.contains(needle), "no `{needle}` in\n{src}");

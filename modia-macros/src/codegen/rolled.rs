@@ -182,9 +182,9 @@ impl Generator<'_> {
         let values = fresh.name("values");
         let body = self.rolled_units(steps, rolled, Target::Derivatives, &values, &mut fresh);
         // The layout holds the algebraic variables, then the derivatives.
-        let n = index(self.causal.is_state.len());
         let n = if body.uses_values {
-            quote!(let mut #values = ::modia_runtime::__private::zeros::<T, #n>();)
+            let zeros = values_array(self.causal.is_state.len());
+            quote!(let mut #values = #zeros;)
         } else {
             TokenStream::new()
         };
@@ -587,6 +587,21 @@ impl Generator<'_> {
                 quote!(out[#at] = #value;)
             });
         quote!(#(#loops)* #(#singles)*)
+    }
+}
+
+/// Computed values kept on the stack up to this many (2048 values are
+/// 278 kB in 16-lane dual numbers); more go to the heap.
+const ON_STACK: usize = 2048;
+
+/// An array of `n` zeros in `T` for the computed values: on the stack for
+/// a small model (no allocation per call), on the heap for a large one.
+pub(super) fn values_array(n: usize) -> TokenStream {
+    let len = index(n);
+    if n <= ON_STACK {
+        quote!([<T>::from(0.0); #len])
+    } else {
+        quote!(::modia_runtime::__private::zeros::<T, #len>())
     }
 }
 

@@ -59,12 +59,12 @@ impl Generator<'_> {
         if !batch.is_empty() {
             reverse_code.push(self.batch_reverse(steps, &batch, &bar, &positions)?);
         }
-        let n = index(n);
+        let zeros = super::rolled::values_array(n);
         let forward = forward.code;
         Some(quote! {
-            let mut #values = ::modia_runtime::__private::zeros::<T, #n>();
+            let mut #values = #zeros;
             #forward
-            let mut #bar = ::modia_runtime::__private::zeros::<T, #n>();
+            let mut #bar = #zeros;
             #bar[#n_alg..].copy_from_slice(ders_bar);
             #(#reverse_code)*
         })
