@@ -466,16 +466,21 @@ impl Positions {
 
 /// `e` with every variable, derivative and parameter replaced by
 /// `Expr::Shared(j)`, `j` its position in `leaves` (first appearance).
-fn abstract_leaves(e: &Expr, leaves: &mut Vec<Expr>) -> Expr {
-    e.rewrite(&mut |e| match e {
-        Expr::Var(_) | Expr::Der(_) | Expr::Param(_) => {
-            let j = leaves.iter().position(|l| l == e).unwrap_or_else(|| {
-                leaves.push(e.clone());
-                leaves.len() - 1
-            });
-            Some(Expr::Shared(j))
-        }
-        _ => None,
+pub(super) fn abstract_leaves(e: &Expr, leaves: &mut Vec<Expr>) -> Expr {
+    // By hash: a reduction over a whole array has as many leaves.
+    let mut seen: HashMap<(u8, usize), usize> = HashMap::new();
+    e.rewrite(&mut |e| {
+        let key = match *e {
+            Expr::Var(v) => (0, v),
+            Expr::Der(v) => (1, v),
+            Expr::Param(i) => (2, i),
+            _ => return None,
+        };
+        let j = *seen.entry(key).or_insert_with(|| {
+            leaves.push(e.clone());
+            leaves.len() - 1
+        });
+        Some(Expr::Shared(j))
     })
 }
 

@@ -44,22 +44,11 @@ impl Generator<'_> {
         }
         let mut shapes = Vec::with_capacity(entries.len());
         for entry in entries {
+            let foreign = entry
+                .value
+                .any(&|e| matches!(e, Expr::Var(_) | Expr::Der(_) | Expr::Time));
             let mut leaves = Vec::new();
-            let mut foreign = false;
-            let template = entry.value.rewrite(&mut |e| match e {
-                Expr::Param(_) => {
-                    let j = leaves.iter().position(|l| l == e).unwrap_or_else(|| {
-                        leaves.push(e.clone());
-                        leaves.len() - 1
-                    });
-                    Some(Expr::Shared(j))
-                }
-                Expr::Var(_) | Expr::Der(_) | Expr::Time => {
-                    foreign = true;
-                    None
-                }
-                _ => None,
-            });
+            let template = super::rolled::abstract_leaves(entry.value, &mut leaves);
             if foreign {
                 return None;
             }
