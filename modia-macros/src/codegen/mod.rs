@@ -387,19 +387,9 @@ impl<'a> Generator<'a> {
     fn derivatives(&self) -> TokenStream {
         let steps = self.derivative_steps();
         let checks = self.dimension_checks(quote!(ders), "derivatives", self.causal.states.len());
-        if let Some(rolled) = self.rolled(&steps) {
-            let body = self.rolled_derivatives(&steps, &rolled);
-            return quote! {
-                fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
-                    &self, time: T, states: &[T], params: &[T], slots: &S, ders: &mut [T],
-                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                    #checks
-                    #body
-                    Ok(())
-                }
-            };
-        }
-        if steps.len() > split::SPLIT_ABOVE {
+        let body = if let Some(rolled) = self.rolled(&steps) {
+            self.rolled_derivatives(&steps, &rolled)
+        } else if steps.len() > split::SPLIT_ABOVE {
             let position: std::collections::HashMap<usize, usize> = (self.causal.states)
                 .iter()
                 .enumerate()
@@ -411,29 +401,21 @@ impl<'a> Generator<'a> {
             };
             let ders = format_ident!("ders");
             let n = self.causal.states.len();
-            let body = self.split("derivatives", &steps, &ders, n, &store);
-            return quote! {
-                fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
-                    &self, time: T, states: &[T], params: &[T], slots: &S, ders: &mut [T],
-                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                    #checks
-                    #body
-                    Ok(())
-                }
-            };
-        }
-        let body = self.evaluate(&steps);
-        let stores = self.causal.states.iter().enumerate().map(|(k, &v)| {
-            let (local, k) = (&self.locals.ders[v], index(k));
-            quote!(ders[#k] = #local;)
-        });
+            self.split("derivatives", &steps, &ders, n, &store)
+        } else {
+            let body = self.evaluate(&steps);
+            let stores = self.causal.states.iter().enumerate().map(|(k, &v)| {
+                let (local, k) = (&self.locals.ders[v], index(k));
+                quote!(ders[#k] = #local;)
+            });
+            quote!(#body #(#stores)*)
+        };
         quote! {
             fn derivatives<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
                 &self, time: T, states: &[T], params: &[T], slots: &S, ders: &mut [T],
             ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
                 #checks
                 #body
-                #(#stores)*
                 Ok(())
             }
         }
@@ -442,19 +424,9 @@ impl<'a> Generator<'a> {
     fn observe(&self) -> TokenStream {
         let signals = self.signals();
         let checks = self.dimension_checks(quote!(out), "outputs", signals.len());
-        if let Some(rolled) = self.rolled(self.steps) {
-            let body = self.rolled_observe(&rolled);
-            return quote! {
-                fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
-                    &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
-                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                    #checks
-                    #body
-                    Ok(())
-                }
-            };
-        }
-        if self.steps.len() > split::SPLIT_ABOVE {
+        let body = if let Some(rolled) = self.rolled(self.steps) {
+            self.rolled_observe(&rolled)
+        } else if self.steps.len() > split::SPLIT_ABOVE {
             let position = split::observe_positions(&signals);
             let store = |value: split::Value| position.get(&value).copied();
             let out = format_ident!("out");
@@ -465,45 +437,39 @@ impl<'a> Generator<'a> {
                 .position(|s| matches!(s, Signal::Alias(_)))
                 .unwrap_or(signals.len());
             let aliases = self.split_aliases(&position, first_alias);
-            return quote! {
-                fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
-                    &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
-                ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
-                    #checks
-                    out[..#n_x].copy_from_slice(states);
-                    #body
-                    #aliases
-                    Ok(())
-                }
-            };
-        }
-        let body = self.evaluate(self.steps);
-        let stores = signals.iter().enumerate().map(|(k, s)| {
-            let local = match s {
-                Signal::Value(v) => &self.locals.vars[*v],
-                Signal::Alias(a) => &self.locals.aliases[*a],
-                Signal::Derivative(v) => &self.locals.ders[*v],
-            };
-            let k = index(k);
-            quote!(out[#k] = #local;)
-        });
-        let aliases = self
-            .model
-            .aliases
-            .iter()
-            .zip(&self.locals.aliases)
-            .map(|(a, local)| {
-                let value = names::alias_value(&a.value, &self.locals);
-                quote!(let #local = #value;)
+            quote! {
+                out[..#n_x].copy_from_slice(states);
+                #body
+                #aliases
+            }
+        } else {
+            let body = self.evaluate(self.steps);
+            let stores = signals.iter().enumerate().map(|(k, s)| {
+                let local = match s {
+                    Signal::Value(v) => &self.locals.vars[*v],
+                    Signal::Alias(a) => &self.locals.aliases[*a],
+                    Signal::Derivative(v) => &self.locals.ders[*v],
+                };
+                let k = index(k);
+                quote!(out[#k] = #local;)
             });
+            let aliases = self
+                .model
+                .aliases
+                .iter()
+                .zip(&self.locals.aliases)
+                .map(|(a, local)| {
+                    let value = names::alias_value(&a.value, &self.locals);
+                    quote!(let #local = #value;)
+                });
+            quote!(#body #(#aliases)* #(#stores)*)
+        };
         quote! {
             fn observe<T: ::modia_runtime::Scalar, S: ::modia_runtime::Slots>(
                 &self, time: T, states: &[T], params: &[T], slots: &S, out: &mut [T],
             ) -> ::core::result::Result<(), ::modia_runtime::ModelError> {
                 #checks
                 #body
-                #(#aliases)*
-                #(#stores)*
                 Ok(())
             }
         }

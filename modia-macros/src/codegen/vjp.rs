@@ -691,40 +691,13 @@ fn torn_reverse(
     }
 }
 
-/// `e` with the reverse locals `Shared(FIRST + k)` as `Shared(n + k)`.
+/// `e` with the reverse locals (`Expr::Shared(FIRST + k)`) numbered from
+/// `n` on, after the `n` shared locals of common-subexpression elimination.
 fn renumber(e: &Expr, n: usize) -> Expr {
-    crate::stack::deep(|| {
-        let r = |e: &Expr| renumber(e, n);
-        let rs = |es: &[Expr]| es.iter().map(r).collect();
-        match e {
-            Expr::Shared(k) if *k >= FIRST => Expr::Shared(k - FIRST + n),
-            Expr::Const(_)
-            | Expr::Time
-            | Expr::Param(_)
-            | Expr::Var(_)
-            | Expr::Der(_)
-            | Expr::Shared(_) => e.clone(),
-            Expr::Neg(a) => Expr::Neg(Box::new(r(a))),
-            Expr::Bin(op, a, b) => Expr::Bin(*op, Box::new(r(a)), Box::new(r(b))),
-            Expr::Call(f, args) => Expr::Call(*f, rs(args)),
-            Expr::Powi(a, k) => Expr::Powi(Box::new(r(a)), *k),
-            Expr::User(p, args) => Expr::User(p.clone(), rs(args)),
-            Expr::If(c, a, b) => Expr::If(
-                Box::new(renumber_cond(c, n)),
-                Box::new(r(a)),
-                Box::new(r(b)),
-            ),
-        }
+    e.rewrite(&mut |e| match e {
+        Expr::Shared(k) if *k >= FIRST => Some(Expr::Shared(k - FIRST + n)),
+        _ => None,
     })
-}
-
-fn renumber_cond(c: &Cond, n: usize) -> Cond {
-    match c {
-        Cond::Cmp(op, a, b) => Cond::Cmp(*op, renumber(a, n), renumber(b, n)),
-        Cond::And(a, b) => Cond::And(Box::new(renumber_cond(a, n)), Box::new(renumber_cond(b, n))),
-        Cond::Or(a, b) => Cond::Or(Box::new(renumber_cond(a, n)), Box::new(renumber_cond(b, n))),
-        Cond::Not(a) => Cond::Not(Box::new(renumber_cond(a, n))),
-    }
 }
 
 fn renumber_def(d: &cse::Def, n: usize) -> cse::Def {

@@ -132,61 +132,15 @@ impl Units {
         }
     }
 
-    /// The loops that lie on a cycle of units (Tarjan's strongly connected
-    /// components, iteratively).
+    /// The loops that lie on a cycle of units (a strongly connected
+    /// component of more than one unit).
     fn cyclic_loops(&self) -> Vec<usize> {
-        let n = self.list.len();
-        let (mut index, mut low) = (vec![usize::MAX; n], vec![0; n]);
-        let (mut on_stack, mut stack) = (vec![false; n], Vec::new());
-        let mut next = 0;
-        let mut cyclic = Vec::new();
-        for root in 0..n {
-            if index[root] != usize::MAX {
-                continue;
-            }
-            // (unit, position in its predecessor list)
-            let mut work = vec![(root, 0)];
-            index[root] = next;
-            low[root] = next;
-            next += 1;
-            stack.push(root);
-            on_stack[root] = true;
-            while let Some(&mut (u, ref mut i)) = work.last_mut() {
-                if let Some(&w) = self.preds[u].get(*i) {
-                    *i += 1;
-                    if index[w] == usize::MAX {
-                        index[w] = next;
-                        low[w] = next;
-                        next += 1;
-                        stack.push(w);
-                        on_stack[w] = true;
-                        work.push((w, 0));
-                    } else if on_stack[w] {
-                        low[u] = low[u].min(index[w]);
-                    }
-                    continue;
-                }
-                work.pop();
-                if let Some(&(parent, _)) = work.last() {
-                    low[parent] = low[parent].min(low[u]);
-                }
-                if low[u] == index[u] {
-                    let mut component = Vec::new();
-                    loop {
-                        let w = stack.pop().expect("the component is on the stack");
-                        on_stack[w] = false;
-                        component.push(w);
-                        if w == u {
-                            break;
-                        }
-                    }
-                    if component.len() > 1 {
-                        cyclic.extend(component.into_iter().filter(|&w| w < self.loops));
-                    }
-                }
-            }
-        }
-        cyclic
+        crate::structure::strongly_connected_components(&self.preds)
+            .into_iter()
+            .filter(|component| component.len() > 1)
+            .flatten()
+            .filter(|&u| u < self.loops)
+            .collect()
     }
 
     /// The units in a dependency order, each as early in the original

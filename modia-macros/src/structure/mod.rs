@@ -14,6 +14,7 @@ mod state_selection;
 mod tearing;
 mod units;
 
+pub use blt::strongly_connected_components;
 #[cfg(test)]
 pub use causalize::torn_blocks;
 pub use causalize::{Block, Causal, Inner, Torn, causalize};
