@@ -231,21 +231,19 @@ struct Linear {
     vars: Vec<(usize, f64)>,
     numeric: f64,
     params: Vec<(usize, f64)>,
+    /// Where each variable stands in `vars` once they are many (a node's
+    /// current balance has one term per connected pin), likewise `params`.
+    var_at: std::collections::HashMap<usize, usize>,
+    param_at: std::collections::HashMap<usize, usize>,
 }
 
 impl Linear {
     fn add_var(&mut self, v: usize, c: f64) {
-        match self.vars.iter_mut().find(|(w, _)| *w == v) {
-            Some(t) => t.1 += c,
-            None => self.vars.push((v, c)),
-        }
+        add_term(&mut self.vars, &mut self.var_at, v, c);
     }
 
     fn add_param(&mut self, p: usize, c: f64) {
-        match self.params.iter_mut().find(|(q, _)| *q == p) {
-            Some(t) => t.1 += c,
-            None => self.params.push((p, c)),
-        }
+        add_term(&mut self.params, &mut self.param_at, p, c);
     }
 
     /// The alias that `self = 0` states, if it is one.
@@ -307,6 +305,33 @@ fn collect(e: &Expr, c: f64, form: &mut Linear, classes: &mut Classes) -> Option
         _ => return None,
     }
     Some(())
+}
+
+/// Adds `c` to the coefficient of `w` in `terms`: a short list is
+/// searched, a long one indexed by `at` from then on.
+fn add_term(
+    terms: &mut Vec<(usize, f64)>,
+    at: &mut std::collections::HashMap<usize, usize>,
+    w: usize,
+    c: f64,
+) {
+    if at.is_empty() && terms.len() < 16 {
+        match terms.iter_mut().find(|(u, _)| *u == w) {
+            Some(t) => t.1 += c,
+            None => terms.push((w, c)),
+        }
+        return;
+    }
+    if at.is_empty() {
+        at.extend(terms.iter().enumerate().map(|(k, &(u, _))| (u, k)));
+    }
+    match at.get(&w) {
+        Some(&k) => terms[k].1 += c,
+        None => {
+            at.insert(w, terms.len());
+            terms.push((w, c));
+        }
+    }
 }
 
 /// `e` with every variable replaced by its representative (renumbered by

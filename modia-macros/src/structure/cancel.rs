@@ -21,9 +21,16 @@ pub struct Cancellation {
 /// The distinct `Var` and `Der` leaves of an equation, in order.
 fn leaves(lhs: &Expr, rhs: &Expr) -> Vec<Expr> {
     let mut out: Vec<Expr> = Vec::new();
+    // By hash: a node's current balance has one leaf per connected pin.
+    let mut seen = std::collections::HashSet::new();
     for side in [lhs, rhs] {
         side.visit(&mut |e| {
-            if matches!(e, Expr::Var(_) | Expr::Der(_)) && !out.contains(e) {
+            let key = match *e {
+                Expr::Var(v) => (false, v),
+                Expr::Der(v) => (true, v),
+                _ => return,
+            };
+            if seen.insert(key) {
                 out.push(e.clone());
             }
         });
