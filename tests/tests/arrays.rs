@@ -508,23 +508,15 @@ fn a_matrix_times_the_state_is_the_matrix_exponential() {
     for t in [0.5, 1.0, 2.0] {
         let x = expm(&(&a * t)) * &x0;
         let y = &c * &x + &d * t.sin();
-        for i in 0..3 {
-            let got = sol.at(&format!("x[{}]", i + 1), t).unwrap();
-            assert!(
-                (got - x[i]).abs() < 1e-9,
-                "x[{}]({t}): {got} vs {}",
-                i + 1,
-                x[i]
-            );
-        }
-        for i in 0..2 {
-            let got = sol.at(&format!("y[{}]", i + 1), t).unwrap();
-            assert!(
-                (got - y[i]).abs() < 1e-9,
-                "y[{}]({t}): {got} vs {}",
-                i + 1,
-                y[i]
-            );
+        for (name, expected) in [("x", x.as_slice()), ("y", y.as_slice())] {
+            for (i, e) in expected.iter().enumerate() {
+                let got = sol.at(&format!("{name}[{}]", i + 1), t).unwrap();
+                assert!(
+                    (got - e).abs() < 1e-9,
+                    "{name}[{}]({t}): {got} vs {e}",
+                    i + 1
+                );
+            }
         }
         let energy = sol.at("energy", t).unwrap();
         assert!((energy - x.norm_squared()).abs() < 1e-9, "energy({t})");

@@ -384,28 +384,51 @@ fn the_split_ladder_simulates_as_its_hand_written_equations() {
     }
 }
 
-#[test]
-fn a_slot_in_a_split_model_is_its_physics() {
-    let p = parameters(&ProbedLadder);
-    let x: Vec<f64> = (0..ProbedLadder::STATES.len())
+/// Asserts that the slot `probe` of `m`, a probed ladder whose capacitor
+/// voltages `voltage(k)` names, runs its physics (`w = 2·C40.v + r0·R41.i`,
+/// `der(z) = w − z`) in `derivatives` and `observe`; returns the state it
+/// checked at.
+fn check_probe_physics<M: Model>(m: &M, voltage: impl Fn(usize) -> String) -> Vec<f64> {
+    let p = parameters(m);
+    let x: Vec<f64> = (0..M::STATES.len())
         .map(|k| (0.61 * k as f64).cos())
         .collect();
     let value = |names: &[&str], values: &[f64], name: &str| {
         values[names.iter().position(|s| *s == name).unwrap()]
     };
     let mut ders = vec![0.0; x.len()];
-    ProbedLadder
-        .derivatives(0.5, &x, &p, &(), &mut ders)
-        .unwrap();
-    let mut out = vec![0.0; ProbedLadder::VARIABLES.len()];
-    ProbedLadder.observe(0.5, &x, &p, &(), &mut out).unwrap();
-    let (states, vars) = (ProbedLadder::STATES, ProbedLadder::VARIABLES);
-    let w = 2.0 * value(states, &x, "C40.v")
-        + (value(states, &x, "C40.v") - value(states, &x, "C41.v")) / r(41);
+    m.derivatives(0.5, &x, &p, &(), &mut ders).unwrap();
+    let mut out = vec![0.0; M::VARIABLES.len()];
+    m.observe(0.5, &x, &p, &(), &mut out).unwrap();
+    let (states, vars) = (M::STATES, M::VARIABLES);
+    let (v40, v41) = (
+        value(states, &x, &voltage(40)),
+        value(states, &x, &voltage(41)),
+    );
+    let w = 2.0 * v40 + (v40 - v41) / r(41);
     assert!((value(vars, &out, "w") - w).abs() < 1e-12);
     let der_z = value(states, &ders, "z");
     assert!((der_z - (w - value(states, &x, "z"))).abs() < 1e-12);
     assert_eq!(value(vars, &out, "der(z)"), der_z);
+    x
+}
+
+/// A small network for the slot `probe` of `m`.
+fn probe_net<M: Model>(m: &M) -> modia_runtime::ann::Mlp {
+    let inputs = m.structure().slot("probe").unwrap().inputs.len();
+    modia_runtime::ann::Mlp::new(
+        &[inputs, 3, 1],
+        &[
+            modia_runtime::ann::Activation::Tanh,
+            modia_runtime::ann::Activation::Identity,
+        ],
+    )
+    .unwrap()
+}
+
+#[test]
+fn a_slot_in_a_split_model_is_its_physics() {
+    check_probe_physics(&ProbedLadder, |k| format!("C{k}.v"));
 }
 
 /// The generated reverse sweep of every model of this file, split or
@@ -413,15 +436,7 @@ fn a_slot_in_a_split_model_is_its_physics() {
 /// random points.
 #[test]
 fn the_generated_vjp_of_every_model_matches_dual_numbers() {
-    let inputs = ProbedLadder.structure().slot("probe").unwrap().inputs.len();
-    let net = modia_runtime::ann::Mlp::new(
-        &[inputs, 3, 1],
-        &[
-            modia_runtime::ann::Activation::Tanh,
-            modia_runtime::ann::Activation::Identity,
-        ],
-    )
-    .unwrap();
+    let net = probe_net(&ProbedLadder);
     // The reverse sweep is split into parts as `derivatives` is.
     assert!(Ladder::SOURCE.contains("fn derivatives_vjp_part_2"));
     vjp_check::check(&Ladder, &(), 1);
@@ -587,50 +602,17 @@ fn the_rolled_ladder_simulates_as_the_straight_one() {
 
 #[test]
 fn a_slot_in_a_rolled_model_reads_the_loops_results() {
-    let p = parameters(&ArrayProbedLadder);
-    let x: Vec<f64> = (0..ArrayProbedLadder::STATES.len())
-        .map(|k| (0.61 * k as f64).cos())
-        .collect();
-    let value = |names: &[&str], values: &[f64], name: &str| {
-        values[names.iter().position(|s| *s == name).unwrap()]
-    };
-    let mut ders = vec![0.0; x.len()];
-    ArrayProbedLadder
-        .derivatives(0.5, &x, &p, &(), &mut ders)
-        .unwrap();
-    let mut out = vec![0.0; ArrayProbedLadder::VARIABLES.len()];
-    ArrayProbedLadder
-        .observe(0.5, &x, &p, &(), &mut out)
-        .unwrap();
-    let (states, vars) = (ArrayProbedLadder::STATES, ArrayProbedLadder::VARIABLES);
-    let w = 2.0 * value(states, &x, "C[40].v")
-        + (value(states, &x, "C[40].v") - value(states, &x, "C[41].v")) / r(41);
-    assert!((value(vars, &out, "w") - w).abs() < 1e-12);
-    let der_z = value(states, &ders, "z");
-    assert!((der_z - (w - value(states, &x, "z"))).abs() < 1e-12);
-    assert_eq!(value(vars, &out, "der(z)"), der_z);
+    let x = check_probe_physics(&ArrayProbedLadder, |k| format!("C[{k}].v"));
     // With a network in the slot, the rolled model is the straight one.
-    let inputs = ArrayProbedLadder
-        .structure()
-        .slot("probe")
-        .unwrap()
-        .inputs
-        .len();
-    let net = modia_runtime::ann::Mlp::new(
-        &[inputs, 3, 1],
-        &[
-            modia_runtime::ann::Activation::Tanh,
-            modia_runtime::ann::Activation::Identity,
-        ],
-    )
-    .unwrap();
+    let states = ArrayProbedLadder::STATES;
+    let net = probe_net(&ArrayProbedLadder);
     let slots = (net,);
     let with_weights = |mut p: Vec<f64>| {
         p.extend(modia_runtime::Slots::initial_weights(&slots));
         p
     };
     let x_straight = reorder(&x, states, ProbedLadder::STATES);
-    let mut straight = vec![0.0; x.len()];
+    let (mut straight, mut ders) = (vec![0.0; x.len()], vec![0.0; x.len()]);
     ProbedLadder
         .derivatives(
             0.5,
@@ -641,7 +623,13 @@ fn a_slot_in_a_rolled_model_reads_the_loops_results() {
         )
         .unwrap();
     ArrayProbedLadder
-        .derivatives(0.5, &x, &with_weights(p), &slots, &mut ders)
+        .derivatives(
+            0.5,
+            &x,
+            &with_weights(parameters(&ArrayProbedLadder)),
+            &slots,
+            &mut ders,
+        )
         .unwrap();
     let expected = reorder(&straight, ProbedLadder::STATES, states);
     for (k, name) in states.iter().enumerate() {

@@ -38,6 +38,10 @@ pub(super) struct Rolled {
     /// The shape of each explicit step: its template (leaves as
     /// `Expr::Shared(j)`) and its row.
     pub(super) shapes: HashMap<usize, (Expr, Row)>,
+    /// The layout of the computed values.
+    pub(super) positions: Positions,
+    /// What each step reads and computes.
+    pub(super) ios: Vec<super::split::StepIo>,
 }
 
 /// Which function the code is for.
@@ -112,7 +116,12 @@ impl Generator<'_> {
         if plan.runs.is_empty() {
             return None;
         }
-        Some(Rolled { plan, shapes })
+        Some(Rolled {
+            plan,
+            shapes,
+            positions,
+            ios,
+        })
     }
 
     /// The template and row of an explicit step.
@@ -218,8 +227,7 @@ impl Generator<'_> {
         store: &Ident,
         fresh: &mut super::names::Fresh,
     ) -> Body {
-        let positions = Positions::new(self);
-        let ios: Vec<_> = steps.iter().map(|s| self.step_io(s)).collect();
+        let (positions, ios) = (&rolled.positions, &rolled.ios);
         let in_loop: HashSet<usize> = rolled
             .plan
             .runs
@@ -306,7 +314,7 @@ impl Generator<'_> {
                         store,
                         counter: &counter,
                     };
-                    code.push(self.loop_code(&looped, rolled, &stored, &positions, fresh));
+                    code.push(self.loop_code(&looped, rolled, &stored, positions, fresh));
                 }
             }
         }

@@ -37,7 +37,7 @@ impl Generator<'_> {
         // The reverse loops count with the forward loops' counter name.
         let counter = fresh.clone().name("c");
         let forward = self.rolled_units(steps, rolled, Target::Vjp, &values, &mut fresh);
-        let positions = Positions::new(self);
+        let positions = &rolled.positions;
         // The layout holds the algebraic variables, then the derivatives.
         let n = self.causal.is_state.len();
         let n_alg = index(n - self.causal.states.len());
@@ -48,7 +48,7 @@ impl Generator<'_> {
                 Unit::Single(s) => batch.push(s),
                 Unit::Loop(k) => {
                     if !batch.is_empty() {
-                        reverse_code.push(self.batch_reverse(steps, &batch, &bar, &positions)?);
+                        reverse_code.push(self.batch_reverse(steps, &batch, &bar, positions)?);
                         batch.clear();
                     }
                     reverse_code
@@ -57,7 +57,7 @@ impl Generator<'_> {
             }
         }
         if !batch.is_empty() {
-            reverse_code.push(self.batch_reverse(steps, &batch, &bar, &positions)?);
+            reverse_code.push(self.batch_reverse(steps, &batch, &bar, positions)?);
         }
         let zeros = super::rolled::values_array(n);
         let forward = forward.code;
