@@ -38,13 +38,14 @@ pub struct Locals {
     /// Local of alias `a` (a variable removed by alias elimination).
     pub aliases: Vec<Ident>,
     /// The names above and the reserved ones.
-    taken: Fresh,
+    taken: HashSet<String>,
 }
 
 impl Locals {
     /// Readable, unique locals: `C.v` becomes `C_v`, `der(x)` becomes `der_x`.
     pub fn new(model: &FlatModel) -> Locals {
         let mut taken = Fresh {
+            base: None,
             taken: RESERVED.iter().map(|s| s.to_string()).collect(),
         };
         let params = model
@@ -72,30 +73,37 @@ impl Locals {
             ders,
             params,
             aliases,
-            taken,
+            taken: taken.taken,
         }
     }
 
     /// A source of further locals (for one generated function) that clash
-    /// with none of these.
-    pub fn fresh(&self) -> Fresh {
-        self.taken.clone()
+    /// with none of these. It borrows these names instead of copying them:
+    /// a model of 10⁴ sections has 10⁵ of them, and codegen asks for fresh
+    /// names once per function and per straight run between loops.
+    pub fn fresh(&self) -> Fresh<'_> {
+        Fresh {
+            base: Some(&self.taken),
+            taken: HashSet::new(),
+        }
     }
 }
 
-/// Hands out identifiers that differ from every one handed out before.
+/// Hands out identifiers that differ from every one handed out before
+/// (and from every one in `base`).
 #[derive(Clone)]
-pub struct Fresh {
+pub struct Fresh<'a> {
+    base: Option<&'a HashSet<String>>,
     taken: HashSet<String>,
 }
 
-impl Fresh {
+impl Fresh<'_> {
     /// `base`, or `base` with trailing underscores if that is taken.
     pub fn name(&mut self, base: &str) -> Ident {
         // A base may hold a hierarchical name (a slot `load.fxz` of a
         // component, a leaf `C.v`).
         let mut name = sanitize(base);
-        while !self.taken.insert(name.clone()) {
+        while self.base.is_some_and(|b| b.contains(&name)) || !self.taken.insert(name.clone()) {
             name.push('_');
         }
         Ident::new(&name, Span::call_site())

@@ -57,8 +57,8 @@ pub(super) enum Target {
 impl Generator<'_> {
     /// The position in `observe`'s outputs of layout position `p`.
     fn out_pos(&self, p: usize) -> usize {
-        let algebraic = self.causal.is_state.iter().filter(|s| !**s).count();
         let n_x = self.causal.states.len();
+        let algebraic = self.causal.is_state.len() - n_x;
         if p < algebraic {
             n_x + p
         } else {

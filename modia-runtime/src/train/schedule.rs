@@ -129,7 +129,9 @@ mod tests {
         let exp = LearningRate::Exponential { decay: 0.9 };
         for k in [0, 1, 5, 40] {
             let expected = 0.1 * 0.9f64.powi(k as i32);
-            assert!((exp.rate(0.1, k) - expected).abs() <= 1e-16 * expected);
+            // `powi` rounds differently when the compiler folds it than at
+            // run time (by an ulp at k = 40 without cross-unit inlining).
+            assert!((exp.rate(0.1, k) - expected).abs() <= 4.0 * f64::EPSILON * expected);
         }
         let cosine = LearningRate::Cosine {
             steps: 4,
