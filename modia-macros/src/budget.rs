@@ -7,7 +7,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicIsize, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError, mpsc};
 use std::time::{Duration, Instant};
 
@@ -24,6 +24,9 @@ thread_local! {
 
 /// Bytes the measured thread holds (negative if it frees what it was given).
 static LIVE: AtomicIsize = AtomicIsize::new(0);
+/// Allocations and reallocations the measured thread made: a
+/// count of work that, unlike time, is the same on every run.
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 /// The most [`LIVE`] has been during the current run.
 static PEAK: AtomicIsize = AtomicIsize::new(0);
 /// The ceiling of the current run.
@@ -38,6 +41,7 @@ fn measured() -> bool {
 }
 
 fn count(delta: isize) {
+    ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
     let live = LIVE.fetch_add(delta, Ordering::Relaxed) + delta;
     PEAK.fetch_max(live, Ordering::Relaxed);
     if live > LIMIT.load(Ordering::Relaxed) {
@@ -98,6 +102,8 @@ pub struct Outcome<R> {
     pub result: Result<R, Failure>,
     /// The most bytes of heap the run's thread held at once.
     pub peak: usize,
+    /// How many allocations and reallocations the run's thread made.
+    pub allocations: usize,
     /// The wall-clock time until it ended or was given up.
     pub time: Duration,
 }
@@ -114,6 +120,7 @@ pub fn run<R: Send + 'static>(
     let _one_at_a_time = RUNS.lock().unwrap_or_else(PoisonError::into_inner);
     LIVE.store(0, Ordering::SeqCst);
     PEAK.store(0, Ordering::SeqCst);
+    ALLOCATIONS.store(0, Ordering::SeqCst);
     LIMIT.store(ceiling as isize, Ordering::SeqCst);
     OVER.store(false, Ordering::SeqCst);
     let (done, result) = mpsc::channel();
@@ -144,6 +151,7 @@ pub fn run<R: Send + 'static>(
     Outcome {
         result,
         peak: PEAK.load(Ordering::SeqCst).max(0) as usize,
+        allocations: ALLOCATIONS.load(Ordering::SeqCst),
         time: start.elapsed(),
     }
 }
@@ -158,6 +166,7 @@ mod tests {
             vec![1u8; 10 << 20].len()
         });
         assert_eq!(ok.result.unwrap(), 10 << 20);
+        assert_eq!(ok.allocations, 1);
         assert!((10 << 20..11 << 20).contains(&ok.peak), "{}", ok.peak);
         let runaway = run(Duration::from_secs(10), 64 << 20, || {
             let mut v: Vec<Vec<u8>> = Vec::new();

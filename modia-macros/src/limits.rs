@@ -1,6 +1,7 @@
 //! The sizes the compiler is held to, each compiled through [`crate::compile`]
 //! in a measured thread ([`crate::budget`]): a sum of 10⁵ terms, nesting
-//! 10³ deep, and a structurally singular model with many equations. The
+//! 10³ deep, a structurally singular model with many equations, and an
+//! array ladder whose compilation must do work linear in its size. The
 //! heap bounds are asserted; the deadlines only catch a hang (the times
 //! measured on the development machine are in each test's comment).
 
@@ -114,4 +115,57 @@ fn a_structurally_singular_model_with_many_equations_is_an_error_at_once() {
     );
     assert!(outcome.peak < 1 << 20, "{} bytes", outcome.peak);
     eprintln!("singular: {:?} and {} kB", outcome.time, outcome.peak >> 10);
+}
+
+/// An RC ladder of `n` sections written with arrays, its components
+/// defined in the block.
+fn array_ladder(n: usize) -> String {
+    format!(
+        "connector Pin {{ potential v; flow i; }}
+        partial model OnePort {{
+            p: Pin; n: Pin; var v, i;
+            equations {{ v = p.v - n.v; 0 = p.i + n.i; i = p.i; }}
+        }}
+        model Resistor {{ extends OnePort; param R = 1.0; equations {{ R * i = v; }} }}
+        model Capacitor {{ extends OnePort; param C = 1.0; equations {{ C * der(v) = i; }} }}
+        model Source {{ extends OnePort; param V = 1.0; equations {{ v = V; }} }}
+        model Ground {{ p: Pin; equations {{ p.v = 0.0; }} }}
+        model Ladder {{
+            const N = {n};
+            V: Source; ground: Ground; R: [Resistor; N]; C: [Capacitor; N];
+            equations {{
+                connect(V.n, ground.p); connect(V.p, R[1].p);
+                for k in 1..=N {{
+                    connect(R[k].n, C[k].p); connect(C[k].n, ground.p);
+                    if k < N {{ connect(R[k].n, R[k + 1].p); }}
+                }}
+            }}
+        }}"
+    )
+}
+
+#[test]
+fn the_work_of_compiling_an_array_ladder_grows_linearly_with_its_sections() {
+    // Allocations count the work without the noise of a clock: a pass that
+    // copied a table of every name per section, or searched one, would
+    // show as a ratio near 100 for 10 times the sections. In-process at
+    // opt-level 3, the compile took 0.74 s at N = 1000 and 6.2 s at 10⁴.
+    let [small, large] = [100, 1000].map(|n| compile(array_ladder(n), 1 << 30));
+    for run in [&small, &large] {
+        let length = run.result.as_ref().expect("no panic").as_ref();
+        assert!(*length.expect("it compiles") > 10_000);
+    }
+    let allocations = large.allocations as f64 / small.allocations as f64;
+    let peak = large.peak as f64 / small.peak as f64;
+    eprintln!(
+        "N = 100 → 1000: allocations {} → {} ({allocations:.2}×), peak heap {} → {} MB ({peak:.2}×), {:?} → {:?}",
+        small.allocations,
+        large.allocations,
+        small.peak >> 20,
+        large.peak >> 20,
+        small.time,
+        large.time
+    );
+    assert!(allocations <= 11.0, "{allocations}");
+    assert!(peak <= 11.0, "{peak}");
 }
