@@ -45,7 +45,7 @@ impl Locals {
     /// Readable, unique locals: `C.v` becomes `C_v`, `der(x)` becomes `der_x`.
     pub fn new(model: &FlatModel) -> Locals {
         let mut taken = Fresh {
-            base: None,
+            inherited: None,
             taken: RESERVED.iter().map(|s| s.to_string()).collect(),
         };
         let params = model
@@ -83,17 +83,17 @@ impl Locals {
     /// names once per function and per straight run between loops.
     pub fn fresh(&self) -> Fresh<'_> {
         Fresh {
-            base: Some(&self.taken),
+            inherited: Some(&self.taken),
             taken: HashSet::new(),
         }
     }
 }
 
 /// Hands out identifiers that differ from every one handed out before
-/// (and from every one in `base`).
+/// (and from every one it inherited).
 #[derive(Clone)]
 pub struct Fresh<'a> {
-    base: Option<&'a HashSet<String>>,
+    inherited: Option<&'a HashSet<String>>,
     taken: HashSet<String>,
 }
 
@@ -103,7 +103,8 @@ impl Fresh<'_> {
         // A base may hold a hierarchical name (a slot `load.fxz` of a
         // component, a leaf `C.v`).
         let mut name = sanitize(base);
-        while self.base.is_some_and(|b| b.contains(&name)) || !self.taken.insert(name.clone()) {
+        while self.inherited.is_some_and(|b| b.contains(&name)) || !self.taken.insert(name.clone())
+        {
             name.push('_');
         }
         Ident::new(&name, Span::call_site())
