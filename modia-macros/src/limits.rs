@@ -147,8 +147,9 @@ fn array_ladder(n: usize) -> String {
 #[test]
 fn the_work_of_compiling_an_array_ladder_grows_linearly_with_its_sections() {
     // Allocations count the work without the noise of a clock: a pass that
-    // copied a table of every name per section, or searched one, would
-    // show as a ratio near 100 for 10 times the sections. In-process at
+    // copied a table of every name per section would show as a ratio near
+    // 100 for 10 times the sections (a search that allocates nothing would
+    // not; the timings below would). In-process at
     // opt-level 3, the compile took 0.74 s at N = 1000 and 6.2 s at 10⁴.
     let [small, large] = [100, 1000].map(|n| compile(array_ladder(n), 1 << 30));
     for run in [&small, &large] {

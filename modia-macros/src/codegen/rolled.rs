@@ -56,10 +56,9 @@ pub(super) enum Target {
 
 impl Generator<'_> {
     /// The position in `observe`'s outputs of layout position `p`.
-    fn out_pos(&self, p: usize) -> usize {
+    fn out_pos(&self, positions: &Positions, p: usize) -> usize {
         let n_x = self.causal.states.len();
-        let algebraic = self.causal.is_state.len() - n_x;
-        if p < algebraic {
+        if p < positions.algebraic() {
             n_x + p
         } else {
             p + n_x + self.model.aliases.len()
@@ -258,7 +257,7 @@ impl Generator<'_> {
         };
         let offset = |p: usize| match target {
             Target::Derivatives | Target::Vjp => p,
-            Target::Observe => self.out_pos(p),
+            Target::Observe => self.out_pos(positions, p),
         };
         // Loads of the states and parameters that straight-line code reads.
         let singles: Vec<Step> = (0..steps.len())
@@ -314,7 +313,7 @@ impl Generator<'_> {
                         store,
                         counter: &counter,
                     };
-                    code.push(self.loop_code(&looped, rolled, &stored, positions, fresh));
+                    code.push(self.loop_code(&looped, rolled, &stored, fresh));
                 }
             }
         }
@@ -342,9 +341,9 @@ impl Generator<'_> {
         looped: &Loop<'_>,
         rolled: &Rolled,
         stored: &HashSet<Value>,
-        positions: &Positions,
         fresh: &super::names::Fresh,
     ) -> TokenStream {
+        let positions = &rolled.positions;
         // Each loop's locals are its own.
         let fresh = &mut fresh.clone();
         let Loop {
@@ -372,7 +371,7 @@ impl Generator<'_> {
         let at = |j: usize, extra: usize| affine(run.start[j] + extra, run.stride[j], counter);
         let offset_of = |p: usize| match target {
             Target::Derivatives | Target::Vjp => 0,
-            Target::Observe => self.out_pos(p) - p,
+            Target::Observe => self.out_pos(positions, p) - p,
         };
         let loads = (first_leaf..row.places.len())
             .zip(&leaves)
@@ -450,6 +449,8 @@ pub(super) struct Body {
 pub(super) struct Positions {
     of: HashMap<Value, usize>,
     at: Vec<Value>,
+    /// How many algebraic variables come before the derivatives.
+    algebraic: usize,
 }
 
 impl Positions {
@@ -460,7 +461,14 @@ impl Positions {
         let ders = g.causal.states.iter().map(|&v| Value::Der(v));
         let at: Vec<Value> = algebraic.chain(ders).collect();
         let of = at.iter().enumerate().map(|(p, &v)| (v, p)).collect();
-        Positions { of, at }
+        let algebraic = at.len() - g.causal.states.len();
+        Positions { of, at, algebraic }
+    }
+
+    /// The position of the first derivative: the number of algebraic
+    /// variables.
+    pub(super) fn algebraic(&self) -> usize {
+        self.algebraic
     }
 
     pub(super) fn of(&self, v: Value) -> usize {

@@ -40,7 +40,7 @@ impl Generator<'_> {
         let positions = &rolled.positions;
         // The layout holds the algebraic variables, then the derivatives.
         let n = self.causal.is_state.len();
-        let n_alg = index(n - self.causal.states.len());
+        let n_alg = index(positions.algebraic());
         let mut reverse_code = Vec::new();
         let mut batch: Vec<usize> = Vec::new();
         for unit in rolled.plan.units.iter().rev() {
